@@ -1,0 +1,913 @@
+//! The driveline physics: derived quantities, the 31-value state, its initial condition and
+//! the right-hand side (MODEL.md sections 2–7).
+//!
+//! [`Derived`] turns a [`Params`] set into the SI constants the equations use. [`rhs`] is the
+//! right-hand side, written once over [`Real`] so that the scalar reference and the SIMD batch
+//! evaluate the same expressions. Nothing here knows how the equations are stepped.
+
+use crate::params::{Params, HARMONICS};
+use crate::real::Real;
+
+/// Number of state values: 15 coordinates, their 15 rates, and the governor integral η.
+pub const N_STATE: usize = 31;
+/// Number of coordinates (degrees of freedom).
+pub const N_DOF: usize = 15;
+
+/// A state vector: [`N_DOF`] coordinates, their rates, then η.
+pub type State<T> = [T; N_STATE];
+
+/// Index of each coordinate in the state; its rate is at `index + N_DOF`.
+pub mod idx {
+    /// θ1: motor + flywheel, input of joint 1 [rad].
+    pub const THETA1: usize = 0;
+    /// θ3: rear of the intermediate shaft, input of joint 2 [rad].
+    pub const THETA3: usize = 1;
+    /// θ5: rear of the main shaft, input of joint 3 [rad].
+    pub const THETA5: usize = 2;
+    /// θP: pinion [rad].
+    pub const THETA_P: usize = 3;
+    /// θG: ring gear + carrier [rad].
+    pub const THETA_G: usize = 4;
+    /// θL: left wheel [rad].
+    pub const THETA_L: usize = 5;
+    /// θR: right wheel [rad].
+    pub const THETA_R: usize = 6;
+    /// xP: pinion axial translation [m].
+    pub const XP: usize = 7;
+    /// yP [m].
+    pub const YP: usize = 8;
+    /// zP: pinion tangential translation [m].
+    pub const ZP: usize = 9;
+    /// xG [m].
+    pub const XG: usize = 10;
+    /// yG [m].
+    pub const YG: usize = 11;
+    /// zG [m].
+    pub const ZG: usize = 12;
+    /// ym: intermediate support, horizontal [m].
+    pub const YM: usize = 13;
+    /// zm: intermediate support, vertical [m].
+    pub const ZM: usize = 14;
+    /// η: integral of the speed error Ω − θ1' [rad].
+    pub const ETA: usize = 30;
+}
+
+/// Names of the state values with their units, as used in output columns.
+pub const STATE_NAMES: [&str; N_STATE] = [
+    "theta1_rad",
+    "theta3_rad",
+    "theta5_rad",
+    "theta_p_rad",
+    "theta_g_rad",
+    "theta_l_rad",
+    "theta_r_rad",
+    "x_p_m",
+    "y_p_m",
+    "z_p_m",
+    "x_g_m",
+    "y_g_m",
+    "z_g_m",
+    "y_m_m",
+    "z_m_m",
+    "theta1_rate_rad_per_s",
+    "theta3_rate_rad_per_s",
+    "theta5_rate_rad_per_s",
+    "theta_p_rate_rad_per_s",
+    "theta_g_rate_rad_per_s",
+    "theta_l_rate_rad_per_s",
+    "theta_r_rate_rad_per_s",
+    "x_p_rate_m_per_s",
+    "y_p_rate_m_per_s",
+    "z_p_rate_m_per_s",
+    "x_g_rate_m_per_s",
+    "y_g_rate_m_per_s",
+    "z_g_rate_m_per_s",
+    "y_m_rate_m_per_s",
+    "z_m_rate_m_per_s",
+    "eta_rad",
+];
+
+macro_rules! derived {
+    (scalars { $($(#[doc = $d:literal])+ $f:ident,)* } harmonics { $($(#[doc = $hd:literal])+ $h:ident,)* }) => {
+        /// The constants of the equations for one parameter set (or one lane vector of sets),
+        /// in SI units.
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct Derived<T> {
+            $( $(#[doc = $d])+ pub $f: T, )*
+            $( $(#[doc = $hd])+ pub $h: [T; HARMONICS], )*
+            /// Number of mesh-stiffness ripple harmonics evaluated (highest nonzero index).
+            pub n_ripple: usize,
+            /// Number of transmission-error harmonics evaluated (highest nonzero index).
+            pub n_te: usize,
+        }
+
+        impl Derived<f64> {
+            /// Builds lane vectors from several scalar sets: `pack` receives, for each field,
+            /// the sets' values in lane order. Harmonic counts are the sets' maxima.
+            pub fn pack<L: Copy>(sets: &[Derived<f64>], mut pack: impl FnMut(&mut dyn Iterator<Item = f64>) -> L) -> Derived<L> {
+                Derived {
+                    $( $f: pack(&mut sets.iter().map(|d| d.$f)), )*
+                    $( $h: std::array::from_fn(|i| pack(&mut sets.iter().map(|d| d.$h[i]))), )*
+                    n_ripple: sets.iter().map(|d| d.n_ripple).max().unwrap_or(0),
+                    n_te: sets.iter().map(|d| d.n_te).max().unwrap_or(0),
+                }
+            }
+        }
+    };
+}
+
+derived! {
+    scalars {
+        /// J_fw: flywheel inertia on θ1 [kg·m²].
+        j_fw,
+        /// J1 [kg·m²].
+        j1,
+        /// J2 [kg·m²].
+        j2,
+        /// J3 [kg·m²].
+        j3,
+        /// J4 [kg·m²].
+        j4,
+        /// J5 [kg·m²].
+        j5,
+        /// 1/J6 [1/(kg·m²)].
+        inv_j6,
+        /// 1/J7 [1/(kg·m²)].
+        inv_j7,
+        /// 1/J8 [1/(kg·m²)].
+        inv_j8,
+        /// 1/J9 [1/(kg·m²)].
+        inv_j9,
+        /// k1 [N·m/rad].
+        k1,
+        /// k2 [N·m/rad].
+        k2,
+        /// k3 [N·m/rad].
+        k3,
+        /// k4 [N·m/rad].
+        k4,
+        /// k5 [N·m/rad].
+        k5,
+        /// c1 [N·m·s/rad].
+        c1,
+        /// c2 [N·m·s/rad].
+        c2,
+        /// c3 [N·m·s/rad].
+        c3,
+        /// c4 [N·m·s/rad].
+        c4,
+        /// c5 [N·m·s/rad].
+        c5,
+        /// Joint 1: cos α1.
+        cos_a1,
+        /// Joint 1: sin α1.
+        sin_a1,
+        /// Joint 1: phase φ1 [rad].
+        phi1,
+        /// Joint 1: cos φ1.
+        cos_phi1,
+        /// Joint 1: sin φ1.
+        sin_phi1,
+        /// Joint 2: cos α2.
+        cos_a2,
+        /// Joint 2: sin α2.
+        sin_a2,
+        /// Joint 2: tan α2.
+        tan_a2,
+        /// Joint 2: phase φ2 [rad].
+        phi2,
+        /// Joint 2: cos φ2.
+        cos_phi2,
+        /// Joint 2: sin φ2.
+        sin_phi2,
+        /// Joint 3: cos α3.
+        cos_a3,
+        /// Joint 3: tan α3.
+        tan_a3,
+        /// Joint 3: phase φ3 [rad].
+        phi3,
+        /// Joint 3: cos φ3.
+        cos_phi3,
+        /// Joint 3: sin φ3.
+        sin_phi3,
+        /// Multiplier of the Cardan velocity terms J·g'·g''·θ'² (1; 0 only in the test that
+        /// shows the energy check detects their absence).
+        cardan_velocity_terms,
+        /// Ω: commanded speed [rad/s].
+        omega,
+        /// T0: mean motor torque [N·m].
+        t0,
+        /// Ta: fluctuating motor torque amplitude [N·m].
+        ta,
+        /// n_e·Ω: fluctuating torque angular frequency [rad/s].
+        fluct_omega,
+        /// φ_f [rad].
+        fluct_phase,
+        /// Kp: governor proportional gain [N·m·s/rad].
+        kp,
+        /// Ki: governor integral gain [N·m/rad].
+        ki,
+        /// T_b = T0·i/2: brake torque on each wheel [N·m].
+        brake_torque,
+        /// nx: line-of-action unit vector, X.
+        nx,
+        /// ny: line-of-action unit vector, Y.
+        ny,
+        /// nz: line-of-action unit vector, Z.
+        nz,
+        /// λP = R1·nz [m].
+        lambda_p,
+        /// λG = λP·N2/N1 [m].
+        lambda_g,
+        /// N1: mesh phase per pinion radian.
+        n1,
+        /// Mean mesh stiffness k_m [N/m].
+        km,
+        /// Mesh damping c_m [N·s/m].
+        cm,
+        /// Half backlash b [m].
+        half_backlash,
+        /// 1 when mesh damping acts inside the backlash, 0 when only in contact.
+        damping_in_backlash,
+        /// 1/mP [1/kg].
+        inv_mp,
+        /// 1/mG [1/kg].
+        inv_mg,
+        /// kPX [N/m].
+        kpx,
+        /// kPY [N/m].
+        kpy,
+        /// kPZ [N/m].
+        kpz,
+        /// kGX [N/m].
+        kgx,
+        /// kGY [N/m].
+        kgy,
+        /// kGZ [N/m].
+        kgz,
+        /// cPX [N·s/m].
+        cpx,
+        /// cPY [N·s/m].
+        cpy,
+        /// cPZ [N·s/m].
+        cpz,
+        /// cGX [N·s/m].
+        cgx,
+        /// cGY [N·s/m].
+        cgy,
+        /// cGZ [N·s/m].
+        cgz,
+        /// 1/mm: inverse support mass [1/kg].
+        inv_mm,
+        /// kY = kZ: support stiffness [N/m].
+        ks,
+        /// cY [N·s/m].
+        cy,
+        /// cZ [N·s/m].
+        cz,
+        /// 1/L1 = 1/(l1 − s) [1/m].
+        inv_l1,
+        /// 1/L2 = 1/s [1/m].
+        inv_l2,
+        /// 1/L3 = 1/(l2 + s) [1/m].
+        inv_l3,
+    }
+    harmonics {
+        /// Mesh-stiffness ripple amplitudes a_i.
+        ripple_amp,
+        /// cos φ_k,i.
+        ripple_cos_phase,
+        /// sin φ_k,i.
+        ripple_sin_phase,
+        /// Transmission-error amplitudes e_i [m].
+        te_amp,
+        /// cos φ_e,i.
+        te_cos_phase,
+        /// sin φ_e,i.
+        te_sin_phase,
+    }
+}
+
+/// Shaft stiffness from the tube geometry, Eq. 2: k = π·G·(D⁴ − d⁴)/(32·l) [N·m/rad].
+pub fn tube_stiffness(shear_modulus_pa: f64, outer_m: f64, inner_m: f64, length_m: f64) -> f64 {
+    std::f64::consts::PI * shear_modulus_pa * (outer_m.powi(4) - inner_m.powi(4))
+        / (32.0 * length_m)
+}
+
+/// Viscous damping from a damping ratio, Eq. 3: c = 2ς·sqrt(k / (1/J_a + 1/J_b)).
+pub fn damping_from_ratio(ratio: f64, k: f64, ja: f64, jb: f64) -> f64 {
+    2.0 * ratio * (k / (1.0 / ja + 1.0 / jb)).sqrt()
+}
+
+/// Hypoid geometry that follows from the axis offset (MODEL.md §5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeshGeometry {
+    /// Pinion mean spiral angle β1 = β2 + ε [rad].
+    pub beta1: f64,
+    /// Pinion mean radius R1 = R1_ref·cos β1_ref / cos β1 [m].
+    pub r1: f64,
+    /// Line-of-action unit vector (nx, ny, nz).
+    pub n: [f64; 3],
+    /// λP = R1·nz [m].
+    pub lambda_p: f64,
+    /// λG = λP·N2/N1 [m].
+    pub lambda_g: f64,
+}
+
+impl MeshGeometry {
+    /// The mesh geometry of a parameter set.
+    pub fn new(p: &Params) -> Self {
+        let r_eps = p.offset_radius_mm();
+        let eps = (p.axis_offset_mm / r_eps).asin();
+        let beta1 = p.gear_spiral_deg.to_radians() + eps;
+        let beta1_ref = p.pinion_spiral_ref_deg.to_radians();
+        let r1 = p.pinion_radius_ref_mm * 1e-3 * beta1_ref.cos() / beta1.cos();
+        let (an, d1) = (
+            p.pressure_angle_deg.to_radians(),
+            p.pinion_pitch_cone_deg.to_radians(),
+        );
+        let nx = an.cos() * beta1.sin() * d1.cos() + an.sin() * d1.sin();
+        let ny = an.cos() * beta1.sin() * d1.sin() - an.sin() * d1.cos();
+        let nz = an.cos() * beta1.cos();
+        let lambda_p = r1 * nz;
+        Self {
+            beta1,
+            r1,
+            n: [nx, ny, nz],
+            lambda_p,
+            lambda_g: lambda_p * p.gear_teeth / p.pinion_teeth,
+        }
+    }
+}
+
+impl Derived<f64> {
+    /// The constants of the equations for one parameter set. `p` should have passed
+    /// [`Params::validate`].
+    pub fn new(p: &Params) -> Self {
+        let mm = 1e-3;
+        let (k1, k2) = if p.stiffness_from_geometry != 0.0 {
+            let g = p.shear_modulus_gpa * 1e9;
+            let (dd, d) = (p.tube_outer_diameter_mm * mm, p.tube_inner_diameter_mm * mm);
+            (
+                tube_stiffness(g, dd, d, p.intermediate_shaft_length_mm * mm),
+                tube_stiffness(g, dd, d, p.main_shaft_length_mm * mm),
+            )
+        } else {
+            (p.k1_nm_per_rad, p.k2_nm_per_rad)
+        };
+        let (k3, k4, k5) = (p.k3_nm_per_rad, p.k4_nm_per_rad, p.k5_nm_per_rad);
+        let [c1, c2, c3, c4, c5] = if p.shaft_damping_ratio.is_nan() {
+            [
+                p.c1_nms_per_rad,
+                p.c2_nms_per_rad,
+                p.c3_nms_per_rad,
+                p.c4_nms_per_rad,
+                p.c5_nms_per_rad,
+            ]
+        } else {
+            let r = p.shaft_damping_ratio;
+            [
+                damping_from_ratio(r, k1, p.j1_kgm2, p.j2_kgm2),
+                damping_from_ratio(r, k2, p.j3_kgm2, p.j4_kgm2),
+                damping_from_ratio(r, k3, p.j5_kgm2, p.j6_kgm2),
+                damping_from_ratio(r, k4, p.j7_kgm2, p.j8_kgm2),
+                damping_from_ratio(r, k5, p.j7_kgm2, p.j9_kgm2),
+            ]
+        };
+        let ratio = p.gear_teeth / p.pinion_teeth;
+        let omega = p.speed_rpm * std::f64::consts::TAU / 60.0;
+        let j_eq = p.flywheel_inertia_kgm2
+            + p.j1_kgm2
+            + p.j2_kgm2
+            + p.j3_kgm2
+            + p.j4_kgm2
+            + p.j5_kgm2
+            + p.j6_kgm2
+            + (p.j7_kgm2 + p.j8_kgm2 + p.j9_kgm2) / (ratio * ratio);
+        let wc = std::f64::consts::TAU * p.governor_bandwidth_hz;
+        let mesh = MeshGeometry::new(p);
+        let km = p.mesh_stiffness_n_per_m;
+        let (mp, mg) = (p.pinion_mass_kg, p.gear_mass_kg);
+        let ks = {
+            let (kb, kbush) = (p.bracket_stiffness_n_per_mm, p.bushing_stiffness_n_per_mm);
+            kb * kbush / (kb + kbush) * 1e3
+        };
+        let s = p.support_span_mm * mm;
+        let (a1, a2, a3) = (
+            p.alpha1_deg.to_radians(),
+            p.alpha2_deg.to_radians(),
+            p.alpha3_deg.to_radians(),
+        );
+        let (phi1, phi2, phi3) = (
+            p.joint1_phase_deg.to_radians(),
+            p.joint2_phase_deg.to_radians(),
+            p.joint3_phase_deg.to_radians(),
+        );
+        let ripple_amp = p.mesh_ripple_amps();
+        let ripple_phase = p.mesh_ripple_phases_deg().map(f64::to_radians);
+        let te_amp = p.te_amps_um().map(|e| e * 1e-6);
+        let te_phase = p.te_phases_deg().map(f64::to_radians);
+        let highest = |a: &[f64; HARMONICS]| a.iter().rposition(|&v| v != 0.0).map_or(0, |i| i + 1);
+        Derived {
+            j_fw: p.flywheel_inertia_kgm2,
+            j1: p.j1_kgm2,
+            j2: p.j2_kgm2,
+            j3: p.j3_kgm2,
+            j4: p.j4_kgm2,
+            j5: p.j5_kgm2,
+            inv_j6: 1.0 / p.j6_kgm2,
+            inv_j7: 1.0 / p.j7_kgm2,
+            inv_j8: 1.0 / p.j8_kgm2,
+            inv_j9: 1.0 / p.j9_kgm2,
+            k1,
+            k2,
+            k3,
+            k4,
+            k5,
+            c1,
+            c2,
+            c3,
+            c4,
+            c5,
+            cos_a1: a1.cos(),
+            sin_a1: a1.sin(),
+            phi1,
+            cos_phi1: phi1.cos(),
+            sin_phi1: phi1.sin(),
+            cos_a2: a2.cos(),
+            sin_a2: a2.sin(),
+            tan_a2: a2.tan(),
+            phi2,
+            cos_phi2: phi2.cos(),
+            sin_phi2: phi2.sin(),
+            cos_a3: a3.cos(),
+            tan_a3: a3.tan(),
+            phi3,
+            cos_phi3: phi3.cos(),
+            sin_phi3: phi3.sin(),
+            cardan_velocity_terms: 1.0,
+            omega,
+            t0: p.torque_nm,
+            ta: p.fluct_torque_nm,
+            fluct_omega: p.fluct_order * omega,
+            fluct_phase: p.fluct_phase_deg.to_radians(),
+            kp: 2.0 * p.governor_damping_ratio * wc * j_eq,
+            ki: wc * wc * j_eq,
+            brake_torque: p.torque_nm * ratio / 2.0,
+            nx: mesh.n[0],
+            ny: mesh.n[1],
+            nz: mesh.n[2],
+            lambda_p: mesh.lambda_p,
+            lambda_g: mesh.lambda_g,
+            n1: p.pinion_teeth,
+            km,
+            cm: 2.0 * p.mesh_damping_ratio * (km / (1.0 / mp + 1.0 / mg)).sqrt(),
+            half_backlash: p.backlash_mm * mm / 2.0,
+            damping_in_backlash: p.mesh_damping_in_backlash,
+            inv_mp: 1.0 / mp,
+            inv_mg: 1.0 / mg,
+            kpx: p.pinion_bearing_kx_n_per_m,
+            kpy: p.pinion_bearing_ky_n_per_m,
+            kpz: p.pinion_bearing_kz_n_per_m,
+            kgx: p.gear_bearing_kx_n_per_m,
+            kgy: p.gear_bearing_ky_n_per_m,
+            kgz: p.gear_bearing_kz_n_per_m,
+            cpx: p.pinion_bearing_cx_ns_per_m,
+            cpy: p.pinion_bearing_cy_ns_per_m,
+            cpz: p.pinion_bearing_cz_ns_per_m,
+            cgx: p.gear_bearing_cx_ns_per_m,
+            cgy: p.gear_bearing_cy_ns_per_m,
+            cgz: p.gear_bearing_cz_ns_per_m,
+            inv_mm: 1.0 / p.support_mass_kg,
+            ks,
+            cy: p.support_damping_y_ns_per_m,
+            cz: p.support_damping_z_ns_per_m,
+            inv_l1: 1.0 / (p.intermediate_shaft_length_mm * mm - s),
+            inv_l2: 1.0 / s,
+            inv_l3: 1.0 / (p.main_shaft_length_mm * mm + s),
+            ripple_amp,
+            ripple_cos_phase: ripple_phase.map(f64::cos),
+            ripple_sin_phase: ripple_phase.map(f64::sin),
+            te_amp,
+            te_cos_phase: te_phase.map(f64::cos),
+            te_sin_phase: te_phase.map(f64::sin),
+            n_ripple: highest(&ripple_amp),
+            n_te: highest(&te_amp),
+        }
+    }
+}
+
+/// A Cardan joint evaluated at its input angle (MODEL.md §2).
+#[derive(Debug, Clone, Copy)]
+pub struct CardanJoint<T> {
+    /// g(θ): output angle [rad].
+    pub g: T,
+    /// g'(θ): velocity ratio.
+    pub g1: T,
+    /// g''(θ) [1/rad].
+    pub g2: T,
+    /// sin(θ + φ), cos(θ + φ): the input yoke angle.
+    pub sin_in: T,
+    /// cos(θ + φ).
+    pub cos_in: T,
+    /// cos(g(θ) + φ): the output yoke angle's cosine, = c·cos(θ+φ)/sqrt(Q).
+    pub cos_out: T,
+    /// sin(g(θ) + φ) = sin(θ+φ)/sqrt(Q).
+    pub sin_out: T,
+}
+
+impl<T: Real> CardanJoint<T> {
+    /// Evaluates a joint of bend cosine `c = cos α` and phase `phi` at input angle `theta`.
+    ///
+    /// g = θ + atan((1 − c)·s·k / (c·k² + s²)), s = sin(θ+φ), k = cos(θ+φ): continuous over any
+    /// number of turns. With Q = c²k² + s² = c·(A − B·cos 2(θ+φ)), g' = c/Q and
+    /// g'' = −2c(1 − c²)·s·k/Q², the forms of MODEL.md §2 rearranged exactly.
+    #[inline(always)]
+    pub fn eval(theta: T, c: T, phi: T, want_output_angle: bool) -> Self {
+        let (s, k) = (theta + phi).sin_cos();
+        let one = T::splat(1.0);
+        let sk = s * k;
+        let ss = s * s;
+        let kk = k * k;
+        let g = theta + ((one - c) * sk / (c * kk + ss)).atan();
+        let q = c * c * kk + ss;
+        let inv_q = one / q;
+        let g1 = c * inv_q;
+        let g2 = T::splat(-2.0) * c * (one - c * c) * sk * inv_q * inv_q;
+        let (cos_out, sin_out) = if want_output_angle {
+            let r = one / q.sqrt();
+            (c * k * r, s * r)
+        } else {
+            (T::splat(0.0), T::splat(0.0))
+        };
+        Self {
+            g,
+            g1,
+            g2,
+            sin_in: s,
+            cos_in: k,
+            cos_out,
+            sin_out,
+        }
+    }
+}
+
+/// Quantities of one right-hand-side evaluation that the measures need besides the derivative.
+#[derive(Debug, Clone, Copy)]
+pub struct Aux<T> {
+    /// x_n: relative mesh displacement along the line of action [m].
+    pub mesh_disp: T,
+    /// F_n: mesh force [N].
+    pub mesh_force: T,
+}
+
+/// The right-hand side dy/dt = f(t, y) of MODEL.md §4–6 at time `t` [s].
+#[inline(always)]
+pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Aux<T> {
+    use idx::*;
+    let v = |i: usize| y[i + N_DOF];
+    let zero = T::splat(0.0);
+    let one = T::splat(1.0);
+
+    // Cardan joints.
+    let j1 = CardanJoint::eval(y[THETA1], d.cos_a1, d.phi1, true);
+    let j2 = CardanJoint::eval(y[THETA3], d.cos_a2, d.phi2, true);
+    let j3 = CardanJoint::eval(y[THETA5], d.cos_a3, d.phi3, false);
+    let (w1, w3, w5, wp) = (v(THETA1), v(THETA3), v(THETA5), v(THETA_P));
+    let (wg, wl, wr) = (v(THETA_G), v(THETA_L), v(THETA_R));
+
+    // Shaft torques (§3).
+    let tau1 = d.k1 * (j1.g - y[THETA3]) + d.c1 * (j1.g1 * w1 - w3);
+    let tau2 = d.k2 * (j2.g - y[THETA5]) + d.c2 * (j2.g1 * w3 - w5);
+    let tau3 = d.k3 * (j3.g - y[THETA_P]) + d.c3 * (j3.g1 * w5 - wp);
+    let tau_l = d.k4 * (y[THETA_G] - y[THETA_L]) + d.c4 * (wg - wl);
+    let tau_r = d.k5 * (y[THETA_G] - y[THETA_R]) + d.c5 * (wg - wr);
+
+    // Motor (§4).
+    let torque_m = d.t0
+        + d.ta * (d.fluct_omega * t + d.fluct_phase).sin()
+        + d.kp * (d.omega - w1)
+        + d.ki * y[ETA];
+
+    // Hypoid mesh (§5).
+    let psi = d.n1 * y[THETA_P];
+    let mut km = one;
+    let mut te = zero;
+    let mut dte = zero;
+    let n_harm = d.n_ripple.max(d.n_te);
+    if n_harm > 0 {
+        let (s1, c1) = psi.sin_cos();
+        let (mut sn, mut cn) = (s1, c1);
+        for i in 0..n_harm {
+            if i > 0 {
+                // cos/sin((i+1)ψ) by the angle-addition recurrence.
+                let (s_next, c_next) = (sn * c1 + cn * s1, cn * c1 - sn * s1);
+                sn = s_next;
+                cn = c_next;
+            }
+            if i < d.n_ripple {
+                // cos(iψ + φ) = cos iψ·cos φ − sin iψ·sin φ
+                km += d.ripple_amp[i] * (cn * d.ripple_cos_phase[i] - sn * d.ripple_sin_phase[i]);
+            }
+            if i < d.n_te {
+                let cos_arg = cn * d.te_cos_phase[i] - sn * d.te_sin_phase[i];
+                let sin_arg = sn * d.te_cos_phase[i] + cn * d.te_sin_phase[i];
+                te += d.te_amp[i] * cos_arg;
+                dte -= T::splat((i + 1) as f64) * d.te_amp[i] * sin_arg;
+            }
+        }
+    }
+    let km = d.km * km;
+    let (dx, dy_, dz) = (y[XP] - y[XG], y[YP] - y[YG], y[ZP] - y[ZG]);
+    let (dvx, dvy, dvz) = (v(XP) - v(XG), v(YP) - v(YG), v(ZP) - v(ZG));
+    let xn =
+        d.nx * dx + d.ny * dy_ + d.nz * dz + d.lambda_p * y[THETA_P] - d.lambda_g * y[THETA_G] - te;
+    let xn_rate =
+        d.nx * dvx + d.ny * dvy + d.nz * dvz + d.lambda_p * wp - d.lambda_g * wg - dte * d.n1 * wp;
+    let b = d.half_backlash;
+    let above = xn.gt(b);
+    let below = xn.lt(-b);
+    let f = T::select(above, xn - b, T::select(below, xn + b, zero));
+    let in_contact = T::select(above, one, T::select(below, one, d.damping_in_backlash));
+    let fn_ = km * f + d.cm * in_contact * xn_rate;
+
+    // Torsional accelerations (§4).
+    let ct = d.cardan_velocity_terms;
+    dy[THETA1 + N_DOF] = (torque_m - j1.g1 * tau1 - ct * d.j1 * j1.g1 * j1.g2 * w1 * w1)
+        / (d.j_fw + d.j1 * j1.g1 * j1.g1);
+    dy[THETA3 + N_DOF] =
+        (tau1 - j2.g1 * tau2 - ct * d.j3 * j2.g1 * j2.g2 * w3 * w3) / (d.j2 + d.j3 * j2.g1 * j2.g1);
+    dy[THETA5 + N_DOF] =
+        (tau2 - j3.g1 * tau3 - ct * d.j5 * j3.g1 * j3.g2 * w5 * w5) / (d.j4 + d.j5 * j3.g1 * j3.g1);
+    dy[THETA_P + N_DOF] = (tau3 - d.lambda_p * fn_) * d.inv_j6;
+    dy[THETA_G + N_DOF] = (d.lambda_g * fn_ - tau_l - tau_r) * d.inv_j7;
+    dy[THETA_L + N_DOF] = (tau_l - d.brake_torque) * d.inv_j8;
+    dy[THETA_R + N_DOF] = (tau_r - d.brake_torque) * d.inv_j9;
+
+    // Pinion and gear translations (Eq. 30, opposite forces).
+    dy[XP + N_DOF] = (-fn_ * d.nx - d.cpx * v(XP) - d.kpx * y[XP]) * d.inv_mp;
+    dy[YP + N_DOF] = (-fn_ * d.ny - d.cpy * v(YP) - d.kpy * y[YP]) * d.inv_mp;
+    dy[ZP + N_DOF] = (-fn_ * d.nz - d.cpz * v(ZP) - d.kpz * y[ZP]) * d.inv_mp;
+    dy[XG + N_DOF] = (fn_ * d.nx - d.cgx * v(XG) - d.kgx * y[XG]) * d.inv_mg;
+    dy[YG + N_DOF] = (fn_ * d.ny - d.cgy * v(YG) - d.kgy * y[YG]) * d.inv_mg;
+    dy[ZG + N_DOF] = (fn_ * d.nz - d.cgz * v(ZG) - d.kgz * y[ZG]) * d.inv_mg;
+
+    // Intermediate support (§6): secondary couples of the joints, forces F = M/L.
+    // M1o = T_1·cos x1·sin α1/sqrt(1 + sin²x1·tan²α1) = T_1·sin α1·cos(g1 + φ1), since
+    // c²·(1 + s²·tan²α) = c²k² + s² = Q; likewise M2o with joint 2.
+    let m1o = j1.g1 * tau1 * d.sin_a1 * j1.cos_out;
+    let m2i = tau1 * j2.sin_in * d.tan_a2;
+    let m2o = tau1 * d.sin_a2 * j2.cos_out;
+    let m3i = tau2 * j3.sin_in * d.tan_a3;
+    // Node angles without phases: θ2 = g1 (output yoke angle − φ1), θ3, θ4 = g2, θ5.
+    let rot = |c: T, s: T, cp: T, sp: T| (c * cp + s * sp, s * cp - c * sp);
+    let (cos2, sin2) = rot(j1.cos_out, j1.sin_out, d.cos_phi1, d.sin_phi1);
+    let (cos3, sin3) = rot(j2.cos_in, j2.sin_in, d.cos_phi2, d.sin_phi2);
+    let (cos4, sin4) = rot(j2.cos_out, j2.sin_out, d.cos_phi2, d.sin_phi2);
+    let (cos5, sin5) = rot(j3.cos_in, j3.sin_in, d.cos_phi3, d.sin_phi3);
+    let (f1, f2i, f2o, f3) = (
+        m1o * d.inv_l1,
+        m2i * d.inv_l2,
+        m2o * d.inv_l2,
+        m3i * d.inv_l3,
+    );
+    let fy = f1 * cos2 - f2i * cos3 + f2o * cos4 - f3 * cos5;
+    let fz = f1 * sin2 - f2i * sin3 + (f2o * sin4 - f3 * sin5) * d.cos_a2;
+    dy[YM + N_DOF] = (fy - d.cy * v(YM) - d.ks * y[YM]) * d.inv_mm;
+    dy[ZM + N_DOF] = (fz - d.cz * v(ZM) - d.ks * y[ZM]) * d.inv_mm;
+
+    // Kinematics and the governor integral.
+    for i in 0..N_DOF {
+        dy[i] = y[i + N_DOF];
+    }
+    dy[ETA] = d.omega - w1;
+
+    Aux {
+        mesh_disp: xn,
+        mesh_force: fn_,
+    }
+}
+
+/// Mean mesh stiffness factor and transmission error at mesh phase ψ, scalar (for the initial
+/// condition and for tests): (k_m(ψ) [N/m], e(ψ) [m]).
+pub fn mesh_at(d: &Derived<f64>, psi: f64) -> (f64, f64) {
+    let mut k = 1.0;
+    let mut e = 0.0;
+    for i in 0..HARMONICS {
+        let arg = (i + 1) as f64 * psi;
+        let phase_k = d.ripple_sin_phase[i].atan2(d.ripple_cos_phase[i]);
+        let phase_e = d.te_sin_phase[i].atan2(d.te_cos_phase[i]);
+        k += d.ripple_amp[i] * (arg + phase_k).cos();
+        e += d.te_amp[i] * (arg + phase_e).cos();
+    }
+    (d.km * k, e)
+}
+
+/// The initial condition of MODEL.md §7: rigid rotation at Ω, shafts, bearings and mesh
+/// preloaded for the mean torque, teeth on the driving flank.
+pub fn initial_state(d: &Derived<f64>) -> State<f64> {
+    use idx::*;
+    let mut y = [0.0; N_STATE];
+    let t0 = d.t0;
+    y[THETA1] = 0.0;
+    y[THETA3] = CardanJoint::eval(y[THETA1], d.cos_a1, d.phi1, false).g - t0 / d.k1;
+    y[THETA5] = CardanJoint::eval(y[THETA3], d.cos_a2, d.phi2, false).g - t0 / d.k2;
+    y[THETA_P] = CardanJoint::eval(y[THETA5], d.cos_a3, d.phi3, false).g - t0 / d.k3;
+    let f0 = t0 / d.lambda_p;
+    y[XP] = -f0 * d.nx / d.kpx;
+    y[YP] = -f0 * d.ny / d.kpy;
+    y[ZP] = -f0 * d.nz / d.kpz;
+    y[XG] = f0 * d.nx / d.kgx;
+    y[YG] = f0 * d.ny / d.kgy;
+    y[ZG] = f0 * d.nz / d.kgz;
+    let (km_psi, e) = mesh_at(d, d.n1 * y[THETA_P]);
+    let target = t0.signum() * f64::from(t0 != 0.0) * d.half_backlash + f0 / km_psi;
+    let translation = d.nx * (y[XP] - y[XG]) + d.ny * (y[YP] - y[YG]) + d.nz * (y[ZP] - y[ZG]);
+    y[THETA_G] = (translation + d.lambda_p * y[THETA_P] - e - target) / d.lambda_g;
+    y[THETA_L] = y[THETA_G] - d.brake_torque / d.k4;
+    y[THETA_R] = y[THETA_G] - d.brake_torque / d.k5;
+    let gear_speed = d.omega * d.lambda_p / d.lambda_g;
+    for i in [THETA1, THETA3, THETA5, THETA_P] {
+        y[i + N_DOF] = d.omega;
+    }
+    for i in [THETA_G, THETA_L, THETA_R] {
+        y[i + N_DOF] = gear_speed;
+    }
+    y
+}
+
+/// Total mechanical energy [J] of the driveline (support excluded: it is driven one way):
+/// kinetic energy of every node including θ2, θ4, θ6 through g'·θ', strain energy of shafts,
+/// bearings and mesh (with the dead zone). For energy checks; ignores the motor, brakes and
+/// governor, which do work on the system.
+pub fn mechanical_energy(p: &Params, y: &State<f64>) -> f64 {
+    use idx::*;
+    let d = Derived::new(p);
+    let v = |i: usize| y[i + N_DOF];
+    let j1 = CardanJoint::eval(y[THETA1], d.cos_a1, d.phi1, false);
+    let j2 = CardanJoint::eval(y[THETA3], d.cos_a2, d.phi2, false);
+    let j3 = CardanJoint::eval(y[THETA5], d.cos_a3, d.phi3, false);
+    let (w2, w4, w6) = (j1.g1 * v(THETA1), j2.g1 * v(THETA3), j3.g1 * v(THETA5));
+    let sq = |x: f64| x * x;
+    let kinetic = 0.5
+        * (p.flywheel_inertia_kgm2 * sq(v(THETA1))
+            + p.j1_kgm2 * sq(w2)
+            + p.j2_kgm2 * sq(v(THETA3))
+            + p.j3_kgm2 * sq(w4)
+            + p.j4_kgm2 * sq(v(THETA5))
+            + p.j5_kgm2 * sq(w6)
+            + p.j6_kgm2 * sq(v(THETA_P))
+            + p.j7_kgm2 * sq(v(THETA_G))
+            + p.j8_kgm2 * sq(v(THETA_L))
+            + p.j9_kgm2 * sq(v(THETA_R))
+            + p.pinion_mass_kg * (sq(v(XP)) + sq(v(YP)) + sq(v(ZP)))
+            + p.gear_mass_kg * (sq(v(XG)) + sq(v(YG)) + sq(v(ZG))));
+    let (_, e) = mesh_at(&d, d.n1 * y[THETA_P]);
+    let xn = d.nx * (y[XP] - y[XG])
+        + d.ny * (y[YP] - y[YG])
+        + d.nz * (y[ZP] - y[ZG])
+        + d.lambda_p * y[THETA_P]
+        - d.lambda_g * y[THETA_G]
+        - e;
+    let b = d.half_backlash;
+    let f = if xn > b {
+        xn - b
+    } else if xn < -b {
+        xn + b
+    } else {
+        0.0
+    };
+    let strain = 0.5
+        * (d.k1 * sq(j1.g - y[THETA3])
+            + d.k2 * sq(j2.g - y[THETA5])
+            + d.k3 * sq(j3.g - y[THETA_P])
+            + d.k4 * sq(y[THETA_G] - y[THETA_L])
+            + d.k5 * sq(y[THETA_G] - y[THETA_R])
+            + d.kpx * sq(y[XP])
+            + d.kpy * sq(y[YP])
+            + d.kpz * sq(y[ZP])
+            + d.kgx * sq(y[XG])
+            + d.kgy * sq(y[YG])
+            + d.kgz * sq(y[ZG])
+            + d.km * sq(f));
+    kinetic + strain
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    fn joint(theta: f64, alpha_deg: f64, phi: f64) -> CardanJoint<f64> {
+        CardanJoint::eval(theta, alpha_deg.to_radians().cos(), phi, true)
+    }
+
+    #[test]
+    fn cardan_g_advances_by_pi_every_half_turn() {
+        for alpha in [0.5, 5.0, 20.0, 29.0] {
+            for k in 0..50 {
+                let th = -7.0 + 0.37 * k as f64;
+                let a = joint(th, alpha, 0.3).g;
+                let b = joint(th + PI, alpha, 0.3).g;
+                assert!((b - a - PI).abs() < 1e-12, "α={alpha} θ={th}: {}", b - a);
+            }
+        }
+    }
+
+    #[test]
+    fn cardan_mean_velocity_ratio_is_one() {
+        for alpha in [1.0, 10.0, 25.0] {
+            let n = 20_000;
+            let mean: f64 = (0..n)
+                .map(|i| joint(2.0 * PI * i as f64 / n as f64, alpha, 0.0).g1)
+                .sum::<f64>()
+                / n as f64;
+            assert!((mean - 1.0).abs() < 1e-12, "α={alpha}: {mean}");
+        }
+    }
+
+    #[test]
+    fn cardan_derivatives_match_finite_differences() {
+        let h = 1e-5;
+        for alpha in [3.0, 20.0] {
+            for k in 0..40 {
+                let th = 1000.0 + 0.41 * k as f64;
+                let j = joint(th, alpha, 0.7);
+                let dg = (joint(th + h, alpha, 0.7).g - joint(th - h, alpha, 0.7).g) / (2.0 * h);
+                let d2g = (joint(th + h, alpha, 0.7).g1 - joint(th - h, alpha, 0.7).g1) / (2.0 * h);
+                assert!((dg - j.g1).abs() < 1e-8, "g' {dg} vs {}", j.g1);
+                assert!((d2g - j.g2).abs() < 1e-7, "g'' {d2g} vs {}", j.g2);
+            }
+        }
+    }
+
+    #[test]
+    fn cardan_g_matches_arctan_form_modulo_pi() {
+        for alpha in [0.5f64, 12.0, 29.5] {
+            let c = alpha.to_radians().cos();
+            for k in 0..200 {
+                let th = -30.0 + 0.31 * k as f64;
+                let phi = 0.2;
+                let g = joint(th, alpha, phi).g;
+                let reference = ((th + phi).tan() / c).atan() - phi;
+                let r = (g - reference) / PI;
+                assert!((r - r.round()).abs() < 1e-10, "α={alpha} θ={th}");
+                // and the output yoke angle from the square-root identity
+                let j = joint(th, alpha, phi);
+                assert!(((g + phi).cos() - j.cos_out).abs() < 1e-12);
+                assert!(((g + phi).sin() - j.sin_out).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn cardan_g_prime_equals_model_md_form() {
+        // g' = 1/(A − B cos 2x), g'' = −2B sin 2x/(A − B cos 2x)², A, B of MODEL.md §2.
+        let c = 17f64.to_radians().cos();
+        let (a, b) = ((1.0 + c * c) / (2.0 * c), (1.0 - c * c) / (2.0 * c));
+        for k in 0..100 {
+            let x = 0.123 * k as f64;
+            let j = CardanJoint::eval(x, c, 0.0, false);
+            let den = a - b * (2.0 * x).cos();
+            assert!((j.g1 - 1.0 / den).abs() < 1e-14);
+            assert!((j.g2 + 2.0 * b * (2.0 * x).sin() / (den * den)).abs() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn secondary_couple_identity_matches_model_md_form() {
+        // M1o/T_1 = cos x·sin α/sqrt(1 + sin²x·tan²α) = sin α·cos(g + φ)
+        let a: f64 = 13f64.to_radians();
+        for k in 0..100 {
+            let x = 0.2 * k as f64 - 3.0;
+            let j = CardanJoint::eval(x, a.cos(), 0.0, true);
+            let literal = x.cos() * a.sin() / (1.0 + x.sin().powi(2) * a.tan().powi(2)).sqrt();
+            assert!((literal - a.sin() * j.cos_out).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn line_of_action_is_a_unit_vector_and_offset_leaves_lambda_p() {
+        let mut p = Params::default();
+        let m0 = MeshGeometry::new(&p);
+        for e in [-40.0, 0.0, 20.0, 60.0, 100.0] {
+            p.axis_offset_mm = e;
+            let m = MeshGeometry::new(&p);
+            let norm: f64 = m.n.iter().map(|x| x * x).sum();
+            assert!((norm - 1.0).abs() < 1e-14);
+            assert!((m.lambda_p - m0.lambda_p).abs() < 1e-15);
+        }
+        // At the reference offset β1 is Table 2's 47.97°.
+        p.axis_offset_mm = 38.0;
+        assert!((MeshGeometry::new(&p).beta1.to_degrees() - 47.97).abs() < 1e-12);
+    }
+
+    #[test]
+    fn geometry_reproduces_table_1_stiffness() {
+        // MODEL.md §6: D = 60, d = 54 mm, G = 80 GPa give 51,945 and 30,031 N·m/rad.
+        let k1 = tube_stiffness(80e9, 0.060, 0.054, 0.6739);
+        let k2 = tube_stiffness(80e9, 0.060, 0.054, 1.1656);
+        assert!((k1 / 51945.0 - 1.0).abs() < 1e-3, "{k1}");
+        assert!((k2 / 30031.0 - 1.0).abs() < 1e-3, "{k2}");
+    }
+}

@@ -1,0 +1,257 @@
+//! The response measures of MODEL.md section 10, accumulated on the fly over the measurement
+//! window, written over [`Real`] so a lane vector of parameter sets accumulates in one pass.
+
+use crate::driveline::{idx, Aux, State, N_DOF};
+use crate::real::Real;
+
+/// Names of the response measures, in output order (every one but `status` is a float).
+pub const MEASURE_NAMES: [&str; 12] = [
+    "reducer_torsion_deg",
+    "reducer_planar_m",
+    "gear_planar_m",
+    "support_accel_y_peak_ms2",
+    "support_accel_z_peak_ms2",
+    "support_accel_rms_ms2",
+    "mesh_force_mean_n",
+    "mesh_force_amp_n",
+    "dte_rms_m",
+    "contact_loss_frac",
+    "backside_contact_frac",
+    "pinion_speed_fluct_rpm",
+];
+
+/// Units of [`MEASURE_NAMES`], in the same order.
+pub const MEASURE_UNITS: [&str; 12] = [
+    "°", "m", "m", "m/s²", "m/s²", "m/s²", "N", "N", "m", "-", "-", "rpm",
+];
+
+/// Outcome of one simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// Every state stayed finite.
+    Ok,
+    /// A state became non-finite; the measures are not defined.
+    Diverged,
+}
+
+impl Status {
+    /// `"ok"` or `"diverged"`, as written in output.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::Diverged => "diverged",
+        }
+    }
+}
+
+/// The section-10 response measures of one simulation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measures {
+    /// Half peak-to-peak of θP − Ω·t [°].
+    pub reducer_torsion_deg: f64,
+    /// sqrt(A_y² + A_z²) of the pinion translations yP, zP, A = half peak-to-peak [m].
+    pub reducer_planar_m: f64,
+    /// The same for the gear, yG, zG [m].
+    pub gear_planar_m: f64,
+    /// max |ym''| [m/s²].
+    pub support_accel_y_peak_ms2: f64,
+    /// max |zm''| [m/s²].
+    pub support_accel_z_peak_ms2: f64,
+    /// sqrt(mean(ym''² + zm''²)) [m/s²].
+    pub support_accel_rms_ms2: f64,
+    /// Mean of F_n [N].
+    pub mesh_force_mean_n: f64,
+    /// Half peak-to-peak of F_n [N].
+    pub mesh_force_amp_n: f64,
+    /// RMS of x_n about its mean (dynamic transmission error) [m].
+    pub dte_rms_m: f64,
+    /// Fraction of samples with |x_n| ≤ b (teeth apart) [-].
+    pub contact_loss_frac: f64,
+    /// Fraction of samples with x_n < −b (back-flank contact) [-].
+    pub backside_contact_frac: f64,
+    /// Half peak-to-peak of θP' [rpm].
+    pub pinion_speed_fluct_rpm: f64,
+}
+
+impl Measures {
+    /// The measures in the order of [`MEASURE_NAMES`].
+    pub fn to_array(&self) -> [f64; 12] {
+        [
+            self.reducer_torsion_deg,
+            self.reducer_planar_m,
+            self.gear_planar_m,
+            self.support_accel_y_peak_ms2,
+            self.support_accel_z_peak_ms2,
+            self.support_accel_rms_ms2,
+            self.mesh_force_mean_n,
+            self.mesh_force_amp_n,
+            self.dte_rms_m,
+            self.contact_loss_frac,
+            self.backside_contact_frac,
+            self.pinion_speed_fluct_rpm,
+        ]
+    }
+
+    /// The measure called `name`, if there is one.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        MEASURE_NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| self.to_array()[i])
+    }
+}
+
+/// A running minimum and maximum.
+#[derive(Debug, Clone, Copy)]
+struct Range<T> {
+    min: T,
+    max: T,
+}
+
+impl<T: Real> Range<T> {
+    fn new() -> Self {
+        Self {
+            min: T::splat(f64::INFINITY),
+            max: T::splat(f64::NEG_INFINITY),
+        }
+    }
+    #[inline(always)]
+    fn add(&mut self, x: T) {
+        self.min = self.min.min(x);
+        self.max = self.max.max(x);
+    }
+    fn half_span(&self) -> T {
+        (self.max - self.min) * T::splat(0.5)
+    }
+}
+
+/// Accumulates the measures over the window's samples, one sample per RK4 step.
+///
+/// x_n's variance is accumulated about its first sample, so that the small dynamic part is not
+/// lost against the static deflection and the backlash.
+#[derive(Debug, Clone, Copy)]
+pub struct MeasureAccumulator<T> {
+    torsion: Range<T>,
+    yp: Range<T>,
+    zp: Range<T>,
+    yg: Range<T>,
+    zg: Range<T>,
+    force: Range<T>,
+    pinion_speed: Range<T>,
+    accel_y_peak: T,
+    accel_z_peak: T,
+    accel_sq_sum: T,
+    force_sum: T,
+    disp_ref: T,
+    disp_sum: T,
+    disp_sq_sum: T,
+    gap_count: T,
+    backside_count: T,
+    samples: u64,
+}
+
+impl<T: Real> Default for MeasureAccumulator<T> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<T: Real> MeasureAccumulator<T> {
+    /// An empty accumulator.
+    pub fn new() -> Self {
+        let zero = T::splat(0.0);
+        Self {
+            torsion: Range::new(),
+            yp: Range::new(),
+            zp: Range::new(),
+            yg: Range::new(),
+            zg: Range::new(),
+            force: Range::new(),
+            pinion_speed: Range::new(),
+            accel_y_peak: zero,
+            accel_z_peak: zero,
+            accel_sq_sum: zero,
+            force_sum: zero,
+            disp_ref: zero,
+            disp_sum: zero,
+            disp_sq_sum: zero,
+            gap_count: zero,
+            backside_count: zero,
+            samples: 0,
+        }
+    }
+
+    /// Adds the sample at time `t` [s]: state `y`, its derivative `dy` and the mesh quantities
+    /// `aux`, all from the right-hand side at (t, y). `omega` is Ω [rad/s], `half_backlash` b [m].
+    #[inline(always)]
+    pub fn add(
+        &mut self,
+        t: T,
+        y: &State<T>,
+        dy: &State<T>,
+        aux: &Aux<T>,
+        omega: T,
+        half_backlash: T,
+    ) {
+        use idx::*;
+        let one = T::splat(1.0);
+        let zero = T::splat(0.0);
+        self.torsion.add(y[THETA_P] - omega * t);
+        self.yp.add(y[YP]);
+        self.zp.add(y[ZP]);
+        self.yg.add(y[YG]);
+        self.zg.add(y[ZG]);
+        self.force.add(aux.mesh_force);
+        self.pinion_speed.add(y[THETA_P + N_DOF]);
+        let (ay, az) = (dy[YM + N_DOF], dy[ZM + N_DOF]);
+        self.accel_y_peak = self.accel_y_peak.max(ay.abs());
+        self.accel_z_peak = self.accel_z_peak.max(az.abs());
+        self.accel_sq_sum += ay * ay + az * az;
+        self.force_sum += aux.mesh_force;
+        if self.samples == 0 {
+            self.disp_ref = aux.mesh_disp;
+        }
+        let dx = aux.mesh_disp - self.disp_ref;
+        self.disp_sum += dx;
+        self.disp_sq_sum += dx * dx;
+        let xn = aux.mesh_disp;
+        self.gap_count += T::select(xn.abs().le(half_backlash), one, zero);
+        self.backside_count += T::select(xn.lt(-half_backlash), one, zero);
+        self.samples += 1;
+    }
+
+    /// Number of samples added.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// The measures, lane by lane: `lane(v)` turns each accumulated quantity into `f64` for
+    /// the lane wanted (the identity for scalars).
+    pub fn finish_with(&self, lane: impl Fn(T) -> f64) -> Measures {
+        let n = self.samples.max(1) as f64;
+        let h = |r: &Range<T>| lane(r.half_span());
+        let mean_dx = lane(self.disp_sum) / n;
+        let var = (lane(self.disp_sq_sum) / n - mean_dx * mean_dx).max(0.0);
+        Measures {
+            reducer_torsion_deg: h(&self.torsion).to_degrees(),
+            reducer_planar_m: h(&self.yp).hypot(h(&self.zp)),
+            gear_planar_m: h(&self.yg).hypot(h(&self.zg)),
+            support_accel_y_peak_ms2: lane(self.accel_y_peak),
+            support_accel_z_peak_ms2: lane(self.accel_z_peak),
+            support_accel_rms_ms2: (lane(self.accel_sq_sum) / n).sqrt(),
+            mesh_force_mean_n: lane(self.force_sum) / n,
+            mesh_force_amp_n: h(&self.force),
+            dte_rms_m: var.sqrt(),
+            contact_loss_frac: lane(self.gap_count) / n,
+            backside_contact_frac: lane(self.backside_count) / n,
+            pinion_speed_fluct_rpm: h(&self.pinion_speed) * 60.0 / std::f64::consts::TAU,
+        }
+    }
+}
+
+impl MeasureAccumulator<f64> {
+    /// The measures of a scalar run.
+    pub fn finish(&self) -> Measures {
+        self.finish_with(|v| v)
+    }
+}

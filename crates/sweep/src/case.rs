@@ -1,0 +1,252 @@
+//! A simulation case: the model's defaults, overridden by a YAML file of parameter names and
+//! then by `--set NAME=VALUE` arguments.
+//!
+//! The case file is a flat mapping of canonical parameter names (see `sweep params`) to numbers
+//! (or `true`/`false` for flags, `null` to leave an optional one absent):
+//!
+//! ```yaml
+//! torque_nm: 80
+//! speed_rpm: 2000
+//! alpha2_deg: 1.0
+//! mesh_damping_in_backlash: false
+//! ```
+//!
+//! Unknown names and values out of range are errors that give the line and column and, for a
+//! name, the closest known ones.
+
+use std::fmt;
+use std::path::Path;
+
+use drivesweep_model::params::{self, Kind};
+use drivesweep_model::Params;
+use serde::de::{self, Deserializer, MapAccess, Visitor};
+use serde::Deserialize;
+
+/// What can be wrong with a case.
+#[derive(Debug, thiserror::Error)]
+pub enum CaseError {
+    /// The file could not be read.
+    #[error("cannot read case file {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The file is not a valid case (YAML syntax, unknown name, value out of range).
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// What is wrong and where (line and column).
+        message: String,
+    },
+    /// A `--set` argument that is not NAME=VALUE with a known name and an allowed value.
+    #[error("--set {arg}: {message}")]
+    Set {
+        /// The argument as given.
+        arg: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Parameter values read from a case file, in file order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CaseFile {
+    /// (canonical name, value in the parameter's unit).
+    pub values: Vec<(String, f64)>,
+}
+
+/// One parameter value as written: a number, a boolean (flags) or null (optional absent).
+struct Value(f64);
+
+impl<'de> Deserialize<'de> for Value {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = Value;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number, true/false, or null")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Value, E> {
+                Ok(Value(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Value, E> {
+                Ok(Value(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Value, E> {
+                Ok(Value(v as f64))
+            }
+            fn visit_bool<E: de::Error>(self, v: bool) -> Result<Value, E> {
+                Ok(Value(f64::from(u8::from(v))))
+            }
+            fn visit_unit<E: de::Error>(self) -> Result<Value, E> {
+                Ok(Value(f64::NAN))
+            }
+            fn visit_none<E: de::Error>(self) -> Result<Value, E> {
+                Ok(Value(f64::NAN))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// Checks one named value, for use inside a deserializer (so the error carries a location).
+pub fn check_named<E: de::Error>(name: &str, value: f64) -> Result<f64, E> {
+    let spec = params::lookup(name).map_err(|e| E::custom(e.to_string()))?;
+    if value.is_nan() && spec.kind != Kind::Optional {
+        return Err(E::custom(format!(
+            "parameter `{name}` cannot be null: allowed {}",
+            spec.allowed()
+        )));
+    }
+    spec.check(value).map_err(|e| E::custom(e.to_string()))?;
+    Ok(value)
+}
+
+impl<'de> Deserialize<'de> for CaseFile {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = CaseFile;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a mapping of parameter names to values (see `sweep params`)")
+            }
+            fn visit_unit<E: de::Error>(self) -> Result<CaseFile, E> {
+                Ok(CaseFile::default())
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<CaseFile, A::Error> {
+                let mut values: Vec<(String, f64)> = Vec::new();
+                while let Some(name) = map.next_key::<String>()? {
+                    if params::spec(&name).is_none() {
+                        // Report the unknown name before reading its value, at its position.
+                        let e = params::lookup(&name).unwrap_err();
+                        return Err(de::Error::custom(e.to_string()));
+                    }
+                    if values.iter().any(|(n, _)| *n == name) {
+                        return Err(de::Error::custom(format!("parameter `{name}` given twice")));
+                    }
+                    let Value(v) = map.next_value()?;
+                    let v = check_named(&name, v)?;
+                    values.push((name, v));
+                }
+                Ok(CaseFile { values })
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+impl CaseFile {
+    /// Parses a case from YAML text; `path` names it in errors.
+    pub fn parse(text: &str, path: &str) -> Result<Self, CaseError> {
+        serde_norway::from_str(text).map_err(|e| CaseError::Parse {
+            path: path.to_string(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Reads and parses a case file.
+    pub fn read(path: &Path) -> Result<Self, CaseError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| CaseError::Read {
+            path: name.clone(),
+            source,
+        })?;
+        Self::parse(&text, &name)
+    }
+}
+
+/// Parses `NAME=VALUE` (VALUE a number, `true`/`false`, or `none`) into a checked pair.
+pub fn parse_set(arg: &str) -> Result<(String, f64), CaseError> {
+    let err = |message: String| CaseError::Set {
+        arg: arg.to_string(),
+        message,
+    };
+    let (name, value) = arg
+        .split_once('=')
+        .ok_or_else(|| err("expected NAME=VALUE".to_string()))?;
+    let (name, value) = (name.trim(), value.trim());
+    let spec = params::lookup(name).map_err(|e| err(e.to_string()))?;
+    let v = match value {
+        "true" => 1.0,
+        "false" => 0.0,
+        "none" | "null" if spec.kind == Kind::Optional => f64::NAN,
+        _ => value.parse::<f64>().map_err(|_| {
+            err(format!(
+                "`{value}` is not a number (parameter `{name}`: allowed {})",
+                spec.allowed()
+            ))
+        })?,
+    };
+    spec.check(v).map_err(|e| err(e.to_string()))?;
+    Ok((name.to_string(), v))
+}
+
+/// The parameter set of a case: defaults, then the file's values, then the `--set` ones.
+pub fn resolve(file: Option<&Path>, sets: &[String]) -> Result<Params, CaseError> {
+    let mut p = Params::default();
+    if let Some(path) = file {
+        for (name, v) in CaseFile::read(path)?.values {
+            p.set(&name, v).expect("checked while parsing");
+        }
+    }
+    for arg in sets {
+        let (name, v) = parse_set(arg)?;
+        p.set(&name, v).expect("checked while parsing");
+    }
+    Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn case_file_values_and_flags() {
+        let c = CaseFile::parse(
+            "torque_nm: 80\nmesh_damping_in_backlash: false\nshaft_damping_ratio: 0.05\n",
+            "t.yaml",
+        )
+        .unwrap();
+        assert_eq!(
+            c.values,
+            vec![
+                ("torque_nm".to_string(), 80.0),
+                ("mesh_damping_in_backlash".to_string(), 0.0),
+                ("shaft_damping_ratio".to_string(), 0.05)
+            ]
+        );
+    }
+
+    #[test]
+    fn unknown_name_has_location_and_suggestion() {
+        let e = CaseFile::parse("torque_nm: 80\nflywheel_inertia: 0.2\n", "t.yaml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("flywheel_inertia_kgm2"), "{e}");
+        assert!(e.contains("line 2"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_value_has_location() {
+        let e = CaseFile::parse("alpha1_deg: 45\n", "t.yaml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("alpha1_deg") && e.contains("line 1"), "{e}");
+    }
+
+    #[test]
+    fn set_arguments() {
+        assert_eq!(parse_set("torque_nm=12.5").unwrap().1, 12.5);
+        assert_eq!(parse_set("stiffness_from_geometry=true").unwrap().1, 1.0);
+        assert!(parse_set("torque_nm").is_err());
+        assert!(parse_set("torque=1")
+            .unwrap_err()
+            .to_string()
+            .contains("torque_nm"));
+        assert!(parse_set("backlash_mm=-1").is_err());
+        assert!(parse_set("backlash_mm=abc").is_err());
+    }
+}

@@ -1,0 +1,82 @@
+//! `sweep`: batch parameter sweeps of the drivesweep driveline vibration model.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use drivesweep::commands;
+
+/// Coupled vibration of a Cardan propeller shaft and hypoid main reducer (Liu et al., Machines
+/// 2022, 10, 428): simulate, analyse and sweep designs.
+#[derive(Parser)]
+#[command(name = "sweep", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate one case (default: the paper's validation case) and print its response measures.
+    Simulate {
+        /// Case file: a YAML mapping of parameter names to values.
+        case: Option<PathBuf>,
+        /// Override a parameter, NAME=VALUE (repeatable; see `sweep params`).
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        sets: Vec<String>,
+        /// Print one JSON object of the measures and nothing else.
+        #[arg(long)]
+        json: bool,
+        /// Also write DIR/measures.json and DIR/timeseries.parquet.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Keep every N-th RK4 step in timeseries.parquet.
+        #[arg(long, value_name = "N", default_value_t = 10)]
+        every: u64,
+    },
+    /// Linearised natural frequencies and the RK4 stability bound of a case.
+    Modes {
+        /// Case file: a YAML mapping of parameter names to values.
+        case: Option<PathBuf>,
+        /// Override a parameter, NAME=VALUE (repeatable).
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        sets: Vec<String>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List every parameter: name, unit, default, allowed range, source.
+    Params {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Simulate {
+            case,
+            sets,
+            json,
+            out,
+            every,
+        } => commands::simulate(&commands::SimulateArgs {
+            case,
+            sets,
+            json,
+            out,
+            every,
+        }),
+        Command::Modes { case, sets, json } => commands::modes(case.as_deref(), &sets, json),
+        Command::Params { json } => commands::params(json),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

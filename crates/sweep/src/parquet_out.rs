@@ -1,0 +1,135 @@
+//! Writing float64 tables to Parquet, each column with its unit in the Arrow field metadata,
+//! through a temporary name that is renamed only when the file is complete.
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use arrow::array::{ArrayRef, Float64Array};
+use arrow::datatypes::{DataType, Field, Schema};
+use arrow::record_batch::RecordBatch;
+use parquet::arrow::ArrowWriter;
+use parquet::basic::Compression;
+use parquet::file::properties::WriterProperties;
+
+/// Rows buffered before a row group is written.
+pub const ROWS_PER_BATCH: usize = 16_384;
+
+/// A Parquet file of float64 columns, written in row groups as rows arrive.
+///
+/// The data go to `<path>.partial`; [`F64TableWriter::finish`] closes the file and renames it
+/// to `path`. A writer dropped unfinished removes its partial file, so no incomplete file is
+/// ever left under the final name.
+pub struct F64TableWriter {
+    writer: Option<ArrowWriter<File>>,
+    schema: Arc<Schema>,
+    columns: Vec<Vec<f64>>,
+    partial: PathBuf,
+    path: PathBuf,
+    rows: u64,
+}
+
+impl F64TableWriter {
+    /// Creates the writer: `columns` are (name, unit) pairs; `metadata` goes into the file's
+    /// key–value metadata.
+    pub fn create(
+        path: &Path,
+        columns: &[(String, String)],
+        metadata: &[(String, String)],
+    ) -> anyhow::Result<Self> {
+        let fields: Vec<Field> = columns
+            .iter()
+            .map(|(name, unit)| {
+                Field::new(name, DataType::Float64, false)
+                    .with_metadata(HashMap::from([("unit".to_string(), unit.clone())]))
+            })
+            .collect();
+        let schema = Arc::new(
+            Schema::new(fields).with_metadata(
+                metadata
+                    .iter()
+                    .cloned()
+                    .collect::<HashMap<String, String>>(),
+            ),
+        );
+        let mut partial = path.as_os_str().to_owned();
+        partial.push(".partial");
+        let partial = PathBuf::from(partial);
+        let file = File::create(&partial)
+            .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", partial.display()))?;
+        let props = WriterProperties::builder()
+            .set_compression(Compression::SNAPPY)
+            .build();
+        let writer = ArrowWriter::try_new(file, schema.clone(), Some(props))?;
+        Ok(Self {
+            writer: Some(writer),
+            schema,
+            columns: vec![Vec::with_capacity(ROWS_PER_BATCH); columns.len()],
+            partial,
+            path: path.to_path_buf(),
+            rows: 0,
+        })
+    }
+
+    /// Appends one row (one value per column, in column order).
+    pub fn push_row(&mut self, row: impl IntoIterator<Item = f64>) -> anyhow::Result<()> {
+        let mut n = 0;
+        for (col, v) in self.columns.iter_mut().zip(row) {
+            col.push(v);
+            n += 1;
+        }
+        anyhow::ensure!(
+            n == self.columns.len(),
+            "row of {n} values for {} columns",
+            self.columns.len()
+        );
+        self.rows += 1;
+        if self.columns[0].len() >= ROWS_PER_BATCH {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> anyhow::Result<()> {
+        if self.columns.first().is_none_or(|c| c.is_empty()) {
+            return Ok(());
+        }
+        let arrays: Vec<ArrayRef> = self
+            .columns
+            .iter_mut()
+            .map(|c| Arc::new(Float64Array::from(std::mem::take(c))) as ArrayRef)
+            .collect();
+        let batch = RecordBatch::try_new(self.schema.clone(), arrays)?;
+        self.writer.as_mut().expect("open writer").write(&batch)?;
+        Ok(())
+    }
+
+    /// Rows written so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// Writes the last row group, closes the file and renames it to its final name.
+    pub fn finish(mut self) -> anyhow::Result<PathBuf> {
+        self.flush()?;
+        let writer = self.writer.take().expect("open writer");
+        writer.close()?;
+        std::fs::rename(&self.partial, &self.path).map_err(|e| {
+            anyhow::anyhow!(
+                "cannot rename {} to {}: {e}",
+                self.partial.display(),
+                self.path.display()
+            )
+        })?;
+        Ok(self.path.clone())
+    }
+}
+
+impl Drop for F64TableWriter {
+    fn drop(&mut self) {
+        if self.writer.is_some() {
+            let _ = std::fs::remove_file(&self.partial);
+        }
+    }
+}
