@@ -677,9 +677,7 @@ pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Au
     dy[ZM + N_DOF] = (fz - d.cz * v(ZM) - d.ks * y[ZM]) * d.inv_mm;
 
     // Kinematics and the governor integral.
-    for i in 0..N_DOF {
-        dy[i] = y[i + N_DOF];
-    }
+    dy[..N_DOF].copy_from_slice(&y[N_DOF..2 * N_DOF]);
     dy[ETA] = d.omega - w1;
 
     Aux {
