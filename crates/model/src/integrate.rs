@@ -11,37 +11,60 @@ use crate::measures::{MeasureAccumulator, Measures, Status};
 use crate::params::Params;
 use crate::real::Real;
 
+/// A first-order system dy/dt = f(t, y) of `N` values, evaluated over the number type `T`.
+///
+/// Implementations mark [`OdeSystem::eval`] `#[inline(always)]`, so that a SIMD kernel compiled
+/// with wider target features inlines the whole step (a closure would not inherit them).
+pub trait OdeSystem<T: Real, const N: usize> {
+    /// What an evaluation returns besides the derivative.
+    type Aux;
+    /// Writes f(t, y) into `dy`.
+    fn eval(&self, t: T, y: &[T; N], dy: &mut [T; N]) -> Self::Aux;
+}
+
+/// The driveline of [`rhs`] as an [`OdeSystem`].
+#[derive(Debug, Clone, Copy)]
+pub struct Driveline<'a, T>(pub &'a Derived<T>);
+
+impl<T: Real> OdeSystem<T, N_STATE> for Driveline<'_, T> {
+    type Aux = Aux<T>;
+    #[inline(always)]
+    fn eval(&self, t: T, y: &State<T>, dy: &mut State<T>) -> Aux<T> {
+        rhs(self.0, t, y, dy)
+    }
+}
+
 /// One RK4 step of size `h` from `(t, y)`, writing y(t + h) into `y`. The first stage's
 /// derivative f(t, y) is left in `k1` (the window's accelerations are those).
 #[inline(always)]
-pub fn rk4_step<T: Real, const N: usize, A>(
-    f: &mut impl FnMut(T, &[T; N], &mut [T; N]) -> A,
+pub fn rk4_step<T: Real, const N: usize, S: OdeSystem<T, N>>(
+    sys: &S,
     t: T,
     h: T,
     y: &mut [T; N],
     k1: &mut [T; N],
-) -> A {
+) -> S::Aux {
     let half = h * T::splat(0.5);
     let sixth = h * T::splat(1.0 / 6.0);
     let two = T::splat(2.0);
-    let aux = f(t, y, k1);
+    let aux = sys.eval(t, y, k1);
     let mut tmp = [T::splat(0.0); N];
     let mut acc = *k1;
     let mut k = [T::splat(0.0); N];
     for i in 0..N {
         tmp[i] = y[i] + half * k1[i];
     }
-    f(t + half, &tmp, &mut k);
+    sys.eval(t + half, &tmp, &mut k);
     for i in 0..N {
         acc[i] += two * k[i];
         tmp[i] = y[i] + half * k[i];
     }
-    f(t + half, &tmp, &mut k);
+    sys.eval(t + half, &tmp, &mut k);
     for i in 0..N {
         acc[i] += two * k[i];
         tmp[i] = y[i] + h * k[i];
     }
-    f(t + h, &tmp, &mut k);
+    sys.eval(t + h, &tmp, &mut k);
     for i in 0..N {
         y[i] += sixth * (acc[i] + k[i]);
     }
@@ -98,15 +121,15 @@ pub fn run_scalar(d: &Derived<f64>, p: &Params, mut observe: impl FnMut(&Sample<
     let mut y = initial_state(d);
     let mut k1 = [0.0; N_STATE];
     let mut acc = MeasureAccumulator::<f64>::new();
-    let mut f = |t: f64, y: &State<f64>, dy: &mut State<f64>| rhs(d, t, y, dy);
+    let sys = Driveline(d);
     for n in 0..total {
         let t = n as f64 * dt;
         let y_n = y;
         // The last sample needs f(t, y) only; its step would not be used.
         let aux = if n + 1 < total {
-            rk4_step(&mut f, t, dt, &mut y, &mut k1)
+            rk4_step(&sys, t, dt, &mut y, &mut k1)
         } else {
-            f(t, &y, &mut k1)
+            sys.eval(t, &y, &mut k1)
         };
         observe(&Sample {
             step: n,

@@ -10,9 +10,11 @@
 //! - [`MeasureAccumulator`], [`Measures`]: the section-10 response measures, streamed.
 //! - [`modes()`]: linearised natural frequencies and the RK4 stability bound.
 
+pub mod batch;
 pub mod driveline;
 pub mod error;
 pub mod integrate;
+pub mod lanes;
 pub mod measures;
 pub mod modes;
 pub mod params;

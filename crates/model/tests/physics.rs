@@ -2,10 +2,10 @@
 //! conservation, the ideal driveline's static solution, convergence in dt, and the RK4
 //! stability bound of the linearised modes.
 
-use drivesweep_model::integrate::run_scalar;
+use drivesweep_model::integrate::{run_scalar, Driveline};
 use drivesweep_model::{
     initial_state, mechanical_energy, modes, rhs, rk4_step, simulate, Derived, ModelError, Params,
-    State, Status, N_DOF, N_STATE,
+    Status, N_DOF, N_STATE,
 };
 
 /// A driveline with nothing that adds or removes energy: no damping anywhere, no governor, no
@@ -49,10 +49,10 @@ fn energy_drift(p: &Params, d: &Derived<f64>, steps: u64) -> f64 {
     let mut y = initial_state(d);
     let e0 = mechanical_energy(p, &y);
     let mut k1 = [0.0; N_STATE];
-    let mut f = |t: f64, y: &State<f64>, dy: &mut State<f64>| rhs(d, t, y, dy);
+    let sys = Driveline(d);
     let mut worst: f64 = 0.0;
     for n in 0..steps {
-        rk4_step(&mut f, n as f64 * p.dt_s, p.dt_s, &mut y, &mut k1);
+        rk4_step(&sys, n as f64 * p.dt_s, p.dt_s, &mut y, &mut k1);
         worst = worst.max(((mechanical_energy(p, &y) - e0) / e0).abs());
     }
     worst

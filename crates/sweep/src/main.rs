@@ -45,6 +45,21 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Throughput of the batch integrator against the scalar reference [set-steps/s].
+    Bench {
+        /// Parameter sets on the batch path.
+        #[arg(long, default_value_t = 4096)]
+        sets: usize,
+        /// RK4 steps per set.
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+        /// Worker threads (default: every core).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
     /// List every parameter: name, unit, default, allowed range, source.
     Params {
         /// Print JSON.
@@ -71,6 +86,17 @@ fn main() -> ExitCode {
         }),
         Command::Modes { case, sets, json } => commands::modes(case.as_deref(), &sets, json),
         Command::Params { json } => commands::params(json),
+        Command::Bench {
+            sets,
+            steps,
+            threads,
+            json,
+        } => drivesweep::bench::bench(&drivesweep::bench::BenchArgs {
+            sets,
+            steps,
+            threads,
+            json,
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

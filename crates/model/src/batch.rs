@@ -1,0 +1,275 @@
+//! The batch integrator: many parameter sets at once, in SIMD lanes, on all cores.
+//!
+//! Sets are split into chunks (one rayon task each); a chunk is integrated one lane group at a
+//! time — W sets side by side, W = 8 with AVX-512, 4 with AVX2, 1 otherwise — with the state,
+//! the derived constants and the measure accumulators stored struct-of-arrays: one lane vector
+//! per quantity. The right-hand side, the RK4 step and the measures are the very functions the
+//! scalar reference runs ([`rhs`], [`rk4_step`], [`MeasureAccumulator`]), instantiated for
+//! [`F64x`]. A lane whose state becomes non-finite is frozen and reported
+//! [`Status::Diverged`]; its neighbours are untouched.
+//!
+//! Every lane computes exactly what it would compute alone, so results are bitwise the same
+//! whatever the thread count, the chunk size or a set's position in its group.
+
+use rayon::prelude::*;
+
+use crate::driveline::{initial_state, Derived, State, N_STATE};
+use crate::error::ModelError;
+use crate::integrate::{rk4_step, Driveline, OdeSystem};
+use crate::lanes::{F64x, SimdWidth};
+use crate::measures::{MeasureAccumulator, Measures, Status};
+use crate::params::Params;
+use crate::real::Real;
+
+/// The outcome of one parameter set in a batch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SetOutcome {
+    /// `ok`, or `diverged` when a state became non-finite.
+    pub status: Status,
+    /// The section-10 measures; `None` when diverged.
+    pub measures: Option<Measures>,
+}
+
+/// How a batch is run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BatchOptions {
+    /// Parameter sets per rayon task (rounded up to a whole number of lane groups).
+    pub chunk_sets: usize,
+    /// SIMD width; `None` detects the best the CPU has (see [`SimdWidth::detect`]).
+    pub simd: Option<SimdWidth>,
+}
+
+impl Default for BatchOptions {
+    fn default() -> Self {
+        Self {
+            chunk_sets: 64,
+            simd: None,
+        }
+    }
+}
+
+/// The simulation setting shared by every set of a batch: time step and step counts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Setting {
+    /// RK4 step [s].
+    pub dt_s: f64,
+    /// Steps before the measurement window.
+    pub settle_steps: u64,
+    /// Steps (samples) in the window.
+    pub window_steps: u64,
+}
+
+impl Setting {
+    /// The setting of one parameter set.
+    pub fn of(p: &Params) -> Self {
+        Self {
+            dt_s: p.dt_s,
+            settle_steps: p.settle_steps(),
+            window_steps: p.window_steps(),
+        }
+    }
+}
+
+/// Validates every set and checks that they share one simulation setting; the error names the
+/// first bad set by index.
+pub fn validate_batch(sets: &[Params]) -> Result<Setting, (usize, ModelError)> {
+    let first = sets.first().map(Setting::of);
+    for (i, p) in sets.iter().enumerate() {
+        p.validate().map_err(|e| (i, e))?;
+        if Some(Setting::of(p)) != first {
+            let f = first.expect("non-empty");
+            return Err((
+                i,
+                ModelError::InvalidParameter {
+                    name: "dt_s".into(),
+                    value: p.dt_s,
+                    allowed: format!(
+                        "one simulation setting for the whole batch: dt_s = {:e} s, settle_s = {} s, window_s = {} s as in set 0",
+                        f.dt_s,
+                        f.settle_steps as f64 * f.dt_s,
+                        f.window_steps as f64 * f.dt_s
+                    ),
+                },
+            ));
+        }
+    }
+    Ok(first.unwrap_or(Setting {
+        dt_s: 1e-5,
+        settle_steps: 0,
+        window_steps: 0,
+    }))
+}
+
+/// Simulates every set on the batch path, in parallel on the current rayon pool.
+/// Outcomes are in the order of `sets`.
+pub fn simulate_batch(
+    sets: &[Params],
+    options: &BatchOptions,
+) -> Result<Vec<SetOutcome>, (usize, ModelError)> {
+    let setting = validate_batch(sets)?;
+    let derived: Vec<Derived<f64>> = sets.par_iter().map(Derived::new).collect();
+    let simd = options.simd.unwrap_or_else(SimdWidth::detect);
+    let chunk = options.chunk_sets.max(1).div_ceil(simd.lanes()) * simd.lanes();
+    let mut out = vec![
+        SetOutcome {
+            status: Status::Ok,
+            measures: None
+        };
+        sets.len()
+    ];
+    out.par_chunks_mut(chunk)
+        .zip(derived.par_chunks(chunk))
+        .for_each(|(out, d)| simulate_chunk(d, &setting, simd, out));
+    Ok(out)
+}
+
+/// Simulates one chunk of already-derived sets on the calling thread, lane group by lane group.
+pub fn simulate_chunk(
+    sets: &[Derived<f64>],
+    setting: &Setting,
+    simd: SimdWidth,
+    out: &mut [SetOutcome],
+) {
+    assert_eq!(sets.len(), out.len(), "one outcome per set");
+    let w = simd.lanes();
+    for (d, o) in sets.chunks(w).zip(out.chunks_mut(w)) {
+        match simd {
+            #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+            SimdWidth::Avx512 => {
+                // SAFETY: `SimdWidth::Avx512` is only produced when the CPU reports avx512f,
+                // avx512dq (and so avx512vl on every such CPU we dispatch to) and fma.
+                unsafe { group_avx512(d, setting, o) }
+            }
+            #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+            SimdWidth::Avx2 => {
+                // SAFETY: `SimdWidth::Avx2` is only produced when the CPU reports avx2 and fma.
+                unsafe { group_avx2(d, setting, o) }
+            }
+            _ => run_group::<1>(d, setting, o),
+        }
+    }
+}
+
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]
+unsafe fn group_avx512(sets: &[Derived<f64>], setting: &Setting, out: &mut [SetOutcome]) {
+    run_group::<8>(sets, setting, out)
+}
+
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn group_avx2(sets: &[Derived<f64>], setting: &Setting, out: &mut [SetOutcome]) {
+    run_group::<4>(sets, setting, out)
+}
+
+/// Integrates up to `N` sets side by side. A short group is padded with copies of its last set,
+/// whose results are dropped.
+#[inline(always)]
+fn run_group<const N: usize>(sets: &[Derived<f64>], setting: &Setting, out: &mut [SetOutcome]) {
+    debug_assert!(!sets.is_empty() && sets.len() <= N);
+    let padded: Vec<Derived<f64>> = (0..N).map(|i| sets[i.min(sets.len() - 1)]).collect();
+    let d: Derived<F64x<N>> = Derived::pack(&padded, |values| {
+        let mut a = [0.0; N];
+        for (slot, v) in a.iter_mut().zip(values) {
+            *slot = v;
+        }
+        F64x(a)
+    });
+    let y0: Vec<State<f64>> = padded.iter().map(initial_state).collect();
+    let mut y: State<F64x<N>> = std::array::from_fn(|i| F64x::from_fn(|l| y0[l][i]));
+    let (acc, alive) = integrate(&d, setting, &mut y);
+    for (l, o) in out.iter_mut().enumerate() {
+        *o = if alive.lane(l) {
+            SetOutcome {
+                status: Status::Ok,
+                measures: Some(acc.finish_with(|v| v.lane(l))),
+            }
+        } else {
+            SetOutcome {
+                status: Status::Diverged,
+                measures: None,
+            }
+        };
+    }
+}
+
+/// The time loop of a lane group: settle, then measure, freezing lanes that diverge.
+/// Returns the accumulated measures and the mask of lanes still finite.
+#[inline(always)]
+fn integrate<T: Real>(
+    d: &Derived<T>,
+    setting: &Setting,
+    y: &mut State<T>,
+) -> (MeasureAccumulator<T>, T::Mask) {
+    let dt = T::splat(setting.dt_s);
+    let total = setting.settle_steps + setting.window_steps;
+    let mut k1 = [T::splat(0.0); N_STATE];
+    let mut acc = MeasureAccumulator::<T>::new();
+    let mut alive = T::splat(0.0).is_finite();
+    let sys = Driveline(d);
+    for n in 0..total {
+        let t = T::splat(n as f64 * setting.dt_s);
+        let y_n = *y;
+        let aux = if n + 1 < total {
+            rk4_step(&sys, t, dt, y, &mut k1)
+        } else {
+            sys.eval(t, y, &mut k1)
+        };
+        if n >= setting.settle_steps {
+            acc.add(t, &y_n, &k1, &aux, d.omega, d.half_backlash);
+        }
+        // A sum of the new state and the derivative is finite exactly when every term is
+        // (short of an overflow of finite terms, itself a divergence).
+        let mut sum = T::splat(0.0);
+        for i in 0..N_STATE {
+            sum += y[i] + k1[i];
+        }
+        let finite = sum.is_finite();
+        if !T::mask_all(T::mask_and(alive, finite)) {
+            alive = T::mask_and(alive, finite);
+            for i in 0..N_STATE {
+                y[i] = T::select(alive, y[i], y_n[i]);
+            }
+        }
+    }
+    (acc, alive)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn short(mut p: Params) -> Params {
+        p.settle_s = 0.02;
+        p.window_s = 0.01;
+        p
+    }
+
+    #[test]
+    fn a_diverging_lane_leaves_its_neighbours_untouched() {
+        let good = short(Params::default());
+        let mut sets = vec![good; 8];
+        let alone = simulate_batch(&sets[..1], &BatchOptions::default()).unwrap()[0];
+        // Lane 3 diverges: beyond the RK4 bound (validation is bypassed on purpose).
+        let mut bad_d: Vec<Derived<f64>> = sets.iter().map(Derived::new).collect();
+        let mut setting = Setting::of(&good);
+        let modes = crate::modes::modes(&good).unwrap();
+        let unstable_dt = modes.stability_bound_s().0 * 1.2;
+        // the whole group shares dt, so make lane 3 stiffer instead: a much stiffer mesh
+        bad_d[3].km *= 1e4;
+        setting.dt_s = good.dt_s;
+        assert!(unstable_dt > good.dt_s);
+        for simd in [SimdWidth::Scalar, SimdWidth::detect()] {
+            let mut out = vec![alone; 8];
+            simulate_chunk(&bad_d, &setting, simd, &mut out);
+            assert_eq!(out[3].status, Status::Diverged, "{simd:?}");
+            assert!(out[3].measures.is_none());
+            for (i, o) in out.iter().enumerate() {
+                if i != 3 {
+                    assert_eq!(*o, alone, "lane {i} with {simd:?}");
+                }
+            }
+        }
+        sets.clear();
+    }
+}

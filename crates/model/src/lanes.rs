@@ -1,0 +1,1319 @@
+//! SIMD lane vectors of `f64` and their branch-free elementary functions.
+//!
+//! `F64x<N>` (crate-private) holds `N` doubles on which every [`Real`] operation acts lane by
+//! lane: for `N = 8` through AVX-512 intrinsics, for `N = 4` through AVX2 ones, otherwise as a
+//! plain loop. Every method is `#[inline(always)]`, so when the physics is instantiated for
+//! `F64x<8>` inside a function compiled with
+//! `#[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]` (or `F64x<4>` under
+//! `#[target_feature(enable = "avx2,fma")]`) each operation is one packed zmm (ymm)
+//! instruction. Writing the operations as intrinsics rather than lane loops keeps LLVM's loop
+//! vectoriser from re-vectorising the 31-state loops of the integrator across states (with
+//! gathers and scatters), which it otherwise does. Comparisons yield a lane mask;
+//! [`Real::select`] becomes a blend.
+//!
+//! The transcendental functions are written once, generic over [`Real`], using only lane
+//! arithmetic, comparisons and selects (no per-lane calls into libm, no data-dependent table
+//! lookups, no per-lane branches):
+//!
+//! - [`sin_cos_kernel`]: Cody–Waite reduction by π/2 with a four-part split of π/2 (three
+//!   33-bit parts, so `k·Cᵢ` is exact for |k| < 2²⁰, plus a 53-bit tail), carried in
+//!   double-double form, then the fdlibm minimax polynomials on [−π/4, π/4] with a first-order
+//!   correction for the low word, and quadrant selection by blends.
+//! - [`atan_kernel`]: the Cephes reduction (thresholds tan(3π/8) and 0.66) and its degree-4/5
+//!   rational approximation.
+//!
+//! The same generic code instantiated for `f64` gives the scalar kernels [`sin_cos_poly`],
+//! [`sin_poly`] and [`atan_poly`]; a lane of `F64x<N>` is bitwise equal to the scalar kernel
+//! evaluated on that lane (no fused multiply–add is used anywhere, and LLVM does not contract
+//! `a * b + c` without fast-math flags).
+//!
+//! [`SimdWidth`] chooses the lane width at run time.
+
+#![allow(clippy::excessive_precision)] // coefficients quoted as published (fdlibm, Cephes)
+
+use core::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
+
+use crate::real::Real;
+
+// ---------------------------------------------------------------------------------------------
+// Lane vector and mask
+// ---------------------------------------------------------------------------------------------
+
+/// `N` doubles operated on lane by lane; aligned to 64 bytes (one zmm register, one cache line).
+///
+/// # Soundness
+///
+/// For `N = 8` every operation is an AVX-512 intrinsic, for `N = 4` an AVX2/FMA one; other
+/// widths are plain loops. Operating on an `F64x<8>` (`F64x<4>`) is therefore only valid on a
+/// CPU with avx512f and avx512dq (avx2 and fma). The type is private to this crate and is
+/// only instantiated at those widths inside the `#[target_feature]` kernels of
+/// [`crate::batch`], which are reached only after [`SimdWidth::detect_hardware`] found the
+/// features, and in tests that check the same first.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub(crate) struct F64x<const N: usize>(pub(crate) [f64; N]);
+
+/// Lane mask of an [`F64x<N>`] comparison: all bits set in a lane where the predicate holds,
+/// none elsewhere (the layout of AVX2 compare results).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(C, align(64))]
+pub(crate) struct Mask<const N: usize>(pub(crate) [u64; N]);
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    //! The intrinsic forms of the lane operations, by width. Each function is `unsafe`: the
+    //! caller guarantees the CPU has the features (see [`super::F64x`]) and that `N` is the
+    //! width named by the module (8 for `z`, 4 for `y`), so the arrays are one register wide.
+    use super::{F64x, Mask};
+    use core::arch::x86_64::*;
+
+    pub(super) mod z {
+        //! 8 lanes, avx512f + avx512dq.
+        use super::*;
+
+        #[inline(always)]
+        pub unsafe fn ld<const N: usize>(a: &F64x<N>) -> __m512d {
+            // SAFETY: N = 8 and F64x is 64-byte aligned (caller's contract).
+            unsafe { _mm512_load_pd(a.0.as_ptr()) }
+        }
+        #[inline(always)]
+        pub unsafe fn st<const N: usize>(v: __m512d) -> F64x<N> {
+            let mut out = F64x([0.0; N]);
+            // SAFETY: as for `ld`.
+            unsafe { _mm512_store_pd(out.0.as_mut_ptr(), v) };
+            out
+        }
+        #[inline(always)]
+        pub unsafe fn mask<const N: usize>(k: __mmask8) -> Mask<N> {
+            let mut out = Mask([0; N]);
+            // SAFETY: as for `ld`; avx512dq.
+            unsafe { _mm512_store_si512(out.0.as_mut_ptr().cast(), _mm512_movm_epi64(k)) };
+            out
+        }
+        #[inline(always)]
+        pub unsafe fn kmask<const N: usize>(m: &Mask<N>) -> __mmask8 {
+            // SAFETY: as for `ld`; avx512dq.
+            unsafe { _mm512_movepi64_mask(_mm512_load_si512(m.0.as_ptr().cast())) }
+        }
+    }
+
+    pub(super) mod y {
+        //! 4 lanes, avx2 + fma.
+        use super::*;
+
+        #[inline(always)]
+        pub unsafe fn ld<const N: usize>(a: &F64x<N>) -> __m256d {
+            // SAFETY: N = 4 and F64x is 64-byte aligned (caller's contract).
+            unsafe { _mm256_load_pd(a.0.as_ptr()) }
+        }
+        #[inline(always)]
+        pub unsafe fn st<const N: usize>(v: __m256d) -> F64x<N> {
+            let mut out = F64x([0.0; N]);
+            // SAFETY: as for `ld`.
+            unsafe { _mm256_store_pd(out.0.as_mut_ptr(), v) };
+            out
+        }
+        #[inline(always)]
+        pub unsafe fn mask<const N: usize>(v: __m256d) -> Mask<N> {
+            let mut out = Mask([0; N]);
+            // SAFETY: as for `ld`.
+            unsafe { _mm256_store_pd(out.0.as_mut_ptr().cast(), v) };
+            out
+        }
+        #[inline(always)]
+        pub unsafe fn vmask<const N: usize>(m: &Mask<N>) -> __m256d {
+            // SAFETY: as for `ld`.
+            unsafe { _mm256_load_pd(m.0.as_ptr().cast()) }
+        }
+    }
+}
+
+/// Lane width served by intrinsics: 8 (AVX-512), 4 (AVX2) or 0 (plain loops).
+#[inline(always)]
+const fn isa(n: usize) -> usize {
+    if cfg!(target_arch = "x86_64") && (n == 8 || n == 4) {
+        n
+    } else {
+        0
+    }
+}
+
+/// `$body8` for 8 lanes, `$body4` for 4, `$generic` otherwise; the bodies run in `unsafe`
+/// under the [`F64x`] soundness contract.
+macro_rules! by_width {
+    ($n:expr, z => $body8:expr, y => $body4:expr, _ => $generic:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[allow(unused_imports)]
+            use core::arch::x86_64::*;
+            #[allow(unused_imports)]
+            use x86::{y, z};
+            match isa($n) {
+                // SAFETY: see the `F64x` soundness contract: 8-lane vectors exist only where
+                // the CPU has avx512f/dq, 4-lane ones only where it has avx2/fma.
+                8 => unsafe { $body8 },
+                // SAFETY: as above.
+                4 => unsafe { $body4 },
+                _ => $generic,
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            $generic
+        }
+    }};
+}
+
+impl<const N: usize> F64x<N> {
+    /// Every lane set to `v`.
+    #[inline(always)]
+    pub(crate) fn splat(v: f64) -> Self {
+        by_width!(N, z => z::st(_mm512_set1_pd(v)), y => y::st(_mm256_set1_pd(v)), _ => F64x([v; N]))
+    }
+
+    /// Lane `i` set to `f(i)`.
+    #[inline(always)]
+    pub(crate) fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+        let mut out = [0.0; N];
+        for i in 0..N {
+            out[i] = f(i);
+        }
+        F64x(out)
+    }
+
+    /// The value of lane `i` (panics if `i >= N`).
+    #[inline(always)]
+    pub(crate) fn lane(self, i: usize) -> f64 {
+        self.0[i]
+    }
+
+    /// `f` applied lane by lane to `self` and `other`.
+    #[inline(always)]
+    fn zip(self, other: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        let mut out = [0.0; N];
+        for i in 0..N {
+            out[i] = f(self.0[i], other.0[i]);
+        }
+        F64x(out)
+    }
+
+    /// Lane-wise predicate, generic form.
+    #[inline(always)]
+    fn cmp(self, other: Self, f: impl Fn(f64, f64) -> bool) -> Mask<N> {
+        let mut out = [0; N];
+        for i in 0..N {
+            out[i] = if f(self.0[i], other.0[i]) {
+                u64::MAX
+            } else {
+                0
+            };
+        }
+        Mask(out)
+    }
+}
+
+impl<const N: usize> Default for F64x<N> {
+    /// All lanes zero.
+    #[inline(always)]
+    fn default() -> Self {
+        Self::splat(0.0)
+    }
+}
+
+#[cfg_attr(not(test), allow(dead_code))]
+impl<const N: usize> Mask<N> {
+    /// Every lane set to `v`.
+    #[inline(always)]
+    pub(crate) fn splat(v: bool) -> Self {
+        Mask([if v { u64::MAX } else { 0 }; N])
+    }
+
+    /// Lane `i` set to `f(i)`.
+    #[inline(always)]
+    pub(crate) fn from_fn(mut f: impl FnMut(usize) -> bool) -> Self {
+        let mut out = [0; N];
+        for i in 0..N {
+            out[i] = if f(i) { u64::MAX } else { 0 };
+        }
+        Mask(out)
+    }
+
+    /// The value of lane `i` (panics if `i >= N`).
+    #[inline(always)]
+    pub(crate) fn lane(self, i: usize) -> bool {
+        self.0[i] != 0
+    }
+
+    /// Lane-wise `and`.
+    #[inline(always)]
+    pub(crate) fn and(self, other: Self) -> Self {
+        by_width!(N,
+            z => z::mask(z::kmask(&self) & z::kmask(&other)),
+            y => y::mask(_mm256_and_pd(y::vmask(&self), y::vmask(&other))),
+            _ => Mask(core::array::from_fn(|i| self.0[i] & other.0[i])))
+    }
+
+    /// Lane-wise `or`.
+    #[inline(always)]
+    pub(crate) fn or(self, other: Self) -> Self {
+        by_width!(N,
+            z => z::mask(z::kmask(&self) | z::kmask(&other)),
+            y => y::mask(_mm256_or_pd(y::vmask(&self), y::vmask(&other))),
+            _ => Mask(core::array::from_fn(|i| self.0[i] | other.0[i])))
+    }
+
+    /// Lane-wise complement.
+    #[inline(always)]
+    pub(crate) fn negate(self) -> Self {
+        Mask(core::array::from_fn(|i| !self.0[i]))
+    }
+
+    /// `true` when every lane is set.
+    #[inline(always)]
+    pub(crate) fn all(self) -> bool {
+        by_width!(N,
+            z => z::kmask(&self) == 0xFF,
+            y => _mm256_movemask_pd(y::vmask(&self)) == 0xF,
+            _ => self.0.iter().all(|&m| m != 0))
+    }
+
+    /// `true` when at least one lane is set.
+    #[inline(always)]
+    pub(crate) fn any(self) -> bool {
+        by_width!(N,
+            z => z::kmask(&self) != 0,
+            y => _mm256_movemask_pd(y::vmask(&self)) != 0,
+            _ => self.0.iter().any(|&m| m != 0))
+    }
+}
+
+macro_rules! lane_binop {
+    ($trait:ident, $method:ident, $assign_trait:ident, $assign_method:ident, $op:tt, $z:ident, $y:ident) => {
+        impl<const N: usize> $trait for F64x<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, rhs: Self) -> Self {
+                by_width!(N,
+                    z => z::st($z(z::ld(&self), z::ld(&rhs))),
+                    y => y::st($y(y::ld(&self), y::ld(&rhs))),
+                    _ => self.zip(rhs, |a, b| a $op b))
+            }
+        }
+        impl<const N: usize> $assign_trait for F64x<N> {
+            #[inline(always)]
+            fn $assign_method(&mut self, rhs: Self) {
+                *self = *self $op rhs;
+            }
+        }
+    };
+}
+
+lane_binop!(Add, add, AddAssign, add_assign, +, _mm512_add_pd, _mm256_add_pd);
+lane_binop!(Sub, sub, SubAssign, sub_assign, -, _mm512_sub_pd, _mm256_sub_pd);
+lane_binop!(Mul, mul, MulAssign, mul_assign, *, _mm512_mul_pd, _mm256_mul_pd);
+lane_binop!(Div, div, DivAssign, div_assign, /, _mm512_div_pd, _mm256_div_pd);
+
+impl<const N: usize> Neg for F64x<N> {
+    type Output = Self;
+    /// Flips the sign bit of every lane, exactly as `-x` does for `f64`.
+    #[inline(always)]
+    fn neg(self) -> Self {
+        by_width!(N,
+            z => z::st(_mm512_xor_pd(z::ld(&self), _mm512_set1_pd(-0.0))),
+            y => y::st(_mm256_xor_pd(y::ld(&self), _mm256_set1_pd(-0.0))),
+            _ => F64x(core::array::from_fn(|i| -self.0[i])))
+    }
+}
+
+/// A comparison by width: AVX-512 predicate mask, AVX2 vector compare, or the generic loop.
+macro_rules! lane_cmp {
+    ($a:expr, $b:expr, $pred:ident, $op:tt) => {
+        by_width!(N,
+            z => z::mask(_mm512_cmp_pd_mask::<$pred>(z::ld(&$a), z::ld(&$b))),
+            y => y::mask(_mm256_cmp_pd::<$pred>(y::ld(&$a), y::ld(&$b))),
+            _ => $a.cmp($b, |x, y| x $op y))
+    };
+}
+
+impl<const N: usize> Real for F64x<N> {
+    type Mask = Mask<N>;
+
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        F64x::splat(v)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        by_width!(N,
+            z => z::st(_mm512_sqrt_pd(z::ld(&self))),
+            y => y::st(_mm256_sqrt_pd(y::ld(&self))),
+            _ => F64x(core::array::from_fn(|i| self.0[i].sqrt())))
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        sin_cos_kernel(self)
+    }
+    #[inline(always)]
+    fn sin(self) -> Self {
+        sin_kernel(self)
+    }
+    #[inline(always)]
+    fn atan(self) -> Self {
+        atan_kernel(self)
+    }
+    /// Clears the sign bit of every lane, as `f64::abs`.
+    #[inline(always)]
+    fn abs(self) -> Self {
+        by_width!(N,
+            z => z::st(_mm512_andnot_pd(_mm512_set1_pd(-0.0), z::ld(&self))),
+            y => y::st(_mm256_andnot_pd(_mm256_set1_pd(-0.0), y::ld(&self))),
+            _ => F64x(core::array::from_fn(|i| self.0[i].abs())))
+    }
+    /// Same per-lane semantics as the `f64` implementation: `other` where `other < self`, else
+    /// `self` (this is exactly x86 `minpd(other, self)`).
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        by_width!(N,
+            z => z::st(_mm512_min_pd(z::ld(&other), z::ld(&self))),
+            y => y::st(_mm256_min_pd(y::ld(&other), y::ld(&self))),
+            _ => self.zip(other, |a, b| if b < a { b } else { a }))
+    }
+    /// Same per-lane semantics as the `f64` implementation: `other` where `other > self`, else
+    /// `self` (this is exactly x86 `maxpd(other, self)`).
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        by_width!(N,
+            z => z::st(_mm512_max_pd(z::ld(&other), z::ld(&self))),
+            y => y::st(_mm256_max_pd(y::ld(&other), y::ld(&self))),
+            _ => self.zip(other, |a, b| if b > a { b } else { a }))
+    }
+    #[inline(always)]
+    fn gt(self, other: Self) -> Mask<N> {
+        lane_cmp!(self, other, _CMP_GT_OQ, >)
+    }
+    #[inline(always)]
+    fn lt(self, other: Self) -> Mask<N> {
+        lane_cmp!(self, other, _CMP_LT_OQ, <)
+    }
+    #[inline(always)]
+    fn le(self, other: Self) -> Mask<N> {
+        lane_cmp!(self, other, _CMP_LE_OQ, <=)
+    }
+    #[inline(always)]
+    fn select(mask: Mask<N>, a: Self, b: Self) -> Self {
+        by_width!(N,
+            z => z::st(_mm512_mask_blend_pd(z::kmask(&mask), z::ld(&b), z::ld(&a))),
+            y => y::st(_mm256_blendv_pd(y::ld(&b), y::ld(&a), y::vmask(&mask))),
+            _ => F64x(core::array::from_fn(|i| if mask.0[i] != 0 { a.0[i] } else { b.0[i] })))
+    }
+    /// |x| < inf is false exactly for ±inf and NaN (an ordered compare).
+    #[inline(always)]
+    fn is_finite(self) -> Mask<N> {
+        Real::abs(self).lt(F64x::splat(f64::INFINITY))
+    }
+    #[inline(always)]
+    fn mask_and(a: Mask<N>, b: Mask<N>) -> Mask<N> {
+        a.and(b)
+    }
+    #[inline(always)]
+    fn mask_all(m: Mask<N>) -> bool {
+        m.all()
+    }
+}
+// ---------------------------------------------------------------------------------------------
+// Elementary-function kernels, generic over `Real`
+// ---------------------------------------------------------------------------------------------
+
+/// 1.5·2⁵²: adding and subtracting it rounds any |v| < 2⁵¹ to the nearest integer (ties to even).
+const TO_INT: f64 = 6_755_399_441_055_744.0;
+
+/// 2/π rounded to nearest.
+const FRAC_2_PI: f64 = f64::from_bits(0x3FE4_5F30_6DC9_C883);
+/// π/2 = PIO2_1 + PIO2_2 + PIO2_3 + PIO2_4 (+ 7.4e-49). The first three have 33 significant
+/// bits, so `k·PIO2_i` is exact for |k| < 2²⁰; the last is the rounded remainder.
+const PIO2_1: f64 = f64::from_bits(0x3FF9_21FB_5440_0000);
+const PIO2_2: f64 = f64::from_bits(0x3DD0_B461_1A60_0000);
+const PIO2_3: f64 = f64::from_bits(0x3BA3_198A_2E00_0000);
+const PIO2_4: f64 = f64::from_bits(0x397B_839A_2520_49C1);
+
+/// Above this |x| the quadrant rounding (`TO_INT`) is no longer valid; `sin`/`cos` return NaN.
+pub const SIN_COS_MAX_ARG: f64 = 1_125_899_906_842_624.0; // 2^50
+
+/// fdlibm minimax coefficients: sin x ≈ x + x³·(S1 + x²·(S2 + … + x²·S6)) on [−π/4, π/4].
+const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+
+/// fdlibm minimax coefficients: cos x ≈ 1 − x²/2 + x⁴·(C1 + x²·(C2 + … + x²·C6)) on [−π/4, π/4].
+const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+
+/// Cephes `atan`: atan t ≈ t + t·z·P(z)/Q(z), z = t², |t| ≤ 0.66.
+const ATAN_P: [f64; 5] = [
+    -8.750_608_600_031_904_122_785e-1,
+    -1.615_753_718_733_365_076_637e1,
+    -7.500_855_792_314_704_667_340e1,
+    -1.228_866_684_490_136_173_410e2,
+    -6.485_021_904_942_025_371_773e1,
+];
+/// Cephes `atan` denominator, leading coefficient 1 implied.
+const ATAN_Q: [f64; 5] = [
+    2.485_846_490_142_306_297_962e1,
+    1.650_270_098_316_988_542_046e2,
+    4.328_810_604_912_902_668_951e2,
+    4.853_903_996_359_136_964_868e2,
+    1.945_506_571_482_613_964_425e2,
+];
+/// tan(3π/8) = 1 + √2.
+const T3P8: f64 = 2.414_213_562_373_095_048_80;
+/// Lower reduction threshold of Cephes `atan` (its polynomial is accurate up to 0.66).
+const ATAN_MID: f64 = 0.66;
+/// π/2 and π/4 rounded, and π/2 − fl(π/2).
+const FRAC_PI_2: f64 = core::f64::consts::FRAC_PI_2;
+const FRAC_PI_4: f64 = core::f64::consts::FRAC_PI_4;
+const PIO2_LO: f64 = 6.123_233_995_736_765_886_130e-17;
+
+/// Nearest integer to `v` (ties to even), valid for |v| < 2⁵¹.
+#[inline(always)]
+fn round_to_int<T: Real>(v: T) -> T {
+    (v + T::splat(TO_INT)) - T::splat(TO_INT)
+}
+
+/// Knuth's TwoSum: `s = fl(a + b)` and the exact error `e`, `s + e = a + b`.
+#[inline(always)]
+fn two_sum<T: Real>(a: T, b: T) -> (T, T) {
+    let s = a + b;
+    let bb = s - a;
+    let e = (a - (s - bb)) + (b - bb);
+    (s, e)
+}
+
+/// Dekker's FastTwoSum (requires |a| ≥ |b| or a = 0): `s = fl(a + b)`, `s + e = a + b`.
+#[inline(always)]
+fn fast_two_sum<T: Real>(a: T, b: T) -> (T, T) {
+    let s = a + b;
+    let e = b - (s - a);
+    (s, e)
+}
+
+/// Horner evaluation of `c[0]·z^(n−1) + … + c[n−1]`.
+#[inline(always)]
+fn horner<T: Real, const M: usize>(z: T, c: [f64; M]) -> T {
+    let mut acc = T::splat(c[0]);
+    for &ci in &c[1..] {
+        acc = acc * z + T::splat(ci);
+    }
+    acc
+}
+
+/// Horner evaluation of the monic `z^M + c[0]·z^(M−1) + … + c[M−1]`.
+#[inline(always)]
+fn horner_monic<T: Real, const M: usize>(z: T, c: [f64; M]) -> T {
+    let mut acc = z + T::splat(c[0]);
+    for &ci in &c[1..] {
+        acc = acc * z + T::splat(ci);
+    }
+    acc
+}
+
+/// `sin(hi + lo)` for |hi| ≤ π/4, |lo| ≤ ulp(hi)/2.
+#[inline(always)]
+fn sin_reduced<T: Real>(hi: T, lo: T, z: T) -> T {
+    // sin(h + l) = h + h³·S(h²) + l·(1 − h²/2) + O(l·h³ + l²): the leading term h is added last.
+    let v = z * hi;
+    let r = horner(z, [S6, S5, S4, S3, S2]);
+    let half_z = T::splat(0.5) * z;
+    hi + (v * (T::splat(S1) + z * r) + (lo - half_z * lo))
+}
+
+/// `cos(hi + lo)` for |hi| ≤ π/4, |lo| ≤ ulp(hi)/2.
+#[inline(always)]
+fn cos_reduced<T: Real>(hi: T, lo: T, z: T) -> T {
+    // cos(h + l) = 1 − h²/2 + h⁴·C(h²) − h·l + O(l·h³ + l²). w = fl(1 − h²/2); its rounding
+    // error (1 − w) − h²/2 is exact (1 − w is exact by Sterbenz, and the remainder of a rounded
+    // difference is representable), and is carried into the small terms.
+    let half_z = T::splat(0.5) * z;
+    let one = T::splat(1.0);
+    let w = one - half_z;
+    let r = horner(z, [C6, C5, C4, C3, C2, C1]);
+    w + (((one - w) - half_z) + (z * (z * r) - hi * lo))
+}
+
+/// Cody–Waite reduction: `x = k·π/2 + (hi + lo)` with `k` an integer-valued float and
+/// |hi| ≤ π/4 (slightly more where `k` rounding is inexact).
+#[inline(always)]
+fn reduce_pio2<T: Real>(x: T) -> (T, T, T) {
+    let k = round_to_int(x * T::splat(FRAC_2_PI));
+    // Exact: k·PIO2_1 is exact for |k| < 2^20 and x − k·PIO2_1 is exact by Sterbenz's lemma
+    // (k·PIO2_1/2 ≤ x ≤ 2·k·PIO2_1 for k ≥ 1; trivially for k = 0).
+    let r0 = x - k * T::splat(PIO2_1);
+    // k·PIO2_2 and k·PIO2_3 are exact; the differences are carried exactly in double-double.
+    let (s1, e1) = two_sum(r0, -(k * T::splat(PIO2_2)));
+    let (s2, e2) = two_sum(s1, -(k * T::splat(PIO2_3)));
+    let tail = (e1 + e2) - k * T::splat(PIO2_4);
+    let (hi, lo) = fast_two_sum(s2, tail);
+    (k, hi, lo)
+}
+
+/// `(sin x, cos x)` by a branch-free algorithm written only with [`Real`] lane operations.
+///
+/// Accuracy (measured against std, see the tests): ≤ 1 ulp for |x| ≤ 1e5 and up to
+/// 2²⁰·π/2 ≈ 1.6e6, where the reduction is exact to about 2⁻¹⁵⁰·|x|. Beyond that the product
+/// `k·PIO2_1` rounds, and the absolute error grows like |x|·2⁻⁵⁴. Returns NaN for
+/// |x| ≥ [`SIN_COS_MAX_ARG`] (2⁵⁰) and for non-finite x. `sin(±0) = ±0`.
+#[inline(always)]
+pub fn sin_cos_kernel<T: Real>(x: T) -> (T, T) {
+    let valid = x.abs().lt(T::splat(SIN_COS_MAX_ARG)); // false for NaN and ±inf
+    let xv = T::select(valid, x, T::splat(f64::NAN));
+    let (k, hi, lo) = reduce_pio2(xv);
+    let z = hi * hi;
+    let s = sin_reduced(hi, lo, z);
+    let c = cos_reduced(hi, lo, z);
+
+    // q = k mod 4 ∈ {0, 1, 2, 3}, exactly: (k − 1.5)/4 is never a half-integer.
+    let q = k - T::splat(4.0) * round_to_int((k - T::splat(1.5)) * T::splat(0.25));
+    // sin: q = 0 → s, 1 → c, 2 → −s, 3 → −c.  cos: q = 0 → c, 1 → −s, 2 → −c, 3 → s.
+    let d = (q - T::splat(2.0)).abs(); // 2, 1, 0, 1
+    let swap = T::mask_and(d.gt(T::splat(0.5)), d.lt(T::splat(1.5)));
+    let sin_neg = q.gt(T::splat(1.5));
+    let cos_neg = T::mask_and(q.gt(T::splat(0.5)), q.lt(T::splat(2.5)));
+    let sv = T::select(swap, c, s);
+    let cv = T::select(swap, s, c);
+    let sin = T::select(sin_neg, -sv, sv);
+    let cos = T::select(cos_neg, -cv, cv);
+    // The reduction loses the sign of a zero argument; sin(±0) = ±0.
+    let sin = T::select(x.abs().le(T::splat(0.0)), x, sin);
+    (sin, cos)
+}
+
+/// `sin x`; the same algorithm and result as `sin_cos_kernel(x).0`.
+#[inline(always)]
+pub fn sin_kernel<T: Real>(x: T) -> T {
+    sin_cos_kernel(x).0
+}
+
+/// Arc tangent by a branch-free algorithm written only with [`Real`] lane operations.
+///
+/// Cephes reduction: |x| > tan(3π/8) → π/2 + atan(−1/|x|); 0.66 < |x| ≤ tan(3π/8) →
+/// π/4 + atan((|x| − 1)/(|x| + 1)); otherwise atan x directly, with the rational approximation
+/// t + t·z·P(z)/Q(z). Valid for every f64: atan(±0) = ±0, atan(±inf) = ±fl(π/2), NaN → NaN.
+#[inline(always)]
+pub fn atan_kernel<T: Real>(x: T) -> T {
+    let one = T::splat(1.0);
+    let ax = x.abs();
+    let big = ax.gt(T::splat(T3P8));
+    // `mid` includes `big`. One division serves the three reductions; the small-argument
+    // branch keeps the sign of x.
+    let mid = ax.gt(T::splat(ATAN_MID));
+    let num = T::select(big, -one, T::select(mid, ax - one, x));
+    let den = T::select(big, ax, T::select(mid, ax + one, one));
+    let t = num / den;
+    let base = T::select(
+        big,
+        T::splat(FRAC_PI_2),
+        T::select(mid, T::splat(FRAC_PI_4), T::splat(0.0)),
+    );
+    let more = T::select(
+        big,
+        T::splat(PIO2_LO),
+        T::select(mid, T::splat(0.5 * PIO2_LO), T::splat(0.0)),
+    );
+    let z = t * t;
+    let q = horner_monic(z, ATAN_Q);
+    let p = horner(z, ATAN_P);
+    let r = t * (z * p / q) + t;
+    let reduced = base + (r + more);
+    let magnitude = T::select(mid, reduced, r);
+    let signed = T::select(T::mask_and(mid, x.lt(T::splat(0.0))), -magnitude, magnitude);
+    // t + t·(…) turns t = −0 into +0; atan(±0) = ±0.
+    T::select(ax.le(T::splat(0.0)), x, signed)
+}
+
+/// Scalar instance of [`sin_cos_kernel`]: bitwise what each lane of `F64x::sin_cos` returns.
+#[inline]
+pub fn sin_cos_poly(x: f64) -> (f64, f64) {
+    sin_cos_kernel(x)
+}
+
+/// Scalar instance of [`sin_kernel`]: bitwise what each lane of `F64x::sin` returns.
+#[inline]
+pub fn sin_poly(x: f64) -> f64 {
+    sin_kernel(x)
+}
+
+/// Scalar instance of [`atan_kernel`]: bitwise what each lane of `F64x::atan` returns.
+#[inline]
+pub fn atan_poly(x: f64) -> f64 {
+    atan_kernel(x)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Run-time width dispatch
+// ---------------------------------------------------------------------------------------------
+
+/// The lane width a batch kernel should use on this machine.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum SimdWidth {
+    /// One lane, plain `f64` code.
+    Scalar,
+    /// Four lanes (`F64x<4>`) under `#[target_feature(enable = "avx2,fma")]`.
+    Avx2,
+    /// Eight lanes (`F64x<8>`) under `#[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]`.
+    Avx512,
+}
+
+/// Environment variable that lowers the detected width: `scalar`, `avx2` or `avx512`.
+pub const SIMD_ENV_VAR: &str = "DRIVESWEEP_SIMD";
+
+impl SimdWidth {
+    /// The width to use: [`SimdWidth::detect_hardware`], lowered by the environment variable
+    /// `DRIVESWEEP_SIMD` (`scalar`, `avx2` or `avx512`, case-insensitive) when it is set to a
+    /// width this CPU supports. An unrecognised value, or a width the CPU lacks, is ignored and
+    /// the detected width is used.
+    pub fn detect() -> SimdWidth {
+        let requested = std::env::var(SIMD_ENV_VAR).ok();
+        Self::resolve(requested.as_deref(), Self::detect_hardware())
+    }
+
+    /// The widest width the CPU supports, ignoring the environment.
+    ///
+    /// `Avx512` requires avx512f, avx512dq, avx512vl, avx2 and fma (every feature the 8-lane
+    /// kernels are compiled with); `Avx2` requires avx2 and fma. Non-x86 targets get `Scalar`.
+    pub fn detect_hardware() -> SimdWidth {
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        {
+            let avx2 =
+                std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma");
+            let avx512 = avx2
+                && std::is_x86_feature_detected!("avx512f")
+                && std::is_x86_feature_detected!("avx512dq")
+                && std::is_x86_feature_detected!("avx512vl");
+            if avx512 {
+                return SimdWidth::Avx512;
+            }
+            if avx2 {
+                return SimdWidth::Avx2;
+            }
+        }
+        SimdWidth::Scalar
+    }
+
+    /// The width chosen for a `requested` name (the environment value, if any) on hardware
+    /// whose widest supported width is `hardware`: the request when it is recognised and not
+    /// wider than `hardware`, else `hardware`.
+    pub fn resolve(requested: Option<&str>, hardware: SimdWidth) -> SimdWidth {
+        match requested.and_then(SimdWidth::parse) {
+            Some(w) if w <= hardware => w,
+            _ => hardware,
+        }
+    }
+
+    /// Parses `scalar`, `avx2` or `avx512` (case-insensitive, surrounding blanks ignored).
+    pub fn parse(name: &str) -> Option<SimdWidth> {
+        let name = name.trim();
+        [SimdWidth::Scalar, SimdWidth::Avx2, SimdWidth::Avx512]
+            .into_iter()
+            .find(|w| w.name().eq_ignore_ascii_case(name))
+    }
+
+    /// Lanes per vector: 8, 4 or 1.
+    pub fn lanes(self) -> usize {
+        match self {
+            SimdWidth::Avx512 => 8,
+            SimdWidth::Avx2 => 4,
+            SimdWidth::Scalar => 1,
+        }
+    }
+
+    /// `"avx512"`, `"avx2"` or `"scalar"` (the names `DRIVESWEEP_SIMD` accepts).
+    pub fn name(self) -> &'static str {
+        match self {
+            SimdWidth::Avx512 => "avx512",
+            SimdWidth::Avx2 => "avx2",
+            SimdWidth::Scalar => "scalar",
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tests
+// ---------------------------------------------------------------------------------------------
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// SplitMix64.
+    struct Rng(u64);
+    impl Rng {
+        fn next_u64(&mut self) -> u64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            z ^ (z >> 31)
+        }
+        /// Uniform in [0, 1).
+        fn unit(&mut self) -> f64 {
+            (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        }
+        fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.unit()
+        }
+        /// Sign-symmetric, log-uniform magnitude in [10^lo, 10^hi).
+        fn log_uniform(&mut self, lo: f64, hi: f64) -> f64 {
+            let m = 10f64.powf(self.uniform(lo, hi));
+            if self.next_u64() & 1 == 0 {
+                m
+            } else {
+                -m
+            }
+        }
+    }
+
+    /// Spacing of doubles at |v|: 2^(e−52) for |v| in [2^e, 2^(e+1)), 2^−1074 when subnormal.
+    fn ulp_of(v: f64) -> f64 {
+        let a = v.abs();
+        if a < f64::MIN_POSITIVE {
+            f64::from_bits(1)
+        } else {
+            f64::from_bits(a.to_bits() + 1) - a
+        }
+    }
+
+    /// Error of `got` in units of the last place of `want` (0 when both NaN).
+    fn ulp_err(got: f64, want: f64) -> f64 {
+        if got.is_nan() && want.is_nan() {
+            return 0.0;
+        }
+        if got.is_nan() || want.is_nan() {
+            return f64::INFINITY;
+        }
+        if got == want {
+            return 0.0;
+        }
+        (got - want).abs() / ulp_of(want)
+    }
+
+    #[derive(Default)]
+    struct Worst {
+        ulp: f64,
+        at: f64,
+        count: usize,
+        differ: usize,
+    }
+    impl Worst {
+        fn add(&mut self, x: f64, got: f64, want: f64) {
+            let e = ulp_err(got, want);
+            self.count += 1;
+            if e > 0.0 {
+                self.differ += 1;
+            }
+            if e > self.ulp || (e.is_nan() && !self.ulp.is_nan()) {
+                self.ulp = e;
+                self.at = x;
+            }
+        }
+        fn report(&self, what: &str) {
+            eprintln!(
+                "{what}: max error {:.3} ulp at x = {:e} ({:#018x}); {} of {} points differ from std",
+                self.ulp,
+                self.at,
+                self.at.to_bits(),
+                self.differ,
+                self.count
+            );
+        }
+    }
+
+    /// Nearest double to k·π/2 (double-double product with a fused multiply–add).
+    fn near_multiple_of_pio2(k: f64) -> f64 {
+        let p = k * FRAC_PI_2;
+        let e = k.mul_add(FRAC_PI_2, -p);
+        p + (e + k * PIO2_LO)
+    }
+
+    /// Doubles in (0, 1e5] closest to a multiple of π/2 (|x − kπ/2| down to 6.2e-19), found
+    /// offline from the continued fraction of 2^(e−51)/π for each binade e.
+    const HARD_PIO2: [u64; 30] = [
+        0x4046c6cbc45dc8de, // 45.553093477052, residual 6.19e-19
+        0x4056c6cbc45dc8de, // 91.106186954104, residual 1.24e-18
+        0x4066c6cbc45dc8de, // 182.212373908208, residual 2.48e-18
+        0x4076c6cbc45dc8de, // 364.424747816416, residual 4.95e-18
+        0x4086c6cbc45dc8de, // 728.849495632832, residual 9.90e-18
+        0x4096c6cbc45dc8de, // 1457.698991265664, residual 1.98e-17
+        0x40a6c6cbc45dc8de, // 2915.397982531328, residual 3.96e-17
+        0x3ff921fb54442d18, // 1.5707963267948966, residual 6.12e-17
+        0x40b6c6cbc45dc8de, // 5830.795965062656, residual 7.92e-17
+        0x400921fb54442d18, // 3.141592653589793, residual 1.22e-16
+        0x40e67e57cdd4dc54, // 46066.74387591393, residual 1.36e-16
+        0x40c6c6cbc45dc8de, // 11661.591930125313, residual 1.58e-16
+        0x3ff921fb54442d19, // 1.5707963267948968, residual 1.61e-16
+        0x40d635e3d74befca, // 22743.560015663308, residual 1.81e-16
+        0x4012d97c7f3321d2, // 4.71238898038469, residual 1.84e-16
+        0x40f65a1dd290660f, // 91553.86390724055, residual 2.26e-16
+        0x4049eb0b2ee64e81, // 51.83627878423159, residual 2.44e-16
+        0x401921fb54442d18, // 6.283185307179586, residual 2.45e-16
+        0x4043a28c59d5433b, // 39.269908169872416, residual 2.46e-16
+        0x40f67e57cdd4dc54, // 92133.48775182787, residual 2.72e-16
+        0x3ff921fb54442d17, // 1.5707963267948963, residual 2.83e-16
+        0x401f6a7a2955385e, // 7.853981633974483, residual 3.06e-16
+        0x40d6c6cbc45dc8de, // 23323.183860250625, residual 3.17e-16
+        0x400921fb54442d19, // 3.1415926535897936, residual 3.22e-16
+        0x40c5a4fbea3a16b6, // 11081.968085537996, residual 3.39e-16
+        0x40e635e3d74befca, // 45487.120031326616, residual 3.62e-16
+        0x4022d97c7f3321d2, // 9.42477796076938, residual 3.67e-16
+        0x40bfe691f24548fd, // 8166.5701030066675, residual 3.79e-16
+        0x40b4832c1016648e, // 5251.172120475339, residual 4.19e-16
+        0x4025fdbbe9bba775, // 10.995574287564276, residual 4.29e-16
+    ];
+
+    fn sin_cos_points() -> Vec<f64> {
+        let mut xs = Vec::new();
+        // Dense grid over [-1e5, 1e5], step 0.1 (offset so the grid is not on round decimals).
+        for i in 0..=2_000_000 {
+            xs.push(-1e5 + 0.1 * i as f64 + 0.012_345_678_9);
+        }
+        // Fine grid over [-8, 8].
+        for i in 0..=1_600_000 {
+            xs.push(-8.0 + 1e-5 * i as f64);
+        }
+        // Small magnitudes, log spaced, both signs, and the zeros and smallest numbers.
+        for i in 0..=3_200 {
+            let m = 10f64.powf(-320.0 + 0.1 * i as f64);
+            xs.push(m);
+            xs.push(-m);
+        }
+        xs.extend([
+            0.0,
+            -0.0,
+            f64::from_bits(1),
+            -f64::from_bits(1),
+            f64::MIN_POSITIVE,
+        ]);
+        // Random points: uniform on [-1e5, 1e5] and log-uniform magnitudes up to 1e5.
+        let mut rng = Rng(0x5EED_0001);
+        for _ in 0..1_000_000 {
+            xs.push(rng.uniform(-1e5, 1e5));
+            xs.push(rng.log_uniform(-12.0, 5.0));
+        }
+        // The doubles nearest k·π/2 and their neighbours, for every k with |kπ/2| ≤ 1e5.
+        for k in -63_662i64..=63_662 {
+            let x = near_multiple_of_pio2(k as f64);
+            for d in -4i64..=4 {
+                xs.push(f64::from_bits((x.to_bits() as i64 + d) as u64));
+            }
+            // Odd multiples of π/4 (quadrant boundaries of the reduction).
+            xs.push(near_multiple_of_pio2(k as f64 + 0.5));
+        }
+        for bits in HARD_PIO2 {
+            for d in -2i64..=2 {
+                let x = f64::from_bits((bits as i64 + d) as u64);
+                xs.push(x);
+                xs.push(-x);
+            }
+        }
+        xs.retain(|x| x.abs() <= 1e5);
+        xs
+    }
+
+    #[test]
+    fn sin_cos_max_ulp_error_vs_std() {
+        let mut ws = Worst::default();
+        let mut wc = Worst::default();
+        for x in sin_cos_points() {
+            let (s, c) = sin_cos_poly(x);
+            ws.add(x, s, x.sin());
+            wc.add(x, c, x.cos());
+            assert!(
+                s.to_bits() == x.sin().to_bits() || x != 0.0,
+                "sin(±0) must be ±0"
+            );
+        }
+        ws.report("sin, |x| <= 1e5");
+        wc.report("cos, |x| <= 1e5");
+        assert!(ws.ulp <= 2.0, "sin error {} ulp at {:e}", ws.ulp, ws.at);
+        assert!(wc.ulp <= 2.0, "cos error {} ulp at {:e}", wc.ulp, wc.at);
+    }
+
+    /// Beyond the model's range but inside the exact-reduction range |k| < 2^20.
+    #[test]
+    fn sin_cos_extended_range() {
+        let mut ws = Worst::default();
+        let mut wc = Worst::default();
+        let mut rng = Rng(0x5EED_0002);
+        let mut xs: Vec<f64> = (0..500_000).map(|_| rng.uniform(-1.6e6, 1.6e6)).collect();
+        for _ in 0..20_000 {
+            let k = (rng.next_u64() % (1 << 20)) as f64 - 1.0;
+            let x = near_multiple_of_pio2(k);
+            for d in -2i64..=2 {
+                xs.push(f64::from_bits((x.to_bits() as i64 + d) as u64));
+            }
+        }
+        for x in xs {
+            let (s, c) = sin_cos_poly(x);
+            ws.add(x, s, x.sin());
+            wc.add(x, c, x.cos());
+        }
+        ws.report("sin, |x| <= 1.6e6");
+        wc.report("cos, |x| <= 1.6e6");
+        assert!(ws.ulp <= 2.0 && wc.ulp <= 2.0);
+    }
+
+    #[test]
+    fn sin_cos_special_values() {
+        for x in [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e300,
+            -2e50,
+            SIN_COS_MAX_ARG,
+        ] {
+            let (s, c) = sin_cos_poly(x);
+            assert!(s.is_nan() && c.is_nan(), "sin_cos({x}) = ({s}, {c})");
+        }
+        assert_eq!(sin_cos_poly(0.0).0.to_bits(), 0.0f64.to_bits());
+        assert_eq!(sin_cos_poly(-0.0).0.to_bits(), (-0.0f64).to_bits());
+        assert_eq!(sin_cos_poly(0.0).1, 1.0);
+        assert_eq!(sin_cos_poly(-0.0).1, 1.0);
+        // Bounded and roughly right just below the NaN cut-off.
+        let x = SIN_COS_MAX_ARG * 0.99;
+        let (s, c) = sin_cos_poly(x);
+        assert!(s.abs() <= 1.0 && c.abs() <= 1.0);
+        // Odd/even symmetry is exact.
+        let mut rng = Rng(0x5EED_0003);
+        for _ in 0..100_000 {
+            let x = rng.log_uniform(-8.0, 6.0);
+            let (s, c) = sin_cos_poly(x);
+            let (sn, cn) = sin_cos_poly(-x);
+            assert_eq!(s.to_bits(), (-sn).to_bits());
+            assert_eq!(c.to_bits(), cn.to_bits());
+        }
+    }
+
+    #[test]
+    fn atan_max_ulp_error_vs_std() {
+        let mut w = Worst::default();
+        let mut check = |x: f64| w.add(x, atan_poly(x), x.atan());
+        // Log spaced over (1e-300, 1e300), 200 points per decade, both signs.
+        for i in 0..=120_000 {
+            let m = 10f64.powf(-300.0 + 600.0 * i as f64 / 120_000.0);
+            check(m);
+            check(-m);
+        }
+        // Dense over [-10, 10] (covers both reduction thresholds).
+        for i in 0..=2_000_000 {
+            check(-10.0 + 1e-5 * i as f64);
+        }
+        // Doubles around the thresholds and 1.
+        for c in [ATAN_MID, T3P8, 1.0, 0.5, 2.0] {
+            for d in -1000i64..=1000 {
+                let x = f64::from_bits((c.to_bits() as i64 + d) as u64);
+                check(x);
+                check(-x);
+            }
+        }
+        let mut rng = Rng(0x5EED_0004);
+        for _ in 0..1_000_000 {
+            check(rng.log_uniform(-300.0, 300.0));
+            check(rng.log_uniform(-2.0, 2.0));
+        }
+        for x in [
+            0.0,
+            -0.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            f64::from_bits(1),
+            -f64::from_bits(1),
+            f64::EPSILON,
+            1e-8,
+        ] {
+            check(x);
+            assert_eq!(atan_poly(x).to_bits(), x.atan().to_bits(), "atan({x:e})");
+        }
+        w.report("atan over all finite f64 and ±inf");
+        assert!(w.ulp <= 2.0, "atan error {} ulp at {:e}", w.ulp, w.at);
+        assert!(atan_poly(f64::NAN).is_nan());
+        assert_eq!(atan_poly(-0.0).to_bits(), (-0.0f64).to_bits());
+    }
+
+    /// Mixed inputs for the bitwise lane-versus-scalar comparisons.
+    fn mixed_inputs(n: usize) -> Vec<f64> {
+        let mut rng = Rng(0x5EED_0005);
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MAX,
+            f64::from_bits(1),
+            1e300,
+            -3e15,
+            T3P8,
+            ATAN_MID,
+            FRAC_PI_4,
+        ];
+        while xs.len() < n {
+            xs.push(rng.uniform(-1e5, 1e5));
+            xs.push(rng.log_uniform(-20.0, 20.0));
+            xs.push(rng.uniform(-4.0, 4.0));
+        }
+        xs.truncate(n - n % 8);
+        xs
+    }
+
+    fn same(a: f64, b: f64) -> bool {
+        a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+    }
+
+    fn lanes_equal_scalar<const N: usize>() {
+        let xs = mixed_inputs(400_000);
+        for chunk in xs.chunks_exact(N) {
+            let v = F64x::<N>::from_fn(|i| chunk[i]);
+            let (s, c) = Real::sin_cos(v);
+            let s_only = Real::sin(v);
+            let a = Real::atan(v);
+            for i in 0..N {
+                let (ss, cc) = sin_cos_poly(chunk[i]);
+                assert!(same(s.lane(i), ss), "sin lane {i} x={:e}", chunk[i]);
+                assert!(same(c.lane(i), cc), "cos lane {i} x={:e}", chunk[i]);
+                assert!(same(s_only.lane(i), sin_poly(chunk[i])));
+                assert!(
+                    same(a.lane(i), atan_poly(chunk[i])),
+                    "atan x={:e}",
+                    chunk[i]
+                );
+            }
+        }
+    }
+
+    /// Whether this CPU can run the `width` intrinsics (the `F64x` soundness contract); the
+    /// tests of a width the CPU lacks say so and return.
+    fn cpu_has(width: SimdWidth) -> bool {
+        let ok = SimdWidth::detect_hardware() >= width;
+        if !ok {
+            eprintln!("skipped: this CPU has no {}", width.name());
+        }
+        ok
+    }
+
+    #[test]
+    fn lanes_equal_scalar_kernel_n4() {
+        if cpu_has(SimdWidth::Avx2) {
+            lanes_equal_scalar::<4>();
+        }
+    }
+
+    #[test]
+    fn lanes_equal_scalar_kernel_n8() {
+        if cpu_has(SimdWidth::Avx512) {
+            lanes_equal_scalar::<8>();
+        }
+    }
+
+    /// The generic (loop) lane widths.
+    #[test]
+    fn lanes_equal_scalar_kernel_generic_widths() {
+        lanes_equal_scalar::<1>();
+        lanes_equal_scalar::<2>();
+    }
+
+    /// The kernels compiled for AVX-512 (8 lanes) and AVX2 (4 lanes) give the scalar bits.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn lanes_equal_scalar_kernel_under_target_features() {
+        #[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]
+        unsafe fn eval8(x: &[f64], out: &mut Vec<[f64; 3]>) {
+            for chunk in x.chunks_exact(8) {
+                let v = F64x::<8>::from_fn(|i| chunk[i]);
+                let (s, c) = Real::sin_cos(v);
+                let a = Real::atan(v);
+                for i in 0..8 {
+                    out.push([s.lane(i), c.lane(i), a.lane(i)]);
+                }
+            }
+        }
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn eval4(x: &[f64], out: &mut Vec<[f64; 3]>) {
+            for chunk in x.chunks_exact(4) {
+                let v = F64x::<4>::from_fn(|i| chunk[i]);
+                let (s, c) = Real::sin_cos(v);
+                let a = Real::atan(v);
+                for i in 0..4 {
+                    out.push([s.lane(i), c.lane(i), a.lane(i)]);
+                }
+            }
+        }
+        let xs = mixed_inputs(200_000);
+        let width = SimdWidth::detect_hardware();
+        let mut outs = Vec::new();
+        if width >= SimdWidth::Avx512 {
+            let mut out = Vec::new();
+            // SAFETY: detect_hardware() returned Avx512, so avx512f/dq/vl and fma are present.
+            unsafe { eval8(&xs, &mut out) };
+            outs.push(out);
+        }
+        if width >= SimdWidth::Avx2 {
+            let mut out = Vec::new();
+            // SAFETY: detect_hardware() returned at least Avx2, so avx2 and fma are present.
+            unsafe { eval4(&xs, &mut out) };
+            outs.push(out);
+        }
+        eprintln!("target-feature widths checked: {}", outs.len());
+        for out in &outs {
+            for (x, got) in xs.iter().zip(out) {
+                let (s, c) = sin_cos_poly(*x);
+                assert!(same(got[0], s) && same(got[1], c) && same(got[2], atan_poly(*x)));
+            }
+        }
+    }
+
+    /// Special lanes for the semantics tests.
+    const SPECIAL: [f64; 8] = [
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        -0.0,
+        0.0,
+        -1.5,
+        2.5,
+        f64::MIN_POSITIVE,
+    ];
+
+    fn special_pairs() -> Vec<(F64x<8>, F64x<8>)> {
+        let mut rng = Rng(0x5EED_0006);
+        let mut pairs = Vec::new();
+        for rot in 0..8 {
+            let a = F64x::<8>::from_fn(|i| SPECIAL[i]);
+            let b = F64x::<8>::from_fn(|i| SPECIAL[(i + rot) % 8]);
+            pairs.push((a, b));
+        }
+        for _ in 0..1000 {
+            let a = F64x::<8>::from_fn(|_| rng.log_uniform(-5.0, 5.0));
+            let b = F64x::<8>::from_fn(|_| rng.log_uniform(-5.0, 5.0));
+            pairs.push((a, b));
+        }
+        pairs
+    }
+
+    #[test]
+    fn compare_select_min_max_abs_is_finite_lane_semantics() {
+        if !cpu_has(SimdWidth::Avx512) {
+            return;
+        }
+        for (a, b) in special_pairs() {
+            let (gt, lt, le) = (a.gt(b), a.lt(b), a.le(b));
+            let fin = Real::is_finite(a);
+            let sel = F64x::<8>::select(lt, a, b);
+            let (mn, mx, ab) = (Real::min(a, b), Real::max(a, b), Real::abs(a));
+            for i in 0..8 {
+                let (x, y) = (a.lane(i), b.lane(i));
+                assert_eq!(gt.lane(i), Real::gt(x, y));
+                assert_eq!(lt.lane(i), Real::lt(x, y));
+                assert_eq!(le.lane(i), Real::le(x, y));
+                assert_eq!(fin.lane(i), Real::is_finite(x));
+                assert!(same(sel.lane(i), f64::select(x < y, x, y)));
+                assert!(same(mn.lane(i), Real::min(x, y)));
+                assert!(same(mx.lane(i), Real::max(x, y)));
+                assert!(same(ab.lane(i), x.abs()));
+            }
+        }
+        // is_finite: NaN and both infinities are not finite, everything else is.
+        let fin = Real::is_finite(F64x::<8>::from_fn(|i| SPECIAL[i]));
+        assert_eq!(
+            fin,
+            Mask::from_fn(|i| i >= 3),
+            "NaN, +inf, -inf are not finite"
+        );
+        // min/max follow the f64 implementation: the second argument only where it compares.
+        let nan = F64x::<8>::splat(f64::NAN);
+        let one = F64x::<8>::splat(1.0);
+        assert!(Real::min(nan, one).lane(0).is_nan());
+        assert_eq!(Real::min(one, nan).lane(0), 1.0);
+        assert!(Real::max(nan, one).lane(0).is_nan());
+        assert_eq!(Real::max(one, nan).lane(0), 1.0);
+        // Masks.
+        let m = Mask::<8>::from_fn(|i| i % 2 == 0);
+        let n = Mask::<8>::from_fn(|i| i < 4);
+        assert_eq!(
+            F64x::<8>::mask_and(m, n).0,
+            Mask::from_fn(|i| i % 2 == 0 && i < 4).0
+        );
+        assert_eq!(m.or(n).0, Mask::from_fn(|i| i % 2 == 0 || i < 4).0);
+        assert_eq!(m.negate().0, Mask::from_fn(|i| i % 2 == 1).0);
+        assert!(!F64x::<8>::mask_all(m));
+        assert!(F64x::<8>::mask_all(Mask::splat(true)));
+        assert!(m.any() && !Mask::<8>::splat(false).any());
+    }
+
+    #[test]
+    fn arithmetic_equals_f64_lane_by_lane() {
+        if !cpu_has(SimdWidth::Avx512) {
+            return;
+        }
+        for (a, b) in special_pairs() {
+            let results = [
+                (a + b, 0),
+                (a - b, 1),
+                (a * b, 2),
+                (a / b, 3),
+                (Real::sqrt(a), 4),
+                (-a, 5),
+                (Real::mul_add(a, b, a), 6),
+            ];
+            let mut acc = [a; 4];
+            acc[0] += b;
+            acc[1] -= b;
+            acc[2] *= b;
+            acc[3] /= b;
+            for i in 0..8 {
+                let (x, y) = (a.lane(i), b.lane(i));
+                let want = [x + y, x - y, x * y, x / y, x.sqrt(), -x, x * y + x];
+                for (got, k) in results {
+                    assert!(same(got.lane(i), want[k]), "op {k} lane {i}: {x} {y}");
+                }
+                for k in 0..4 {
+                    assert!(same(acc[k].lane(i), want[k]), "assign op {k}");
+                }
+            }
+        }
+        let v = F64x::<8>::from_fn(|i| i as f64);
+        assert_eq!(v.0, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+        assert_eq!(F64x::<4>::splat(2.5).0, [2.5; 4]);
+        assert_eq!(<F64x<4> as Real>::splat(2.5).0, [2.5; 4]);
+        assert_eq!(core::mem::align_of::<F64x<8>>(), 64);
+        assert_eq!(core::mem::size_of::<F64x<8>>(), 64);
+    }
+
+    #[test]
+    fn simd_width_resolution() {
+        use SimdWidth::*;
+        assert_eq!((Avx512.lanes(), Avx2.lanes(), Scalar.lanes()), (8, 4, 1));
+        for w in [Avx512, Avx2, Scalar] {
+            assert_eq!(SimdWidth::parse(w.name()), Some(w));
+        }
+        assert_eq!(SimdWidth::parse(" AVX2 "), Some(Avx2));
+        assert_eq!(SimdWidth::parse("sse"), None);
+        assert_eq!(SimdWidth::resolve(None, Avx512), Avx512);
+        assert_eq!(SimdWidth::resolve(Some("scalar"), Avx512), Scalar);
+        assert_eq!(SimdWidth::resolve(Some("avx2"), Avx512), Avx2);
+        assert_eq!(SimdWidth::resolve(Some("avx512"), Avx2), Avx2);
+        assert_eq!(SimdWidth::resolve(Some("avx512"), Scalar), Scalar);
+        assert_eq!(SimdWidth::resolve(Some("bogus"), Avx2), Avx2);
+        let hw = SimdWidth::detect_hardware();
+        assert!(SimdWidth::detect() <= hw);
+        eprintln!("detected: {} ({} lanes)", hw.name(), hw.lanes());
+    }
+}

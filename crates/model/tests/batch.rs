@@ -1,0 +1,180 @@
+//! The batch path against the scalar reference, and its determinism.
+
+use drivesweep_model::batch::{simulate_batch, BatchOptions};
+use drivesweep_model::lanes::SimdWidth;
+use drivesweep_model::{simulate, Params, Status};
+
+/// SplitMix64: a small, well-known generator, so the random sets are the same on every run.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// Parameter sets drawn across Table 5's ranges, the damping ratios and 500–4000 rpm.
+fn random_sets(n: usize, seed: u64) -> Vec<Params> {
+    let mut rng = SplitMix(seed);
+    (0..n)
+        .map(|_| Params {
+            flywheel_inertia_kgm2: rng.uniform(0.1, 0.3),
+            support_span_mm: rng.uniform(40.0, 120.0),
+            axis_offset_mm: rng.uniform(20.0, 60.0),
+            backlash_mm: rng.uniform(0.1, 0.2),
+            shaft_damping_ratio: rng.uniform(0.005, 0.075),
+            mesh_damping_ratio: rng.uniform(0.03, 0.17),
+            speed_rpm: rng.uniform(500.0, 4000.0),
+            settle_s: 0.02,
+            window_s: 0.02,
+            ..Params::default()
+        })
+        .collect()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    if a == b {
+        0.0
+    } else {
+        (a - b).abs() / a.abs().max(b.abs())
+    }
+}
+
+#[test]
+fn batch_equals_scalar_reference_on_random_sets() {
+    let sets = random_sets(1000, 20221012);
+    let batch = simulate_batch(&sets, &BatchOptions::default()).unwrap();
+    let mut worst = (0.0, 0, 0);
+    for (i, (p, b)) in sets.iter().zip(&batch).enumerate() {
+        let s = simulate(p).unwrap();
+        assert_eq!(s.status, b.status, "set {i}");
+        let (s, b) = (
+            s.measures.unwrap().to_array(),
+            b.measures.unwrap().to_array(),
+        );
+        for k in 0..s.len() {
+            let r = rel(s[k], b[k]);
+            if r > worst.0 {
+                worst = (r, i, k);
+            }
+        }
+    }
+    eprintln!(
+        "SIMD {}: worst relative difference {:e} (set {}, measure {})",
+        SimdWidth::detect().name(),
+        worst.0,
+        worst.1,
+        worst.2
+    );
+    assert!(worst.0 < 1e-9, "{worst:?}");
+}
+
+#[test]
+fn every_simd_width_agrees_with_the_scalar_reference() {
+    let sets = random_sets(24, 7);
+    let reference: Vec<_> = sets.iter().map(|p| simulate(p).unwrap()).collect();
+    for simd in [SimdWidth::Scalar, SimdWidth::Avx2, SimdWidth::Avx512] {
+        if simd.lanes() > SimdWidth::detect_hardware().lanes() {
+            continue; // this CPU cannot run it
+        }
+        let options = BatchOptions {
+            chunk_sets: 16,
+            simd: Some(simd),
+        };
+        let out = simulate_batch(&sets, &options).unwrap();
+        for (r, o) in reference.iter().zip(&out) {
+            let (a, b) = (
+                r.measures.unwrap().to_array(),
+                o.measures.unwrap().to_array(),
+            );
+            for k in 0..a.len() {
+                assert!(
+                    rel(a[k], b[k]) < 1e-9,
+                    "{simd:?} measure {k}: {} vs {}",
+                    a[k],
+                    b[k]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn results_are_bitwise_identical_whatever_threads_chunks_and_width() {
+    // 37 sets: not a multiple of any lane width, so padding is exercised too.
+    let sets = random_sets(37, 99);
+    let run = |threads: usize, chunk_sets: usize, simd: SimdWidth| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            simulate_batch(
+                &sets,
+                &BatchOptions {
+                    chunk_sets,
+                    simd: Some(simd),
+                },
+            )
+            .unwrap()
+        })
+    };
+    let bits = |out: Vec<drivesweep_model::batch::SetOutcome>| -> Vec<u64> {
+        out.iter()
+            .flat_map(|o| o.measures.unwrap().to_array().map(f64::to_bits))
+            .collect()
+    };
+    let hw = SimdWidth::detect_hardware();
+    let reference = bits(run(1, 1, SimdWidth::Scalar));
+    for (threads, chunk) in [(1, 8), (2, 8), (2, 1), (3, 64), (2, 5)] {
+        for simd in [SimdWidth::Scalar, SimdWidth::Avx2, SimdWidth::Avx512] {
+            if simd.lanes() <= hw.lanes() {
+                assert_eq!(
+                    bits(run(threads, chunk, simd)),
+                    reference,
+                    "{threads} threads, chunk {chunk}, {simd:?}"
+                );
+            }
+        }
+    }
+    // and the order of sets in a batch does not matter
+    let mut reversed = sets.clone();
+    reversed.reverse();
+    let out = simulate_batch(&reversed, &BatchOptions::default()).unwrap();
+    let mut back = bits(out);
+    let chunks: Vec<Vec<u64>> = back.chunks(12).map(|c| c.to_vec()).rev().collect();
+    back = chunks.concat();
+    assert_eq!(back, reference);
+}
+
+#[test]
+fn a_diverged_set_is_reported_and_the_batch_goes_on() {
+    // A set whose support is so light that its mode is beyond the step's stability is refused
+    // by validation; so build divergence from a legitimately huge excitation instead.
+    let mut sets = random_sets(9, 5);
+    sets[4].fluct_torque_nm = 1e300;
+    let out = simulate_batch(&sets, &BatchOptions::default()).unwrap();
+    assert_eq!(out[4].status, Status::Diverged);
+    assert!(out[4].measures.is_none());
+    for (i, o) in out.iter().enumerate() {
+        if i != 4 {
+            let alone = simulate(&sets[i]).unwrap();
+            assert_eq!(o.status, Status::Ok);
+            let (a, b) = (
+                alone.measures.unwrap().to_array(),
+                o.measures.unwrap().to_array(),
+            );
+            for k in 0..a.len() {
+                assert!(rel(a[k], b[k]) < 1e-9);
+            }
+        }
+    }
+    assert_eq!(simulate(&sets[4]).unwrap().status, Status::Diverged);
+}

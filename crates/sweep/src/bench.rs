@@ -1,0 +1,140 @@
+//! `sweep bench`: throughput of the batch path against the scalar reference, in
+//! parameter-set-steps per second (one step = one RK4 step of one parameter set).
+
+use std::io::Write;
+use std::time::Instant;
+
+use drivesweep_model::batch::{simulate_batch, BatchOptions, Setting};
+use drivesweep_model::integrate::run_scalar;
+use drivesweep_model::lanes::SimdWidth;
+use drivesweep_model::{Derived, Params};
+use rayon::prelude::*;
+use serde_json::json;
+
+/// Options of `sweep bench`.
+pub struct BenchArgs {
+    /// Parameter sets on the batch path.
+    pub sets: usize,
+    /// RK4 steps per set (all inside the measurement window: every measure accumulates).
+    pub steps: u64,
+    /// Worker threads (default: every core).
+    pub threads: Option<usize>,
+    /// Print one JSON object.
+    pub json: bool,
+}
+
+/// The measured figures.
+#[derive(Debug, Clone, Copy)]
+pub struct BenchFigures {
+    /// Lanes per SIMD vector on the batch path.
+    pub simd_width: usize,
+    /// Worker threads.
+    pub threads: usize,
+    /// Sets on the batch path.
+    pub sets: usize,
+    /// Steps per set.
+    pub steps: u64,
+    /// Batch path throughput [set-steps/s].
+    pub batch_set_steps_per_s: f64,
+    /// Scalar reference throughput on the same threads [set-steps/s].
+    pub scalar_set_steps_per_s: f64,
+    /// Sets run on the scalar path (a subset, to keep the run short).
+    pub scalar_sets: usize,
+}
+
+/// The benchmark's parameter set: the default model, `steps` steps, all measured.
+pub fn bench_params(steps: u64) -> Params {
+    let mut p = Params::default();
+    p.settle_s = 0.0;
+    p.window_s = steps as f64 * p.dt_s;
+    p
+}
+
+/// Runs the batch path on `sets` sets and the scalar path on a subset, on `threads` threads.
+pub fn measure(sets: usize, steps: u64, threads: usize) -> anyhow::Result<BenchFigures> {
+    anyhow::ensure!(
+        sets >= 1 && steps >= 1,
+        "--sets and --steps must be at least 1"
+    );
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let p = bench_params(steps);
+    let batch_sets = vec![p; sets];
+    let simd = SimdWidth::detect();
+    let options = BatchOptions::default();
+    let (batch_s, _) = pool.install(|| {
+        let start = Instant::now();
+        let out =
+            simulate_batch(&batch_sets, &options).map_err(|(i, e)| anyhow::anyhow!("set {i}: {e}"));
+        (start.elapsed().as_secs_f64(), out)
+    });
+    let scalar_sets = sets.min(8 * threads);
+    let d = Derived::new(&p);
+    let _setting = Setting::of(&p);
+    let scalar_s = pool.install(|| {
+        let start = Instant::now();
+        (0..scalar_sets).into_par_iter().for_each(|_| {
+            std::hint::black_box(run_scalar(&d, &p, |_| {}));
+        });
+        start.elapsed().as_secs_f64()
+    });
+    let set_steps = |n: usize| n as f64 * steps as f64;
+    Ok(BenchFigures {
+        simd_width: simd.lanes(),
+        threads,
+        sets,
+        steps,
+        batch_set_steps_per_s: set_steps(sets) / batch_s,
+        scalar_set_steps_per_s: set_steps(scalar_sets) / scalar_s,
+        scalar_sets,
+    })
+}
+
+/// `sweep bench`.
+pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let f = measure(args.sets, args.steps, threads)?;
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        let j = json!({
+            "simd_width": f.simd_width,
+            "simd": SimdWidth::detect().name(),
+            "threads": f.threads,
+            "sets": f.sets,
+            "steps": f.steps,
+            "batch_set_steps_per_s": f.batch_set_steps_per_s,
+            "scalar_set_steps_per_s": f.scalar_set_steps_per_s,
+            "scalar_sets": f.scalar_sets,
+            "speedup": f.batch_set_steps_per_s / f.scalar_set_steps_per_s,
+        });
+        writeln!(out, "{}", serde_json::to_string(&j)?)?;
+    } else {
+        writeln!(
+            out,
+            "default model, {} steps per set, {} thread(s), SIMD {} ({} lanes)",
+            f.steps,
+            f.threads,
+            SimdWidth::detect().name(),
+            f.simd_width
+        )?;
+        writeln!(
+            out,
+            "  batch  path: {:>6} sets  {:>12.0} set-steps/s",
+            f.sets, f.batch_set_steps_per_s
+        )?;
+        writeln!(
+            out,
+            "  scalar path: {:>6} sets  {:>12.0} set-steps/s",
+            f.scalar_sets, f.scalar_set_steps_per_s
+        )?;
+        writeln!(
+            out,
+            "  speed-up {:.1}×",
+            f.batch_set_steps_per_s / f.scalar_set_steps_per_s
+        )?;
+    }
+    Ok(())
+}
