@@ -74,8 +74,10 @@ impl Setting {
 /// first bad set by index.
 pub fn validate_batch(sets: &[Params]) -> Result<Setting, (usize, ModelError)> {
     let first = sets.first().map(Setting::of);
-    for (i, p) in sets.iter().enumerate() {
-        p.validate().map_err(|e| (i, e))?;
+    // Validation (with its eigenvalue problem) in parallel; the first bad set by index wins.
+    let checks: Vec<Result<(), ModelError>> = sets.par_iter().map(Params::validate).collect();
+    for (i, (p, check)) in sets.iter().zip(checks).enumerate() {
+        check.map_err(|e| (i, e))?;
         if Some(Setting::of(p)) != first {
             let f = first.expect("non-empty");
             return Err((
@@ -100,13 +102,25 @@ pub fn validate_batch(sets: &[Params]) -> Result<Setting, (usize, ModelError)> {
     }))
 }
 
-/// Simulates every set on the batch path, in parallel on the current rayon pool.
+/// Simulates every set on the batch path, in parallel on the current rayon pool, after
+/// validating each one (the error names the first invalid set by index).
 /// Outcomes are in the order of `sets`.
 pub fn simulate_batch(
     sets: &[Params],
     options: &BatchOptions,
 ) -> Result<Vec<SetOutcome>, (usize, ModelError)> {
     let setting = validate_batch(sets)?;
+    Ok(simulate_validated(sets, &setting, options))
+}
+
+/// [`simulate_batch`] for sets the caller has already validated ([`Params::validate`]) and
+/// that all have the simulation setting `setting`. An unvalidated set is not unsafe, but its
+/// results mean nothing (it may well diverge).
+pub fn simulate_validated(
+    sets: &[Params],
+    setting: &Setting,
+    options: &BatchOptions,
+) -> Vec<SetOutcome> {
     let derived: Vec<Derived<f64>> = sets.par_iter().map(Derived::new).collect();
     let simd = options.simd.unwrap_or_else(SimdWidth::detect);
     let chunk = options.chunk_sets.max(1).div_ceil(simd.lanes()) * simd.lanes();
@@ -119,8 +133,8 @@ pub fn simulate_batch(
     ];
     out.par_chunks_mut(chunk)
         .zip(derived.par_chunks(chunk))
-        .for_each(|(out, d)| simulate_chunk(d, &setting, simd, out));
-    Ok(out)
+        .for_each(|(out, d)| simulate_chunk(d, setting, simd, out));
+    out
 }
 
 /// Simulates one chunk of already-derived sets on the calling thread, lane group by lane group.

@@ -4,7 +4,7 @@
 use std::io::Write;
 use std::time::Instant;
 
-use drivesweep_model::batch::{simulate_batch, BatchOptions, Setting};
+use drivesweep_model::batch::{simulate_batch, BatchOptions};
 use drivesweep_model::integrate::run_scalar;
 use drivesweep_model::lanes::SimdWidth;
 use drivesweep_model::{Derived, Params};
@@ -71,7 +71,6 @@ pub fn measure(sets: usize, steps: u64, threads: usize) -> anyhow::Result<BenchF
     });
     let scalar_sets = sets.min(8 * threads);
     let d = Derived::new(&p);
-    let _setting = Setting::of(&p);
     let scalar_s = pool.install(|| {
         let start = Instant::now();
         (0..scalar_sets).into_par_iter().for_each(|_| {

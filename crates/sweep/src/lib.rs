@@ -1,9 +1,14 @@
 //! # drivesweep
 //!
 //! The `sweep` command-line program's library: case files and `--set` overrides ([`case`]),
-//! Parquet output with units ([`parquet_out`]), and the subcommands ([`commands`]).
+//! Parquet output with units ([`parquet_out`]), the subcommands ([`commands`]), sweep files
+//! ([`config`]), resolved plans and their designs ([`plan`]), and the sweep runner ([`run`]).
 
 pub mod bench;
 pub mod case;
 pub mod commands;
+pub mod config;
+pub mod optimize;
 pub mod parquet_out;
+pub mod plan;
+pub mod run;

@@ -45,6 +45,57 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a sweep: every point of a sweep file's design, streamed to a Parquet dataset.
+    Run {
+        /// Sweep file (YAML).
+        sweep: PathBuf,
+        /// Output folder (overrides `output.dir`).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Run only the I-th of N slices of the parts (0 ≤ I < N), e.g. `--shard 2/8`.
+        #[arg(long, value_name = "I/N", value_parser = drivesweep::run::parse_shard)]
+        shard: Option<(u64, u64)>,
+        /// Keep complete parts of an earlier run of the same sweep and redo the rest.
+        #[arg(long, conflicts_with = "overwrite")]
+        resume: bool,
+        /// Replace an earlier run's dataset in the output folder.
+        #[arg(long)]
+        overwrite: bool,
+        /// Run a design larger than `limits.max_points`.
+        #[arg(long)]
+        force: bool,
+        /// No progress output.
+        #[arg(long, short)]
+        quiet: bool,
+        /// Worker threads (default: every core).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Check a sweep file and estimate its run: points, variables, time, output size.
+    Plan {
+        /// Sweep file (YAML).
+        sweep: PathBuf,
+        /// Output folder (overrides `output.dir`).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Worker threads for the estimate (default: every core).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Optimise design variables with a genetic algorithm (the paper's GA or NSGA-II).
+    Optimize {
+        /// GA configuration file (YAML; see `drivesweep::optimize`).
+        config: PathBuf,
+        /// Output folder (default: results/<name>/).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Replace the files of an earlier run in a non-empty output folder.
+        #[arg(long, visible_alias = "overwrite")]
+        force: bool,
+        /// No progress on stderr.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Throughput of the batch integrator against the scalar reference [set-steps/s].
     Bench {
         /// Parameter sets on the batch path.
@@ -86,6 +137,51 @@ fn main() -> ExitCode {
         }),
         Command::Modes { case, sets, json } => commands::modes(case.as_deref(), &sets, json),
         Command::Params { json } => commands::params(json),
+        Command::Run {
+            sweep,
+            out,
+            shard,
+            resume,
+            overwrite,
+            force,
+            quiet,
+            threads,
+        } => drivesweep::run::run(
+            &sweep,
+            &drivesweep::run::RunOptions {
+                out,
+                shard,
+                resume,
+                overwrite,
+                force,
+                quiet,
+                threads,
+            },
+        )
+        .map(|s| {
+            if !quiet {
+                eprintln!(
+                    "{} points ({} ok, {} diverged) in {:.1} s, {:.0} points/s; {} parts written, {} kept",
+                    s.points, s.ok, s.diverged, s.wall_time_s, s.points_per_s, s.parts_written, s.parts_kept
+                );
+            }
+        }),
+        Command::Plan {
+            sweep,
+            out,
+            threads,
+        } => drivesweep::run::print_plan(&sweep, out.as_deref(), threads),
+        Command::Optimize {
+            config,
+            out,
+            force,
+            quiet,
+        } => drivesweep::optimize::optimize(&drivesweep::optimize::OptimizeArgs {
+            config,
+            out,
+            force,
+            quiet,
+        }),
         Command::Bench {
             sets,
             steps,

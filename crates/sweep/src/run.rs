@@ -1,0 +1,602 @@
+//! `sweep run` and `sweep plan`: a resolved plan's points through the batch integrator, in
+//! chunks across rayon threads, streamed to a Parquet dataset directory.
+//!
+//! The dataset is `part-NNNNN-of-MMMMM.parquet` files of [`Plan::part_points`] points each,
+//! `sweep.yaml` (the resolved configuration) and `summary.json`. A part is written to
+//! `<name>.partial` and renamed when complete, so a file under a final name is always whole;
+//! `--resume` keeps the complete parts and redoes the rest. `--shard I/N` runs the I-th of N
+//! contiguous slices of the parts: the parts are the same files whoever writes them, so the
+//! union of all shards is the unsharded run, row for row.
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use arrow::array::{ArrayRef, Float64Builder, StringBuilder, UInt64Builder};
+use arrow::datatypes::{DataType, Field, Schema};
+use arrow::record_batch::RecordBatch;
+use drivesweep_model::batch::{simulate_validated, BatchOptions, SetOutcome, Setting};
+use drivesweep_model::lanes::SimdWidth;
+use drivesweep_model::{Params, MEASURE_NAMES, MEASURE_UNITS};
+use parquet::arrow::ArrowWriter;
+use parquet::basic::Compression;
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use rayon::prelude::*;
+use serde_json::json;
+
+use crate::config::SweepFile;
+use crate::plan::Plan;
+
+/// Points handed to the batch integrator at a time (then written as one row batch).
+pub const CHUNK_POINTS: u64 = 2048;
+
+/// Options of `sweep run`.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Overrides `output.dir`.
+    pub out: Option<PathBuf>,
+    /// Run only shard `i` of `n` (zero-based `i`).
+    pub shard: Option<(u64, u64)>,
+    /// Keep complete parts of an earlier run of the same sweep, redo the rest.
+    pub resume: bool,
+    /// Delete an earlier run's dataset files in the output folder first.
+    pub overwrite: bool,
+    /// Run a design larger than `limits.max_points`.
+    pub force: bool,
+    /// No progress output.
+    pub quiet: bool,
+    /// Worker threads (default: every core).
+    pub threads: Option<usize>,
+}
+
+/// Parses `I/N` (0 ≤ I < N).
+pub fn parse_shard(s: &str) -> Result<(u64, u64), String> {
+    let bad = || format!("--shard {s}: expected I/N with 0 ≤ I < N, e.g. 0/4");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let i: u64 = i.trim().parse().map_err(|_| bad())?;
+    let n: u64 = n.trim().parse().map_err(|_| bad())?;
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+/// Reads, resolves and validates a sweep file.
+pub fn load_plan(path: &Path, out: Option<&Path>) -> anyhow::Result<Plan> {
+    let file = SweepFile::read(path)?;
+    Ok(Plan::resolve(&file, &path.display().to_string(), out)?)
+}
+
+/// The resolved configuration as YAML (the `sweep.yaml` of a dataset).
+pub fn resolved_yaml(plan: &Plan) -> anyhow::Result<String> {
+    Ok(format!(
+        "# Resolved by drivesweep {} from the sweep file; every value the run used.\n{}",
+        env!("CARGO_PKG_VERSION"),
+        serde_norway::to_string(&plan.resolved)?
+    ))
+}
+
+/// What a run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    /// Points of this run (its shard, or the whole design).
+    pub points: u64,
+    /// Points with status `ok`.
+    pub ok: u64,
+    /// Points with status `diverged`.
+    pub diverged: u64,
+    /// Points the model's validation refused (status `invalid`; none for a checked plan).
+    pub invalid: u64,
+    /// Parts written by this run.
+    pub parts_written: u64,
+    /// Parts found complete and kept (`--resume`).
+    pub parts_kept: u64,
+    /// Wall time [s].
+    pub wall_time_s: f64,
+    /// Points simulated per second of wall time (kept parts excluded) [1/s].
+    pub points_per_s: f64,
+}
+
+/// `sweep run`.
+pub fn run(path: &Path, opts: &RunOptions) -> anyhow::Result<Summary> {
+    let plan = load_plan(path, opts.out.as_deref())?;
+    plan.check_size(opts.force)
+        .map_err(|e| anyhow::anyhow!(e))?;
+    let threads = opts.threads.unwrap_or_else(rayon::current_num_threads);
+    anyhow::ensure!(threads >= 1, "--threads must be at least 1");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    pool.install(|| run_plan(&plan, opts))
+}
+
+/// Output files of an earlier run in `dir`: part files, partial files, sweep.yaml, summaries.
+fn dataset_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))? {
+        let p = e?.path();
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if (name.starts_with("part-")
+            && (name.ends_with(".parquet") || name.ends_with(".parquet.partial")))
+            || name == "sweep.yaml"
+            || (name.starts_with("summary") && name.ends_with(".json"))
+        {
+            out.push(p);
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// Prepares the output folder: creates it, or checks an existing one may be used.
+fn prepare_dir(plan: &Plan, opts: &RunOptions, yaml: &str) -> anyhow::Result<()> {
+    let dir = &plan.output_dir;
+    if dir.exists() {
+        anyhow::ensure!(
+            dir.is_dir(),
+            "output {} exists and is not a folder",
+            dir.display()
+        );
+        let existing = dataset_files(dir)?;
+        let nonempty = std::fs::read_dir(dir)?.next().is_some();
+        if opts.overwrite {
+            for f in existing {
+                std::fs::remove_file(&f)
+                    .with_context(|| format!("cannot remove {}", f.display()))?;
+            }
+        } else if nonempty {
+            let sweep_yaml = dir.join("sweep.yaml");
+            let same = std::fs::read_to_string(&sweep_yaml).ok().as_deref() == Some(yaml);
+            if !(opts.resume || opts.shard.is_some()) {
+                bail!(
+                    "output folder {} already exists; pass --resume to complete that run, or --overwrite to replace it",
+                    dir.display()
+                );
+            }
+            if !same && sweep_yaml.exists() {
+                bail!(
+                    "output folder {} holds a different sweep (its sweep.yaml differs from this one's resolved configuration); \
+                     choose another --out, or pass --overwrite to replace it",
+                    dir.display()
+                );
+            }
+            if !sweep_yaml.exists() && !existing.is_empty() {
+                bail!(
+                    "output folder {} holds dataset files without a sweep.yaml; pass --overwrite to replace them",
+                    dir.display()
+                );
+            }
+        }
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    write_atomically(&dir.join("sweep.yaml"), yaml.as_bytes())
+}
+
+/// Writes `bytes` to `path` through a temporary name in the same folder.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(format!(".tmp{}", std::process::id()));
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename to {}", path.display()))
+}
+
+/// Progress on stderr: a bar on a terminal, a plain line every 10 s otherwise.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    plain: bool,
+    total: u64,
+    done: u64,
+    start: Instant,
+    last: Instant,
+}
+
+impl Progress {
+    fn new(total: u64, quiet: bool) -> Self {
+        let terminal = std::io::stderr().is_terminal();
+        let bar = (!quiet && terminal).then(|| {
+            let b = indicatif::ProgressBar::new(total);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} points  {per_sec}  ETA {eta}",
+                )
+                .expect("static template"),
+            );
+            b
+        });
+        Self {
+            bar,
+            plain: !quiet && !terminal,
+            total,
+            done: 0,
+            start: Instant::now(),
+            last: Instant::now(),
+        }
+    }
+
+    fn add(&mut self, n: u64) {
+        self.done += n;
+        if let Some(b) = &self.bar {
+            b.inc(n);
+        } else if self.plain
+            && (self.last.elapsed() >= Duration::from_secs(10) || self.done == self.total)
+        {
+            self.last = Instant::now();
+            let t = self.start.elapsed().as_secs_f64();
+            let rate = self.done as f64 / t.max(1e-9);
+            let eta = (self.total - self.done) as f64 / rate.max(1e-9);
+            eprintln!(
+                "{}/{} points ({:.1} %), {:.0} points/s, elapsed {:.0} s, ETA {:.0} s",
+                self.done,
+                self.total,
+                100.0 * self.done as f64 / self.total.max(1) as f64,
+                rate,
+                t,
+                eta
+            );
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// Runs a plan on the current rayon pool.
+pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Summary> {
+    let start = Instant::now();
+    let yaml = resolved_yaml(plan)?;
+    prepare_dir(plan, opts, &yaml)?;
+    let (first, end) = match opts.shard {
+        Some((i, n)) => plan.shard_parts(i, n),
+        None => (0, plan.parts()),
+    };
+    let points: u64 = (first..end)
+        .map(|k| {
+            let (a, b) = plan.part_range(k);
+            b - a
+        })
+        .sum();
+    let mut summary = Summary {
+        points,
+        ok: 0,
+        diverged: 0,
+        invalid: 0,
+        parts_written: 0,
+        parts_kept: 0,
+        wall_time_s: 0.0,
+        points_per_s: 0.0,
+    };
+    let mut progress = Progress::new(points, opts.quiet);
+    let mut simulated = 0u64;
+    for k in first..end {
+        let path = plan.output_dir.join(plan.part_name(k));
+        let (a, b) = plan.part_range(k);
+        if opts.resume && path.exists() {
+            let counts = count_statuses(&path)
+                .with_context(|| format!("cannot read the kept part {}", path.display()))?;
+            anyhow::ensure!(
+                counts.0 + counts.1 + counts.2 == b - a,
+                "kept part {} has {} rows, expected {}; remove it and resume",
+                path.display(),
+                counts.0 + counts.1 + counts.2,
+                b - a
+            );
+            summary.ok += counts.0;
+            summary.diverged += counts.1;
+            summary.invalid += counts.2;
+            summary.parts_kept += 1;
+            progress.add(b - a);
+            continue;
+        }
+        let mut w = PartWriter::create(&path, plan, &yaml)?;
+        let mut i = a;
+        while i < b {
+            let j = (i + CHUNK_POINTS).min(b);
+            let rows = simulate_points(plan, i, j);
+            for r in &rows {
+                match r.outcome {
+                    Some(SetOutcome {
+                        status: drivesweep_model::Status::Ok,
+                        ..
+                    }) => summary.ok += 1,
+                    Some(_) => summary.diverged += 1,
+                    None => summary.invalid += 1,
+                }
+            }
+            w.push(&rows)?;
+            progress.add(j - i);
+            simulated += j - i;
+            i = j;
+        }
+        w.finish()?;
+        summary.parts_written += 1;
+    }
+    progress.finish();
+    summary.wall_time_s = start.elapsed().as_secs_f64();
+    summary.points_per_s = simulated as f64 / summary.wall_time_s.max(1e-9);
+    let name = match opts.shard {
+        Some((i, n)) => format!("summary-shard-{i:05}-of-{n:05}.json"),
+        None => "summary.json".to_string(),
+    };
+    let j = json!({
+        "name": plan.name,
+        "points": summary.points,
+        "ok": summary.ok,
+        "diverged": summary.diverged,
+        "invalid": summary.invalid,
+        "parts_written": summary.parts_written,
+        "parts_kept": summary.parts_kept,
+        "parts": [first, end],
+        "shard": opts.shard.map(|(i, n)| json!({"index": i, "count": n})),
+        "wall_time_s": summary.wall_time_s,
+        "points_per_s": summary.points_per_s,
+        "set_steps_per_s": summary.points_per_s * plan.steps_per_point() as f64,
+        "steps_per_point": plan.steps_per_point(),
+        "threads": rayon::current_num_threads(),
+        "simd": SimdWidth::detect().name(),
+        "engine_version": env!("CARGO_PKG_VERSION"),
+    });
+    write_atomically(&plan.output_dir.join(name), &serde_json::to_vec_pretty(&j)?)?;
+    if summary.invalid > 0 {
+        eprintln!(
+            "warning: {} points were refused by the model's validation (status `invalid`)",
+            summary.invalid
+        );
+    }
+    Ok(summary)
+}
+
+/// One output row: the point, its variable values, and its outcome (`None`: invalid).
+struct Row {
+    id: u64,
+    values: Vec<f64>,
+    outcome: Option<SetOutcome>,
+}
+
+/// Points `[a, b)`: parameter sets built and validated in parallel, the valid ones simulated
+/// on the batch path.
+fn simulate_points(plan: &Plan, a: u64, b: u64) -> Vec<Row> {
+    let built: Vec<(Vec<f64>, Params, bool)> = (a..b)
+        .into_par_iter()
+        .map(|i| {
+            let values = plan.point(i);
+            let p = plan.params_at(i);
+            let ok = p.validate().is_ok();
+            (values, p, ok)
+        })
+        .collect();
+    let valid: Vec<Params> = built
+        .iter()
+        .filter(|(_, _, ok)| *ok)
+        .map(|(_, p, _)| *p)
+        .collect();
+    let setting = Setting::of(&plan.base);
+    let mut outcomes = simulate_validated(&valid, &setting, &BatchOptions::default()).into_iter();
+    built
+        .into_iter()
+        .zip(a..b)
+        .map(|((values, _, ok), id)| Row {
+            id,
+            values,
+            outcome: if ok { outcomes.next() } else { None },
+        })
+        .collect()
+}
+
+/// Column names and units of a part file.
+pub fn part_columns(plan: &Plan) -> Vec<(String, String)> {
+    let mut cols = vec![("point_id".to_string(), "-".to_string())];
+    for v in &plan.variables {
+        cols.push((v.name.clone(), v.unit.to_string()));
+    }
+    for (n, u) in MEASURE_NAMES.iter().zip(MEASURE_UNITS) {
+        cols.push((n.to_string(), u.to_string()));
+    }
+    cols.push(("status".to_string(), "-".to_string()));
+    cols
+}
+
+/// A part file being written (under `<name>.partial` until [`PartWriter::finish`]).
+struct PartWriter {
+    writer: Option<ArrowWriter<File>>,
+    schema: Arc<Schema>,
+    partial: PathBuf,
+    path: PathBuf,
+}
+
+impl PartWriter {
+    fn create(path: &Path, plan: &Plan, yaml: &str) -> anyhow::Result<Self> {
+        let unit = |u: &str| HashMap::from([("unit".to_string(), u.to_string())]);
+        let mut fields = vec![Field::new("point_id", DataType::UInt64, false)];
+        for v in &plan.variables {
+            fields.push(Field::new(&v.name, DataType::Float64, false).with_metadata(unit(v.unit)));
+        }
+        for (n, u) in MEASURE_NAMES.iter().zip(MEASURE_UNITS) {
+            fields.push(Field::new(*n, DataType::Float64, true).with_metadata(unit(u)));
+        }
+        fields.push(Field::new("status", DataType::Utf8, false));
+        let meta = [
+            ("drivesweep.config".to_string(), yaml.to_string()),
+            (
+                "drivesweep.engine_version".to_string(),
+                env!("CARGO_PKG_VERSION").to_string(),
+            ),
+            ("drivesweep.seed".to_string(), plan.seed.to_string()),
+            ("drivesweep.name".to_string(), plan.name.clone()),
+        ];
+        let schema = Arc::new(
+            Schema::new(fields)
+                .with_metadata(meta.iter().cloned().collect::<HashMap<String, String>>()),
+        );
+        let mut partial = path.as_os_str().to_owned();
+        partial.push(".partial");
+        let partial = PathBuf::from(partial);
+        let file = File::create(&partial)
+            .with_context(|| format!("cannot create {}", partial.display()))?;
+        let props = WriterProperties::builder()
+            .set_compression(Compression::SNAPPY)
+            .set_key_value_metadata(Some(
+                meta.iter()
+                    .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
+                    .collect(),
+            ))
+            .build();
+        let writer = ArrowWriter::try_new(file, schema.clone(), Some(props))?;
+        Ok(Self {
+            writer: Some(writer),
+            schema,
+            partial,
+            path: path.to_path_buf(),
+        })
+    }
+
+    fn push(&mut self, rows: &[Row]) -> anyhow::Result<()> {
+        let n = rows.len();
+        let mut id = UInt64Builder::with_capacity(n);
+        let nv = rows.first().map_or(0, |r| r.values.len());
+        let mut vars: Vec<Float64Builder> =
+            (0..nv).map(|_| Float64Builder::with_capacity(n)).collect();
+        let mut meas: Vec<Float64Builder> = (0..MEASURE_NAMES.len())
+            .map(|_| Float64Builder::with_capacity(n))
+            .collect();
+        let mut status = StringBuilder::with_capacity(n, n * 8);
+        for r in rows {
+            id.append_value(r.id);
+            for (b, v) in vars.iter_mut().zip(&r.values) {
+                b.append_value(*v);
+            }
+            let m = r.outcome.and_then(|o| o.measures).map(|m| m.to_array());
+            for (k, b) in meas.iter_mut().enumerate() {
+                b.append_option(m.map(|m| m[k]));
+            }
+            status.append_value(match r.outcome {
+                Some(o) => o.status.as_str(),
+                None => "invalid",
+            });
+        }
+        let mut arrays: Vec<ArrayRef> = vec![Arc::new(id.finish())];
+        arrays.extend(vars.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
+        arrays.extend(meas.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
+        arrays.push(Arc::new(status.finish()));
+        let batch = RecordBatch::try_new(self.schema.clone(), arrays)?;
+        self.writer.as_mut().expect("open writer").write(&batch)?;
+        Ok(())
+    }
+
+    fn finish(mut self) -> anyhow::Result<()> {
+        let writer = self.writer.take().expect("open writer");
+        writer.close()?;
+        std::fs::rename(&self.partial, &self.path).with_context(|| {
+            format!(
+                "cannot rename {} to {}",
+                self.partial.display(),
+                self.path.display()
+            )
+        })
+    }
+}
+
+impl Drop for PartWriter {
+    fn drop(&mut self) {
+        if self.writer.is_some() {
+            let _ = std::fs::remove_file(&self.partial);
+        }
+    }
+}
+
+/// (ok, diverged, invalid) counts of a complete part file's `status` column.
+fn count_statuses(path: &Path) -> anyhow::Result<(u64, u64, u64)> {
+    use arrow::array::{Array, StringArray};
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    use parquet::arrow::ProjectionMask;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)?;
+    let idx = builder
+        .schema()
+        .index_of("status")
+        .context("no status column")?;
+    let mask = ProjectionMask::roots(builder.parquet_schema(), [idx]);
+    let reader = builder.with_projection(mask).build()?;
+    let mut c = (0, 0, 0);
+    for batch in reader {
+        let batch = batch?;
+        let s = batch
+            .column(0)
+            .as_any()
+            .downcast_ref::<StringArray>()
+            .context("status is not a string column")?;
+        for i in 0..s.len() {
+            match s.value(i) {
+                "ok" => c.0 += 1,
+                "diverged" => c.1 += 1,
+                _ => c.2 += 1,
+            }
+        }
+    }
+    Ok(c)
+}
+
+/// `sweep plan`: validates, prints the size, the variables, an estimated run time from a
+/// short calibration run on this machine, and the expected output size. Writes nothing.
+pub fn print_plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::Result<()> {
+    let plan = load_plan(path, out)?;
+    let threads = threads.unwrap_or_else(rayon::current_num_threads);
+    println!("sweep `{}`: {} design", plan.name, plan.design_kind);
+    println!("points: {}", plan.points);
+    if let Err(e) = plan.check_size(false) {
+        println!("size: {e}");
+    }
+    println!("variables:");
+    for v in &plan.variables {
+        println!(
+            "  {:<28} [{}, {}] {}  ({})",
+            v.name, v.min, v.max, v.unit, v.law
+        );
+    }
+    let steps = plan.steps_per_point();
+    println!(
+        "simulation: dt_s = {:e} s, settle_s = {} s, window_s = {} s ({} RK4 steps per point)",
+        plan.base.dt_s, plan.base.settle_s, plan.base.window_s, steps
+    );
+    let figures = crate::bench::measure(64 * threads, 1000, threads)?;
+    let rate = figures.batch_set_steps_per_s;
+    let secs = plan.points as f64 * steps as f64 / rate;
+    println!(
+        "estimated run time: {} on {threads} threads ({:.3e} set-steps/s measured, {})",
+        human_duration(secs),
+        rate,
+        SimdWidth::detect().name()
+    );
+    // Per row: point_id, the variables and the measures as 8-byte values, the status string.
+    let row_bytes = 8 * (1 + plan.variables.len() + MEASURE_NAMES.len()) + 4;
+    println!(
+        "output: {} ({} part files of up to {} points, about {:.1} MB)",
+        plan.output_dir.display(),
+        plan.parts(),
+        plan.part_points,
+        plan.points as f64 * row_bytes as f64 / 1e6
+    );
+    Ok(())
+}
+
+/// "1 h 02 min", "3 min 20 s", "12.5 s".
+fn human_duration(s: f64) -> String {
+    if s < 60.0 {
+        format!("{s:.1} s")
+    } else if s < 3600.0 {
+        format!("{} min {:02.0} s", (s / 60.0).floor(), s % 60.0)
+    } else {
+        format!(
+            "{} h {:02.0} min",
+            (s / 3600.0).floor(),
+            (s % 3600.0) / 60.0
+        )
+    }
+}

@@ -1,0 +1,284 @@
+//! `sweep optimize` as a user runs it: the files a run writes, determinism, NSGA-II's Pareto
+//! front, and clear errors (exit code 2, the field named, nothing written) for bad files.
+
+use std::fs::File;
+use std::path::Path;
+use std::process::{Command, Output};
+
+use arrow::array::{Array, Float64Array, StringArray, UInt64Array};
+use arrow::record_batch::RecordBatch;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use serde_json::Value;
+
+/// Short simulations so that a whole run takes a fraction of a second.
+const SHORT: &str = "simulation: {settle_s: 0.05, window_s: 0.02}\n";
+
+fn sweep(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sweep"))
+        .args(args)
+        .output()
+        .expect("run sweep")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Writes `text` to `dir/name` and runs `sweep optimize` on it with `--out dir/out` and `extra`.
+fn optimize(dir: &Path, name: &str, text: &str, out: &str, extra: &[&str]) -> Output {
+    let config = dir.join(name);
+    std::fs::write(&config, text).unwrap();
+    let out = dir.join(out);
+    let mut args = vec![
+        "optimize",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    sweep(&args)
+}
+
+fn read_json(path: &Path) -> Value {
+    serde_json::from_reader(File::open(path).unwrap()).unwrap()
+}
+
+/// Every row group of a Parquet file, concatenated.
+fn read_table(path: &Path) -> RecordBatch {
+    let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path).unwrap()).unwrap();
+    let schema = builder.schema().clone();
+    let batches: Vec<RecordBatch> = builder.build().unwrap().map(|b| b.unwrap()).collect();
+    arrow::compute::concat_batches(&schema, &batches).unwrap()
+}
+
+fn f64_column<'a>(t: &'a RecordBatch, name: &str) -> &'a Float64Array {
+    t.column_by_name(name)
+        .unwrap_or_else(|| panic!("column {name}"))
+        .as_any()
+        .downcast_ref::<Float64Array>()
+        .unwrap()
+}
+
+fn unit_of(t: &RecordBatch, name: &str) -> String {
+    t.schema()
+        .field_with_name(name)
+        .unwrap()
+        .metadata()
+        .get("unit")
+        .cloned()
+        .unwrap_or_default()
+}
+
+/// A failed run: exit code 2, every needle in the message, no panic, nothing written.
+fn assert_config_error(o: &Output, out: &Path, needles: &[&str]) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert!(!err.contains("panicked"), "panic: {err}");
+    for n in needles {
+        assert!(err.contains(n), "`{n}` missing from: {err}");
+    }
+    assert!(!out.exists(), "{} was written", out.display());
+}
+
+#[test]
+fn small_paper_run_writes_generations_and_best_and_is_deterministic() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!("algorithm: paper\npopulation: 8\ngenerations: 3\nseed: 11\n{SHORT}");
+    let o = optimize(dir.path(), "small.yaml", &text, "a", &["--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        !stderr(&o).contains("generation "),
+        "--quiet prints no progress"
+    );
+
+    // generations.parquet: population × generations rows.
+    let t = read_table(&dir.path().join("a/generations.parquet"));
+    assert_eq!(t.num_rows(), 8 * 3);
+    let generation = t
+        .column_by_name("generation")
+        .unwrap()
+        .as_any()
+        .downcast_ref::<UInt64Array>()
+        .unwrap();
+    assert_eq!(generation.value(0), 0);
+    assert_eq!(generation.value(23), 2);
+    for name in [
+        "candidate",
+        "flywheel_inertia_kgm2",
+        "support_span_mm",
+        "axis_offset_mm",
+        "backlash_mm",
+        "reducer_torsion_deg",
+        "reducer_planar_m",
+        "support_accel_rms_ms2",
+        "reducer_torsion_deg_rel",
+        "fitness",
+        "status",
+        "origin",
+    ] {
+        assert!(t.column_by_name(name).is_some(), "column {name}");
+    }
+    assert_eq!(unit_of(&t, "flywheel_inertia_kgm2"), "kg·m²");
+    assert_eq!(unit_of(&t, "reducer_planar_m"), "m");
+    let span = f64_column(&t, "support_span_mm");
+    assert!((0..span.len()).all(|i| (40.0..=120.0).contains(&span.value(i))));
+    let origin = t
+        .column_by_name("origin")
+        .unwrap()
+        .as_any()
+        .downcast_ref::<StringArray>()
+        .unwrap();
+    assert_eq!(origin.value(0), "initial");
+    assert_eq!(origin.value(8), "elite");
+
+    // best.json: the best at most the baseline, whose fitness is 1 by construction.
+    let best = read_json(&dir.path().join("a/best.json"));
+    for key in ["baseline", "best"] {
+        for sub in ["variables", "measures", "fitness"] {
+            assert!(!best[key][sub].is_null(), "{key}.{sub}");
+        }
+    }
+    for key in [
+        "reduction_percent",
+        "generations",
+        "converged_at_generation",
+        "wall_time_s",
+        "stop_reason",
+        "config",
+        "engine_version",
+    ] {
+        assert!(!best[key].is_null(), "{key}");
+    }
+    let baseline_fitness = best["baseline"]["fitness"].as_f64().unwrap();
+    assert!((baseline_fitness - 1.0).abs() < 1e-12);
+    let best_fitness = best["best"]["fitness"].as_f64().unwrap();
+    assert!(best_fitness <= baseline_fitness, "{best_fitness}");
+    assert_eq!(best["generations"], 3);
+    assert_eq!(best["baseline"]["variables"]["support_span_mm"], 82.5);
+    assert!(best["best"]["measures"][0]["reducer_torsion_deg"].is_f64());
+    let fitness = f64_column(&t, "fitness");
+    let min = (0..fitness.len())
+        .map(|i| fitness.value(i))
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(min, best_fitness);
+
+    // Same seed, same result.
+    let o = optimize(dir.path(), "small.yaml", &text, "b", &["--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let again = read_json(&dir.path().join("b/best.json"));
+    assert_eq!(best["best"]["variables"], again["best"]["variables"]);
+    assert_eq!(best["best"]["fitness"], again["best"]["fitness"]);
+
+    // An existing non-empty output directory is refused without --force.
+    let o = optimize(dir.path(), "small.yaml", &text, "a", &["--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
+    let o = optimize(
+        dir.path(),
+        "small.yaml",
+        &text,
+        "a",
+        &["--quiet", "--force"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn nsga2_writes_the_pareto_front_over_two_operating_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!(
+        "algorithm: nsga2\npopulation: 8\ngenerations: 3\nseed: 3\ncombine: worst\n\
+         objectives:\n  reducer_torsion_deg: 1\n  support_accel_rms_ms2: 1\n\
+         operating_points:\n  - {{torque_nm: 50, speed_rpm: 1500}}\n  - {{torque_nm: 30, speed_rpm: 1500}}\n{SHORT}"
+    );
+    let o = optimize(dir.path(), "nsga.yaml", &text, "n", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("generation    2"), "{}", stderr(&o));
+
+    let t = read_table(&dir.path().join("n/generations.parquet"));
+    assert_eq!(t.num_rows(), 8 * 3);
+    for name in [
+        "reducer_torsion_deg_op0",
+        "reducer_torsion_deg_op1",
+        "support_accel_rms_ms2_op1",
+        "support_accel_rms_ms2_rel",
+        "rank",
+        "crowding",
+    ] {
+        assert!(t.column_by_name(name).is_some(), "column {name}");
+    }
+    let pareto = read_table(&dir.path().join("n/pareto.parquet"));
+    assert!(pareto.num_rows() >= 1);
+    assert!(pareto.column_by_name("point").is_some());
+
+    let best = read_json(&dir.path().join("n/best.json"));
+    assert_eq!(best["algorithm"], "nsga2");
+    assert_eq!(best["best"]["measures"].as_array().unwrap().len(), 2);
+    assert_eq!(
+        best["best"]["measures"][1]["operating_point"]["torque_nm"],
+        30.0
+    );
+    assert!(best["best"]["fitness"].as_f64().unwrap() <= 1.0 + 1e-12);
+    // The best is on the front.
+    let fitness = f64_column(&pareto, "fitness");
+    let min = (0..fitness.len())
+        .map(|i| fitness.value(i))
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(best["best"]["fitness"].as_f64().unwrap(), min);
+}
+
+#[test]
+fn bad_files_fail_with_the_field_named_and_nothing_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, &[&str]); 6] = [
+        (
+            "population: 8\npopulaton: 8\n",
+            &["populaton", "did you mean `population`", "line 2"],
+        ),
+        (
+            "variables:\n  flywheel_inertia: [0.1, 0.3]\n",
+            &["flywheel_inertia", "flywheel_inertia_kgm2", "line 2"],
+        ),
+        (
+            "variables:\n  backlash_mm: [-0.1, 0.2]\n",
+            &["variables.backlash_mm", "lower bound", "line 2"],
+        ),
+        (
+            "variables:\n  support_span_mm: [40, 700]\n",
+            &[
+                "variables.support_span_mm",
+                "upper bound",
+                "intermediate_shaft_length_mm",
+            ],
+        ),
+        (
+            "objectives:\n  reducer_torsion: 1\n",
+            &["reducer_torsion_deg", "line 2"],
+        ),
+        (
+            "simulation:\n  window: 0.1\n",
+            &["simulation", "did you mean `window_s`", "line 2"],
+        ),
+    ];
+    for (i, (text, needles)) in cases.iter().enumerate() {
+        let out = dir.path().join(format!("out{i}"));
+        let o = optimize(dir.path(), "bad.yaml", text, &format!("out{i}"), &[]);
+        assert_config_error(&o, &out, needles);
+    }
+    let o = sweep(&[
+        "optimize",
+        dir.path().join("missing.yaml").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("missing.yaml"), "{}", stderr(&o));
+}
+
+#[test]
+fn an_objective_that_is_zero_at_the_baseline_is_a_clear_error() {
+    // Normalisation divides by the baseline's value: no back-flank contact at the baseline.
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!("objectives:\n  backside_contact_frac: 1\n{SHORT}");
+    let out = dir.path().join("z");
+    let o = optimize(dir.path(), "zero.yaml", &text, "z", &[]);
+    assert_config_error(&o, &out, &["backside_contact_frac", "normalise"]);
+}

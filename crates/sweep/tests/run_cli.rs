@@ -1,0 +1,476 @@
+//! `sweep run` and `sweep plan` as a user runs them: the dataset written, its agreement with
+//! `sweep simulate`, determinism, shards, resume after a kill, and clear errors.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+use arrow::array::{Array, Float64Array, StringArray, UInt64Array};
+use drivesweep_model::MEASURE_NAMES;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+
+fn sweep(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sweep"))
+        .args(args)
+        .output()
+        .expect("run sweep")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn ok(o: &Output) {
+    assert!(o.status.success(), "sweep failed: {}", stderr(o));
+}
+
+fn assert_clear_error(o: &Output, needles: &[&str]) {
+    let err = stderr(o);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "expected exit code 2, stderr: {err}"
+    );
+    assert!(!err.contains("panicked"), "panic: {err}");
+    for n in needles {
+        assert!(err.contains(n), "`{n}` missing from: {err}");
+    }
+}
+
+/// The issue's example, with a short simulation and the output folder left to `--out`.
+const SMALL: &str = "name: small
+seed: 7
+base: {torque_nm: 50, speed_rpm: 1500}
+simulation: {dt_s: 1.0e-5, settle_s: 0.02, window_s: 0.01}
+design:
+  full_factorial:
+    flywheel_inertia_kgm2: {min: 0.1, max: 0.3, levels: 3}
+    backlash_mm: {values: [0.1, 0.2]}
+";
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Every row of a dataset folder, keyed by point_id: (column name → value as a string of
+/// bits, so comparisons are bitwise).
+type Rows = BTreeMap<u64, Vec<(String, String)>>;
+
+fn read_dataset(dir: &Path) -> (Rows, Vec<arrow::datatypes::FieldRef>) {
+    let mut rows = Rows::new();
+    let mut fields = Vec::new();
+    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
+        .collect();
+    parts.sort();
+    for p in parts {
+        let reader = ParquetRecordBatchReaderBuilder::try_new(File::open(&p).unwrap())
+            .unwrap()
+            .build()
+            .unwrap();
+        for batch in reader {
+            let batch = batch.unwrap();
+            fields = batch.schema().fields().iter().cloned().collect();
+            let ids = batch
+                .column(0)
+                .as_any()
+                .downcast_ref::<UInt64Array>()
+                .expect("point_id is uint64");
+            for r in 0..batch.num_rows() {
+                let mut row = Vec::new();
+                for (c, f) in batch.schema().fields().iter().enumerate() {
+                    let col = batch.column(c);
+                    let v = if let Some(a) = col.as_any().downcast_ref::<Float64Array>() {
+                        if a.is_null(r) {
+                            "null".to_string()
+                        } else {
+                            format!("{:016x}", a.value(r).to_bits())
+                        }
+                    } else if let Some(a) = col.as_any().downcast_ref::<StringArray>() {
+                        a.value(r).to_string()
+                    } else if let Some(a) = col.as_any().downcast_ref::<UInt64Array>() {
+                        a.value(r).to_string()
+                    } else {
+                        panic!("unexpected column type {:?}", f.data_type())
+                    };
+                    row.push((f.name().clone(), v));
+                }
+                assert!(
+                    rows.insert(ids.value(r), row).is_none(),
+                    "duplicate point_id"
+                );
+            }
+        }
+    }
+    (rows, fields)
+}
+
+fn f64_of(row: &[(String, String)], name: &str) -> f64 {
+    let v = &row.iter().find(|(n, _)| n == name).unwrap().1;
+    f64::from_bits(u64::from_str_radix(v, 16).unwrap())
+}
+
+#[test]
+fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(tmp.path(), "small.yaml", SMALL);
+    let out = tmp.path().join("out");
+    ok(&sweep(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let (rows, fields) = read_dataset(&out);
+    assert_eq!(rows.len(), 6);
+    assert_eq!(
+        rows.keys().copied().collect::<Vec<_>>(),
+        (0..6).collect::<Vec<_>>()
+    );
+    let names: Vec<&str> = fields.iter().map(|f| f.name().as_str()).collect();
+    let mut want = vec!["point_id", "flywheel_inertia_kgm2", "backlash_mm"];
+    want.extend(MEASURE_NAMES);
+    want.push("status");
+    assert_eq!(names, want);
+    // Units on every float column.
+    for f in &fields {
+        if f.data_type() == &arrow::datatypes::DataType::Float64 {
+            assert!(
+                f.metadata().contains_key("unit"),
+                "{} has no unit",
+                f.name()
+            );
+        }
+    }
+    assert_eq!(fields[1].metadata()["unit"], "kg·m²");
+    assert_eq!(fields[2].metadata()["unit"], "mm");
+    // Companion files.
+    assert!(out.join("sweep.yaml").exists());
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["points"], 6);
+    assert_eq!(summary["ok"], 6);
+    // Point 5 = (0.3, 0.2): the batch row equals the scalar reference within 1e-9.
+    let row = &rows[&5];
+    assert_eq!(f64_of(row, "flywheel_inertia_kgm2"), 0.3);
+    assert_eq!(f64_of(row, "backlash_mm"), 0.2);
+    let o = sweep(&[
+        "simulate",
+        "--json",
+        "--set",
+        "torque_nm=50",
+        "--set",
+        "speed_rpm=1500",
+        "--set",
+        "settle_s=0.02",
+        "--set",
+        "window_s=0.01",
+        "--set",
+        "flywheel_inertia_kgm2=0.3",
+        "--set",
+        "backlash_mm=0.2",
+    ]);
+    ok(&o);
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for m in MEASURE_NAMES {
+        let (a, b) = (f64_of(row, m), j[m].as_f64().unwrap());
+        let scale = a.abs().max(b.abs());
+        assert!(
+            (a - b).abs() <= 1e-9 * scale || scale < 1e-300,
+            "{m}: sweep {a} vs simulate {b}"
+        );
+    }
+    // File metadata: the resolved configuration, the engine version, the seed.
+    let f = File::open(out.join("part-00000-of-00001.parquet")).unwrap();
+    let b = ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
+    let kv: BTreeMap<String, String> = b
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .unwrap()
+        .iter()
+        .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
+        .collect();
+    assert_eq!(kv["drivesweep.seed"], "7");
+    assert_eq!(kv["drivesweep.engine_version"], env!("CARGO_PKG_VERSION"));
+    assert!(kv["drivesweep.config"].contains("full_factorial"));
+}
+
+/// A Monte Carlo sweep of 40 points in parts of 7.
+fn mc(extra: &str) -> String {
+    format!(
+        "name: mc
+seed: 11
+simulation: {{dt_s: 1.0e-5, settle_s: 0.01, window_s: 0.01}}
+output: {{part_points: 7}}
+design:
+  monte_carlo:
+    samples: 40
+    variables:
+      flywheel_inertia_kgm2: {{uniform: {{min: 0.1, max: 0.3}}}}
+      mesh_damping_ratio: {{normal: {{mean: 0.1, sd: 0.02, min: 0.03, max: 0.17}}}}
+      speed_rpm: {{triangular: {{min: 500, mode: 1500, max: 4000}}}}
+{extra}"
+    )
+}
+
+#[test]
+fn same_file_same_numbers_whatever_threads_and_shards() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(tmp.path(), "mc.yaml", &mc(""));
+    let run = |out: &Path, extra: &[&str]| {
+        let mut a = vec![
+            "run",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ];
+        a.extend(extra);
+        ok(&sweep(&a));
+    };
+    let one = tmp.path().join("one");
+    run(&one, &["--threads", "1"]);
+    let two = tmp.path().join("two");
+    run(&two, &["--threads", "2"]);
+    let (a, _) = read_dataset(&one);
+    let (b, _) = read_dataset(&two);
+    assert_eq!(a.len(), 40);
+    assert_eq!(a, b, "1 thread and 2 threads differ");
+    // Three shards into one folder: the union equals the unsharded run row for row, in the
+    // same part files.
+    let sharded = tmp.path().join("sharded");
+    for i in 0..3 {
+        run(&sharded, &["--shard", &format!("{i}/3"), "--resume"]);
+    }
+    let (c, _) = read_dataset(&sharded);
+    assert_eq!(a, c, "shards differ from the unsharded run");
+    for k in 0..6 {
+        let name = format!("part-{k:05}-of-00006.parquet");
+        assert!(sharded.join(&name).exists(), "{name}");
+    }
+    for i in 0..3 {
+        assert!(sharded
+            .join(format!("summary-shard-{i:05}-of-00003.json"))
+            .exists());
+    }
+    // A different seed gives different points.
+    let cfg2 = write(
+        tmp.path(),
+        "mc2.yaml",
+        &mc("").replace("seed: 11", "seed: 12"),
+    );
+    let other = tmp.path().join("other");
+    ok(&sweep(&[
+        "run",
+        cfg2.to_str().unwrap(),
+        "--out",
+        other.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let (d, _) = read_dataset(&other);
+    assert_ne!(a[&0], d[&0]);
+}
+
+#[test]
+fn killed_run_resumes_to_the_uninterrupted_dataset() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Longer points so the kill lands mid-run: 120 points × 20,000 steps, parts of 7.
+    let text = mc("")
+        .replace(
+            "settle_s: 0.01, window_s: 0.01",
+            "settle_s: 0.15, window_s: 0.05",
+        )
+        .replace("samples: 40", "samples: 120");
+    let cfg = write(tmp.path(), "mc.yaml", &text);
+    let whole = tmp.path().join("whole");
+    ok(&sweep(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        whole.to_str().unwrap(),
+        "--quiet",
+        "--threads",
+        "1",
+    ]));
+    let killed = tmp.path().join("killed");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sweep"))
+        .args([
+            "run",
+            cfg.to_str().unwrap(),
+            "--out",
+            killed.to_str().unwrap(),
+            "--quiet",
+            "--threads",
+            "1",
+        ])
+        .spawn()
+        .unwrap();
+    // Wait for the first complete part, then SIGKILL.
+    let first = killed.join("part-00000-of-00018.parquet");
+    let t0 = Instant::now();
+    while !first.exists() && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    let complete: Vec<_> = std::fs::read_dir(&killed)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.ends_with(".parquet"))
+        .collect();
+    eprintln!("killed ({status:?}) with {} complete parts", complete.len());
+    assert!(!complete.is_empty());
+    assert!(
+        complete.len() < 18,
+        "the run finished before the kill; the test needs longer points"
+    );
+    // Without --resume the folder is refused.
+    assert_clear_error(
+        &sweep(&[
+            "run",
+            cfg.to_str().unwrap(),
+            "--out",
+            killed.to_str().unwrap(),
+            "--quiet",
+        ]),
+        &["already exists", "--resume", "--overwrite"],
+    );
+    ok(&sweep(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        killed.to_str().unwrap(),
+        "--quiet",
+        "--resume",
+    ]));
+    let (a, _) = read_dataset(&whole);
+    let (b, _) = read_dataset(&killed);
+    assert_eq!(a, b);
+    // No partial file is left once the run completes.
+    assert!(std::fs::read_dir(&killed).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .ends_with(".partial")));
+    // --overwrite starts afresh.
+    ok(&sweep(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        killed.to_str().unwrap(),
+        "--quiet",
+        "--overwrite",
+    ]));
+    assert_eq!(read_dataset(&killed).0, a);
+}
+
+#[test]
+fn a_diverging_point_is_a_row_with_null_measures_and_the_sweep_goes_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(
+        tmp.path(),
+        "div.yaml",
+        "name: div
+simulation: {dt_s: 1.0e-5, settle_s: 0.01, window_s: 0.01}
+design:
+  full_factorial:
+    fluct_torque_nm: {values: [0.0, 1.0e300, 10.0]}
+",
+    );
+    let out = tmp.path().join("out");
+    ok(&sweep(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let (rows, _) = read_dataset(&out);
+    let status = |i: u64| {
+        rows[&i]
+            .iter()
+            .find(|(n, _)| n == "status")
+            .unwrap()
+            .1
+            .clone()
+    };
+    assert_eq!(status(0), "ok");
+    assert_eq!(status(1), "diverged");
+    assert_eq!(status(2), "ok");
+    assert!(rows[&1]
+        .iter()
+        .filter(|(n, _)| MEASURE_NAMES.contains(&n.as_str()))
+        .all(|(_, v)| v == "null"));
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["diverged"], 1);
+}
+
+#[test]
+fn bad_files_are_clear_errors_and_write_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let cases: [(&str, String, &[&str]); 5] = [
+        (
+            "unknown key",
+            SMALL.replace("seed: 7", "sede: 7"),
+            &["sede", "`seed`", "line 2"],
+        ),
+        (
+            "unknown variable",
+            SMALL.replace("backlash_mm: {values", "backlash: {values"),
+            &["backlash_mm", "line 8"],
+        ),
+        (
+            "out of range",
+            SMALL.replace("{values: [0.1, 0.2]}", "{values: [-0.1, 0.2]}"),
+            &["backlash_mm", "-0.1"],
+        ),
+        (
+            "unstable dt",
+            SMALL.replace("dt_s: 1.0e-5", "dt_s: 1.0e-3"),
+            &["dt_s", "bound"],
+        ),
+        (
+            "too large",
+            format!("{SMALL}limits: {{max_points: 5}}\n"),
+            &["6 points", "--force"],
+        ),
+    ];
+    for (what, text, needles) in cases {
+        let cfg = write(tmp.path(), "bad.yaml", &text);
+        let o = sweep(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_clear_error(&o, needles);
+        assert!(!out.exists(), "{what}: output written");
+        if what != "too large" {
+            assert_clear_error(&sweep(&["plan", cfg.to_str().unwrap()]), needles);
+        }
+    }
+}
+
+#[test]
+fn plan_prints_size_variables_estimate_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(tmp.path(), "small.yaml", SMALL);
+    let out = tmp.path().join("out");
+    let o = sweep(&[
+        "plan",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    ok(&o);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("points: 6"), "{text}");
+    assert!(text.contains("flywheel_inertia_kgm2") && text.contains("backlash_mm"));
+    assert!(text.contains("estimated run time"), "{text}");
+    assert!(!out.exists());
+}
