@@ -11,7 +11,7 @@
 name: paper-ga
 algorithm: paper
 population: 20
-generations: 100          # at most, counting the initial population
+generations: 60           # at most, counting the initial population
 stall_generations: 20     # stop when the best has not improved for 20 generations
 seed: 1
 variables:                # Table 5's ranges

@@ -11,6 +11,8 @@
 //! - [`modes()`]: linearised natural frequencies and the RK4 stability bound.
 
 pub mod batch;
+#[doc(hidden)]
+pub mod bench_support;
 pub mod driveline;
 pub mod error;
 pub mod integrate;

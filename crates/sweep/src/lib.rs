@@ -12,3 +12,4 @@ pub mod optimize;
 pub mod parquet_out;
 pub mod plan;
 pub mod run;
+pub mod slurm;

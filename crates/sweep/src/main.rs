@@ -71,6 +71,29 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Write a Slurm job-array script that runs a sweep as N shards into one dataset folder.
+    Slurm {
+        /// Sweep file (YAML).
+        sweep: PathBuf,
+        /// Array tasks (shards).
+        #[arg(long)]
+        shards: u64,
+        /// Slurm partition.
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit per task, in Slurm's format (e.g. 02:00:00).
+        #[arg(long)]
+        time: Option<String>,
+        /// CPUs per task (and threads per shard).
+        #[arg(long, default_value_t = 2)]
+        cpus_per_task: u32,
+        /// Output folder (overrides `output.dir`); the script goes there as sweep.sbatch.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Submit the script with sbatch.
+        #[arg(long)]
+        submit: bool,
+    },
     /// Check a sweep file and estimate its run: points, variables, time, output size.
     Plan {
         /// Sweep file (YAML).
@@ -166,6 +189,26 @@ fn main() -> ExitCode {
                 );
             }
         }),
+        Command::Slurm {
+            sweep,
+            shards,
+            partition,
+            time,
+            cpus_per_task,
+            out,
+            submit,
+        } => drivesweep::slurm::slurm(
+            &sweep,
+            &drivesweep::slurm::SlurmOptions {
+                shards,
+                partition,
+                time,
+                cpus_per_task,
+                out,
+                submit,
+            },
+        )
+        .map(|_| ()),
         Command::Plan {
             sweep,
             out,

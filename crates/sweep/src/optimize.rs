@@ -1275,13 +1275,21 @@ impl CandidateStatus {
     }
 }
 
+/// A simulation's status and measures at one operating point (`None`, `None`: not simulated;
+/// measures `None`: diverged).
+pub type PointOutcome = (Option<Status>, Option<Measures>);
+
+/// What the batch gave one design: its outcome at every operating point and, if it diverged,
+/// a message; `Err` (the message) if its parameter set is invalid and it was not simulated.
+type DesignOutcome = Result<(Vec<PointOutcome>, Option<String>), String>;
+
 /// One candidate's evaluation over every operating point.
 #[derive(Debug, Clone)]
 pub struct Evaluation {
     /// How it ended.
     pub status: CandidateStatus,
     /// Per operating point: the simulation's status and measures (`None`: diverged or not run).
-    pub outcomes: Vec<(Option<Status>, Option<Measures>)>,
+    pub outcomes: Vec<PointOutcome>,
     /// Relative objectives J (one per objective, combined over operating points; `+∞` when the
     /// candidate failed).
     pub relative: Vec<f64>,
@@ -1392,14 +1400,7 @@ impl<'a> DrivelineProblem<'a> {
 
     /// Simulates every design at every operating point in one batch. Per design: the outcome
     /// at each operating point and a failure message (`Err` if its parameter set is invalid).
-    #[allow(clippy::type_complexity)]
-    fn simulate(
-        &mut self,
-        designs: &[Vec<f64>],
-    ) -> Result<
-        Vec<Result<(Vec<(Option<Status>, Option<Measures>)>, Option<String>), String>>,
-        OptimizeError,
-    > {
+    fn simulate(&mut self, designs: &[Vec<f64>]) -> Result<Vec<DesignOutcome>, OptimizeError> {
         let n_ops = self.plan.operating_points.len();
         let mut sets = Vec::with_capacity(designs.len() * n_ops);
         let mut invalid: Vec<Option<String>> = vec![None; designs.len()];
@@ -1429,7 +1430,7 @@ impl<'a> DrivelineProblem<'a> {
             .map(|message| match message {
                 Some(m) => Err(m),
                 None => {
-                    let per_op: Vec<(Option<Status>, Option<Measures>)> = next
+                    let per_op: Vec<PointOutcome> = next
                         .by_ref()
                         .take(n_ops)
                         .map(|o| (Some(o.status), o.measures))
@@ -1449,11 +1450,7 @@ impl<'a> DrivelineProblem<'a> {
     }
 
     /// The relative objectives and fitness of one candidate's outcomes.
-    fn score(
-        &self,
-        outcomes: Vec<(Option<Status>, Option<Measures>)>,
-        message: Option<String>,
-    ) -> Evaluation {
+    fn score(&self, outcomes: Vec<PointOutcome>, message: Option<String>) -> Evaluation {
         let n = self.plan.objectives.len();
         let failed = |status, outcomes, message| Evaluation {
             status,
@@ -1768,6 +1765,16 @@ pub struct OptimizeArgs {
     pub quiet: bool,
 }
 
+/// A member of one generation's population.
+struct Member {
+    generation: u64,
+    candidate: u64,
+    variables: Vec<f64>,
+    /// NSGA-II's rank and crowding distance.
+    rank_crowding: Option<(u64, f64)>,
+    origin: &'static str,
+}
+
 /// What a finished run found, independent of the algorithm.
 struct RunSummary {
     /// The best design and its evaluation.
@@ -1778,7 +1785,7 @@ struct RunSummary {
     stop_reason: &'static str,
     evaluations: usize,
     /// generations.parquet rows: (generation, candidate, variables, rank/crowding, origin).
-    rows: Vec<(u64, u64, Vec<f64>, Option<(u64, f64)>, &'static str)>,
+    rows: Vec<Member>,
     /// NSGA-II's final front.
     pareto: Option<Vec<Vec<f64>>>,
 }
@@ -1924,13 +1931,13 @@ fn run_paper(
                     Origin::Crossover => "crossover",
                     Origin::Mutated => "mutated",
                 };
-                (
-                    g.generation as u64,
-                    i as u64,
-                    c.variables.clone(),
-                    None,
+                Member {
+                    generation: g.generation as u64,
+                    candidate: i as u64,
+                    variables: c.variables.clone(),
+                    rank_crowding: None,
                     origin,
-                )
+                }
             })
         })
         .collect();
@@ -1992,13 +1999,13 @@ fn run_nsga2(
             } else {
                 "offspring"
             };
-            rows.push((
-                g.generation as u64,
-                i as u64,
-                c.variables.clone(),
-                Some((c.rank as u64, c.crowding)),
+            rows.push(Member {
+                generation: g.generation as u64,
+                candidate: i as u64,
+                variables: c.variables.clone(),
+                rank_crowding: Some((c.rank as u64, c.crowding)),
                 origin,
-            ));
+            });
         }
         previous = g
             .candidates
@@ -2085,16 +2092,16 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
     ];
     let missing = |x: &[f64]| anyhow::anyhow!("internal: design {x:?} was never evaluated");
     let mut rows = Vec::with_capacity(summary.rows.len());
-    for (generation, candidate, variables, rank_crowding, origin) in &summary.rows {
+    for m in &summary.rows {
         rows.push(Row {
-            generation: *generation,
-            candidate: *candidate,
-            variables,
+            generation: m.generation,
+            candidate: m.candidate,
+            variables: &m.variables,
             evaluation: problem
-                .evaluation(variables)
-                .ok_or_else(|| missing(variables))?,
-            rank_crowding: *rank_crowding,
-            origin: *origin,
+                .evaluation(&m.variables)
+                .ok_or_else(|| missing(&m.variables))?,
+            rank_crowding: m.rank_crowding,
+            origin: m.origin,
         });
     }
     write_table(

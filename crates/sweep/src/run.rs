@@ -565,11 +565,9 @@ pub fn print_plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> an
         "simulation: dt_s = {:e} s, settle_s = {} s, window_s = {} s ({} RK4 steps per point)",
         plan.base.dt_s, plan.base.settle_s, plan.base.window_s, steps
     );
-    let figures = crate::bench::measure(64 * threads, 1000, threads)?;
-    let rate = figures.batch_set_steps_per_s;
-    let secs = plan.points as f64 * steps as f64 / rate;
+    let (secs, rate) = estimate_seconds(&plan, threads)?;
     println!(
-        "estimated run time: {} on {threads} threads ({:.3e} set-steps/s measured, {})",
+        "estimated run time: {} on {threads} threads ({:.3e} set-steps/s measured on this plan's first points, {})",
         human_duration(secs),
         rate,
         SimdWidth::detect().name()
@@ -584,6 +582,45 @@ pub fn print_plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> an
         plan.points as f64 * row_bytes as f64 / 1e6
     );
     Ok(())
+}
+
+/// Calibrates on the plan's own first points: the time to build and validate them, and to
+/// integrate them for a short run; scaled to the whole design. Returns (seconds, set-steps/s).
+pub fn estimate_seconds(plan: &Plan, threads: usize) -> anyhow::Result<(f64, f64)> {
+    const STEPS: u64 = 2000;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let n = plan.points.min(64 * threads as u64);
+    pool.install(|| {
+        let t0 = Instant::now();
+        let sets: Vec<Params> = (0..n)
+            .into_par_iter()
+            .map(|i| plan.params_at(i))
+            .filter(|p| p.validate().is_ok())
+            .collect();
+        let t_build = t0.elapsed().as_secs_f64();
+        anyhow::ensure!(
+            !sets.is_empty(),
+            "none of the first {n} points passes the model's validation"
+        );
+        let mut short = sets.clone();
+        for p in &mut short {
+            p.settle_s = 0.0;
+            p.window_s = STEPS as f64 * p.dt_s;
+        }
+        let setting = Setting::of(&short[0]);
+        let t1 = Instant::now();
+        std::hint::black_box(simulate_validated(
+            &short,
+            &setting,
+            &BatchOptions::default(),
+        ));
+        let t_sim = t1.elapsed().as_secs_f64();
+        let rate = short.len() as f64 * STEPS as f64 / t_sim.max(1e-9);
+        let per_point = t_build / n as f64 + plan.steps_per_point() as f64 / rate;
+        Ok((per_point * plan.points as f64, rate))
+    })
 }
 
 /// "1 h 02 min", "3 min 20 s", "12.5 s".

@@ -1,0 +1,134 @@
+//! Criterion benchmarks of the batch path against the scalar reference.
+//!
+//! - `rhs/*`: the right-hand side alone, [`BENCH_SETS`] sets × [`RHS_EVALS`] evaluations per
+//!   iteration, throughput in set-evaluations: `reference_f64` is `rhs::<f64>` (the scalar
+//!   reference), `scalar`, `avx2`, `avx512` the batch path's lane vectors of 1, 4 and 8 lanes
+//!   (through `bench_support::rhs_lane_evals`; a width the CPU lacks is skipped).
+//! - `simulate/*`: a whole simulation (integration and measures) of 1, 64, 1,024 and 16,384
+//!   sets on 1 and 2 rayon threads, at the width `SimdWidth::detect()` picks (lower it with
+//!   `DRIVESWEEP_SIMD=avx2|scalar`), [`SIM_STEPS`] RK4 steps per set, all in the measurement
+//!   window; throughput in set-steps. `scalar_reference/1` is `run_scalar` on one set.
+//!
+//! Run: `cargo bench -p drivesweep-model --bench batch` (a filter after `--` picks a subset,
+//! e.g. `-- rhs/`).
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{
+    criterion_group, criterion_main, BenchmarkId, Criterion, SamplingMode, Throughput,
+};
+use drivesweep_model::batch::{simulate_validated, validate_batch, BatchOptions, Setting};
+use drivesweep_model::bench_support::{rhs_lane_evals, EVAL_DT_S};
+use drivesweep_model::integrate::run_scalar;
+use drivesweep_model::lanes::SimdWidth;
+use drivesweep_model::{initial_state, rhs, Derived, Params, N_STATE};
+
+/// Distinct parameter sets the benchmark cycles through (a multiple of every lane width).
+const BENCH_SETS: usize = 8;
+/// Right-hand-side evaluations per set and iteration of the `rhs` benchmarks.
+const RHS_EVALS: usize = 1_000;
+/// RK4 steps per set of the `simulate` benchmarks: settle_s = 0, window_s = 200·dt_s.
+const SIM_STEPS: u64 = 200;
+/// Batch sizes of the `simulate` benchmarks.
+const SIM_SIZES: [usize; 4] = [1, 64, 1_024, 16_384];
+/// Rayon thread counts of the `simulate` benchmarks.
+const SIM_THREADS: [usize; 2] = [1, 2];
+
+/// The benchmark's sets: the paper's validation case at 1000–4500 rpm and 30–100 N·m,
+/// [`SIM_STEPS`] steps of the default `dt_s`, every one measured.
+fn bench_sets() -> Vec<Params> {
+    (0..BENCH_SETS)
+        .map(|i| {
+            let mut p = Params::default();
+            p.speed_rpm = 1000.0 + 500.0 * i as f64;
+            p.torque_nm = 30.0 + 10.0 * i as f64;
+            p.settle_s = 0.0;
+            p.window_s = SIM_STEPS as f64 * p.dt_s;
+            p
+        })
+        .collect()
+}
+
+/// The widths this CPU can run, narrowest first.
+fn widths() -> Vec<SimdWidth> {
+    let hw = SimdWidth::detect_hardware();
+    [SimdWidth::Scalar, SimdWidth::Avx2, SimdWidth::Avx512]
+        .into_iter()
+        .filter(|&w| w <= hw)
+        .collect()
+}
+
+fn rhs_evaluations(c: &mut Criterion) {
+    let derived: Vec<Derived<f64>> = bench_sets().iter().map(Derived::new).collect();
+    let mut group = c.benchmark_group("rhs");
+    group.throughput(Throughput::Elements((BENCH_SETS * RHS_EVALS) as u64));
+    group.bench_function("reference_f64", |b| {
+        b.iter(|| {
+            let mut checksum = 0.0;
+            for d in &derived {
+                let mut y = initial_state(d);
+                let mut dy = [0.0; N_STATE];
+                for n in 0..RHS_EVALS {
+                    let t = n as f64 * EVAL_DT_S;
+                    let y_opaque: &mut [f64; N_STATE] = black_box(&mut y);
+                    checksum += rhs(d, t, y_opaque, &mut dy).mesh_force;
+                    black_box(&mut dy);
+                }
+            }
+            checksum
+        })
+    });
+    for simd in widths() {
+        group.bench_function(simd.name(), |b| {
+            b.iter(|| rhs_lane_evals(&derived, RHS_EVALS, simd).expect("a width this CPU has"))
+        });
+    }
+    group.finish();
+}
+
+fn simulations(c: &mut Criterion) {
+    let variants = bench_sets();
+    let setting: Setting = validate_batch(&variants).expect("the benchmark sets are valid");
+    assert_eq!(setting.settle_steps + setting.window_steps, SIM_STEPS);
+    let simd = SimdWidth::detect();
+    let options = BatchOptions {
+        simd: Some(simd),
+        ..BatchOptions::default()
+    };
+    let mut group = c.benchmark_group("simulate");
+    group.sampling_mode(SamplingMode::Flat);
+
+    let p = variants[0];
+    let d = Derived::new(&p);
+    group.throughput(Throughput::Elements(SIM_STEPS));
+    group.bench_function(BenchmarkId::new("scalar_reference", 1), |b| {
+        b.iter(|| run_scalar(&d, &p, |_| {}))
+    });
+
+    for threads in SIM_THREADS {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a rayon pool");
+        for sets in SIM_SIZES {
+            let batch: Vec<Params> = variants.iter().copied().cycle().take(sets).collect();
+            group.throughput(Throughput::Elements(sets as u64 * SIM_STEPS));
+            let id = BenchmarkId::new(format!("batch_{}_{threads}t", simd.name()), sets);
+            group.bench_with_input(id, &batch, |b, batch| {
+                b.iter(|| pool.install(|| simulate_validated(batch, &setting, &options)))
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3));
+    targets = rhs_evaluations, simulations
+}
+criterion_main!(benches);

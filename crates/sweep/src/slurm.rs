@@ -1,0 +1,128 @@
+//! `sweep slurm`: a sweep as a Slurm job array, one shard per array task.
+//!
+//! The script runs `sweep run --shard $SLURM_ARRAY_TASK_ID/N --resume` on a copy of the sweep
+//! file kept in the output folder, so every task writes its parts into the one dataset folder,
+//! and a re-submitted array (or a re-run of only the failed task indices) redoes only the
+//! parts that are missing.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::Context;
+
+use crate::run::{load_plan, write_atomically};
+
+/// Options of `sweep slurm`.
+#[derive(Debug, Clone)]
+pub struct SlurmOptions {
+    /// Array tasks (shards).
+    pub shards: u64,
+    /// `#SBATCH --partition`.
+    pub partition: Option<String>,
+    /// `#SBATCH --time` (Slurm's formats, e.g. `02:00:00`).
+    pub time: Option<String>,
+    /// `#SBATCH --cpus-per-task`; also the threads of each task.
+    pub cpus_per_task: u32,
+    /// Overrides `output.dir`.
+    pub out: Option<PathBuf>,
+    /// Run `sbatch` on the script.
+    pub submit: bool,
+}
+
+/// Single-quotes `s` for bash.
+fn quote(s: &str) -> String {
+    format!("'{}'", s.replace('\'', r"'\''"))
+}
+
+/// Writes `<output>/sweep.sbatch` (and `<output>/sweep-input.yaml`, the sweep file it runs),
+/// prints the `sbatch` command, and runs it with `submit`. Returns the script's path.
+pub fn slurm(grid: &Path, opts: &SlurmOptions) -> anyhow::Result<PathBuf> {
+    anyhow::ensure!(opts.shards >= 1, "--shards must be at least 1");
+    anyhow::ensure!(
+        opts.cpus_per_task >= 1,
+        "--cpus-per-task must be at least 1"
+    );
+    let plan = load_plan(grid, opts.out.as_deref())?;
+    plan.check_size(false).map_err(|e| anyhow::anyhow!(e))?;
+    anyhow::ensure!(
+        opts.shards <= plan.parts(),
+        "--shards {}: the sweep has only {} part files of up to {} points (output.part_points); \
+         lower --shards or output.part_points so every task has a part to write",
+        opts.shards,
+        plan.parts(),
+        plan.part_points
+    );
+    let out = std::path::absolute(&plan.output_dir)
+        .with_context(|| format!("cannot resolve {}", plan.output_dir.display()))?;
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let input = out.join("sweep-input.yaml");
+    let text =
+        std::fs::read_to_string(grid).with_context(|| format!("cannot read {}", grid.display()))?;
+    write_atomically(&input, text.as_bytes())?;
+    let exe = std::env::current_exe().context("cannot locate the sweep program")?;
+    let n = opts.shards;
+    let mut s = String::new();
+    s.push_str("#!/usr/bin/env bash\n");
+    s.push_str(&format!(
+        "# Written by `sweep slurm` (drivesweep {}): sweep `{}`, {} points in {} parts, as {n} array tasks.\n",
+        env!("CARGO_PKG_VERSION"),
+        plan.name,
+        plan.points,
+        plan.parts()
+    ));
+    s.push_str("# Submit: sbatch sweep.sbatch   Rerun only tasks 3 and 5: sbatch --array=3,5 sweep.sbatch\n");
+    s.push_str("# (a task keeps the parts already complete, so resubmitting redoes only what is missing)\n");
+    s.push_str(&format!("#SBATCH --job-name=sweep-{}\n", plan.name));
+    s.push_str(&format!("#SBATCH --array=0-{}\n", n - 1));
+    s.push_str(&format!("#SBATCH --cpus-per-task={}\n", opts.cpus_per_task));
+    s.push_str("#SBATCH --ntasks=1\n");
+    s.push_str(&format!(
+        "#SBATCH --output={}/slurm-%A_%a.out\n",
+        out.display()
+    ));
+    if let Some(p) = &opts.partition {
+        s.push_str(&format!("#SBATCH --partition={p}\n"));
+    }
+    if let Some(t) = &opts.time {
+        s.push_str(&format!("#SBATCH --time={t}\n"));
+    }
+    s.push_str("set -euo pipefail\n");
+    s.push_str(&format!(
+        "SWEEP_BIN=\"${{SWEEP_BIN:-{}}}\"\n",
+        exe.display()
+    ));
+    s.push_str(&format!(
+        "exec \"$SWEEP_BIN\" run {} --out {} --shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\" --resume --quiet \\\n    --threads \"${{SLURM_CPUS_PER_TASK:-{}}}\"\n",
+        quote(&input.display().to_string()),
+        quote(&out.display().to_string()),
+        opts.cpus_per_task
+    ));
+    let script = out.join("sweep.sbatch");
+    write_atomically(&script, s.as_bytes())?;
+    println!("wrote {}", script.display());
+    println!("submit with: sbatch {}", script.display());
+    if opts.submit {
+        let o = Command::new("sbatch")
+            .arg(&script)
+            .output()
+            .context("cannot run sbatch (is Slurm installed and SLURM_CONF set?)")?;
+        print!("{}", String::from_utf8_lossy(&o.stdout));
+        anyhow::ensure!(
+            o.status.success(),
+            "sbatch failed: {}",
+            String::from_utf8_lossy(&o.stderr).trim()
+        );
+    }
+    Ok(script)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quoting_survives_spaces_and_quotes() {
+        assert_eq!(quote("a b"), "'a b'");
+        assert_eq!(quote("it's"), r"'it'\''s'");
+    }
+}

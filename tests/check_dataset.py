@@ -1,0 +1,81 @@
+#!/usr/bin/env python3
+"""Loads a `sweep run` dataset the way analysts do and checks it.
+
+    python3 tests/check_dataset.py DATASET_DIR SWEEP_BIN
+
+- `polars.scan_parquet("DIR/*.parquet")` and `pyarrow.dataset` both read it;
+- columns: point_id (uint64), the varied parameters, every section-10 measure (float64),
+  status (string); every float column carries its unit in the field metadata;
+- the row count equals summary.json's points; the file metadata holds the configuration,
+  the engine version and the seed;
+- one row equals `sweep simulate --json` at the same parameters (1e-9 relative): the batch
+  path of the sweep against the scalar reference of simulate.
+"""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import polars as pl
+import pyarrow.dataset as ds
+import yaml
+
+MEASURES = [
+    "reducer_torsion_deg", "reducer_planar_m", "gear_planar_m",
+    "support_accel_y_peak_ms2", "support_accel_z_peak_ms2", "support_accel_rms_ms2",
+    "mesh_force_mean_n", "mesh_force_amp_n", "dte_rms_m",
+    "contact_loss_frac", "backside_contact_frac", "pinion_speed_fluct_rpm",
+]
+
+
+def main(d: str, sweep: str) -> None:
+    d = Path(d)
+    summary = json.loads((d / "summary.json").read_text())
+    resolved = yaml.safe_load((d / "sweep.yaml").read_text())
+    variables = [v["name"] for v in resolved["variables"]]
+
+    lf = pl.scan_parquet(str(d / "*.parquet"))
+    df = lf.collect()
+    assert df.height == summary["points"] == resolved["points"], (df.height, summary)
+    want = ["point_id", *variables, *MEASURES, "status"]
+    assert df.columns == want, df.columns
+    assert df.schema["point_id"] == pl.UInt64
+    assert df.schema["status"] == pl.String
+    for c in [*variables, *MEASURES]:
+        assert df.schema[c] == pl.Float64, (c, df.schema[c])
+    assert sorted(df["point_id"].to_list()) == list(range(df.height))
+
+    # The folder also holds sweep.yaml and summary.json: skip what is not Parquet.
+    dataset = ds.dataset(str(d), format="parquet", exclude_invalid_files=True)
+    table = dataset.to_table()
+    assert table.num_rows == df.height
+    for f in table.schema:
+        if str(f.type) == "double":
+            assert f.metadata and b"unit" in f.metadata, f"{f.name} has no unit"
+    meta = dataset.schema.metadata or {}
+    assert b"drivesweep.config" in meta and b"drivesweep.engine_version" in meta, meta.keys()
+    assert meta[b"drivesweep.seed"].decode() == str(resolved["seed"])
+
+    row = df.filter(pl.col("status") == "ok").sort("point_id").row(-1, named=True)
+    args = [sweep, "simulate", "--json"]
+    for k, v in resolved["base"].items():
+        args += ["--set", f"{k}={v}"]
+    for k in ("dt_s", "settle_s", "window_s"):
+        args += ["--set", f"{k}={resolved['simulation'][k]}"]
+    for k in variables:
+        args += ["--set", f"{k}={row[k]!r}"]
+    ref = json.loads(subprocess.run(args, check=True, capture_output=True, text=True).stdout)
+    assert ref["status"] == row["status"] == "ok"
+    worst = 0.0
+    for m in MEASURES:
+        a, b = row[m], ref[m]
+        scale = max(abs(a), abs(b))
+        rel = 0.0 if scale < 1e-300 else abs(a - b) / scale
+        worst = max(worst, rel)
+        assert rel <= 1e-9, (m, a, b)
+    print(f"dataset {d}: {df.height} rows, {len(df.columns)} columns, units on every float column; "
+          f"point {row['point_id']} equals `sweep simulate --json` (worst relative difference {worst:.2e})")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2])
