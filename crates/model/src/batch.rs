@@ -145,18 +145,22 @@ pub fn simulate_chunk(
     out: &mut [SetOutcome],
 ) {
     assert_eq!(sets.len(), out.len(), "one outcome per set");
+    // A width the CPU lacks is lowered to the widest it has: the kernels below may only run
+    // where their target features exist.
+    let simd = simd.min(SimdWidth::detect_hardware());
     let w = simd.lanes();
     for (d, o) in sets.chunks(w).zip(out.chunks_mut(w)) {
         match simd {
             #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
             SimdWidth::Avx512 => {
-                // SAFETY: `SimdWidth::Avx512` is only produced when the CPU reports avx512f,
-                // avx512dq (and so avx512vl on every such CPU we dispatch to) and fma.
+                // SAFETY: `simd` was capped by `detect_hardware()` above, which returns
+                // `Avx512` only when the CPU reports avx512f, avx512dq, avx512vl, avx2 and fma.
                 unsafe { group_avx512(d, setting, o) }
             }
             #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
             SimdWidth::Avx2 => {
-                // SAFETY: `SimdWidth::Avx2` is only produced when the CPU reports avx2 and fma.
+                // SAFETY: `simd` was capped by `detect_hardware()`, which returns `Avx2` or
+                // wider only when the CPU reports avx2 and fma.
                 unsafe { group_avx2(d, setting, o) }
             }
             _ => run_group::<1>(d, setting, o),

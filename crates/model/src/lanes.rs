@@ -47,8 +47,8 @@ use crate::real::Real;
 /// widths are plain loops. Operating on an `F64x<8>` (`F64x<4>`) is therefore only valid on a
 /// CPU with avx512f and avx512dq (avx2 and fma). The type is private to this crate and is
 /// only instantiated at those widths inside the `#[target_feature]` kernels of
-/// [`crate::batch`], which are reached only after [`SimdWidth::detect_hardware`] found the
-/// features, and in tests that check the same first.
+/// [`crate::batch`] and `crate::bench_support`, which are reached only after
+/// [`SimdWidth::detect_hardware`] found the features, and in tests that check the same first.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
 pub(crate) struct F64x<const N: usize>(pub(crate) [f64; N]);

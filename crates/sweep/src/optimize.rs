@@ -278,15 +278,15 @@ pub struct RawConfig {
     pub operators: Option<RawOperators>,
 }
 
-/// `simulation` as written [s].
+/// `simulation` as written, in seconds.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawSimulation {
-    /// RK4 step [s].
+    /// RK4 step, in seconds.
     pub dt_s: Option<f64>,
-    /// Settling time before the window [s].
+    /// Settling time before the window, in seconds.
     pub settle_s: Option<f64>,
-    /// Measurement window [s].
+    /// Measurement window, in seconds.
     pub window_s: Option<f64>,
 }
 

@@ -443,6 +443,8 @@ impl PartWriter {
             .with_context(|| format!("cannot create {}", partial.display()))?;
         let props = WriterProperties::builder()
             .set_compression(Compression::SNAPPY)
+            // Row groups of one chunk: the writer holds at most one chunk's rows in memory.
+            .set_max_row_group_row_count(Some(CHUNK_POINTS as usize))
             .set_key_value_metadata(Some(
                 meta.iter()
                     .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
