@@ -561,11 +561,18 @@ pub struct Aux<T> {
     pub mesh_force: T,
 }
 
+/// An angle θ − φ from (cos θ, sin θ) and (cos φ, sin φ): (cos(θ − φ), sin(θ − φ)).
+/// A function rather than a closure, so it inlines into the SIMD kernels (closures do not
+/// inherit their target features).
+#[inline(always)]
+fn rot<T: Real>(c: T, s: T, cp: T, sp: T) -> (T, T) {
+    (c * cp + s * sp, s * cp - c * sp)
+}
+
 /// The right-hand side dy/dt = f(t, y) of MODEL.md §4–6 at time `t` [s].
 #[inline(always)]
 pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Aux<T> {
     use idx::*;
-    let v = |i: usize| y[i + N_DOF];
     let zero = T::splat(0.0);
     let one = T::splat(1.0);
 
@@ -573,8 +580,13 @@ pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Au
     let j1 = CardanJoint::eval(y[THETA1], d.cos_a1, d.phi1, true);
     let j2 = CardanJoint::eval(y[THETA3], d.cos_a2, d.phi2, true);
     let j3 = CardanJoint::eval(y[THETA5], d.cos_a3, d.phi3, false);
-    let (w1, w3, w5, wp) = (v(THETA1), v(THETA3), v(THETA5), v(THETA_P));
-    let (wg, wl, wr) = (v(THETA_G), v(THETA_L), v(THETA_R));
+    let (w1, w3, w5, wp) = (
+        y[THETA1 + N_DOF],
+        y[THETA3 + N_DOF],
+        y[THETA5 + N_DOF],
+        y[THETA_P + N_DOF],
+    );
+    let (wg, wl, wr) = (y[THETA_G + N_DOF], y[THETA_L + N_DOF], y[THETA_R + N_DOF]);
 
     // Shaft torques (§3).
     let tau1 = d.k1 * (j1.g - y[THETA3]) + d.c1 * (j1.g1 * w1 - w3);
@@ -619,7 +631,11 @@ pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Au
     }
     let km = d.km * km;
     let (dx, dy_, dz) = (y[XP] - y[XG], y[YP] - y[YG], y[ZP] - y[ZG]);
-    let (dvx, dvy, dvz) = (v(XP) - v(XG), v(YP) - v(YG), v(ZP) - v(ZG));
+    let (dvx, dvy, dvz) = (
+        y[XP + N_DOF] - y[XG + N_DOF],
+        y[YP + N_DOF] - y[YG + N_DOF],
+        y[ZP + N_DOF] - y[ZG + N_DOF],
+    );
     let xn =
         d.nx * dx + d.ny * dy_ + d.nz * dz + d.lambda_p * y[THETA_P] - d.lambda_g * y[THETA_G] - te;
     let xn_rate =
@@ -645,12 +661,12 @@ pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Au
     dy[THETA_R + N_DOF] = (tau_r - d.brake_torque) * d.inv_j9;
 
     // Pinion and gear translations (Eq. 30, opposite forces).
-    dy[XP + N_DOF] = (-fn_ * d.nx - d.cpx * v(XP) - d.kpx * y[XP]) * d.inv_mp;
-    dy[YP + N_DOF] = (-fn_ * d.ny - d.cpy * v(YP) - d.kpy * y[YP]) * d.inv_mp;
-    dy[ZP + N_DOF] = (-fn_ * d.nz - d.cpz * v(ZP) - d.kpz * y[ZP]) * d.inv_mp;
-    dy[XG + N_DOF] = (fn_ * d.nx - d.cgx * v(XG) - d.kgx * y[XG]) * d.inv_mg;
-    dy[YG + N_DOF] = (fn_ * d.ny - d.cgy * v(YG) - d.kgy * y[YG]) * d.inv_mg;
-    dy[ZG + N_DOF] = (fn_ * d.nz - d.cgz * v(ZG) - d.kgz * y[ZG]) * d.inv_mg;
+    dy[XP + N_DOF] = (-fn_ * d.nx - d.cpx * y[XP + N_DOF] - d.kpx * y[XP]) * d.inv_mp;
+    dy[YP + N_DOF] = (-fn_ * d.ny - d.cpy * y[YP + N_DOF] - d.kpy * y[YP]) * d.inv_mp;
+    dy[ZP + N_DOF] = (-fn_ * d.nz - d.cpz * y[ZP + N_DOF] - d.kpz * y[ZP]) * d.inv_mp;
+    dy[XG + N_DOF] = (fn_ * d.nx - d.cgx * y[XG + N_DOF] - d.kgx * y[XG]) * d.inv_mg;
+    dy[YG + N_DOF] = (fn_ * d.ny - d.cgy * y[YG + N_DOF] - d.kgy * y[YG]) * d.inv_mg;
+    dy[ZG + N_DOF] = (fn_ * d.nz - d.cgz * y[ZG + N_DOF] - d.kgz * y[ZG]) * d.inv_mg;
 
     // Intermediate support (§6): secondary couples of the joints, forces F = M/L.
     // M1o = T_1·cos x1·sin α1/sqrt(1 + sin²x1·tan²α1) = T_1·sin α1·cos(g1 + φ1), since
@@ -660,7 +676,6 @@ pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Au
     let m2o = tau1 * d.sin_a2 * j2.cos_out;
     let m3i = tau2 * j3.sin_in * d.tan_a3;
     // Node angles without phases: θ2 = g1 (output yoke angle − φ1), θ3, θ4 = g2, θ5.
-    let rot = |c: T, s: T, cp: T, sp: T| (c * cp + s * sp, s * cp - c * sp);
     let (cos2, sin2) = rot(j1.cos_out, j1.sin_out, d.cos_phi1, d.sin_phi1);
     let (cos3, sin3) = rot(j2.cos_in, j2.sin_in, d.cos_phi2, d.sin_phi2);
     let (cos4, sin4) = rot(j2.cos_out, j2.sin_out, d.cos_phi2, d.sin_phi2);
@@ -673,8 +688,8 @@ pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Au
     );
     let fy = f1 * cos2 - f2i * cos3 + f2o * cos4 - f3 * cos5;
     let fz = f1 * sin2 - f2i * sin3 + (f2o * sin4 - f3 * sin5) * d.cos_a2;
-    dy[YM + N_DOF] = (fy - d.cy * v(YM) - d.ks * y[YM]) * d.inv_mm;
-    dy[ZM + N_DOF] = (fz - d.cz * v(ZM) - d.ks * y[ZM]) * d.inv_mm;
+    dy[YM + N_DOF] = (fy - d.cy * y[YM + N_DOF] - d.ks * y[YM]) * d.inv_mm;
+    dy[ZM + N_DOF] = (fz - d.cz * y[ZM + N_DOF] - d.ks * y[ZM]) * d.inv_mm;
 
     // Kinematics and the governor integral.
     dy[..N_DOF].copy_from_slice(&y[N_DOF..2 * N_DOF]);
@@ -740,8 +755,8 @@ pub fn initial_state(d: &Derived<f64>) -> State<f64> {
 /// governor, which do work on the system.
 pub fn mechanical_energy(p: &Params, y: &State<f64>) -> f64 {
     use idx::*;
-    let d = Derived::new(p);
     let v = |i: usize| y[i + N_DOF];
+    let d = Derived::new(p);
     let j1 = CardanJoint::eval(y[THETA1], d.cos_a1, d.phi1, false);
     let j2 = CardanJoint::eval(y[THETA3], d.cos_a2, d.phi2, false);
     let j3 = CardanJoint::eval(y[THETA5], d.cos_a3, d.phi3, false);
