@@ -134,6 +134,36 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Sobol indices (first order, total) with bootstrap intervals of a Saltelli sweep dataset.
+    Sensitivity {
+        /// Dataset folder of a `sobol` sweep run with `saltelli: true`.
+        dir: PathBuf,
+        /// Bootstrap resamples.
+        #[arg(long, default_value_t = drivesweep::sensitivity::DEFAULT_RESAMPLES)]
+        resamples: usize,
+        /// Confidence level of the intervals.
+        #[arg(long, default_value_t = 0.95)]
+        level: f64,
+        /// Seed of the bootstrap.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+    /// Figures (PNG and SVG, in DIR/figures/) of a simulate, sweep or optimize result folder.
+    Plot {
+        /// Result folder.
+        dir: PathBuf,
+        /// Measure that colours the scatter-matrix of a sweep.
+        #[arg(long, value_name = "NAME")]
+        measure: Option<String>,
+    },
+    /// One self-contained HTML page (DIR/report.html) of a result folder.
+    Report {
+        /// Result folder.
+        dir: PathBuf,
+        /// Measure that ranks a sweep's best designs (and colours its scatter-matrix).
+        #[arg(long, value_name = "NAME")]
+        measure: Option<String>,
+    },
     /// List every parameter: name, unit, default, allowed range, source.
     Params {
         /// Print JSON.
@@ -159,6 +189,19 @@ fn main() -> ExitCode {
             every,
         }),
         Command::Modes { case, sets, json } => commands::modes(case.as_deref(), &sets, json),
+        Command::Sensitivity {
+            dir,
+            resamples,
+            level,
+            seed,
+        } => drivesweep::sensitivity::run(&drivesweep::sensitivity::SensitivityArgs {
+            dir,
+            resamples,
+            level,
+            seed,
+        }),
+        Command::Plot { dir, measure } => drivesweep::plot::run(&dir, measure.as_deref()),
+        Command::Report { dir, measure } => drivesweep::report::run(&dir, measure.as_deref()),
         Command::Params { json } => commands::params(json),
         Command::Run {
             sweep,

@@ -1,0 +1,1138 @@
+//! `sweep plot DIR`: figures of a result folder, as PNG and SVG in `DIR/figures/`.
+//!
+//! [`plot`] detects what the folder holds — a `sweep simulate --out` folder
+//! (`timeseries.parquet` + `measures.json`), a sweep dataset (`sweep.yaml` + `part-*.parquet`),
+//! or an optimisation (`generations.parquet` + `best.json`) — see [`ResultKind`].
+//! Every figure is drawn once per backend through the [`crate::figure!`] macro, so the PNG and the
+//! SVG cannot drift apart. Large datasets are read in record batches and aggregated; nothing
+//! is loaded whole.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, bail, Context};
+use arrow::array::{Array, Float64Array, RecordBatch, StringArray, UInt64Array};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use serde_json::Value;
+
+/// Rows per record batch when streaming a dataset.
+pub const BATCH_ROWS: usize = 65_536;
+
+/// Largest number of points in a scatter-matrix (a deterministic subsample of the rest).
+pub const SCATTER_POINTS: u64 = 5_000;
+
+/// Figure size in pixels (PNG) and user units (SVG).
+pub const SIZE: (u32, u32) = (1000, 700);
+
+/// Draws one figure twice, to `DIR/STEM.png` and `DIR/STEM.svg`: `figure!(dir, stem, size,
+/// |root| { ... })` where the body draws on `root` (a `DrawingArea`) and evaluates to
+/// `anyhow::Result<()>`. Returns `anyhow::Result<Vec<PathBuf>>` of the two files.
+#[macro_export]
+macro_rules! figure {
+    ($dir:expr, $stem:expr, $size:expr, |$root:ident| $body:block) => {{
+        let dir: &std::path::Path = $dir;
+        let png = dir.join(format!("{}.png", $stem));
+        let svg = dir.join(format!("{}.svg", $stem));
+        let result: anyhow::Result<Vec<std::path::PathBuf>> = (|| {
+            {
+                let $root = plotters::prelude::BitMapBackend::new(&png, $size).into_drawing_area();
+                $root.fill(&plotters::prelude::WHITE)?;
+                let r: anyhow::Result<()> = $body;
+                r?;
+                $root.present()?;
+            }
+            {
+                let $root = plotters::prelude::SVGBackend::new(&svg, $size).into_drawing_area();
+                $root.fill(&plotters::prelude::WHITE)?;
+                let r: anyhow::Result<()> = $body;
+                r?;
+                $root.present()?;
+            }
+            Ok(vec![png.clone(), svg.clone()])
+        })();
+        result.with_context(|| format!("cannot draw {}", png.display()))
+    }};
+}
+
+/// What a result folder holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ResultKind {
+    /// `sweep simulate --out`: `timeseries.parquet` and `measures.json`.
+    Simulation,
+    /// `sweep run`: `sweep.yaml` and `part-*.parquet`.
+    Sweep,
+    /// `sweep optimize`: `generations.parquet` and `best.json`.
+    Optimization,
+}
+
+/// Detects what `dir` holds; an error naming the three layouts otherwise.
+pub fn detect(dir: &Path) -> anyhow::Result<ResultKind> {
+    if !dir.is_dir() {
+        bail!("{} is not a folder", dir.display());
+    }
+    let has = |n: &str| dir.join(n).is_file();
+    if has("timeseries.parquet") && has("measures.json") {
+        return Ok(ResultKind::Simulation);
+    }
+    if has("generations.parquet") && has("best.json") {
+        return Ok(ResultKind::Optimization);
+    }
+    if has("sweep.yaml") && !part_files(dir)?.is_empty() {
+        return Ok(ResultKind::Sweep);
+    }
+    bail!(
+        "{} is not a result folder: expected a `sweep simulate --out` folder (timeseries.parquet \
+         + measures.json), a sweep dataset (sweep.yaml + part-*.parquet) or an optimisation \
+         (generations.parquet + best.json)",
+        dir.display()
+    )
+}
+
+/// The complete part files of a sweep dataset, sorted by name.
+pub fn part_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot read {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+        })
+        .collect();
+    parts.sort();
+    Ok(parts)
+}
+
+/// Streams the record batches of a Parquet file to `f`.
+pub fn for_each_batch(
+    path: &Path,
+    mut f: impl FnMut(&RecordBatch) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+        .with_context(|| format!("cannot read {}", path.display()))?
+        .with_batch_size(BATCH_ROWS)
+        .build()?;
+    for batch in reader {
+        let batch = batch.with_context(|| format!("cannot read {}", path.display()))?;
+        f(&batch)?;
+    }
+    Ok(())
+}
+
+/// A float64 column of a batch, by name.
+pub fn f64_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a Float64Array> {
+    b.column_by_name(name)
+        .ok_or_else(|| anyhow!("no column `{name}`"))?
+        .as_any()
+        .downcast_ref::<Float64Array>()
+        .ok_or_else(|| anyhow!("column `{name}` is not float64"))
+}
+
+/// A uint64 column of a batch, by name.
+pub fn u64_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a UInt64Array> {
+    b.column_by_name(name)
+        .ok_or_else(|| anyhow!("no column `{name}`"))?
+        .as_any()
+        .downcast_ref::<UInt64Array>()
+        .ok_or_else(|| anyhow!("column `{name}` is not uint64"))
+}
+
+/// A string column of a batch, by name.
+pub fn str_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a StringArray> {
+    b.column_by_name(name)
+        .ok_or_else(|| anyhow!("no column `{name}`"))?
+        .as_any()
+        .downcast_ref::<StringArray>()
+        .ok_or_else(|| anyhow!("column `{name}` is not a string"))
+}
+
+/// Value `i` of a nullable float column, NaN when null.
+pub fn get(a: &Float64Array, i: usize) -> f64 {
+    if a.is_null(i) {
+        f64::NAN
+    } else {
+        a.value(i)
+    }
+}
+
+/// Reads a JSON file.
+pub fn read_json(path: &Path) -> anyhow::Result<Value> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
+}
+
+/// Reads the resolved configuration `DIR/sweep.yaml` of a dataset (as JSON values).
+pub fn read_sweep_yaml(dir: &Path) -> anyhow::Result<Value> {
+    let path = dir.join("sweep.yaml");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    serde_norway::from_str(&text).with_context(|| format!("{} is not YAML", path.display()))
+}
+
+/// Axis label `name [unit]` (or just the name for a dimensionless quantity).
+pub fn label(name: &str, unit: &str) -> String {
+    if unit.is_empty() || unit == "-" {
+        name.to_string()
+    } else {
+        format!("{name} [{unit}]")
+    }
+}
+
+/// Unit of a measure, `-` if unknown.
+pub fn measure_unit(name: &str) -> &'static str {
+    drivesweep_model::MEASURE_NAMES
+        .iter()
+        .position(|m| *m == name)
+        .map(|k| drivesweep_model::MEASURE_UNITS[k])
+        .unwrap_or("-")
+}
+
+/// (lo, hi) of the finite values, padded by 5 % (and widened when flat).
+pub fn range(values: impl IntoIterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values {
+        if v.is_finite() {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = if hi > lo {
+        0.05 * (hi - lo)
+    } else if lo != 0.0 {
+        0.05 * lo.abs()
+    } else {
+        1.0
+    };
+    (lo - pad, hi + pad)
+}
+
+/// Tick labels with few significant digits, scientific when small or large.
+pub fn tick(v: &f64) -> String {
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if !(1e-3..1e5).contains(&a) {
+        format!("{v:.2e}")
+    } else {
+        let s = format!("{v:.4}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    }
+}
+
+/// Writes every figure of `dir` into `dir/figures/`; returns the files written.
+pub fn plot(dir: &Path, measure: Option<&str>) -> anyhow::Result<Vec<PathBuf>> {
+    let kind = detect(dir)?;
+    let figures = dir.join("figures");
+    std::fs::create_dir_all(&figures)
+        .with_context(|| format!("cannot create {}", figures.display()))?;
+    match kind {
+        ResultKind::Simulation => plot_simulation(dir, &figures),
+        ResultKind::Sweep => plot_sweep(dir, &figures, measure),
+        ResultKind::Optimization => plot_optimization(dir, &figures),
+    }
+}
+
+/// Colours of successive series.
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+];
+
+/// One time history: name, unit, (t, value) samples.
+struct Trace {
+    name: String,
+    unit: String,
+    t: Vec<f64>,
+    v: Vec<f64>,
+}
+
+/// Time, the wanted columns, their units, and the run's parameters (file metadata).
+type TimeSeries = (Vec<f64>, Vec<Vec<f64>>, Vec<String>, Value);
+
+/// Reads `timeseries.parquet`: the wanted columns (with units) and the run's parameters.
+fn read_timeseries(path: &Path, wanted: &[&str]) -> anyhow::Result<TimeSeries> {
+    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let schema = builder.schema().clone();
+    let params: Value = schema
+        .metadata()
+        .get("drivesweep.params")
+        .map(|s| serde_json::from_str(s))
+        .transpose()?
+        .unwrap_or(Value::Null);
+    let units = wanted
+        .iter()
+        .map(|w| {
+            schema
+                .field_with_name(w)
+                .map(|f| f.metadata().get("unit").cloned().unwrap_or_default())
+                .map_err(|_| anyhow!("{}: no column `{w}`", path.display()))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut t = Vec::new();
+    let mut cols = vec![Vec::new(); wanted.len()];
+    for b in builder.with_batch_size(BATCH_ROWS).build()? {
+        let b = b?;
+        let tc = f64_col(&b, "time_s")?;
+        t.extend((0..b.num_rows()).map(|i| get(tc, i)));
+        for (k, w) in wanted.iter().enumerate() {
+            let c = f64_col(&b, w)?;
+            cols[k].extend((0..b.num_rows()).map(|i| get(c, i)));
+        }
+    }
+    Ok((t, cols, units, params))
+}
+
+/// A number from the parameters JSON.
+fn param(params: &Value, name: &str) -> anyhow::Result<f64> {
+    params[name]
+        .as_f64()
+        .ok_or_else(|| anyhow!("timeseries.parquet metadata: parameter `{name}` missing"))
+}
+
+/// Draws time histories stacked in one figure.
+fn time_figure(
+    figures: &Path,
+    stem: &str,
+    title: &str,
+    traces: &[Trace],
+) -> anyhow::Result<Vec<PathBuf>> {
+    figure!(figures, stem, SIZE, |root| {
+        let root = root.titled(title, ("sans-serif", 20))?;
+        let panels = root.split_evenly((traces.len(), 1));
+        for (k, (tr, area)) in traces.iter().zip(panels.iter()).enumerate() {
+            let (t0, t1) = (tr.t[0], *tr.t.last().unwrap_or(&tr.t[0]));
+            let (lo, hi) = range(tr.v.iter().copied());
+            let mut c = ChartBuilder::on(area)
+                .margin(8)
+                .x_label_area_size(36)
+                .y_label_area_size(70)
+                .build_cartesian_2d(t0..t1.max(t0 + 1e-9), lo..hi)?;
+            c.configure_mesh()
+                .x_desc("time t [s]")
+                .y_desc(label(&tr.name, &tr.unit))
+                .x_label_formatter(&tick)
+                .y_label_formatter(&tick)
+                .label_style(("sans-serif", 13))
+                .draw()?;
+            c.draw_series(LineSeries::new(
+                tr.t.iter().copied().zip(tr.v.iter().copied()),
+                PALETTE[k % PALETTE.len()].stroke_width(1),
+            ))?;
+        }
+        Ok(())
+    })
+}
+
+/// Single-sided amplitude spectrum of uniformly sampled `v` (mean removed): (f in Hz, |A|).
+pub fn amplitude_spectrum(v: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = v.len();
+    if n < 2 {
+        return (Vec::new(), Vec::new());
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    let mut buf: Vec<rustfft::num_complex::Complex<f64>> = v
+        .iter()
+        .map(|x| rustfft::num_complex::Complex::new(x - mean, 0.0))
+        .collect();
+    rustfft::FftPlanner::new()
+        .plan_fft_forward(n)
+        .process(&mut buf);
+    let half = n / 2 + 1;
+    let f = (0..half).map(|k| k as f64 / (n as f64 * dt)).collect();
+    let a = (0..half)
+        .map(|k| {
+            let s = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
+                1.0
+            } else {
+                2.0
+            };
+            s * buf[k].norm() / n as f64
+        })
+        .collect();
+    (f, a)
+}
+
+/// `sweep simulate --out` folder: time histories of the window and their spectra.
+fn plot_simulation(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let cols = [
+        "support_accel_y_ms2",
+        "support_accel_z_ms2",
+        "theta_p_rad",
+        "mesh_force_n",
+    ];
+    let (t, data, units, params) = read_timeseries(&dir.join("timeseries.parquet"), &cols)?;
+    let speed_rpm = param(&params, "speed_rpm")?;
+    let settle = param(&params, "settle_s").unwrap_or(0.0);
+    let teeth = param(&params, "pinion_teeth")?;
+    let omega = speed_rpm * std::f64::consts::PI / 30.0;
+    // the measurement window (the settling is transient)
+    let first = t.iter().position(|&x| x >= settle - 1e-12).unwrap_or(0);
+    let win = |v: &[f64]| v[first..].to_vec();
+    let tw = win(&t);
+    if tw.len() < 4 {
+        bail!("{}: fewer than 4 samples in the window", dir.display());
+    }
+    let torsion: Vec<f64> = data[2][first..]
+        .iter()
+        .zip(&tw)
+        .map(|(th, t)| (th - omega * t).to_degrees())
+        .collect();
+    let mk = |name: &str, unit: &str, v: Vec<f64>| Trace {
+        name: name.into(),
+        unit: unit.into(),
+        t: tw.clone(),
+        v,
+    };
+    let accel = [
+        mk("support acceleration y''m", &units[0], win(&data[0])),
+        mk("support acceleration z''m", &units[1], win(&data[1])),
+    ];
+    let drive = [
+        mk("pinion torsion θP − Ω·t", "°", torsion),
+        mk("mesh force Fn", &units[3], win(&data[3])),
+    ];
+    let mut out = time_figure(
+        figures,
+        "support-acceleration",
+        &format!("Intermediate-support acceleration ({speed_rpm} rpm)"),
+        &accel,
+    )?;
+    out.extend(time_figure(
+        figures,
+        "torsion-mesh-force",
+        &format!("Pinion torsion and mesh force ({speed_rpm} rpm)"),
+        &drive,
+    )?);
+    // spectra
+    let dt = (tw[tw.len() - 1] - tw[0]) / (tw.len() - 1) as f64;
+    let shaft_hz = speed_rpm / 60.0;
+    let mesh_hz = teeth * shaft_hz;
+    let fmax = (2.5 * mesh_hz).min(0.5 / dt);
+    let traces: Vec<&Trace> = accel.iter().chain(drive.iter()).collect();
+    out.extend(figure!(figures, "spectra", (1000, 900), |root| {
+        let root = root.titled(
+            &format!(
+                "Amplitude spectra; shaft order 1× = {shaft_hz:.2} Hz, mesh order {teeth}× = {mesh_hz:.1} Hz"
+            ),
+            ("sans-serif", 18),
+        )?;
+        let panels = root.split_evenly((traces.len(), 1));
+        for (k, (tr, area)) in traces.iter().zip(panels.iter()).enumerate() {
+            let (f, a) = amplitude_spectrum(&tr.v, dt);
+            let pts: Vec<(f64, f64)> = f
+                .iter()
+                .copied()
+                .zip(a.iter().copied())
+                .filter(|(f, _)| *f <= fmax)
+                .collect();
+            let amax = pts.iter().map(|p| p.1).fold(0.0, f64::max).max(1e-30) * 1.1;
+            let mut c = ChartBuilder::on(area)
+                .margin(6)
+                .x_label_area_size(34)
+                .y_label_area_size(70)
+                .build_cartesian_2d(0.0..fmax, 0.0..amax)?;
+            c.configure_mesh()
+                .x_desc("frequency [Hz]")
+                .y_desc(format!("|{}| [{}]", tr.name, tr.unit))
+                .x_label_formatter(&tick)
+                .y_label_formatter(&tick)
+                .label_style(("sans-serif", 12))
+                .draw()?;
+            // shaft orders 1×–4× (grey) and the mesh order and its harmonic (red)
+            for (ord, col) in [
+                (1.0, BLACK.mix(0.3)),
+                (2.0, BLACK.mix(0.3)),
+                (3.0, BLACK.mix(0.3)),
+                (4.0, BLACK.mix(0.3)),
+                (teeth, RED.mix(0.6)),
+                (2.0 * teeth, RED.mix(0.6)),
+            ] {
+                let fx = ord * shaft_hz;
+                if fx < fmax {
+                    c.draw_series(std::iter::once(PathElement::new(
+                        vec![(fx, 0.0), (fx, amax)],
+                        col.stroke_width(1),
+                    )))?;
+                    c.draw_series(std::iter::once(Text::new(
+                        format!("{ord}×"),
+                        (fx, amax * 0.97),
+                        ("sans-serif", 11).into_font().color(&col),
+                    )))?;
+                }
+            }
+            c.draw_series(LineSeries::new(pts, PALETTE[k % PALETTE.len()].stroke_width(1)))?;
+        }
+        Ok(())
+    })?);
+    Ok(out)
+}
+
+/// A varied parameter of a sweep, from `sweep.yaml`.
+#[derive(Debug, Clone)]
+pub struct SweepVariable {
+    /// Parameter name.
+    pub name: String,
+    /// Unit.
+    pub unit: String,
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+/// The variables of a sweep dataset (from `sweep.yaml`).
+pub fn sweep_variables(cfg: &Value) -> anyhow::Result<Vec<SweepVariable>> {
+    cfg["variables"]
+        .as_array()
+        .ok_or_else(|| anyhow!("sweep.yaml: `variables` missing"))?
+        .iter()
+        .map(|v| {
+            Ok(SweepVariable {
+                name: v["name"]
+                    .as_str()
+                    .ok_or_else(|| anyhow!("sweep.yaml: variable without name"))?
+                    .to_string(),
+                unit: v["unit"].as_str().unwrap_or("-").to_string(),
+                min: v["min"].as_f64().unwrap_or(f64::NAN),
+                max: v["max"].as_f64().unwrap_or(f64::NAN),
+            })
+        })
+        .collect()
+}
+
+/// Checks a measure name, listing the valid ones otherwise.
+pub fn check_measure(name: &str) -> anyhow::Result<usize> {
+    drivesweep_model::MEASURE_NAMES
+        .iter()
+        .position(|m| *m == name)
+        .ok_or_else(|| {
+            anyhow!(
+                "unknown measure `{name}`; the measures are {}",
+                drivesweep_model::MEASURE_NAMES.join(", ")
+            )
+        })
+}
+
+/// Bins of a random design's main effects.
+const BINS: usize = 20;
+
+/// Means of the 12 measures per level (factorial) or per bin (random designs) of one variable.
+#[derive(Debug, Clone)]
+pub struct MainEffect {
+    /// Level value or bin centre, per group.
+    pub x: Vec<f64>,
+    /// Sum of each measure per group (finite values only).
+    sum: Vec<[f64; 12]>,
+    /// Count of finite values of each measure per group.
+    count: Vec<[u64; 12]>,
+    /// `Some((min, max))`: equal bins; `None`: distinct levels.
+    bins: Option<(f64, f64)>,
+}
+
+impl MainEffect {
+    fn new(bins: Option<(f64, f64)>) -> Self {
+        let x = match bins {
+            Some((lo, hi)) => (0..BINS)
+                .map(|b| lo + (hi - lo) * (b as f64 + 0.5) / BINS as f64)
+                .collect(),
+            None => Vec::new(),
+        };
+        let n = x.len();
+        MainEffect {
+            x,
+            sum: vec![[0.0; 12]; n],
+            count: vec![[0; 12]; n],
+            bins,
+        }
+    }
+
+    fn add(&mut self, value: f64, measures: &[f64; 12]) {
+        let g = match self.bins {
+            Some((lo, hi)) => {
+                let u = if hi > lo {
+                    (value - lo) / (hi - lo)
+                } else {
+                    0.0
+                };
+                ((u * BINS as f64).floor().max(0.0) as usize).min(BINS - 1)
+            }
+            None => match self.x.iter().position(|x| x.to_bits() == value.to_bits()) {
+                Some(g) => g,
+                None => {
+                    self.x.push(value);
+                    self.sum.push([0.0; 12]);
+                    self.count.push([0; 12]);
+                    self.x.len() - 1
+                }
+            },
+        };
+        for (m, v) in measures.iter().enumerate() {
+            if v.is_finite() {
+                self.sum[g][m] += v;
+                self.count[g][m] += 1;
+            }
+        }
+    }
+
+    /// (x, mean) of measure `m`, sorted by x, groups without a finite value left out.
+    pub fn means(&self, m: usize) -> Vec<(f64, f64)> {
+        let mut out: Vec<(f64, f64)> = (0..self.x.len())
+            .filter(|&g| self.count[g][m] > 0)
+            .map(|g| (self.x[g], self.sum[g][m] / self.count[g][m] as f64))
+            .collect();
+        out.sort_by(|a, b| a.0.total_cmp(&b.0));
+        out
+    }
+}
+
+/// Viridis colour map at u in [0, 1] (piecewise linear between five stops).
+pub fn viridis(u: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let u = if u.is_finite() {
+        u.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = u * (STOPS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f64;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    let l = |p: f64, q: f64| (p + (q - p) * f).round() as u8;
+    RGBColor(l(a.0, b.0), l(a.1, b.1), l(a.2, b.2))
+}
+
+/// One point of the scatter subsample, ordered by its priority then `point_id`.
+#[derive(Debug, Clone)]
+pub struct Sampled {
+    /// splitmix64 of `point_id`: the smallest are kept.
+    pub priority: u64,
+    /// The point.
+    pub point_id: u64,
+    /// The variables' values.
+    pub x: Vec<f64>,
+    /// The 12 measures (NaN when null).
+    pub measures: [f64; 12],
+}
+
+impl PartialEq for Sampled {
+    fn eq(&self, o: &Self) -> bool {
+        (self.priority, self.point_id) == (o.priority, o.point_id)
+    }
+}
+impl Eq for Sampled {}
+impl PartialOrd for Sampled {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Sampled {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        (self.priority, self.point_id).cmp(&(o.priority, o.point_id))
+    }
+}
+
+/// splitmix64: the deterministic priority of a point in the scatter subsample.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// What one streaming pass over a sweep dataset gathers.
+#[derive(Debug, Clone)]
+pub struct SweepAggregate {
+    /// The varied parameters.
+    pub variables: Vec<SweepVariable>,
+    /// Main effects per variable.
+    pub effects: Vec<MainEffect>,
+    /// Subsample for the scatter-matrix, by `point_id`.
+    pub sample: Vec<Sampled>,
+    /// Rows read.
+    pub rows: u64,
+    /// Rows with status `ok`.
+    pub ok: u64,
+}
+
+/// Reads every part of a dataset in record batches: main effects and a deterministic
+/// subsample of at most `max_sample` points (the smallest splitmix64 hashes of `point_id`).
+pub fn aggregate_sweep(dir: &Path, max_sample: u64) -> anyhow::Result<SweepAggregate> {
+    use std::collections::BinaryHeap;
+    let cfg = read_sweep_yaml(dir)?;
+    let variables = sweep_variables(&cfg)?;
+    let factorial = cfg["design_kind"].as_str() == Some("full_factorial");
+    let mut effects: Vec<MainEffect> = variables
+        .iter()
+        .map(|v| MainEffect::new((!factorial).then_some((v.min, v.max))))
+        .collect();
+    let mut heap: BinaryHeap<Sampled> = BinaryHeap::new();
+    let (mut rows, mut ok) = (0u64, 0u64);
+    for part in part_files(dir)? {
+        for_each_batch(&part, |b| {
+            let ids = u64_col(b, "point_id")?;
+            let status = str_col(b, "status")?;
+            let vcols = variables
+                .iter()
+                .map(|v| f64_col(b, &v.name))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            let mcols = drivesweep_model::MEASURE_NAMES
+                .iter()
+                .map(|m| f64_col(b, m))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            for r in 0..b.num_rows() {
+                rows += 1;
+                if status.value(r) == "ok" {
+                    ok += 1;
+                }
+                let mut m = [f64::NAN; 12];
+                for (k, c) in mcols.iter().enumerate() {
+                    m[k] = get(c, r);
+                }
+                let x: Vec<f64> = vcols.iter().map(|c| get(c, r)).collect();
+                for (e, &xv) in effects.iter_mut().zip(&x) {
+                    e.add(xv, &m);
+                }
+                let id = ids.value(r);
+                let prio = mix(id);
+                let s = Sampled {
+                    priority: prio,
+                    point_id: id,
+                    x,
+                    measures: m,
+                };
+                if (heap.len() as u64) < max_sample {
+                    heap.push(s);
+                } else if heap.peek().is_some_and(|top| s < *top) {
+                    heap.pop();
+                    heap.push(s);
+                }
+            }
+            Ok(())
+        })?;
+    }
+    let mut sample = heap.into_vec();
+    sample.sort_by_key(|s| s.point_id);
+    Ok(SweepAggregate {
+        variables,
+        effects,
+        sample,
+        rows,
+        ok,
+    })
+}
+
+/// Grid shape (rows, cols) for `n` panels.
+fn grid(n: usize) -> (usize, usize) {
+    let cols = n.clamp(1, 3);
+    (n.div_ceil(cols).max(1), cols)
+}
+
+/// Line-and-points panel of (x, y).
+fn xy_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    pts: &[(f64, f64)],
+    xlabel: &str,
+    ylabel: &str,
+    color: RGBColor,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (x0, x1) = range(pts.iter().map(|p| p.0));
+    let (y0, y1) = range(pts.iter().map(|p| p.1));
+    let mut c = ChartBuilder::on(area)
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    c.configure_mesh()
+        .x_desc(xlabel)
+        .y_desc(ylabel)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .label_style(("sans-serif", 12))
+        .x_labels(6)
+        .y_labels(6)
+        .draw()?;
+    c.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?;
+    c.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+    Ok(())
+}
+
+/// `sweep run` dataset: main effects per measure, the scatter-matrix, a run-up curve.
+fn plot_sweep(dir: &Path, figures: &Path, measure: Option<&str>) -> anyhow::Result<Vec<PathBuf>> {
+    let measure = measure.unwrap_or("reducer_torsion_deg");
+    let mi = check_measure(measure)?;
+    let agg = aggregate_sweep(dir, SCATTER_POINTS)?;
+    let names = drivesweep_model::MEASURE_NAMES;
+    let units = drivesweep_model::MEASURE_UNITS;
+    let vars = &agg.variables;
+    let mut out = Vec::new();
+    for m in 0..names.len() {
+        let (rows, cols) = grid(vars.len());
+        out.extend(figure!(
+            figures,
+            format!("main-effects-{}", names[m]),
+            (400 * cols as u32, 320 * rows as u32 + 40),
+            |root| {
+                let root = root.titled(
+                    &format!("Main effects: mean {} over the other variables", names[m]),
+                    ("sans-serif", 18),
+                )?;
+                for (k, area) in root.split_evenly((rows, cols)).iter().enumerate() {
+                    if let Some(v) = vars.get(k) {
+                        let pts = agg.effects[k].means(m);
+                        xy_panel(
+                            area,
+                            &pts,
+                            &label(&v.name, &v.unit),
+                            &label(names[m], units[m]),
+                            PALETTE[k % PALETTE.len()],
+                        )?;
+                    }
+                }
+                Ok(())
+            }
+        )?);
+    }
+    if vars.len() == 1 && vars[0].name == "speed_rpm" {
+        out.extend(figure!(figures, "run-up", (1200, 1100), |root| {
+            let root = root.titled(
+                "Run-up: every measure against shaft speed",
+                ("sans-serif", 18),
+            )?;
+            for (m, area) in root.split_evenly((4, 3)).iter().enumerate() {
+                let pts = agg.effects[0].means(m);
+                xy_panel(
+                    area,
+                    &pts,
+                    "shaft speed [rpm]",
+                    &label(names[m], units[m]),
+                    PALETTE[m % PALETTE.len()],
+                )?;
+            }
+            Ok(())
+        })?);
+    }
+    // scatter-matrix coloured by the chosen measure
+    let d = vars.len();
+    let (c0, c1) = {
+        let (lo, hi) = range(agg.sample.iter().map(|s| s.measures[mi]));
+        (lo, hi)
+    };
+    let side = (260 * d as u32).clamp(400, 1400);
+    out.extend(figure!(
+        figures,
+        "scatter-matrix",
+        (side, side + 40),
+        |root| {
+            let root = root.titled(
+                &format!(
+                    "{} points coloured by {} (dark {} … light {}); diagonal: the measure itself",
+                    agg.sample.len(),
+                    label(measure, units[mi]),
+                    tick(&c0),
+                    tick(&c1)
+                ),
+                ("sans-serif", 14),
+            )?;
+            let panels = root.split_evenly((d, d));
+            for i in 0..d {
+                for j in 0..d {
+                    let area = &panels[i * d + j];
+                    let (x0, x1) = range(agg.sample.iter().map(|s| s.x[j]));
+                    let yv = |s: &Sampled| if i == j { s.measures[mi] } else { s.x[i] };
+                    let (y0, y1) = range(agg.sample.iter().map(yv));
+                    let mut c = ChartBuilder::on(area)
+                        .margin(4)
+                        .x_label_area_size(if i + 1 == d { 34 } else { 14 })
+                        .y_label_area_size(if j == 0 { 56 } else { 14 })
+                        .build_cartesian_2d(x0..x1, y0..y1)?;
+                    let mut mesh = c.configure_mesh();
+                    mesh.x_labels(4)
+                        .y_labels(4)
+                        .x_label_formatter(&tick)
+                        .y_label_formatter(&tick)
+                        .label_style(("sans-serif", 10));
+                    if i + 1 == d {
+                        mesh.x_desc(label(&vars[j].name, &vars[j].unit));
+                    }
+                    if j == 0 {
+                        mesh.y_desc(if i == j {
+                            label(measure, units[mi])
+                        } else {
+                            label(&vars[i].name, &vars[i].unit)
+                        });
+                    }
+                    mesh.draw()?;
+                    c.draw_series(agg.sample.iter().map(|s| {
+                        let v = s.measures[mi];
+                        let col = if v.is_finite() {
+                            viridis((v - c0) / (c1 - c0))
+                        } else {
+                            RGBColor(180, 180, 180)
+                        };
+                        Circle::new((s.x[j], yv(s)), 2, col.filled())
+                    }))?;
+                }
+            }
+            Ok(())
+        }
+    )?);
+    Ok(out)
+}
+
+/// Per generation: (generation, best finite fitness, mean finite fitness).
+fn fitness_history(path: &Path) -> anyhow::Result<Vec<(f64, f64, f64)>> {
+    let mut acc: std::collections::BTreeMap<u64, (f64, f64, u64)> = Default::default();
+    for_each_batch(path, |b| {
+        let g = u64_col(b, "generation")?;
+        let f = f64_col(b, "fitness")?;
+        for r in 0..b.num_rows() {
+            let e = acc.entry(g.value(r)).or_insert((f64::INFINITY, 0.0, 0));
+            let v = get(f, r);
+            if v.is_finite() {
+                e.0 = e.0.min(v);
+                e.1 += v;
+                e.2 += 1;
+            }
+        }
+        Ok(())
+    })?;
+    Ok(acc
+        .into_iter()
+        .map(|(g, (best, sum, n))| {
+            (
+                g as f64,
+                best,
+                if n > 0 { sum / n as f64 } else { f64::NAN },
+            )
+        })
+        .collect())
+}
+
+/// The `<measure>_rel` objective columns and the rows of a Parquet file (NaN when null).
+fn objective_rows(path: &Path) -> anyhow::Result<(Vec<String>, Vec<Vec<f64>>)> {
+    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file)?;
+    let names: Vec<String> = builder
+        .schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().clone())
+        .filter(|n| n.ends_with("_rel"))
+        .collect();
+    let mut rows = Vec::new();
+    for b in builder.with_batch_size(BATCH_ROWS).build()? {
+        let b = b?;
+        let cols = names
+            .iter()
+            .map(|n| f64_col(&b, n))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        for r in 0..b.num_rows() {
+            rows.push(cols.iter().map(|c| get(c, r)).collect());
+        }
+    }
+    Ok((names, rows))
+}
+
+/// `sweep optimize` folder: fitness history (Fig. 12), baseline against optimum (Fig. 13),
+/// the Pareto front of NSGA-II.
+fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let best = read_json(&dir.join("best.json"))?;
+    let algorithm = best["algorithm"].as_str().unwrap_or("?").to_string();
+    let hist = fitness_history(&dir.join("generations.parquet"))?;
+    let mut out = Vec::new();
+    out.extend(figure!(figures, "fitness", SIZE, |root| {
+        let finite = |v: f64| v.is_finite();
+        let (x0, x1) = range(hist.iter().map(|h| h.0));
+        let (y0, y1) = range(hist.iter().flat_map(|h| [h.1, h.2]).filter(|v| finite(*v)));
+        let mut c = ChartBuilder::on(&root)
+            .caption(
+                format!("Fitness against generation ({algorithm})"),
+                ("sans-serif", 20),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)?;
+        c.configure_mesh()
+            .x_desc("generation [-]")
+            .y_desc("fitness (relative to the baseline) [-]")
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_label_formatter(&tick)
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        let series = [("best", 1usize, PALETTE[1]), ("mean", 2, PALETTE[0])];
+        for (name, k, col) in series {
+            let pts: Vec<(f64, f64)> = hist
+                .iter()
+                .map(|h| (h.0, if k == 1 { h.1 } else { h.2 }))
+                .filter(|p| p.1.is_finite())
+                .collect();
+            c.draw_series(LineSeries::new(pts, col.stroke_width(2)))?
+                .label(name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
+                });
+        }
+        c.configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()?;
+        Ok(())
+    })?);
+    // baseline against optimum, every measure relative to its baseline value
+    let ops = best["baseline"]["measures"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    let names = drivesweep_model::MEASURE_NAMES;
+    let ratios: Vec<Vec<(usize, f64, f64, f64)>> = ops
+        .iter()
+        .enumerate()
+        .map(|(k, base)| {
+            let opt = &best["best"]["measures"][k];
+            names
+                .iter()
+                .enumerate()
+                .filter_map(|(m, n)| {
+                    let (b, o) = (base[n].as_f64()?, opt[n].as_f64()?);
+                    (b != 0.0 && b.is_finite() && o.is_finite()).then_some((m, o / b, b, o))
+                })
+                .collect()
+        })
+        .collect();
+    let n_ops = ratios.len().max(1);
+    out.extend(figure!(figures, "baseline-vs-optimum", (1100, 520 * n_ops as u32), |root| {
+        for (k, area) in root.split_evenly((n_ops, 1)).iter().enumerate() {
+            let Some(r) = ratios.get(k) else { continue };
+            let xmax = r.iter().map(|x| x.1).fold(1.0f64, f64::max) * 1.7;
+            let n = r.len().max(1) as f64;
+            let op = ops[k]["operating_point"].to_string();
+            let mut c = ChartBuilder::on(area)
+                .caption(
+                    format!("Baseline (grey) and optimum (blue), each measure / its baseline; operating point {op}"),
+                    ("sans-serif", 15),
+                )
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(10)
+                .build_cartesian_2d(0.0..xmax, 0.0..n)?;
+            c.configure_mesh()
+                .disable_y_mesh()
+                .x_desc("value / baseline [-]")
+                .y_label_formatter(&|_| String::new())
+                .x_label_formatter(&tick)
+                .label_style(("sans-serif", 12))
+                .draw()?;
+            let style = TextStyle::from(("sans-serif", 12).into_font())
+                .pos(Pos::new(HPos::Left, VPos::Center));
+            for (i, e) in r.iter().enumerate() {
+                let y = n - 1.0 - i as f64;
+                c.draw_series(std::iter::once(Rectangle::new(
+                    [(0.0, y + 0.52), (1.0, y + 0.9)],
+                    RGBColor(160, 160, 160).filled(),
+                )))?;
+                c.draw_series(std::iter::once(Rectangle::new(
+                    [(0.0, y + 0.1), (e.1, y + 0.48)],
+                    PALETTE[0].filled(),
+                )))?;
+                c.draw_series(std::iter::once(Text::new(
+                    format!(
+                        "{} {} → {} {} ({:+.1} %)",
+                        names[e.0],
+                        tick(&e.2),
+                        tick(&e.3),
+                        drivesweep_model::MEASURE_UNITS[e.0],
+                        100.0 * (e.1 - 1.0)
+                    ),
+                    (e.1.max(1.0) + 0.02 * xmax, y + 0.5),
+                    style.clone(),
+                )))?;
+            }
+        }
+        Ok(())
+    })?);
+    let pareto = dir.join("pareto.parquet");
+    if pareto.is_file() {
+        let (obj, front) = objective_rows(&pareto)?;
+        let (_, all) = objective_rows(&dir.join("generations.parquet"))?;
+        let pairs: Vec<(usize, usize)> = (0..obj.len())
+            .flat_map(|a| (a + 1..obj.len()).map(move |b| (a, b)))
+            .collect();
+        if !pairs.is_empty() {
+            let (rows, cols) = grid(pairs.len());
+            out.extend(figure!(
+                figures,
+                "pareto",
+                (450 * cols as u32, 420 * rows as u32 + 40),
+                |root| {
+                    let root = root.titled(
+                        "NSGA-II: final Pareto front (red) and every member of every generation (grey)",
+                        ("sans-serif", 16),
+                    )?;
+                    for (&(a, b), area) in pairs.iter().zip(root.split_evenly((rows, cols)).iter()) {
+                        let fin = |r: &&Vec<f64>| r[a].is_finite() && r[b].is_finite();
+                        let (x0, x1) = range(all.iter().chain(&front).filter(fin).map(|r| r[a]));
+                        let (y0, y1) = range(all.iter().chain(&front).filter(fin).map(|r| r[b]));
+                        let mut c = ChartBuilder::on(area)
+                            .margin(8)
+                            .x_label_area_size(36)
+                            .y_label_area_size(60)
+                            .build_cartesian_2d(x0..x1, y0..y1)?;
+                        c.configure_mesh()
+                            .x_desc(format!("{} [-]", obj[a]))
+                            .y_desc(format!("{} [-]", obj[b]))
+                            .x_label_formatter(&tick)
+                            .y_label_formatter(&tick)
+                            .label_style(("sans-serif", 11))
+                            .draw()?;
+                        c.draw_series(
+                            all.iter()
+                                .filter(fin)
+                                .map(|r| Circle::new((r[a], r[b]), 2, RGBColor(170, 170, 170).filled())),
+                        )?;
+                        c.draw_series(
+                            front
+                                .iter()
+                                .filter(fin)
+                                .map(|r| Circle::new((r[a], r[b]), 4, PALETTE[1].filled())),
+                        )?;
+                    }
+                    Ok(())
+                }
+            )?);
+        }
+    }
+    Ok(out)
+}
+
+/// `sweep plot`: writes the figures and lists them.
+pub fn run(dir: &Path, measure: Option<&str>) -> anyhow::Result<()> {
+    for f in plot(dir, measure)? {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,646 @@
+//! `sweep sensitivity DIR`: first-order and total Sobol indices of every measure of a Sobol
+//! sweep run in Saltelli's arrangement, with bootstrap confidence intervals.
+//!
+//! With d variables and N base samples the dataset has N·(d+2) points; point `j·(d+2)+k` is
+//! row j of A (k = 0), of B (k = 1), or of A with column k−2 taken from B (A_B^(k−2)). For each
+//! measure f, over the blocks j that are complete (a block with any null value of f — a
+//! diverged or missing point — is dropped whole, and the number kept is reported):
+//!
+//! - V = variance of the 2·N values f(A) ∪ f(B);
+//! - first order, Saltelli et al. (2010), *Comput. Phys. Commun.* 181, 259, Table 2 (b):
+//!   S_i = mean(f(B)·(f(A_B^i) − f(A))) / V, with f centred on the mean of f(A) ∪ f(B) first
+//!   (the same estimator in expectation, since E[f(A_B^i) − f(A)] = 0, but without the
+//!   huge variance it has for a measure whose mean is large against its spread, such as
+//!   `mesh_force_mean_n`);
+//! - total, Jansen (1999), the same table (f): ST_i = ½·mean((f(A) − f(A_B^i))²) / V.
+//!
+//! The confidence intervals are percentile bootstrap intervals over the blocks (resampled with
+//! replacement, seeded, [`DEFAULT_RESAMPLES`] resamples, 95 % by default). [`sobol_indices`]
+//! is the pure estimator; [`sensitivity`] reads a dataset and writes `DIR/sensitivity.parquet`
+//! and the bar chart `DIR/sensitivity.png` / `.svg`.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{bail, Context};
+use arrow::array::{ArrayRef, Float64Array, StringArray, UInt64Array};
+use arrow::datatypes::{DataType, Field, Schema};
+use arrow::record_batch::RecordBatch;
+use drivesweep_model::{MEASURE_NAMES, MEASURE_UNITS};
+use parquet::arrow::ArrowWriter;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::plot::{self, f64_col, get, u64_col};
+
+/// Bootstrap resamples unless told otherwise.
+pub const DEFAULT_RESAMPLES: usize = 1000;
+
+/// First-order and total index of one variable (point estimates).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Indices {
+    /// First-order index S_i (Saltelli 2010).
+    pub s1: f64,
+    /// Total index ST_i (Jansen 1999).
+    pub st: f64,
+}
+
+/// Indices of one variable with bootstrap confidence bounds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IndicesCi {
+    /// The point estimates.
+    pub value: Indices,
+    /// Lower bounds.
+    pub lo: Indices,
+    /// Upper bounds.
+    pub hi: Indices,
+}
+
+/// Sensitivity of one measure.
+#[derive(Debug, Clone)]
+pub struct MeasureSensitivity {
+    /// Measure name.
+    pub measure: String,
+    /// Saltelli blocks used (complete, finite).
+    pub blocks: usize,
+    /// Blocks dropped (a null value somewhere in the block).
+    pub dropped: usize,
+    /// Per variable, in the sweep's order; `None` when the measure does not vary (V = 0) or
+    /// no block is complete.
+    pub indices: Option<Vec<IndicesCi>>,
+}
+
+/// Saltelli-2010 first-order (on centred f) and Jansen total indices from f(A), f(B) and
+/// f(A_B^i) (`fab[i]`), all over the same N rows. `None` when the variance is zero or N = 0.
+pub fn sobol_indices(fa: &[f64], fb: &[f64], fab: &[Vec<f64>]) -> Option<Vec<Indices>> {
+    let rows: Vec<usize> = (0..fa.len()).collect();
+    indices_over(fa, fb, fab, &rows)
+}
+
+/// [`sobol_indices`] over the rows `rows` (repeats allowed: a bootstrap resample).
+fn indices_over(fa: &[f64], fb: &[f64], fab: &[Vec<f64>], rows: &[usize]) -> Option<Vec<Indices>> {
+    let n = rows.len();
+    if n == 0 {
+        return None;
+    }
+    let nf = n as f64;
+    let mean = rows.iter().map(|&j| fa[j] + fb[j]).sum::<f64>() / (2.0 * nf);
+    let var = rows
+        .iter()
+        .map(|&j| (fa[j] - mean).powi(2) + (fb[j] - mean).powi(2))
+        .sum::<f64>()
+        / (2.0 * nf);
+    if !var.is_finite() || var <= 0.0 {
+        return None;
+    }
+    Some(
+        fab.iter()
+            .map(|ab| {
+                let (mut s1, mut st) = (0.0, 0.0);
+                for &j in rows {
+                    s1 += (fb[j] - mean) * (ab[j] - fa[j]);
+                    st += (fa[j] - ab[j]).powi(2);
+                }
+                Indices {
+                    s1: s1 / nf / var,
+                    st: 0.5 * st / nf / var,
+                }
+            })
+            .collect(),
+    )
+}
+
+/// Percentile `q` (0–1) of sorted values (linear interpolation).
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let x = q * (sorted.len() - 1) as f64;
+    let (i, f) = (x.floor() as usize, x - x.floor());
+    if i + 1 < sorted.len() {
+        sorted[i] * (1.0 - f) + sorted[i + 1] * f
+    } else {
+        sorted[i]
+    }
+}
+
+/// Indices with percentile bootstrap intervals at `level` (e.g. 0.95) from `resamples`
+/// resamples of the rows, drawn from a ChaCha8 stream seeded by `seed`.
+pub fn sobol_indices_ci(
+    fa: &[f64],
+    fb: &[f64],
+    fab: &[Vec<f64>],
+    resamples: usize,
+    level: f64,
+    seed: u64,
+) -> Option<Vec<IndicesCi>> {
+    let value = sobol_indices(fa, fb, fab)?;
+    let n = fa.len();
+    let d = fab.len();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut s1s = vec![Vec::with_capacity(resamples); d];
+    let mut sts = vec![Vec::with_capacity(resamples); d];
+    let mut rows = vec![0usize; n];
+    for _ in 0..resamples {
+        for r in rows.iter_mut() {
+            *r = rng.random_range(0..n);
+        }
+        if let Some(ix) = indices_over(fa, fb, fab, &rows) {
+            for (i, x) in ix.iter().enumerate() {
+                s1s[i].push(x.s1);
+                sts[i].push(x.st);
+            }
+        }
+    }
+    let a = (1.0 - level) / 2.0;
+    Some(
+        (0..d)
+            .map(|i| {
+                s1s[i].sort_by(f64::total_cmp);
+                sts[i].sort_by(f64::total_cmp);
+                IndicesCi {
+                    value: value[i],
+                    lo: Indices {
+                        s1: quantile(&s1s[i], a),
+                        st: quantile(&sts[i], a),
+                    },
+                    hi: Indices {
+                        s1: quantile(&s1s[i], 1.0 - a),
+                        st: quantile(&sts[i], 1.0 - a),
+                    },
+                }
+            })
+            .collect(),
+    )
+}
+
+/// Splits the values of one measure over the N·(d+2) points of a Saltelli design into
+/// f(A), f(B) and f(A_B^i), dropping every block j with a non-finite value (a diverged or
+/// missing point); returns them and the number of blocks dropped.
+pub fn saltelli_blocks(
+    values: &[f64],
+    n: usize,
+    d: usize,
+) -> (Vec<f64>, Vec<f64>, Vec<Vec<f64>>, usize) {
+    let stride = d + 2;
+    let (mut fa, mut fb) = (Vec::new(), Vec::new());
+    let mut fab = vec![Vec::new(); d];
+    let mut dropped = 0;
+    for j in 0..n {
+        let block = &values[j * stride..(j + 1) * stride];
+        if block.iter().any(|x| !x.is_finite()) {
+            dropped += 1;
+            continue;
+        }
+        fa.push(block[0]);
+        fb.push(block[1]);
+        for i in 0..d {
+            fab[i].push(block[2 + i]);
+        }
+    }
+    (fa, fb, fab, dropped)
+}
+
+/// Options of `sweep sensitivity`.
+#[derive(Debug, Clone)]
+pub struct SensitivityArgs {
+    /// The dataset folder.
+    pub dir: PathBuf,
+    /// Bootstrap resamples.
+    pub resamples: usize,
+    /// Confidence level, e.g. 0.95.
+    pub level: f64,
+    /// Seed of the bootstrap.
+    pub seed: u64,
+}
+
+/// The Saltelli layout of a dataset from its `sweep.yaml`: (N, variable names and units).
+pub fn saltelli_layout(dir: &Path) -> anyhow::Result<(u64, Vec<(String, String)>)> {
+    let cfg = plot::read_sweep_yaml(dir)?;
+    let kind = cfg["design_kind"].as_str().unwrap_or("?");
+    if kind != "sobol" {
+        bail!(
+            "{}: design_kind is `{kind}`; Sobol indices need a `sobol` design with `saltelli: true`",
+            dir.join("sweep.yaml").display()
+        );
+    }
+    let sobol = &cfg["design"]["sobol"];
+    if sobol["saltelli"].as_bool() != Some(true) {
+        bail!(
+            "{}: the sobol design was run without `saltelli: true`; Sobol indices need Saltelli's \
+             A, B, A_B^i arrangement",
+            dir.join("sweep.yaml").display()
+        );
+    }
+    let n = sobol["samples"]
+        .as_u64()
+        .context("sweep.yaml: design.sobol.samples missing")?;
+    let vars: Vec<(String, String)> = cfg["variables"]
+        .as_array()
+        .context("sweep.yaml: variables missing")?
+        .iter()
+        .map(|v| {
+            (
+                v["name"].as_str().unwrap_or("?").to_string(),
+                v["unit"].as_str().unwrap_or("-").to_string(),
+            )
+        })
+        .collect();
+    if vars.is_empty() {
+        bail!("sweep.yaml: no variables");
+    }
+    Ok((n, vars))
+}
+
+/// Reads the dataset, estimates the indices of every measure, writes `sensitivity.parquet` and
+/// the chart; returns the results.
+pub fn sensitivity(args: &SensitivityArgs) -> anyhow::Result<Vec<MeasureSensitivity>> {
+    let dir = &args.dir;
+    if !dir.join("sweep.yaml").is_file() {
+        bail!(
+            "{} is not a sweep dataset (no sweep.yaml); run `sweep run` on a sobol design with \
+             `saltelli: true` first",
+            dir.display()
+        );
+    }
+    let (n, vars) = saltelli_layout(dir)?;
+    let d = vars.len();
+    let stride = d as u64 + 2;
+    let total = n * stride;
+    let parts = plot::part_files(dir)?;
+    if parts.is_empty() {
+        bail!("{}: no part-*.parquet files", dir.display());
+    }
+    // values[m][point]: NaN until read (a missing point drops its block like a diverged one).
+    let mut values = vec![vec![f64::NAN; total as usize]; MEASURE_NAMES.len()];
+    for part in &parts {
+        plot::for_each_batch(part, |b| {
+            let ids = u64_col(b, "point_id")?;
+            let cols = MEASURE_NAMES
+                .iter()
+                .map(|m| f64_col(b, m))
+                .collect::<anyhow::Result<Vec<_>>>()?;
+            for r in 0..b.num_rows() {
+                let id = ids.value(r);
+                if id >= total {
+                    bail!("point_id {id} outside the design's {total} points");
+                }
+                for (m, c) in cols.iter().enumerate() {
+                    values[m][id as usize] = get(c, r);
+                }
+            }
+            Ok(())
+        })
+        .with_context(|| format!("reading {}", part.display()))?;
+    }
+    let results: Vec<MeasureSensitivity> = values
+        .par_iter()
+        .enumerate()
+        .map(|(m, v)| {
+            let (fa, fb, fab, dropped) = saltelli_blocks(v, n as usize, d);
+            let seed = args.seed ^ (m as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            MeasureSensitivity {
+                measure: MEASURE_NAMES[m].to_string(),
+                blocks: fa.len(),
+                dropped,
+                indices: sobol_indices_ci(&fa, &fb, &fab, args.resamples, args.level, seed),
+            }
+        })
+        .collect();
+    write_parquet(&dir.join("sensitivity.parquet"), &results, &vars, args)?;
+    chart(dir, &results, &vars, args.level)?;
+    Ok(results)
+}
+
+/// Writes `sensitivity.parquet`: one row per (measure, variable).
+fn write_parquet(
+    path: &Path,
+    results: &[MeasureSensitivity],
+    vars: &[(String, String)],
+    args: &SensitivityArgs,
+) -> anyhow::Result<()> {
+    let (mut measure, mut variable, mut blocks) = (Vec::new(), Vec::new(), Vec::new());
+    let mut cols: [Vec<Option<f64>>; 6] = Default::default();
+    for r in results {
+        for (i, (v, _)) in vars.iter().enumerate() {
+            measure.push(r.measure.clone());
+            variable.push(v.clone());
+            blocks.push(r.blocks as u64);
+            let x = r.indices.as_ref().map(|ix| ix[i]);
+            let vals = [
+                x.map(|x| x.value.s1),
+                x.map(|x| x.lo.s1),
+                x.map(|x| x.hi.s1),
+                x.map(|x| x.value.st),
+                x.map(|x| x.lo.st),
+                x.map(|x| x.hi.st),
+            ];
+            for (c, v) in cols.iter_mut().zip(vals) {
+                c.push(v.filter(|v| v.is_finite()));
+            }
+        }
+    }
+    let names = ["S1", "S1_lo", "S1_hi", "ST", "ST_lo", "ST_hi"];
+    let mut fields = vec![
+        Field::new("measure", DataType::Utf8, false),
+        Field::new("variable", DataType::Utf8, false),
+    ];
+    fields.extend(
+        names
+            .iter()
+            .map(|n| Field::new(*n, DataType::Float64, true)),
+    );
+    fields.push(Field::new("blocks", DataType::UInt64, false));
+    let mut arrays: Vec<ArrayRef> = vec![
+        Arc::new(StringArray::from(measure)),
+        Arc::new(StringArray::from(variable)),
+    ];
+    for c in cols {
+        arrays.push(Arc::new(Float64Array::from(c)));
+    }
+    arrays.push(Arc::new(UInt64Array::from(blocks)));
+    let mut meta = std::collections::HashMap::new();
+    meta.insert(
+        "drivesweep.sensitivity".to_string(),
+        format!(
+            "first order: Saltelli 2010; total: Jansen 1999; percentile bootstrap over blocks, \
+             {} resamples, level {}, seed {}",
+            args.resamples, args.level, args.seed
+        ),
+    );
+    let schema = Arc::new(Schema::new(fields).with_metadata(meta));
+    let batch = RecordBatch::try_new(schema.clone(), arrays)?;
+    let partial = path.with_extension("parquet.partial");
+    let file = std::fs::File::create(&partial)
+        .with_context(|| format!("cannot create {}", partial.display()))?;
+    let mut w = ArrowWriter::try_new(file, schema, None)?;
+    w.write(&batch)?;
+    w.close()?;
+    std::fs::rename(&partial, path).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+/// The bar chart: one panel per measure that varies, S1 and ST per variable with their
+/// confidence intervals.
+fn chart(
+    dir: &Path,
+    results: &[MeasureSensitivity],
+    vars: &[(String, String)],
+    level: f64,
+) -> anyhow::Result<Vec<PathBuf>> {
+    let shown: Vec<&MeasureSensitivity> = results.iter().filter(|r| r.indices.is_some()).collect();
+    let cols = 3usize;
+    let rows = shown.len().div_ceil(cols).max(1);
+    let d = vars.len();
+    let size = (1200u32, (260 * rows as u32).max(300) + 40);
+    crate::figure!(dir, "sensitivity", size, |root| {
+        let (title, body) = root.split_vertically(40);
+        title.titled(
+            &format!(
+                "Sobol indices (S1 Saltelli 2010, ST Jansen; {:.0} % bootstrap intervals)",
+                100.0 * level
+            ),
+            ("sans-serif", 20),
+        )?;
+        let panels = body.split_evenly((rows, cols));
+        for (r, area) in shown.iter().zip(panels.iter()) {
+            let ix = r.indices.as_ref().expect("filtered");
+            let ymax = ix
+                .iter()
+                .flat_map(|x| [x.hi.s1, x.hi.st, x.value.st, x.value.s1])
+                .filter(|v| v.is_finite())
+                .fold(1.0f64, f64::max)
+                .min(1.5)
+                * 1.05;
+            let ymin = ix
+                .iter()
+                .flat_map(|x| [x.lo.s1, x.value.s1])
+                .filter(|v| v.is_finite())
+                .fold(0.0f64, f64::min)
+                .max(-0.5);
+            let ymin = ymin - 0.15 * (ymax - ymin);
+            let mut c = ChartBuilder::on(area)
+                .caption(
+                    format!("{} ({} blocks)", r.measure, r.blocks),
+                    ("sans-serif", 14),
+                )
+                .margin(6)
+                .x_label_area_size(8)
+                .y_label_area_size(44)
+                .build_cartesian_2d(0.0..d as f64, ymin..ymax)?;
+            c.configure_mesh()
+                .disable_x_mesh()
+                .x_label_formatter(&|_| String::new())
+                .y_desc("index [-]")
+                .y_label_formatter(&|v| format!("{v:.1}"))
+                .label_style(("sans-serif", 11))
+                .draw()?;
+            let name_style = TextStyle::from(("sans-serif", 11).into_font())
+                .pos(Pos::new(HPos::Center, VPos::Bottom));
+            c.draw_series(vars.iter().enumerate().map(|(i, (n, _))| {
+                Text::new(
+                    n.clone(),
+                    (i as f64 + 0.5, ymin + 0.02 * (ymax - ymin)),
+                    name_style.clone(),
+                )
+            }))?;
+            c.draw_series(std::iter::once(PathElement::new(
+                vec![(0.0, 0.0), (d as f64, 0.0)],
+                BLACK.stroke_width(1),
+            )))?;
+            for (i, x) in ix.iter().enumerate() {
+                let x0 = i as f64;
+                let bars = [
+                    (x0 + 0.12, x0 + 0.48, x.value.s1, x.lo.s1, x.hi.s1, BLUE),
+                    (x0 + 0.52, x0 + 0.88, x.value.st, x.lo.st, x.hi.st, RED),
+                ];
+                for (a, b, v, lo, hi, col) in bars {
+                    let v = v.clamp(ymin, ymax);
+                    c.draw_series(std::iter::once(Rectangle::new(
+                        [(a, 0.0), (b, v)],
+                        col.mix(0.6).filled(),
+                    )))?;
+                    if lo.is_finite() && hi.is_finite() {
+                        let m = 0.5 * (a + b);
+                        c.draw_series(std::iter::once(PathElement::new(
+                            vec![(m, lo.clamp(ymin, ymax)), (m, hi.clamp(ymin, ymax))],
+                            BLACK.stroke_width(2),
+                        )))?;
+                    }
+                }
+            }
+            c.draw_series(std::iter::once(Rectangle::new(
+                [(0.0, 0.0), (0.0, 0.0)],
+                BLUE.mix(0.6).filled(),
+            )))?
+            .label("S1")
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], BLUE.mix(0.6).filled()));
+            c.draw_series(std::iter::once(Rectangle::new(
+                [(0.0, 0.0), (0.0, 0.0)],
+                RED.mix(0.6).filled(),
+            )))?
+            .label("ST")
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], RED.mix(0.6).filled()));
+            c.configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 11))
+                .draw()?;
+        }
+        Ok(())
+    })
+}
+
+/// Prints the table of indices.
+pub fn print(results: &[MeasureSensitivity], vars: &[(String, String)], level: f64) {
+    println!(
+        "{:<26} {:<24} {:>24} {:>24}",
+        "measure",
+        "variable",
+        format!("S1 [{:.0} % CI]", 100.0 * level),
+        format!("ST [{:.0} % CI]", 100.0 * level)
+    );
+    for r in results {
+        let unit = MEASURE_UNITS[MEASURE_NAMES
+            .iter()
+            .position(|m| *m == r.measure)
+            .unwrap_or(0)];
+        match &r.indices {
+            None => println!(
+                "{:<26} (constant or no complete block: no indices; {} blocks, {} dropped) [{unit}]",
+                r.measure, r.blocks, r.dropped
+            ),
+            Some(ix) => {
+                for (x, (v, _)) in ix.iter().zip(vars) {
+                    println!(
+                        "{:<26} {:<24} {:>7.3} [{:>6.3}, {:>6.3}] {:>7.3} [{:>6.3}, {:>6.3}]",
+                        r.measure, v, x.value.s1, x.lo.s1, x.hi.s1, x.value.st, x.lo.st, x.hi.st
+                    );
+                }
+                if r.dropped > 0 {
+                    println!(
+                        "{:<26} {} of {} blocks dropped (a diverged or missing point)",
+                        r.measure,
+                        r.dropped,
+                        r.dropped + r.blocks
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// `sweep sensitivity`: estimate, write, print.
+pub fn run(args: &SensitivityArgs) -> anyhow::Result<()> {
+    let results = sensitivity(args)?;
+    let (_, vars) = saltelli_layout(&args.dir)?;
+    print(&results, &vars, args.level);
+    println!(
+        "wrote {} and {}",
+        args.dir.join("sensitivity.parquet").display(),
+        args.dir.join("sensitivity.png").display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::SweepFile;
+    use crate::plan::Plan;
+
+    /// Ishigami function, a = 7, b = 0.1, on [−π, π]³.
+    fn ishigami(x: &[f64]) -> f64 {
+        x[0].sin() + 7.0 * x[1].sin().powi(2) + 0.1 * x[2].powi(4) * x[0].sin()
+    }
+
+    #[test]
+    fn ishigami_indices_match_analytic_values() {
+        // The plan's own Sobol/Saltelli generator over three variables, mapped to [−π, π].
+        let text = "name: t\nseed: 7\nsimulation: {dt_s: 1.0e-5, settle_s: 0.01, window_s: 0.01}\n\
+            design:\n  sobol:\n    samples: 16384\n    saltelli: true\n    variables:\n      \
+            flywheel_inertia_kgm2: {min: 0.1, max: 0.3}\n      support_span_mm: {min: 40, max: 120}\n      \
+            axis_offset_mm: {min: 20, max: 60}\n";
+        let file = SweepFile::parse(text, "t.yaml").unwrap();
+        let plan = Plan::resolve(&file, "t.yaml", None).unwrap();
+        let d = 3usize;
+        let n = plan.points / (d as u64 + 2);
+        let (mut fa, mut fb) = (Vec::new(), Vec::new());
+        let mut fab = vec![Vec::new(); d];
+        for j in 0..n {
+            for k in 0..d + 2 {
+                let p = plan.point(j * (d as u64 + 2) + k as u64);
+                let x: Vec<f64> = p
+                    .iter()
+                    .zip(&plan.variables)
+                    .map(|(v, var)| {
+                        -std::f64::consts::PI
+                            + 2.0 * std::f64::consts::PI * (v - var.min) / (var.max - var.min)
+                    })
+                    .collect();
+                let f = ishigami(&x);
+                match k {
+                    0 => fa.push(f),
+                    1 => fb.push(f),
+                    _ => fab[k - 2].push(f),
+                }
+            }
+        }
+        let ix = sobol_indices_ci(&fa, &fb, &fab, 200, 0.95, 1).unwrap();
+        let s1 = [0.3139, 0.4424, 0.0];
+        let st = [0.5576, 0.4424, 0.2437];
+        for i in 0..d {
+            let x = ix[i];
+            assert!((x.value.s1 - s1[i]).abs() < 0.02, "S1[{i}] = {:?}", x);
+            assert!((x.value.st - st[i]).abs() < 0.02, "ST[{i}] = {:?}", x);
+            assert!(x.lo.s1 <= x.value.s1 && x.value.s1 <= x.hi.s1, "{x:?}");
+            assert!(x.lo.st <= x.value.st && x.value.st <= x.hi.st, "{x:?}");
+            // the analytic values lie within (slightly widened) intervals
+            assert!(s1[i] > x.lo.s1 - 0.02 && s1[i] < x.hi.s1 + 0.02, "{x:?}");
+            assert!(st[i] > x.lo.st - 0.02 && st[i] < x.hi.st + 0.02, "{x:?}");
+        }
+    }
+
+    #[test]
+    fn a_diverged_point_drops_its_whole_block() {
+        // d = 2: blocks of 4; block 1 has a diverged A_B^0 point
+        let v = [
+            1.0,
+            2.0,
+            3.0,
+            4.0,
+            5.0,
+            6.0,
+            f64::NAN,
+            8.0,
+            9.0,
+            10.0,
+            11.0,
+            12.0,
+        ];
+        let (fa, fb, fab, dropped) = saltelli_blocks(&v, 3, 2);
+        assert_eq!(dropped, 1);
+        assert_eq!(fa, vec![1.0, 9.0]);
+        assert_eq!(fb, vec![2.0, 10.0]);
+        assert_eq!(fab, vec![vec![3.0, 11.0], vec![4.0, 12.0]]);
+    }
+
+    #[test]
+    fn constant_measure_has_no_indices() {
+        let f = vec![1.0; 8];
+        assert!(sobol_indices(&f, &f, std::slice::from_ref(&f)).is_none());
+    }
+
+    #[test]
+    fn bootstrap_is_seeded() {
+        let fa: Vec<f64> = (0..50).map(|i| (i as f64).sin()).collect();
+        let fb: Vec<f64> = (0..50).map(|i| (i as f64 * 1.7).cos()).collect();
+        let fab = vec![fa.iter().map(|x| x * 0.5).collect::<Vec<_>>()];
+        let a = sobol_indices_ci(&fa, &fb, &fab, 100, 0.95, 3);
+        let b = sobol_indices_ci(&fa, &fb, &fab, 100, 0.95, 3);
+        assert_eq!(a, b);
+    }
+}

@@ -1,0 +1,280 @@
+//! `sweep sensitivity`, `sweep plot` and `sweep report` as a user runs them, on small, short
+//! runs of `sweep simulate --out`, `sweep run` and `sweep optimize`: the files exist, PNGs have
+//! the PNG signature, SVGs look like SVG, the report is self-contained, and a folder that is
+//! none of the three is a clear error (exit code 2).
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use arrow::array::{Array, Float64Array, StringArray, UInt64Array};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+
+fn sweep(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sweep"))
+        .args(args)
+        .output()
+        .expect("run sweep")
+}
+
+fn ok(o: &Output) -> String {
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "exit {:?}: {err}", o.status.code());
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A PNG file: the signature and a non-empty image header.
+fn assert_png(p: &Path) {
+    let bytes = std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    assert!(bytes.len() > 100, "{} is tiny", p.display());
+    assert_eq!(
+        &bytes[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{} is not a PNG",
+        p.display()
+    );
+    assert_eq!(&bytes[12..16], b"IHDR");
+    let w = u32::from_be_bytes(bytes[16..20].try_into().unwrap());
+    let h = u32::from_be_bytes(bytes[20..24].try_into().unwrap());
+    assert!(w > 0 && h > 0, "{}: {w}×{h}", p.display());
+}
+
+/// An SVG file: an `<svg` root, closed, with balanced `<text>` elements.
+fn assert_svg(p: &Path) {
+    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    assert!(text.contains("<svg"), "{}: no <svg", p.display());
+    assert!(
+        text.trim_end().ends_with("</svg>"),
+        "{}: not closed",
+        p.display()
+    );
+    assert_eq!(
+        text.matches("<text").count(),
+        text.matches("</text>").count(),
+        "{}",
+        p.display()
+    );
+}
+
+/// Both files of each stem exist and look right.
+fn assert_figures(dir: &Path, stems: &[&str]) {
+    for stem in stems {
+        assert_png(&dir.join(format!("{stem}.png")));
+        assert_svg(&dir.join(format!("{stem}.svg")));
+    }
+}
+
+/// The report: one page, no external reference, every image a data: URI.
+fn assert_report(dir: &Path, needles: &[&str]) {
+    let o = sweep(&["report", s(dir)]);
+    ok(&o);
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(html.starts_with("<!DOCTYPE html>"));
+    assert!(html.trim_end().ends_with("</html>"));
+    let imgs = html.matches("<img ").count();
+    assert!(imgs > 0, "no figure embedded");
+    assert_eq!(html.matches("src=\"data:image/png;base64,").count(), imgs);
+    for bad in ["http://", "https://", "<link", "<script"] {
+        assert!(!html.contains(bad), "external reference {bad}");
+    }
+    for n in needles {
+        assert!(html.contains(n), "`{n}` missing from the report");
+    }
+}
+
+#[test]
+fn simulate_folder_gets_time_histories_and_spectra() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sim");
+    ok(&sweep(&[
+        "simulate",
+        "--set",
+        "settle_s=0.02",
+        "--set",
+        "window_s=0.04",
+        "--every",
+        "2",
+        "--out",
+        s(&out),
+    ]));
+    let stdout = ok(&sweep(&["plot", s(&out)]));
+    assert!(stdout.contains("spectra.png"), "{stdout}");
+    assert_figures(
+        &out.join("figures"),
+        &["support-acceleration", "torsion-mesh-force", "spectra"],
+    );
+    let svg = std::fs::read_to_string(out.join("figures/spectra.svg")).unwrap();
+    assert!(svg.contains("frequency [Hz]"), "axis label missing");
+    assert!(svg.contains("10×"), "mesh order not marked");
+    assert_report(&out, &["measures.json", "spectra"]);
+}
+
+/// A Sobol/Saltelli sweep of three variables, short windows.
+fn saltelli_sweep(tmp: &Path) -> PathBuf {
+    let file = tmp.join("sobol.yaml");
+    let out = tmp.join("sobol");
+    std::fs::write(
+        &file,
+        "name: sobol\nseed: 0\nsimulation: {dt_s: 1.0e-5, settle_s: 0.02, window_s: 0.02}\n\
+         design:\n  sobol:\n    samples: 32\n    saltelli: true\n    variables:\n      \
+         flywheel_inertia_kgm2: {min: 0.1, max: 0.3}\n      support_span_mm: {min: 40, max: 120}\n      \
+         backlash_mm: {min: 0.1, max: 0.2}\n\
+         output: {part_points: 50}\n",
+    )
+    .unwrap();
+    ok(&sweep(&["run", s(&file), "--out", s(&out), "--quiet"]));
+    out
+}
+
+#[test]
+fn sensitivity_of_a_saltelli_sweep() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = saltelli_sweep(tmp.path());
+    let stdout = ok(&sweep(&["sensitivity", s(&out), "--resamples", "200"]));
+    assert!(stdout.contains("support_span_mm"), "{stdout}");
+    assert_figures(&out, &["sensitivity"]);
+    let f = File::open(out.join("sensitivity.parquet")).unwrap();
+    let reader = ParquetRecordBatchReaderBuilder::try_new(f)
+        .unwrap()
+        .build()
+        .unwrap();
+    let mut rows = 0;
+    let mut support = None;
+    for b in reader {
+        let b = b.unwrap();
+        let col = |n: &str| {
+            b.column_by_name(n)
+                .unwrap_or_else(|| panic!("column {n}"))
+                .clone()
+        };
+        let measure = col("measure");
+        let measure = measure.as_any().downcast_ref::<StringArray>().unwrap();
+        let variable = col("variable");
+        let variable = variable.as_any().downcast_ref::<StringArray>().unwrap();
+        let st = col("ST");
+        let st = st.as_any().downcast_ref::<Float64Array>().unwrap();
+        let blocks = col("blocks");
+        let blocks = blocks.as_any().downcast_ref::<UInt64Array>().unwrap();
+        for n in ["S1", "S1_lo", "S1_hi", "ST_lo", "ST_hi"] {
+            col(n);
+        }
+        for r in 0..b.num_rows() {
+            rows += 1;
+            assert_eq!(blocks.value(r), 32);
+            if measure.value(r) == "support_accel_rms_ms2" && variable.value(r) == "support_span_mm"
+            {
+                support = Some(st.value(r));
+            }
+        }
+    }
+    assert_eq!(rows, 12 * 3);
+    // the support span drives the support's acceleration (MODEL.md §6)
+    let st = support.expect("row present");
+    assert!(st > 0.5, "ST = {st}");
+    // the same seed gives the same file
+    let first = std::fs::read(out.join("sensitivity.parquet")).unwrap();
+    ok(&sweep(&["sensitivity", s(&out), "--resamples", "200"]));
+    assert_eq!(
+        first,
+        std::fs::read(out.join("sensitivity.parquet")).unwrap()
+    );
+}
+
+#[test]
+fn sweep_dataset_gets_main_effects_and_scatter_matrix() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = saltelli_sweep(tmp.path());
+    ok(&sweep(&[
+        "plot",
+        s(&out),
+        "--measure",
+        "support_accel_rms_ms2",
+    ]));
+    let figs = out.join("figures");
+    assert_figures(
+        &figs,
+        &[
+            "main-effects-reducer_torsion_deg",
+            "main-effects-support_accel_rms_ms2",
+            "scatter-matrix",
+        ],
+    );
+    let svg = std::fs::read_to_string(figs.join("main-effects-reducer_torsion_deg.svg")).unwrap();
+    assert!(
+        svg.contains("support_span_mm [mm]"),
+        "axis with unit missing"
+    );
+    assert_report(&out, &["sweep.yaml", "Best designs", "point_id"]);
+
+    // an unknown measure is a clear error
+    let o = sweep(&["plot", s(&out), "--measure", "torsion"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("reducer_torsion_deg"));
+}
+
+#[test]
+fn speed_sweep_gets_a_run_up_curve() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("speed.yaml");
+    let out = tmp.path().join("speed");
+    std::fs::write(
+        &file,
+        "name: speed\nsimulation: {dt_s: 1.0e-5, settle_s: 0.02, window_s: 0.02}\n\
+         design:\n  full_factorial:\n    speed_rpm: {min: 1000, max: 2000, levels: 3}\n",
+    )
+    .unwrap();
+    ok(&sweep(&["run", s(&file), "--out", s(&out), "--quiet"]));
+    ok(&sweep(&["plot", s(&out)]));
+    assert_figures(
+        &out.join("figures"),
+        &["run-up", "main-effects-mesh_force_amp_n"],
+    );
+    // a factorial sweep is not a Saltelli design
+    let o = sweep(&["sensitivity", s(&out)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("saltelli"));
+}
+
+#[test]
+fn optimisations_get_fitness_comparison_and_pareto_figures() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (algo, extra) in [("paper", ""), ("nsga2", "")] {
+        let file = tmp.path().join(format!("{algo}.yaml"));
+        let out = tmp.path().join(algo);
+        std::fs::write(
+            &file,
+            format!(
+                "algorithm: {algo}\npopulation: 4\ngenerations: 2\nseed: 5\n{extra}\
+                 simulation: {{settle_s: 0.05, window_s: 0.02}}\n"
+            ),
+        )
+        .unwrap();
+        ok(&sweep(&["optimize", s(&file), "--out", s(&out), "--quiet"]));
+        ok(&sweep(&["plot", s(&out)]));
+        assert_figures(&out.join("figures"), &["fitness", "baseline-vs-optimum"]);
+        if algo == "nsga2" {
+            assert_figures(&out.join("figures"), &["pareto"]);
+        }
+        assert_report(&out, &["Best design against the baseline", "fitness"]);
+    }
+}
+
+#[test]
+fn a_folder_that_is_no_result_is_a_clear_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("notes.txt"), "hello").unwrap();
+    for cmd in ["plot", "report", "sensitivity"] {
+        let o = sweep(&[cmd, s(tmp.path())]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(err.contains("not a"), "{cmd}: {err}");
+    }
+    assert!(!tmp.path().join("figures").exists());
+    let o = sweep(&["plot", s(&tmp.path().join("missing"))]);
+    assert_eq!(o.status.code(), Some(2));
+}
