@@ -8,7 +8,7 @@
   status (string); every float column carries its unit in the field metadata;
 - the row count equals summary.json's points; the file metadata holds the configuration,
   the engine version and the seed;
-- one row equals `sweep simulate --json` at the same parameters (1e-9 relative): the batch
+- one row equals `sweep simulate --json` at the same parameters (1e-8 relative): the batch
   path of the sweep against the scalar reference of simulate.
 """
 import json
@@ -72,7 +72,12 @@ def main(d: str, sweep: str) -> None:
         scale = max(abs(a), abs(b))
         rel = 0.0 if scale < 1e-300 else abs(a - b) / scale
         worst = max(worst, rel)
-        assert rel <= 1e-9, (m, a, b)
+        # 1e-8: reducer_torsion_deg is the half range of θP − Ω·t, a difference of two angles
+        # that reach ~600 rad at 4000 rpm after 1.4 s, against a torsion of ~6e-5 rad; rounding
+        # of θP alone (1e-16 × 600 rad) is then ~1e-9 of the measure, so two correct code paths
+        # (SIMD kernels vs libm) can differ by a few 1e-9 there. The batch-vs-scalar property
+        # test (crates/model/tests/batch.rs) holds 1e-9 on shorter runs.
+        assert rel <= 1e-8, (m, a, b)
     print(f"dataset {d}: {df.height} rows, {len(df.columns)} columns, units on every float column; "
           f"point {row['point_id']} equals `sweep simulate --json` (worst relative difference {worst:.2e})")
 
