@@ -180,11 +180,12 @@ unsafe fn group_avx2(sets: &[Derived<f64>], setting: &Setting, out: &mut [SetOut
     run_group::<4>(sets, setting, out)
 }
 
-/// Integrates up to `N` sets side by side. A short group is padded with copies of its last set,
-/// whose results are dropped.
+/// Packs up to `N` sets into one lane group: their derived constants and initial states,
+/// lane `l` holding set `l`. A short group is padded with copies of its last set.
 #[inline(always)]
-fn run_group<const N: usize>(sets: &[Derived<f64>], setting: &Setting, out: &mut [SetOutcome]) {
-    debug_assert!(!sets.is_empty() && sets.len() <= N);
+pub(crate) fn pack_group<const N: usize>(
+    sets: &[Derived<f64>],
+) -> (Derived<F64x<N>>, State<F64x<N>>) {
     let padded: Vec<Derived<f64>> = (0..N).map(|i| sets[i.min(sets.len() - 1)]).collect();
     let d: Derived<F64x<N>> = Derived::pack(&padded, |values| {
         let mut a = [0.0; N];
@@ -194,7 +195,16 @@ fn run_group<const N: usize>(sets: &[Derived<f64>], setting: &Setting, out: &mut
         F64x(a)
     });
     let y0: Vec<State<f64>> = padded.iter().map(initial_state).collect();
-    let mut y: State<F64x<N>> = std::array::from_fn(|i| F64x::from_fn(|l| y0[l][i]));
+    let y: State<F64x<N>> = std::array::from_fn(|i| F64x::from_fn(|l| y0[l][i]));
+    (d, y)
+}
+
+/// Integrates up to `N` sets side by side. A short group is padded with copies of its last set,
+/// whose results are dropped.
+#[inline(always)]
+fn run_group<const N: usize>(sets: &[Derived<f64>], setting: &Setting, out: &mut [SetOutcome]) {
+    debug_assert!(!sets.is_empty() && sets.len() <= N);
+    let (d, mut y) = pack_group::<N>(sets);
     let (acc, alive) = integrate(&d, setting, &mut y);
     for (l, o) in out.iter_mut().enumerate() {
         *o = if alive.lane(l) {

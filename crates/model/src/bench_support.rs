@@ -8,7 +8,9 @@
 
 use std::hint::black_box;
 
-use crate::driveline::{initial_state, rhs, Derived, State, N_STATE};
+#[cfg(test)]
+use crate::driveline::initial_state;
+use crate::driveline::{rhs, Derived, State, N_STATE};
 use crate::lanes::{F64x, SimdWidth};
 use crate::real::Real;
 
@@ -69,16 +71,7 @@ unsafe fn evals_avx2(sets: &[Derived<f64>], evals: usize) -> f64 {
 #[inline(always)]
 fn evals_group<const N: usize>(sets: &[Derived<f64>], evals: usize) -> f64 {
     debug_assert!(!sets.is_empty() && sets.len() <= N);
-    let padded: Vec<Derived<f64>> = (0..N).map(|i| sets[i.min(sets.len() - 1)]).collect();
-    let d: Derived<F64x<N>> = Derived::pack(&padded, |values| {
-        let mut a = [0.0; N];
-        for (slot, v) in a.iter_mut().zip(values) {
-            *slot = v;
-        }
-        F64x(a)
-    });
-    let y0: Vec<State<f64>> = padded.iter().map(initial_state).collect();
-    let mut y: State<F64x<N>> = std::array::from_fn(|i| F64x::from_fn(|l| y0[l][i]));
+    let (d, mut y) = crate::batch::pack_group::<N>(sets);
     let mut dy = [<F64x<N> as Real>::splat(0.0); N_STATE];
     let mut mesh_force = <F64x<N> as Real>::splat(0.0);
     for n in 0..evals {
