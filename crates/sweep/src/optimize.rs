@@ -119,9 +119,6 @@ use drivesweep_model::lanes::SimdWidth;
 use drivesweep_model::params::{self, Kind, ParamSpec};
 use drivesweep_model::{Measures, ModelError, Params, Status, MEASURE_NAMES, MEASURE_UNITS};
 use parquet::arrow::ArrowWriter;
-use parquet::basic::Compression;
-use parquet::file::metadata::KeyValue;
-use parquet::file::properties::WriterProperties;
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::Deserialize;
 use serde_json::{json, Map, Value};
@@ -1609,20 +1606,10 @@ fn write_table(
         ),
     );
     let batch = RecordBatch::try_new(schema.clone(), arrays)?;
-    let mut partial = path.as_os_str().to_owned();
-    partial.push(".partial");
-    let partial = PathBuf::from(partial);
+    let partial = crate::parquet_out::partial_path(path);
     let file =
         File::create(&partial).with_context(|| format!("cannot create {}", partial.display()))?;
-    let props = WriterProperties::builder()
-        .set_compression(Compression::SNAPPY)
-        .set_key_value_metadata(Some(
-            metadata
-                .iter()
-                .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
-                .collect(),
-        ))
-        .build();
+    let props = crate::parquet_out::writer_properties(metadata, None);
     let written = (|| -> anyhow::Result<()> {
         let mut writer = ArrowWriter::try_new(file, schema, Some(props))?;
         writer.write(&batch)?;

@@ -17,6 +17,33 @@ use parquet::file::properties::WriterProperties;
 /// Rows buffered before a row group is written.
 pub const ROWS_PER_BATCH: usize = 16_384;
 
+/// `<path>.partial`: where a file is written until it is complete.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut partial = path.as_os_str().to_owned();
+    partial.push(".partial");
+    PathBuf::from(partial)
+}
+
+/// Writer properties of every drivesweep Parquet file: Snappy compression, `metadata` as the
+/// file's key–value metadata, and row groups of at most `max_rows` rows when given.
+pub fn writer_properties(
+    metadata: &[(String, String)],
+    max_rows: Option<usize>,
+) -> WriterProperties {
+    let mut b = WriterProperties::builder()
+        .set_compression(Compression::SNAPPY)
+        .set_key_value_metadata(Some(
+            metadata
+                .iter()
+                .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
+                .collect(),
+        ));
+    if max_rows.is_some() {
+        b = b.set_max_row_group_row_count(max_rows);
+    }
+    b.build()
+}
+
 /// A Parquet file of float64 columns, written in row groups as rows arrive.
 ///
 /// The data go to `<path>.partial`; [`F64TableWriter::finish`] closes the file and renames it
@@ -54,20 +81,10 @@ impl F64TableWriter {
                     .collect::<HashMap<String, String>>(),
             ),
         );
-        let mut partial = path.as_os_str().to_owned();
-        partial.push(".partial");
-        let partial = PathBuf::from(partial);
+        let partial = partial_path(path);
         let file = File::create(&partial)
             .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", partial.display()))?;
-        let props = WriterProperties::builder()
-            .set_compression(Compression::SNAPPY)
-            .set_key_value_metadata(Some(
-                metadata
-                    .iter()
-                    .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
-                    .collect(),
-            ))
-            .build();
+        let props = writer_properties(metadata, None);
         let writer = ArrowWriter::try_new(file, schema.clone(), Some(props))?;
         Ok(Self {
             writer: Some(writer),

@@ -23,9 +23,6 @@ use drivesweep_model::batch::{simulate_validated, BatchOptions, SetOutcome, Sett
 use drivesweep_model::lanes::SimdWidth;
 use drivesweep_model::{Params, MEASURE_NAMES, MEASURE_UNITS};
 use parquet::arrow::ArrowWriter;
-use parquet::basic::Compression;
-use parquet::file::metadata::KeyValue;
-use parquet::file::properties::WriterProperties;
 use rayon::prelude::*;
 use serde_json::json;
 
@@ -436,21 +433,11 @@ impl PartWriter {
             Schema::new(fields)
                 .with_metadata(meta.iter().cloned().collect::<HashMap<String, String>>()),
         );
-        let mut partial = path.as_os_str().to_owned();
-        partial.push(".partial");
-        let partial = PathBuf::from(partial);
+        let partial = crate::parquet_out::partial_path(path);
         let file = File::create(&partial)
             .with_context(|| format!("cannot create {}", partial.display()))?;
-        let props = WriterProperties::builder()
-            .set_compression(Compression::SNAPPY)
-            // Row groups of one chunk: the writer holds at most one chunk's rows in memory.
-            .set_max_row_group_row_count(Some(CHUNK_POINTS as usize))
-            .set_key_value_metadata(Some(
-                meta.iter()
-                    .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
-                    .collect(),
-            ))
-            .build();
+        // Row groups of one chunk: the writer holds at most one chunk's rows in memory.
+        let props = crate::parquet_out::writer_properties(&meta, Some(CHUNK_POINTS as usize));
         let writer = ArrowWriter::try_new(file, schema.clone(), Some(props))?;
         Ok(Self {
             writer: Some(writer),
