@@ -3,7 +3,8 @@
 
     python3 tests/check_dataset.py DATASET_DIR SWEEP_BIN
 
-- `polars.scan_parquet("DIR/*.parquet")` and `pyarrow.dataset` both read it;
+- `polars.scan_parquet("DIR/part-*.parquet")` and `pyarrow.dataset` both read it (the folder
+  may also hold sensitivity.parquet of `sweep sensitivity`, a different table);
 - columns: point_id (uint64), the varied parameters, every section-10 measure (float64),
   status (string); every float column carries its unit in the field metadata;
 - the row count equals summary.json's points; the file metadata holds the configuration,
@@ -34,7 +35,7 @@ def main(d: str, sweep: str) -> None:
     resolved = yaml.safe_load((d / "sweep.yaml").read_text())
     variables = [v["name"] for v in resolved["variables"]]
 
-    lf = pl.scan_parquet(str(d / "*.parquet"))
+    lf = pl.scan_parquet(str(d / "part-*.parquet"))
     df = lf.collect()
     assert df.height == summary["points"] == resolved["points"], (df.height, summary)
     want = ["point_id", *variables, *MEASURES, "status"]
@@ -45,8 +46,8 @@ def main(d: str, sweep: str) -> None:
         assert df.schema[c] == pl.Float64, (c, df.schema[c])
     assert sorted(df["point_id"].to_list()) == list(range(df.height))
 
-    # The folder also holds sweep.yaml and summary.json: skip what is not Parquet.
-    dataset = ds.dataset(str(d), format="parquet", exclude_invalid_files=True)
+    parts = sorted(str(p) for p in d.glob("part-*.parquet"))
+    dataset = ds.dataset(parts, format="parquet")
     table = dataset.to_table()
     assert table.num_rows == df.height
     for f in table.schema:

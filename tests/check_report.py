@@ -1,10 +1,16 @@
 #!/usr/bin/env python3
 """Checks DIR/report.html of `sweep report DIR`: well-formed (every non-void tag closed, in
 order), self-contained (every <img> src a data: URI; no external src/href, stylesheet or
-script). Exit status 0 when it is, 1 with the problems listed otherwise.
+script), and every embedded image a PNG that decodes (signature, IHDR size). Each FIGURE
+named after DIR must be among the embedded images (`<FIGURE>.png`, the alt text the report
+gives it). Exit status 0 when all holds, 1 with the problems listed otherwise.
 
-    python3 tests/check_report.py DIR
+    python3 tests/check_report.py DIR [FIGURE ...]
 """
+
+import base64
+import binascii
+import struct
 
 import sys
 from html.parser import HTMLParser
@@ -22,6 +28,7 @@ class Checker(HTMLParser):
         self.stack = []
         self.problems = []
         self.images = 0
+        self.alts = set()
 
     def where(self):
         line, col = self.getpos()
@@ -34,6 +41,9 @@ class Checker(HTMLParser):
             src = a.get("src") or ""
             if not src.startswith("data:"):
                 self.problems.append(f"{self.where()}: <img> src is not a data: URI: {src[:60]!r}")
+            else:
+                self.check_png(src, a.get("alt") or "")
+            self.alts.add(a.get("alt") or "")
         for key in ("src", "href"):
             v = a.get(key)
             if v is not None and tag != "img" and not (v.startswith("data:") or v.startswith("#")):
@@ -42,6 +52,23 @@ class Checker(HTMLParser):
             self.problems.append(f"{self.where()}: <{tag}> not allowed in a self-contained report")
         if tag not in VOID:
             self.stack.append((tag, self.where()))
+
+    def check_png(self, src, alt):
+        head, _, data = src.partition(",")
+        if head != "data:image/png;base64":
+            self.problems.append(f"{self.where()}: <img alt={alt!r}> is not a base64 PNG: {head!r}")
+            return
+        try:
+            png = base64.b64decode(data, validate=True)
+        except binascii.Error as e:
+            self.problems.append(f"{self.where()}: <img alt={alt!r}>: bad base64 ({e})")
+            return
+        if png[:8] != b"\x89PNG\r\n\x1a\n" or png[12:16] != b"IHDR":
+            self.problems.append(f"{self.where()}: <img alt={alt!r}>: not a PNG")
+            return
+        width, height = struct.unpack(">II", png[16:24])
+        if width == 0 or height == 0 or png[-8:-4] != b"IEND":
+            self.problems.append(f"{self.where()}: <img alt={alt!r}>: empty or truncated PNG")
 
     def handle_startendtag(self, tag, attrs):
         if tag not in VOID:
@@ -62,7 +89,7 @@ class Checker(HTMLParser):
 
 
 def main():
-    if len(sys.argv) != 2:
+    if len(sys.argv) < 2:
         print(__doc__)
         return 2
     path = Path(sys.argv[1]) / "report.html"
@@ -79,6 +106,9 @@ def main():
         c.problems.append("no <!DOCTYPE html>")
     if c.images == 0:
         c.problems.append("no figure embedded")
+    for figure in sys.argv[2:]:
+        if f"{figure}.png" not in c.alts:
+            c.problems.append(f"figure {figure!r} not embedded")
     if c.problems:
         print(f"{path}: {len(c.problems)} problem(s)")
         for p in c.problems:

@@ -191,7 +191,9 @@ pub fn measure_unit(name: &str) -> &'static str {
         .unwrap_or("-")
 }
 
-/// (lo, hi) of the finite values, padded by 5 % (and widened when flat).
+/// (lo, hi) of the finite values, padded by 5 % of the span; widened to ±5 % of the value
+/// when flat, that is when the values agree to one part in a million (a variation below
+/// that is rounding, not an effect worth a twelve-digit axis).
 pub fn range(values: impl IntoIterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values {
@@ -203,7 +205,7 @@ pub fn range(values: impl IntoIterator<Item = f64>) -> (f64, f64) {
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
-    let pad = if hi > lo {
+    let pad = if hi - lo > 1e-6 * lo.abs().max(hi.abs()) {
         0.05 * (hi - lo)
     } else if lo != 0.0 {
         0.05 * lo.abs()
@@ -224,6 +226,51 @@ pub fn tick(v: &f64) -> String {
         let s = format!("{v:.4}");
         let s = s.trim_end_matches('0').trim_end_matches('.');
         s.to_string()
+    }
+}
+
+/// Tick-label formatter for an axis spanning `lo..hi`: as many digits as the tick spacing
+/// (about a tenth of the span) needs, and exactly `0` for a tick that is zero up to rounding
+/// (plotters places ticks by repeated addition, so a zero tick can arrive as `-1.1e-16`).
+pub fn axis_ticks(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
+    let span = (hi - lo).abs();
+    let step = if span > 0.0 && span.is_finite() {
+        span / 10.0
+    } else if lo != 0.0 && lo.is_finite() {
+        lo.abs() / 10.0
+    } else {
+        0.1
+    };
+    // the power of ten of the spacing's leading digit
+    let step_exp = step.log10().floor() as i32;
+    let mag = lo.abs().max(hi.abs());
+    let scientific = !(1e-3..1e5).contains(&mag);
+    move |v: &f64| {
+        let v = *v;
+        if !v.is_finite() {
+            return format!("{v}");
+        }
+        if v.abs() < 1e-6 * step {
+            return "0".into();
+        }
+        if scientific {
+            let digits = (v.abs().log10().floor() as i32 - step_exp).clamp(0, 12) as usize;
+            let s = format!("{v:.digits$e}");
+            match s.split_once('e') {
+                Some((m, e)) if m.contains('.') => {
+                    format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
+                }
+                _ => s,
+            }
+        } else {
+            let decimals = (-step_exp).clamp(0, 12) as usize;
+            let s = format!("{v:.decimals$}");
+            if s.contains('.') {
+                s.trim_end_matches('0').trim_end_matches('.').to_string()
+            } else {
+                s
+            }
+        }
     }
 }
 
@@ -324,8 +371,8 @@ fn time_figure(
             c.configure_mesh()
                 .x_desc("time t [s]")
                 .y_desc(label(&tr.name, &tr.unit))
-                .x_label_formatter(&tick)
-                .y_label_formatter(&tick)
+                .x_label_formatter(&axis_ticks(t0, t1))
+                .y_label_formatter(&axis_ticks(lo, hi))
                 .label_style(("sans-serif", 13))
                 .draw()?;
             c.draw_series(LineSeries::new(
@@ -448,8 +495,8 @@ fn plot_simulation(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>> {
             c.configure_mesh()
                 .x_desc("frequency [Hz]")
                 .y_desc(format!("|{}| [{}]", tr.name, tr.unit))
-                .x_label_formatter(&tick)
-                .y_label_formatter(&tick)
+                .x_label_formatter(&axis_ticks(0.0, fmax))
+                .y_label_formatter(&axis_ticks(0.0, amax))
                 .label_style(("sans-serif", 12))
                 .draw()?;
             // shaft orders 1×–4× (grey) and the mesh order and its harmonic (red)
@@ -768,8 +815,8 @@ where
     c.configure_mesh()
         .x_desc(xlabel)
         .y_desc(ylabel)
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
+        .x_label_formatter(&axis_ticks(x0, x1))
+        .y_label_formatter(&axis_ticks(y0, y1))
         .label_style(("sans-serif", 12))
         .x_labels(6)
         .y_labels(6)
@@ -865,14 +912,15 @@ fn plot_sweep(dir: &Path, figures: &Path, measure: Option<&str>) -> anyhow::Resu
                     let (y0, y1) = range(agg.sample.iter().map(yv));
                     let mut c = ChartBuilder::on(area)
                         .margin(4)
-                        .x_label_area_size(if i + 1 == d { 34 } else { 14 })
-                        .y_label_area_size(if j == 0 { 56 } else { 14 })
+                        .x_label_area_size(if i + 1 == d { 34 } else { 18 })
+                        .y_label_area_size(if j == 0 { 56 } else { 36 })
                         .build_cartesian_2d(x0..x1, y0..y1)?;
+                    let (xticks, yticks) = (axis_ticks(x0, x1), axis_ticks(y0, y1));
                     let mut mesh = c.configure_mesh();
                     mesh.x_labels(4)
                         .y_labels(4)
-                        .x_label_formatter(&tick)
-                        .y_label_formatter(&tick)
+                        .x_label_formatter(&xticks)
+                        .y_label_formatter(&yticks)
                         .label_style(("sans-serif", 10));
                     if i + 1 == d {
                         mesh.x_desc(label(&vars[j].name, &vars[j].unit));
@@ -980,7 +1028,7 @@ fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>>
             .x_desc("generation [-]")
             .y_desc("fitness (relative to the baseline) [-]")
             .x_label_formatter(&|x| format!("{x:.0}"))
-            .y_label_formatter(&tick)
+            .y_label_formatter(&axis_ticks(y0, y1))
             .label_style(("sans-serif", 14))
             .draw()?;
         let series = [("best", 1usize, PALETTE[1]), ("mean", 2, PALETTE[0])];
@@ -1030,7 +1078,17 @@ fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>>
             let Some(r) = ratios.get(k) else { continue };
             let xmax = r.iter().map(|x| x.1).fold(1.0f64, f64::max) * 1.7;
             let n = r.len().max(1) as f64;
-            let op = ops[k]["operating_point"].to_string();
+            let op = match ops[k]["operating_point"].as_object() {
+                Some(m) => m
+                    .iter()
+                    .map(|(name, v)| match v.as_f64() {
+                        Some(x) => format!("{name} = {}", tick(&x)),
+                        None => format!("{name} = {v}"),
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                None => ops[k]["operating_point"].to_string(),
+            };
             let mut c = ChartBuilder::on(area)
                 .caption(
                     format!("Baseline (grey) and optimum (blue), each measure / its baseline; operating point {op}"),
@@ -1044,7 +1102,7 @@ fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>>
                 .disable_y_mesh()
                 .x_desc("value / baseline [-]")
                 .y_label_formatter(&|_| String::new())
-                .x_label_formatter(&tick)
+                .x_label_formatter(&axis_ticks(0.0, xmax))
                 .label_style(("sans-serif", 12))
                 .draw()?;
             let style = TextStyle::from(("sans-serif", 12).into_font())
@@ -1087,7 +1145,7 @@ fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>>
             out.extend(figure!(
                 figures,
                 "pareto",
-                (450 * cols as u32, 420 * rows as u32 + 40),
+                ((450 * cols as u32).max(760), (420 * rows as u32).max(600) + 40),
                 |root| {
                     let root = root.titled(
                         "NSGA-II: final Pareto front (red) and every member of every generation (grey)",
@@ -1105,8 +1163,8 @@ fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>>
                         c.configure_mesh()
                             .x_desc(format!("{} [-]", obj[a]))
                             .y_desc(format!("{} [-]", obj[b]))
-                            .x_label_formatter(&tick)
-                            .y_label_formatter(&tick)
+                            .x_label_formatter(&axis_ticks(x0, x1))
+                            .y_label_formatter(&axis_ticks(y0, y1))
                             .label_style(("sans-serif", 11))
                             .draw()?;
                         c.draw_series(
@@ -1135,4 +1193,36 @@ pub fn run(dir: &Path, measure: Option<&str>) -> anyhow::Result<()> {
         println!("wrote {}", f.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_rounding_residue_at_zero_is_labelled_zero() {
+        let f = axis_ticks(-0.6, 0.6);
+        assert_eq!(f(&-1.11e-16), "0");
+        assert_eq!(f(&0.2), "0.2");
+        assert_eq!(f(&-0.4), "-0.4");
+    }
+
+    #[test]
+    fn labels_carry_the_digits_the_spacing_needs() {
+        // a narrow band far from zero: the third decimal matters
+        let f = axis_ticks(-4.566, -4.534);
+        assert_eq!(f(&-4.535), "-4.535");
+        assert_eq!(f(&-4.54), "-4.54");
+        // large values: no spurious decimals
+        let f = axis_ticks(4150.0, 4420.0);
+        assert_eq!(f(&4200.0), "4200");
+        // small values in scientific notation, distinct at the spacing
+        let f = axis_ticks(4.80e-8, 4.90e-8);
+        assert_eq!(f(&4.85e-8), "4.85e-8");
+        assert_ne!(f(&4.84e-8), f(&4.85e-8));
+        assert_eq!(f(&4.8e-8), "4.8e-8");
+        // a flat axis still gets a usable format
+        let f = axis_ticks(2.0, 2.0);
+        assert_eq!(f(&2.0), "2");
+    }
 }

@@ -421,7 +421,9 @@ fn chart(
                 .filter(|v| v.is_finite())
                 .fold(0.0f64, f64::min)
                 .max(-0.5);
-            let ymin = ymin - 0.15 * (ymax - ymin);
+            let names: Vec<Vec<String>> = vars.iter().map(|(n, _)| wrap_name(n, 14)).collect();
+            let lines = names.iter().map(Vec::len).max().unwrap_or(1) as f64;
+            let ymin = ymin - (0.03 + 0.065 * lines) * (ymax - ymin);
             let mut c = ChartBuilder::on(area)
                 .caption(
                     format!("{} ({} blocks)", r.measure, r.blocks),
@@ -440,12 +442,19 @@ fn chart(
                 .draw()?;
             let name_style = TextStyle::from(("sans-serif", 11).into_font())
                 .pos(Pos::new(HPos::Center, VPos::Bottom));
-            c.draw_series(vars.iter().enumerate().map(|(i, (n, _))| {
-                Text::new(
-                    n.clone(),
-                    (i as f64 + 0.5, ymin + 0.02 * (ymax - ymin)),
-                    name_style.clone(),
-                )
+            // each variable's name under its bars, wrapped at underscores onto up to
+            // `lines` lines so that neighbours do not overlap
+            let name_style = &name_style;
+            c.draw_series(names.iter().enumerate().flat_map(|(i, wrapped)| {
+                let below = wrapped.len();
+                wrapped.iter().enumerate().map(move |(k, line)| {
+                    let up = (below - 1 - k) as f64;
+                    Text::new(
+                        line.clone(),
+                        (i as f64 + 0.5, ymin + (0.02 + 0.065 * up) * (ymax - ymin)),
+                        name_style.clone(),
+                    )
+                })
             }))?;
             c.draw_series(std::iter::once(PathElement::new(
                 vec![(0.0, 0.0), (d as f64, 0.0)],
@@ -492,6 +501,25 @@ fn chart(
         }
         Ok(())
     })
+}
+
+/// `name`'s underscore-separated words, joined by spaces into lines of at most `width`
+/// characters (a longer word stands on a line of its own).
+fn wrap_name(name: &str, width: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    for word in name.split('_').filter(|w| !w.is_empty()) {
+        match lines.last_mut() {
+            Some(line) if line.len() + 1 + word.len() <= width => {
+                line.push(' ');
+                line.push_str(word);
+            }
+            _ => lines.push(word.to_string()),
+        }
+    }
+    if lines.is_empty() {
+        lines.push(name.to_string());
+    }
+    lines
 }
 
 /// Prints the table of indices.
@@ -642,5 +670,26 @@ mod tests {
         let a = sobol_indices_ci(&fa, &fb, &fab, 100, 0.95, 3);
         let b = sobol_indices_ci(&fa, &fb, &fab, 100, 0.95, 3);
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn names_wrap_at_underscores_within_the_width() {
+        assert_eq!(
+            wrap_name("flywheel_inertia_kgm2", 14),
+            ["flywheel", "inertia kgm2"]
+        );
+        assert_eq!(wrap_name("backlash_mm", 14), ["backlash mm"]);
+        assert_eq!(
+            wrap_name("shaft_damping_ratio", 14),
+            ["shaft damping", "ratio"]
+        );
+        // a word longer than the width is kept whole
+        assert_eq!(
+            wrap_name("x_averyveryverylongword", 8),
+            ["x", "averyveryverylongword"]
+        );
+        for line in wrap_name("mesh_damping_ratio_of_the_hypoid_pair", 14) {
+            assert!(line.len() <= 14, "{line}");
+        }
     }
 }
