@@ -229,6 +229,17 @@ pub fn tick(v: &f64) -> String {
     }
 }
 
+/// (min, max) of the finite values, `None` when there is none.
+pub fn extent(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
+    values
+        .into_iter()
+        .filter(|v| v.is_finite())
+        .fold(None, |acc, v| match acc {
+            None => Some((v, v)),
+            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+        })
+}
+
 /// Tick-label formatter for an axis spanning `lo..hi`: as many digits as the tick spacing
 /// (about a tenth of the span) needs, and exactly `0` for a tick that is zero up to rounding
 /// (plotters places ticks by repeated addition, so a zero tick can arrive as `-1.1e-16`).
@@ -607,7 +618,8 @@ impl MainEffect {
         }
     }
 
-    fn add(&mut self, value: f64, measures: &[f64; 12]) {
+    /// Adds one point; returns its group.
+    fn add(&mut self, value: f64, measures: &[f64; 12]) -> usize {
         let g = match self.bins {
             Some((lo, hi)) => {
                 let u = if hi > lo {
@@ -633,6 +645,7 @@ impl MainEffect {
                 self.count[g][m] += 1;
             }
         }
+        g
     }
 
     /// (x, mean) of measure `m`, sorted by x, groups without a finite value left out.
@@ -715,15 +728,45 @@ pub struct SweepAggregate {
     pub effects: Vec<MainEffect>,
     /// Subsample for the scatter-matrix, by `point_id`.
     pub sample: Vec<Sampled>,
+    /// Full factorial with a chosen measure: for each pair of variables (i < j), the sum and
+    /// count of the measure's finite values at each pair of levels (level of i, level of j),
+    /// keyed by the levels' positions in `effects[i].x` and `effects[j].x`. Empty otherwise.
+    pub pair_sums: Vec<PairCells>,
     /// Rows read.
     pub rows: u64,
     /// Rows with status `ok`.
     pub ok: u64,
 }
 
-/// Reads every part of a dataset in record batches: main effects and a deterministic
-/// subsample of at most `max_sample` points (the smallest splitmix64 hashes of `point_id`).
-pub fn aggregate_sweep(dir: &Path, max_sample: u64) -> anyhow::Result<SweepAggregate> {
+/// One pair of variables (i, j) of a full factorial: sum and count of a measure per cell.
+#[derive(Debug, Clone)]
+pub struct PairCells {
+    /// The pair, i < j.
+    pub vars: (usize, usize),
+    /// (level of i, level of j) → (sum of the finite values, their count).
+    pub cells: std::collections::BTreeMap<(usize, usize), (f64, u64)>,
+}
+
+impl PairCells {
+    /// (value of i, value of j, mean) of every cell with a finite value.
+    pub fn means(&self, effects: &[MainEffect]) -> Vec<(f64, f64, f64)> {
+        let (i, j) = self.vars;
+        self.cells
+            .iter()
+            .filter(|(_, c)| c.1 > 0)
+            .map(|(&(a, b), c)| (effects[i].x[a], effects[j].x[b], c.0 / c.1 as f64))
+            .collect()
+    }
+}
+
+/// Reads every part of a dataset in record batches: main effects, a deterministic
+/// subsample of at most `max_sample` points (the smallest splitmix64 hashes of `point_id`),
+/// and for a full factorial with `pair_measure` the two-way means of that measure.
+pub fn aggregate_sweep(
+    dir: &Path,
+    max_sample: u64,
+    pair_measure: Option<usize>,
+) -> anyhow::Result<SweepAggregate> {
     use std::collections::BinaryHeap;
     let cfg = read_sweep_yaml(dir)?;
     let variables = sweep_variables(&cfg)?;
@@ -732,8 +775,20 @@ pub fn aggregate_sweep(dir: &Path, max_sample: u64) -> anyhow::Result<SweepAggre
         .iter()
         .map(|v| MainEffect::new((!factorial).then_some((v.min, v.max))))
         .collect();
+    let d = variables.len();
+    let mut pair_sums: Vec<PairCells> = match pair_measure {
+        Some(_) if factorial => (0..d)
+            .flat_map(|i| (i + 1..d).map(move |j| (i, j)))
+            .map(|vars| PairCells {
+                vars,
+                cells: Default::default(),
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
     let mut heap: BinaryHeap<Sampled> = BinaryHeap::new();
     let (mut rows, mut ok) = (0u64, 0u64);
+    let mut groups = vec![0usize; d];
     for part in part_files(dir)? {
         for_each_batch(&part, |b| {
             let ids = u64_col(b, "point_id")?;
@@ -756,8 +811,16 @@ pub fn aggregate_sweep(dir: &Path, max_sample: u64) -> anyhow::Result<SweepAggre
                     m[k] = get(c, r);
                 }
                 let x: Vec<f64> = vcols.iter().map(|c| get(c, r)).collect();
-                for (e, &xv) in effects.iter_mut().zip(&x) {
-                    e.add(xv, &m);
+                for ((e, &xv), g) in effects.iter_mut().zip(&x).zip(groups.iter_mut()) {
+                    *g = e.add(xv, &m);
+                }
+                if let Some(mi) = pair_measure.filter(|&mi| m[mi].is_finite()) {
+                    for p in &mut pair_sums {
+                        let cell = p.cells.entry((groups[p.vars.0], groups[p.vars.1]));
+                        let c = cell.or_insert((0.0, 0));
+                        c.0 += m[mi];
+                        c.1 += 1;
+                    }
                 }
                 let id = ids.value(r);
                 let prio = mix(id);
@@ -783,6 +846,7 @@ pub fn aggregate_sweep(dir: &Path, max_sample: u64) -> anyhow::Result<SweepAggre
         variables,
         effects,
         sample,
+        pair_sums,
         rows,
         ok,
     })
@@ -830,7 +894,7 @@ where
 fn plot_sweep(dir: &Path, figures: &Path, measure: Option<&str>) -> anyhow::Result<Vec<PathBuf>> {
     let measure = measure.unwrap_or("reducer_torsion_deg");
     let mi = check_measure(measure)?;
-    let agg = aggregate_sweep(dir, SCATTER_POINTS)?;
+    let agg = aggregate_sweep(dir, SCATTER_POINTS, Some(mi))?;
     let names = drivesweep_model::MEASURE_NAMES;
     let units = drivesweep_model::MEASURE_UNITS;
     let vars = &agg.variables;
@@ -881,73 +945,154 @@ fn plot_sweep(dir: &Path, figures: &Path, measure: Option<&str>) -> anyhow::Resu
             Ok(())
         })?);
     }
-    // scatter-matrix coloured by the chosen measure
+    out.extend(scatter_matrix(&agg, figures, measure, mi)?);
+    Ok(out)
+}
+
+/// Half the smallest gap between the distinct `levels` (for a level's cell), or 5 % of the
+/// value when there is one level.
+fn half_gap(levels: &[f64]) -> f64 {
+    let mut v: Vec<f64> = levels.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    let gap = v
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|g| *g > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    if gap.is_finite() {
+        0.5 * gap
+    } else {
+        v.first().map_or(0.5, |x| 0.05 * x.abs().max(1e-12))
+    }
+}
+
+/// The scatter-matrix coloured by measure `mi`. Random designs: the subsample's points in
+/// every panel. Full factorials, whose points fall on one another: each off-diagonal panel is
+/// the two-way map of the measure's mean over the other variables at every pair of levels
+/// (from every row, not the subsample); the diagonal is the measure against the variable.
+fn scatter_matrix(
+    agg: &SweepAggregate,
+    figures: &Path,
+    measure: &str,
+    mi: usize,
+) -> anyhow::Result<Vec<PathBuf>> {
+    let units = drivesweep_model::MEASURE_UNITS;
+    let vars = &agg.variables;
     let d = vars.len();
-    let (c0, c1) = {
-        let (lo, hi) = range(agg.sample.iter().map(|s| s.measures[mi]));
-        (lo, hi)
+    let factorial = !agg.pair_sums.is_empty();
+    let pair_means: Vec<Vec<(f64, f64, f64)>> = agg
+        .pair_sums
+        .iter()
+        .map(|p| p.means(&agg.effects))
+        .collect();
+    // the colour scale: the cell means of a factorial, the sampled values otherwise
+    let (c0, c1) = if factorial {
+        extent(pair_means.iter().flatten().map(|c| c.2)).unwrap_or((0.0, 1.0))
+    } else {
+        range(agg.sample.iter().map(|s| s.measures[mi]))
     };
-    let side = (260 * d as u32).clamp(400, 1400);
-    out.extend(figure!(
-        figures,
-        "scatter-matrix",
-        (side, side + 40),
-        |root| {
-            let root = root.titled(
-                &format!(
-                    "{} points coloured by {} (dark {} … light {}); diagonal: the measure itself",
-                    agg.sample.len(),
-                    label(measure, units[mi]),
-                    tick(&c0),
-                    tick(&c1)
-                ),
-                ("sans-serif", 14),
-            )?;
-            let panels = root.split_evenly((d, d));
-            for i in 0..d {
-                for j in 0..d {
-                    let area = &panels[i * d + j];
-                    let (x0, x1) = range(agg.sample.iter().map(|s| s.x[j]));
-                    let yv = |s: &Sampled| if i == j { s.measures[mi] } else { s.x[i] };
-                    let (y0, y1) = range(agg.sample.iter().map(yv));
-                    let mut c = ChartBuilder::on(area)
-                        .margin(4)
-                        .x_label_area_size(if i + 1 == d { 34 } else { 18 })
-                        .y_label_area_size(if j == 0 { 56 } else { 36 })
-                        .build_cartesian_2d(x0..x1, y0..y1)?;
-                    let (xticks, yticks) = (axis_ticks(x0, x1), axis_ticks(y0, y1));
-                    let mut mesh = c.configure_mesh();
-                    mesh.x_labels(4)
-                        .y_labels(4)
-                        .x_label_formatter(&xticks)
-                        .y_label_formatter(&yticks)
-                        .label_style(("sans-serif", 10));
-                    if i + 1 == d {
-                        mesh.x_desc(label(&vars[j].name, &vars[j].unit));
-                    }
-                    if j == 0 {
-                        mesh.y_desc(if i == j {
-                            label(measure, units[mi])
-                        } else {
-                            label(&vars[i].name, &vars[i].unit)
-                        });
-                    }
-                    mesh.draw()?;
+    let colour = |v: f64| {
+        if v.is_finite() {
+            viridis(if c1 > c0 { (v - c0) / (c1 - c0) } else { 0.5 })
+        } else {
+            RGBColor(180, 180, 180)
+        }
+    };
+    let title = format!(
+        "Scatter-matrix coloured by {}: dark {} … light {}",
+        label(measure, units[mi]),
+        tick(&c0),
+        tick(&c1)
+    );
+    let subtitle = if factorial {
+        format!(
+            "off the diagonal: its mean over the other variables at each pair of levels; \
+             diagonal: {} points",
+            agg.sample.len()
+        )
+    } else {
+        format!("{} points; diagonal: the measure itself", agg.sample.len())
+    };
+    // the axis range of variable k: the sampled values, or the levels and their cells
+    let var_range = |k: usize| {
+        let levels = &agg.effects[k].x;
+        match extent(levels.iter().copied()) {
+            Some((a, b)) if factorial && b > a => {
+                let h = half_gap(levels);
+                (a - 1.1 * h, b + 1.1 * h)
+            }
+            _ if factorial => range(levels.iter().copied()),
+            _ => range(agg.sample.iter().map(|s| s.x[k])),
+        }
+    };
+    let side = (260 * d as u32).clamp(640, 1400);
+    figure!(figures, "scatter-matrix", (side, side + 56), |root| {
+        let root = root.titled(&title, ("sans-serif", 15))?;
+        let root = root.titled(&subtitle, ("sans-serif", 12))?;
+        let panels = root.split_evenly((d, d));
+        for i in 0..d {
+            for j in 0..d {
+                let area = &panels[i * d + j];
+                let (x0, x1) = var_range(j);
+                let (y0, y1) = if i == j {
+                    range(agg.sample.iter().map(|s| s.measures[mi]))
+                } else {
+                    var_range(i)
+                };
+                let mut c = ChartBuilder::on(area)
+                    .margin(4)
+                    .x_label_area_size(if i + 1 == d { 34 } else { 18 })
+                    .y_label_area_size(if j == 0 || (i == 0 && j == 1) { 56 } else { 36 })
+                    .build_cartesian_2d(x0..x1, y0..y1)?;
+                let (xticks, yticks) = (axis_ticks(x0, x1), axis_ticks(y0, y1));
+                let mut mesh = c.configure_mesh();
+                mesh.x_labels(4)
+                    .y_labels(4)
+                    .x_label_formatter(&xticks)
+                    .y_label_formatter(&yticks)
+                    .label_style(("sans-serif", 10));
+                if i + 1 == d {
+                    mesh.x_desc(label(&vars[j].name, &vars[j].unit));
+                }
+                // the first column names each row's variable, but row 0 starts with the
+                // diagonal (the measure), so its variable is named on the next panel
+                if j == 0 || (i == 0 && j == 1) {
+                    mesh.y_desc(if i == j {
+                        label(measure, units[mi])
+                    } else {
+                        label(&vars[i].name, &vars[i].unit)
+                    });
+                }
+                mesh.draw()?;
+                if i == j {
                     c.draw_series(agg.sample.iter().map(|s| {
                         let v = s.measures[mi];
-                        let col = if v.is_finite() {
-                            viridis((v - c0) / (c1 - c0))
-                        } else {
-                            RGBColor(180, 180, 180)
-                        };
-                        Circle::new((s.x[j], yv(s)), 2, col.filled())
+                        Circle::new((s.x[j], v), 2, colour(v).filled())
+                    }))?;
+                } else if factorial {
+                    let k = agg
+                        .pair_sums
+                        .iter()
+                        .position(|p| p.vars == (i.min(j), i.max(j)))
+                        .expect("every pair is aggregated");
+                    let (hx, hy) = (
+                        0.9 * half_gap(&agg.effects[j].x),
+                        0.9 * half_gap(&agg.effects[i].x),
+                    );
+                    c.draw_series(pair_means[k].iter().map(|&(a, b, mean)| {
+                        // the pair is (min, max) of (i, j); the panel's x is j, y is i
+                        let (x, y) = if i < j { (b, a) } else { (a, b) };
+                        Rectangle::new([(x - hx, y - hy), (x + hx, y + hy)], colour(mean).filled())
+                    }))?;
+                } else {
+                    c.draw_series(agg.sample.iter().map(|s| {
+                        Circle::new((s.x[j], s.x[i]), 2, colour(s.measures[mi]).filled())
                     }))?;
                 }
             }
-            Ok(())
         }
-    )?);
-    Ok(out)
+        Ok(())
+    })
 }
 
 /// Per generation: (generation, best finite fitness, mean finite fitness).

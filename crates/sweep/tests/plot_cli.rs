@@ -278,3 +278,108 @@ fn a_folder_that_is_no_result_is_a_clear_error() {
     let o = sweep(&["plot", s(&tmp.path().join("missing"))]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// Every row of a dataset's parts: (variables' values, measure `m`), read directly.
+fn rows(dir: &Path, vars: &[&str], m: &str) -> Vec<(Vec<f64>, f64)> {
+    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            let n = p.file_name().unwrap().to_string_lossy();
+            n.starts_with("part-") && n.ends_with(".parquet")
+        })
+        .collect();
+    parts.sort();
+    let mut out = Vec::new();
+    for p in parts {
+        let reader = ParquetRecordBatchReaderBuilder::try_new(File::open(&p).unwrap())
+            .unwrap()
+            .build()
+            .unwrap();
+        for b in reader {
+            let b = b.unwrap();
+            let col = |n: &str| {
+                b.column_by_name(n)
+                    .unwrap()
+                    .as_any()
+                    .downcast_ref::<Float64Array>()
+                    .unwrap()
+                    .clone()
+            };
+            let xs: Vec<Float64Array> = vars.iter().map(|v| col(v)).collect();
+            let y = col(m);
+            for r in 0..b.num_rows() {
+                out.push((xs.iter().map(|c| c.value(r)).collect(), y.value(r)));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn factorial_two_way_means_equal_a_direct_group_by() {
+    // 3 × 2 × 2 levels over three parts of 5 points: the streaming aggregation of
+    // `sweep plot` against means computed here from every row.
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("f.yaml");
+    std::fs::write(
+        &file,
+        "name: f\nseed: 1\nsimulation: {dt_s: 1.0e-5, settle_s: 0.02, window_s: 0.02}\n\
+         design:\n  full_factorial:\n    \
+         flywheel_inertia_kgm2: {min: 0.1, max: 0.3, levels: 3}\n    \
+         backlash_mm: {values: [0.1, 0.2]}\n    \
+         shaft_damping_ratio: {min: 0.01, max: 0.05, levels: 2}\n\
+         output: {part_points: 5}\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("f");
+    ok(&sweep(&["run", s(&file), "--out", s(&out), "--quiet"]));
+    let vars = [
+        "flywheel_inertia_kgm2",
+        "backlash_mm",
+        "shaft_damping_ratio",
+    ];
+    let m = "reducer_torsion_deg";
+    let mi = drivesweep::plot::check_measure(m).unwrap();
+    let agg = drivesweep::plot::aggregate_sweep(&out, 1000, Some(mi)).unwrap();
+    let data = rows(&out, &vars, m);
+    assert_eq!(data.len(), 12);
+    assert_eq!(agg.rows, 12);
+    assert_eq!(agg.pair_sums.len(), 3, "every pair of three variables");
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1e-300);
+    for p in &agg.pair_sums {
+        let (i, j) = p.vars;
+        let cells = p.means(&agg.effects);
+        let levels = agg.effects[i].x.len() * agg.effects[j].x.len();
+        assert_eq!(cells.len(), levels, "{:?}", p.vars);
+        for (xi, xj, mean) in cells {
+            let hits: Vec<f64> = data
+                .iter()
+                .filter(|(x, _)| x[i] == xi && x[j] == xj)
+                .map(|(_, y)| *y)
+                .collect();
+            // the other variable's levels: 12 points / (levels of i × levels of j)
+            assert_eq!(hits.len(), 12 / levels);
+            let direct = hits.iter().sum::<f64>() / hits.len() as f64;
+            assert!(
+                close(mean, direct),
+                "{:?} ({xi}, {xj}): {mean} vs {direct}",
+                p.vars
+            );
+        }
+    }
+    for (k, e) in agg.effects.iter().enumerate() {
+        for (x, mean) in e.means(mi) {
+            let hits: Vec<f64> = data
+                .iter()
+                .filter(|(v, _)| v[k] == x)
+                .map(|(_, y)| *y)
+                .collect();
+            let direct = hits.iter().sum::<f64>() / hits.len() as f64;
+            assert!(close(mean, direct), "{}: {mean} vs {direct}", vars[k]);
+        }
+    }
+    // the scatter-matrix of a factorial is drawn from these cells
+    ok(&sweep(&["plot", s(&out)]));
+    assert_figures(&out.join("figures"), &["scatter-matrix"]);
+}
