@@ -2217,21 +2217,28 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
                 converged_at.unwrap_or(0),
                 summary.best_found_at.unwrap_or(0)
             )?;
+            // a quantity's name with its unit, `name [unit]` (just the name when dimensionless)
+            let labelled = |name: &str, unit: &str| match unit {
+                "" | "-" => name.to_string(),
+                u => format!("{name} [{u}]"),
+            };
             writeln!(
                 stdout,
-                "  {:<26} {:>14} {:>14}",
+                "  {:<32} {:>14} {:>14}",
                 "variable", "baseline", "best"
             )?;
             for ((v, b), x) in plan.variables.iter().zip(&baseline_design).zip(x) {
                 writeln!(
                     stdout,
-                    "  {:<26} {:>14.6} {:>14.6} {}",
-                    v.spec.name, b, x, v.spec.unit
+                    "  {:<32} {:>14.6} {:>14.6}",
+                    labelled(&v.spec.name, v.spec.unit),
+                    b,
+                    x
                 )?;
             }
             writeln!(
                 stdout,
-                "  {:<26} {:>14} {:>14} {:>10}",
+                "  {:<32} {:>14} {:>14} {:>10}",
                 "objective (k = 0)", "baseline", "best", "reduction"
             )?;
             for o in &plan.objectives {
@@ -2241,17 +2248,16 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
                 let v = e.outcomes[0].1.map_or(f64::NAN, |m| m.to_array()[o.index]);
                 writeln!(
                     stdout,
-                    "  {:<26} {:>14.6e} {:>14.6e} {:>8.2} % {}",
-                    o.measure,
+                    "  {:<32} {:>14.6e} {:>14.6e} {:>8.2} %",
+                    labelled(&o.measure, o.unit),
                     b,
                     v,
-                    100.0 * (1.0 - v / b),
-                    o.unit
+                    100.0 * (1.0 - v / b)
                 )?;
             }
             writeln!(
                 stdout,
-                "  {:<26} {:>14.6} {:>14.6} {:>8.2} %",
+                "  {:<32} {:>14.6} {:>14.6} {:>8.2} %",
                 "fitness",
                 baseline.fitness,
                 e.fitness,
