@@ -4,8 +4,8 @@
 //! time — W sets side by side, W = 8 with AVX-512, 4 with AVX2, 1 otherwise — with the state,
 //! the derived constants and the measure accumulators stored struct-of-arrays: one lane vector
 //! per quantity. The right-hand side, the RK4 step and the measures are the very functions the
-//! scalar reference runs ([`rhs`], [`rk4_step`], [`MeasureAccumulator`]), instantiated for
-//! [`F64x`]. A lane whose state becomes non-finite is frozen and reported
+//! scalar reference runs ([`rhs`](crate::rhs), [`rk4_step`], [`MeasureAccumulator`]), instantiated for
+//! the crate-private lane type `F64x`. A lane whose state becomes non-finite is frozen and reported
 //! [`Status::Diverged`]; its neighbours are untouched.
 //!
 //! Every lane computes exactly what it would compute alone, so results are bitwise the same
@@ -51,7 +51,7 @@ impl Default for BatchOptions {
 /// The simulation setting shared by every set of a batch: time step and step counts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Setting {
-    /// RK4 step [s].
+    /// RK4 step \[s\].
     pub dt_s: f64,
     /// Steps before the measurement window.
     pub settle_steps: u64,

@@ -14,7 +14,7 @@ use crate::driveline::{rhs, Derived, State, N_STATE};
 use crate::lanes::{F64x, SimdWidth};
 use crate::real::Real;
 
-/// Time between successive evaluations of [`rhs_lane_evals`] [s] (the default `dt_s`).
+/// Time between successive evaluations of [`rhs_lane_evals`] \[s\] (the default `dt_s`).
 pub const EVAL_DT_S: f64 = 1.0e-5;
 
 /// Evaluates the right-hand side [`rhs`] `evals` times for every set of `sets`, with
@@ -22,7 +22,7 @@ pub const EVAL_DT_S: f64 = 1.0e-5;
 /// packs them), and returns a checksum of the last derivatives and mesh forces, so that the
 /// work cannot be optimised away.
 ///
-/// Evaluation n of a set is at its initial state ([`initial_state`]) and t = n·[`EVAL_DT_S`];
+/// Evaluation n of a set is at its initial state ([`initial_state`](crate::initial_state)) and t = n·[`EVAL_DT_S`];
 /// the state is passed through [`black_box`] each time, so nothing that depends on it is
 /// hoisted out of the loop. A short last group is padded with copies of its last set; the
 /// padding lanes are computed but left out of the checksum (and are not part of the

@@ -18,37 +18,37 @@ pub type State<T> = [T; N_STATE];
 
 /// Index of each coordinate in the state; its rate is at `index + N_DOF`.
 pub mod idx {
-    /// θ1: motor + flywheel, input of joint 1 [rad].
+    /// θ1: motor + flywheel, input of joint 1 \[rad\].
     pub const THETA1: usize = 0;
-    /// θ3: rear of the intermediate shaft, input of joint 2 [rad].
+    /// θ3: rear of the intermediate shaft, input of joint 2 \[rad\].
     pub const THETA3: usize = 1;
-    /// θ5: rear of the main shaft, input of joint 3 [rad].
+    /// θ5: rear of the main shaft, input of joint 3 \[rad\].
     pub const THETA5: usize = 2;
-    /// θP: pinion [rad].
+    /// θP: pinion \[rad\].
     pub const THETA_P: usize = 3;
-    /// θG: ring gear + carrier [rad].
+    /// θG: ring gear + carrier \[rad\].
     pub const THETA_G: usize = 4;
-    /// θL: left wheel [rad].
+    /// θL: left wheel \[rad\].
     pub const THETA_L: usize = 5;
-    /// θR: right wheel [rad].
+    /// θR: right wheel \[rad\].
     pub const THETA_R: usize = 6;
-    /// xP: pinion axial translation [m].
+    /// xP: pinion axial translation \[m\].
     pub const XP: usize = 7;
-    /// yP [m].
+    /// yP \[m\].
     pub const YP: usize = 8;
-    /// zP: pinion tangential translation [m].
+    /// zP: pinion tangential translation \[m\].
     pub const ZP: usize = 9;
-    /// xG [m].
+    /// xG \[m\].
     pub const XG: usize = 10;
-    /// yG [m].
+    /// yG \[m\].
     pub const YG: usize = 11;
-    /// zG [m].
+    /// zG \[m\].
     pub const ZG: usize = 12;
-    /// ym: intermediate support, horizontal [m].
+    /// ym: intermediate support, horizontal \[m\].
     pub const YM: usize = 13;
-    /// zm: intermediate support, vertical [m].
+    /// zm: intermediate support, vertical \[m\].
     pub const ZM: usize = 14;
-    /// η: integral of the speed error Ω − θ1' [rad].
+    /// η: integral of the speed error Ω − θ1' \[rad\].
     pub const ETA: usize = 30;
 }
 
@@ -162,7 +162,7 @@ derived! {
         cos_a1,
         /// Joint 1: sin α1.
         sin_a1,
-        /// Joint 1: phase φ1 [rad].
+        /// Joint 1: phase φ1 \[rad\].
         phi1,
         /// Joint 1: cos φ1.
         cos_phi1,
@@ -174,7 +174,7 @@ derived! {
         sin_a2,
         /// Joint 2: tan α2.
         tan_a2,
-        /// Joint 2: phase φ2 [rad].
+        /// Joint 2: phase φ2 \[rad\].
         phi2,
         /// Joint 2: cos φ2.
         cos_phi2,
@@ -184,7 +184,7 @@ derived! {
         cos_a3,
         /// Joint 3: tan α3.
         tan_a3,
-        /// Joint 3: phase φ3 [rad].
+        /// Joint 3: phase φ3 \[rad\].
         phi3,
         /// Joint 3: cos φ3.
         cos_phi3,
@@ -201,7 +201,7 @@ derived! {
         ta,
         /// n_e·Ω: fluctuating torque angular frequency [rad/s].
         fluct_omega,
-        /// φ_f [rad].
+        /// φ_f \[rad\].
         fluct_phase,
         /// Kp: governor proportional gain [N·m·s/rad].
         kp,
@@ -215,9 +215,9 @@ derived! {
         ny,
         /// nz: line-of-action unit vector, Z.
         nz,
-        /// λP = R1·nz [m].
+        /// λP = R1·nz \[m\].
         lambda_p,
-        /// λG = λP·N2/N1 [m].
+        /// λG = λP·N2/N1 \[m\].
         lambda_g,
         /// N1: mesh phase per pinion radian.
         n1,
@@ -225,7 +225,7 @@ derived! {
         km,
         /// Mesh damping c_m [N·s/m].
         cm,
-        /// Half backlash b [m].
+        /// Half backlash b \[m\].
         half_backlash,
         /// 1 when mesh damping acts inside the backlash, 0 when only in contact.
         damping_in_backlash,
@@ -279,7 +279,7 @@ derived! {
         ripple_cos_phase,
         /// sin φ_k,i.
         ripple_sin_phase,
-        /// Transmission-error amplitudes e_i [m].
+        /// Transmission-error amplitudes e_i \[m\].
         te_amp,
         /// cos φ_e,i.
         te_cos_phase,
@@ -302,15 +302,15 @@ pub fn damping_from_ratio(ratio: f64, k: f64, ja: f64, jb: f64) -> f64 {
 /// Hypoid geometry that follows from the axis offset (MODEL.md §5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MeshGeometry {
-    /// Pinion mean spiral angle β1 = β2 + ε [rad].
+    /// Pinion mean spiral angle β1 = β2 + ε \[rad\].
     pub beta1: f64,
-    /// Pinion mean radius R1 = R1_ref·cos β1_ref / cos β1 [m].
+    /// Pinion mean radius R1 = R1_ref·cos β1_ref / cos β1 \[m\].
     pub r1: f64,
     /// Line-of-action unit vector (nx, ny, nz).
     pub n: [f64; 3],
-    /// λP = R1·nz [m].
+    /// λP = R1·nz \[m\].
     pub lambda_p: f64,
-    /// λG = λP·N2/N1 [m].
+    /// λG = λP·N2/N1 \[m\].
     pub lambda_g: f64,
 }
 
@@ -500,7 +500,7 @@ impl Derived<f64> {
 /// A Cardan joint evaluated at its input angle (MODEL.md §2).
 #[derive(Debug, Clone, Copy)]
 pub struct CardanJoint<T> {
-    /// g(θ): output angle [rad].
+    /// g(θ): output angle \[rad\].
     pub g: T,
     /// g'(θ): velocity ratio.
     pub g1: T,
@@ -555,9 +555,9 @@ impl<T: Real> CardanJoint<T> {
 /// Quantities of one right-hand-side evaluation that the measures need besides the derivative.
 #[derive(Debug, Clone, Copy)]
 pub struct Aux<T> {
-    /// x_n: relative mesh displacement along the line of action [m].
+    /// x_n: relative mesh displacement along the line of action \[m\].
     pub mesh_disp: T,
-    /// F_n: mesh force [N].
+    /// F_n: mesh force \[N\].
     pub mesh_force: T,
 }
 
@@ -569,7 +569,7 @@ fn rot<T: Real>(c: T, s: T, cp: T, sp: T) -> (T, T) {
     (c * cp + s * sp, s * cp - c * sp)
 }
 
-/// The right-hand side dy/dt = f(t, y) of MODEL.md §4–6 at time `t` [s].
+/// The right-hand side dy/dt = f(t, y) of MODEL.md §4–6 at time `t` \[s\].
 #[inline(always)]
 pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Aux<T> {
     use idx::*;
@@ -702,7 +702,7 @@ pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Au
 }
 
 /// Mean mesh stiffness factor and transmission error at mesh phase ψ, scalar (for the initial
-/// condition and for tests): (k_m(ψ) [N/m], e(ψ) [m]).
+/// condition and for tests): (k_m(ψ) [N/m], e(ψ) \[m\]).
 pub fn mesh_at(d: &Derived<f64>, psi: f64) -> (f64, f64) {
     let mut k = 1.0;
     let mut e = 0.0;
@@ -749,7 +749,7 @@ pub fn initial_state(d: &Derived<f64>) -> State<f64> {
     y
 }
 
-/// Total mechanical energy [J] of the driveline (support excluded: it is driven one way):
+/// Total mechanical energy \[J\] of the driveline (support excluded: it is driven one way):
 /// kinetic energy of every node including θ2, θ4, θ6 through g'·θ', strain energy of shafts,
 /// bearings and mesh (with the dead zone). For energy checks; ignores the motor, brakes and
 /// governor, which do work on the system.

@@ -30,13 +30,13 @@ pub enum ModelError {
          choose dt_s ≤ {bound_s:e}"
     )]
     UnstableStep {
-        /// Requested time step [s].
+        /// Requested time step \[s\].
         dt_s: f64,
-        /// Largest stable step, 2.78/ω_max [s].
+        /// Largest stable step, 2.78/ω_max \[s\].
         bound_s: f64,
         /// Index of the stiffest mode, counted from 1 in ascending frequency.
         mode_index: usize,
-        /// Its natural frequency [Hz].
+        /// Its natural frequency \[Hz\].
         frequency_hz: f64,
         /// The degrees of freedom that dominate it.
         mode_description: String,

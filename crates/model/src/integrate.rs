@@ -87,7 +87,7 @@ pub struct Outcome {
 pub struct Sample<'a> {
     /// Step index n; t = n·dt.
     pub step: u64,
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
     /// State at t.
     pub y: &'a State<f64>,

@@ -49,9 +49,9 @@ impl Status {
 pub struct Measures {
     /// Half peak-to-peak of θP − Ω·t [°].
     pub reducer_torsion_deg: f64,
-    /// sqrt(A_y² + A_z²) of the pinion translations yP, zP, A = half peak-to-peak [m].
+    /// sqrt(A_y² + A_z²) of the pinion translations yP, zP, A = half peak-to-peak \[m\].
     pub reducer_planar_m: f64,
-    /// The same for the gear, yG, zG [m].
+    /// The same for the gear, yG, zG \[m\].
     pub gear_planar_m: f64,
     /// max |ym''| [m/s²].
     pub support_accel_y_peak_ms2: f64,
@@ -59,17 +59,17 @@ pub struct Measures {
     pub support_accel_z_peak_ms2: f64,
     /// sqrt(mean(ym''² + zm''²)) [m/s²].
     pub support_accel_rms_ms2: f64,
-    /// Mean of F_n [N].
+    /// Mean of F_n \[N\].
     pub mesh_force_mean_n: f64,
-    /// Half peak-to-peak of F_n [N].
+    /// Half peak-to-peak of F_n \[N\].
     pub mesh_force_amp_n: f64,
-    /// RMS of x_n about its mean (dynamic transmission error) [m].
+    /// RMS of x_n about its mean (dynamic transmission error) \[m\].
     pub dte_rms_m: f64,
     /// Fraction of samples with |x_n| ≤ b (teeth apart) [-].
     pub contact_loss_frac: f64,
     /// Fraction of samples with x_n < −b (back-flank contact) [-].
     pub backside_contact_frac: f64,
-    /// Half peak-to-peak of θP' [rpm].
+    /// Half peak-to-peak of θP' \[rpm\].
     pub pinion_speed_fluct_rpm: f64,
 }
 
@@ -181,8 +181,8 @@ impl<T: Real> MeasureAccumulator<T> {
         }
     }
 
-    /// Adds the sample at time `t` [s]: state `y`, its derivative `dy` and the mesh quantities
-    /// `aux`, all from the right-hand side at (t, y). `omega` is Ω [rad/s], `half_backlash` b [m].
+    /// Adds the sample at time `t` \[s\]: state `y`, its derivative `dy` and the mesh quantities
+    /// `aux`, all from the right-hand side at (t, y). `omega` is Ω [rad/s], `half_backlash` b \[m\].
     #[inline(always)]
     pub fn add(
         &mut self,

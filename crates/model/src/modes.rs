@@ -33,18 +33,18 @@ pub const RK4_STABILITY: f64 = 2.78;
 /// Natural frequencies and mode shapes of the linearised driveline.
 #[derive(Debug, Clone)]
 pub struct Modes {
-    /// Natural frequencies [Hz], ascending (the rigid-body rotation first, at ≈ 0).
+    /// Natural frequencies \[Hz\], ascending (the rigid-body rotation first, at ≈ 0).
     pub frequencies_hz: Vec<f64>,
     /// Circular frequencies ω [rad/s], ascending.
     pub omega_rad_s: Vec<f64>,
-    /// Mode shapes: `shapes[m][i]` is DOF i of mode m, mass-normalised (vᵀ·M·v = 1).
+    /// Mode shapes: `shapes\[m\][i]` is DOF i of mode m, mass-normalised (vᵀ·M·v = 1).
     pub shapes: Vec<[f64; N_DOF]>,
     /// Diagonal of the mass matrix [kg·m² or kg].
     pub mass: [f64; N_DOF],
 }
 
 impl Modes {
-    /// The largest stable RK4 step 2.78/ω_max [s] and the index of the mode that sets it.
+    /// The largest stable RK4 step 2.78/ω_max \[s\] and the index of the mode that sets it.
     pub fn stability_bound_s(&self) -> (f64, usize) {
         let i = self.omega_rad_s.len() - 1;
         (RK4_STABILITY / self.omega_rad_s[i], i)

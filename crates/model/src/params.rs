@@ -469,7 +469,7 @@ impl Params {
         ]
     }
 
-    /// Transmission-error amplitudes e_i [µm].
+    /// Transmission-error amplitudes e_i \[µm\].
     pub fn te_amps_um(&self) -> [f64; HARMONICS] {
         [
             self.te_amp_1_um,
@@ -489,7 +489,7 @@ impl Params {
         ]
     }
 
-    /// R_ε = E_ref / sin(β1_ref − β2) [mm]: the radius that turns an axis offset into the
+    /// R_ε = E_ref / sin(β1_ref − β2) \[mm\]: the radius that turns an axis offset into the
     /// offset angle ε (MODEL.md §5).
     pub fn offset_radius_mm(&self) -> f64 {
         self.offset_ref_mm

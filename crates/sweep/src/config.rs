@@ -58,11 +58,11 @@ pub struct SweepFile {
 #[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Simulation {
-    /// RK4 step [s].
+    /// RK4 step \[s\].
     pub dt_s: Option<f64>,
-    /// Settling time before the window [s].
+    /// Settling time before the window \[s\].
     pub settle_s: Option<f64>,
-    /// Measurement window [s].
+    /// Measurement window \[s\].
     pub window_s: Option<f64>,
 }
 

@@ -109,7 +109,7 @@ enum Command {
     Optimize {
         /// GA configuration file (YAML; see `drivesweep::optimize`).
         config: PathBuf,
-        /// Output folder (default: results/<name>/).
+        /// Output folder (default: `results/<name>/`).
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Replace the files of an earlier run in a non-empty output folder.

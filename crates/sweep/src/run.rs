@@ -93,7 +93,7 @@ pub struct Summary {
     pub parts_written: u64,
     /// Parts found complete and kept (`--resume`).
     pub parts_kept: u64,
-    /// Wall time [s].
+    /// Wall time \[s\].
     pub wall_time_s: f64,
     /// Points simulated per second of wall time (kept parts excluded) [1/s].
     pub points_per_s: f64,
