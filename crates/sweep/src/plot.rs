@@ -1286,43 +1286,61 @@ fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>>
             .flat_map(|a| (a + 1..obj.len()).map(move |b| (a, b)))
             .collect();
         if !pairs.is_empty() {
-            let (rows, cols) = grid(pairs.len());
+            // each pair twice: every member of every generation, then the front close up
+            let rows = pairs.len();
             out.extend(figure!(
                 figures,
                 "pareto",
-                ((450 * cols as u32).max(760), (420 * rows as u32).max(600) + 40),
+                (1000, (420 * rows as u32).max(460) + 56),
                 |root| {
                     let root = root.titled(
                         "NSGA-II: final Pareto front (red) and every member of every generation (grey)",
                         ("sans-serif", 16),
                     )?;
-                    for (&(a, b), area) in pairs.iter().zip(root.split_evenly((rows, cols)).iter()) {
+                    let root = root.titled(
+                        "left: all members; right: close up on the front (objectives relative to the baseline)",
+                        ("sans-serif", 12),
+                    )?;
+                    let panels = root.split_evenly((rows, 2));
+                    for (k, &(a, b)) in pairs.iter().enumerate() {
                         let fin = |r: &&Vec<f64>| r[a].is_finite() && r[b].is_finite();
-                        let (x0, x1) = range(all.iter().chain(&front).filter(fin).map(|r| r[a]));
-                        let (y0, y1) = range(all.iter().chain(&front).filter(fin).map(|r| r[b]));
-                        let mut c = ChartBuilder::on(area)
-                            .margin(8)
-                            .x_label_area_size(36)
-                            .y_label_area_size(60)
-                            .build_cartesian_2d(x0..x1, y0..y1)?;
-                        c.configure_mesh()
-                            .x_desc(format!("{} [-]", obj[a]))
-                            .y_desc(format!("{} [-]", obj[b]))
-                            .x_label_formatter(&axis_ticks(x0, x1))
-                            .y_label_formatter(&axis_ticks(y0, y1))
-                            .label_style(("sans-serif", 11))
-                            .draw()?;
-                        c.draw_series(
-                            all.iter()
-                                .filter(fin)
-                                .map(|r| Circle::new((r[a], r[b]), 2, RGBColor(170, 170, 170).filled())),
-                        )?;
-                        c.draw_series(
-                            front
-                                .iter()
-                                .filter(fin)
-                                .map(|r| Circle::new((r[a], r[b]), 4, PALETTE[1].filled())),
-                        )?;
+                        for zoom in [false, true] {
+                            let area = &panels[2 * k + usize::from(zoom)];
+                            let shown = || {
+                                let source: Box<dyn Iterator<Item = &Vec<f64>>> = if zoom {
+                                    Box::new(front.iter())
+                                } else {
+                                    Box::new(all.iter().chain(&front))
+                                };
+                                source.filter(fin)
+                            };
+                            let (x0, x1) = range(shown().map(|r| r[a]));
+                            let (y0, y1) = range(shown().map(|r| r[b]));
+                            let inside = |r: &&Vec<f64>| {
+                                (x0..=x1).contains(&r[a]) && (y0..=y1).contains(&r[b])
+                            };
+                            let mut c = ChartBuilder::on(area)
+                                .margin(8)
+                                .x_label_area_size(36)
+                                .y_label_area_size(60)
+                                .build_cartesian_2d(x0..x1, y0..y1)?;
+                            c.configure_mesh()
+                                .x_desc(format!("{} [-]", obj[a]))
+                                .y_desc(format!("{} [-]", obj[b]))
+                                .x_label_formatter(&axis_ticks(x0, x1))
+                                .y_label_formatter(&axis_ticks(y0, y1))
+                                .label_style(("sans-serif", 11))
+                                .draw()?;
+                            c.draw_series(all.iter().filter(fin).filter(inside).map(|r| {
+                                Circle::new((r[a], r[b]), 2, RGBColor(170, 170, 170).filled())
+                            }))?;
+                            c.draw_series(
+                                front
+                                    .iter()
+                                    .filter(fin)
+                                    .map(|r| Circle::new((r[a], r[b]), 4, PALETTE[1].filled())),
+                            )?;
+                        }
                     }
                     Ok(())
                 }
