@@ -2231,7 +2231,7 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
                 writeln!(
                     stdout,
                     "  {:<32} {:>14.6} {:>14.6}",
-                    labelled(&v.spec.name, v.spec.unit),
+                    labelled(v.spec.name, v.spec.unit),
                     b,
                     x
                 )?;
@@ -2249,7 +2249,7 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
                 writeln!(
                     stdout,
                     "  {:<32} {:>14.6e} {:>14.6e} {:>8.2} %",
-                    labelled(&o.measure, o.unit),
+                    labelled(o.measure, o.unit),
                     b,
                     v,
                     100.0 * (1.0 - v / b)
