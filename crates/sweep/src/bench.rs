@@ -11,15 +11,21 @@ use drivesweep_model::{Derived, Params};
 use rayon::prelude::*;
 use serde_json::json;
 
-/// Options of `sweep bench`.
+/// Options of `sweep bench` (the field docs are its `--help`).
+#[derive(Debug, Clone, clap::Args)]
 pub struct BenchArgs {
     /// Parameter sets on the batch path.
+    #[arg(long, default_value_t = 4096)]
     pub sets: usize,
-    /// RK4 steps per set (all inside the measurement window: every measure accumulates).
+    /// RK4 steps per set.
+    // (all inside the measurement window: every measure accumulates)
+    #[arg(long, default_value_t = 2000)]
     pub steps: u64,
     /// Worker threads (default: every core).
+    #[arg(long)]
     pub threads: Option<usize>,
     /// Print one JSON object.
+    #[arg(long)]
     pub json: bool,
 }
 

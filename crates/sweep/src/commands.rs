@@ -29,17 +29,22 @@ pub fn measures_json(outcome: &Outcome) -> Value {
     Value::Object(m)
 }
 
-/// Options of `sweep simulate`.
+/// Options of `sweep simulate` (the field docs are its `--help`).
+#[derive(Debug, Clone, clap::Args)]
 pub struct SimulateArgs {
-    /// Optional case file.
+    /// Case file: a YAML mapping of parameter names to values.
     pub case: Option<PathBuf>,
-    /// `--set NAME=VALUE` overrides.
+    /// Override a parameter, NAME=VALUE (repeatable; see `sweep params`).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
     pub sets: Vec<String>,
-    /// Print one JSON object.
+    /// Print one JSON object of the measures and nothing else.
+    #[arg(long)]
     pub json: bool,
-    /// Output folder for measures.json and timeseries.parquet.
+    /// Also write DIR/measures.json and DIR/timeseries.parquet.
+    #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Keep every N-th step in the time series.
+    /// Keep every N-th RK4 step in timeseries.parquet.
+    #[arg(long, value_name = "N", default_value_t = 10)]
     pub every: u64,
 }
 

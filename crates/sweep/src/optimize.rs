@@ -1739,16 +1739,19 @@ fn candidate_columns(plan: &Plan, rows: &[Row], index_columns: &[&str]) -> Vec<C
 // The command
 // ---------------------------------------------------------------------------------------------
 
-/// Options of `sweep optimize`.
-#[derive(Debug, Clone)]
+/// Options of `sweep optimize` (the field docs are its `--help`).
+#[derive(Debug, Clone, clap::Args)]
 pub struct OptimizeArgs {
-    /// The GA configuration file.
+    /// GA configuration file (YAML; see `drivesweep::optimize`).
     pub config: PathBuf,
-    /// Output folder (default `results/<name>/`).
+    /// Output folder (default: `results/<name>/`).
+    #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Replace the files of an earlier run in a non-empty output folder.
+    #[arg(long, visible_alias = "overwrite")]
     pub force: bool,
     /// No progress on stderr.
+    #[arg(long, short)]
     pub quiet: bool,
 }
 

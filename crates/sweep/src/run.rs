@@ -32,22 +32,29 @@ use crate::plan::Plan;
 /// Points handed to the batch integrator at a time (then written as one row batch).
 pub const CHUNK_POINTS: u64 = 2048;
 
-/// Options of `sweep run`.
-#[derive(Debug, Clone, Default)]
+/// Options of `sweep run` (the field docs are its `--help`).
+#[derive(Debug, Clone, Default, clap::Args)]
 pub struct RunOptions {
-    /// Overrides `output.dir`.
+    /// Output folder (overrides `output.dir`).
+    #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Run only shard `i` of `n` (zero-based `i`).
+    /// Run only the I-th of N slices of the parts (0 ≤ I < N), e.g. `--shard 2/8`.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
     pub shard: Option<(u64, u64)>,
-    /// Keep complete parts of an earlier run of the same sweep, redo the rest.
+    /// Keep complete parts of an earlier run of the same sweep and redo the rest.
+    #[arg(long, conflicts_with = "overwrite")]
     pub resume: bool,
-    /// Delete an earlier run's dataset files in the output folder first.
+    /// Replace an earlier run's dataset in the output folder.
+    #[arg(long)]
     pub overwrite: bool,
     /// Run a design larger than `limits.max_points`.
+    #[arg(long)]
     pub force: bool,
     /// No progress output.
+    #[arg(long, short)]
     pub quiet: bool,
     /// Worker threads (default: every core).
+    #[arg(long)]
     pub threads: Option<usize>,
 }
 

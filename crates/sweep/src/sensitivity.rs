@@ -204,16 +204,19 @@ pub fn saltelli_blocks(
     (fa, fb, fab, dropped)
 }
 
-/// Options of `sweep sensitivity`.
-#[derive(Debug, Clone)]
+/// Options of `sweep sensitivity` (the field docs are its `--help`).
+#[derive(Debug, Clone, clap::Args)]
 pub struct SensitivityArgs {
-    /// The dataset folder.
+    /// Dataset folder of a `sobol` sweep run with `saltelli: true`.
     pub dir: PathBuf,
     /// Bootstrap resamples.
+    #[arg(long, default_value_t = DEFAULT_RESAMPLES)]
     pub resamples: usize,
-    /// Confidence level, e.g. 0.95.
+    /// Confidence level of the intervals.
+    #[arg(long, default_value_t = 0.95)]
     pub level: f64,
     /// Seed of the bootstrap.
+    #[arg(long, default_value_t = 0)]
     pub seed: u64,
 }
 

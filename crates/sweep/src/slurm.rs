@@ -12,20 +12,26 @@ use anyhow::Context;
 
 use crate::run::{load_plan, write_atomically};
 
-/// Options of `sweep slurm`.
-#[derive(Debug, Clone)]
+/// Options of `sweep slurm` (the field docs are its `--help`).
+#[derive(Debug, Clone, clap::Args)]
 pub struct SlurmOptions {
     /// Array tasks (shards).
+    #[arg(long)]
     pub shards: u64,
-    /// `#SBATCH --partition`.
+    /// Slurm partition.
+    #[arg(long)]
     pub partition: Option<String>,
-    /// `#SBATCH --time` (Slurm's formats, e.g. `02:00:00`).
+    /// Time limit per task, in Slurm's format (e.g. 02:00:00).
+    #[arg(long)]
     pub time: Option<String>,
-    /// `#SBATCH --cpus-per-task`; also the threads of each task.
+    /// CPUs per task (and threads per shard).
+    #[arg(long, default_value_t = 2)]
     pub cpus_per_task: u32,
-    /// Overrides `output.dir`.
+    /// Output folder (overrides `output.dir`); the script goes there as sweep.sbatch.
+    #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Run `sbatch` on the script.
+    /// Submit the script with sbatch.
+    #[arg(long)]
     pub submit: bool,
 }
 
