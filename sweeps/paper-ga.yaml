@@ -12,7 +12,9 @@ name: paper-ga
 algorithm: paper
 population: 20
 generations: 60           # at most, counting the initial population
-stall_generations: 20     # stop when the best has not improved for 20 generations
+stall_generations: 20     # stop when the best has not improved for 20 generations,
+stall_tolerance: 1.0e-4   # by more than 0.01 % (the GA keeps finding last-digit gains along
+                          # the backlash, which the objectives hardly depend on)
 seed: 1
 variables:                # Table 5's ranges
   flywheel_inertia_kgm2: [0.1, 0.3]

@@ -28,8 +28,11 @@ use crate::{GaError, Problem};
 /// The new population is `[elites…, crossover children…, mutated…]`. The run stops after
 /// `max_generations` generations (the initial population is generation 0) or, if
 /// `stall_generations` is `Some(k)`, as soon as the best fitness so far has not improved
-/// (strictly decreased) for `k` generations (generation `best_generation + k` evaluated
-/// without improvement; if both hold, the reason is [`StopReason::Stall`]). Same seed and same
+/// for `k` generations (generation `g + k` evaluated without improvement since generation g;
+/// if both hold, the reason is [`StopReason::Stall`]). An improvement, for this rule, lowers
+/// the best fitness by more than `stall_tolerance` relative to the best at the last
+/// improvement (the default 0: any strict decrease); the reported best is always the best
+/// found. Same seed and same
 /// problem: bitwise the same run (a single ChaCha8 stream, no threads).
 ///
 /// Defaults were chosen on the textbook problems of [`crate::test_problems`] with the paper's
@@ -44,6 +47,10 @@ pub struct PaperGa {
     /// Stop when the best fitness has not improved for this many generations; `None` disables
     /// it; `Some(0)` is an error. Default `Some(50)`.
     pub stall_generations: Option<usize>,
+    /// Relative decrease of the best fitness that counts as an improvement for
+    /// `stall_generations`: the stall clock restarts only when the best falls below
+    /// `reference − stall_tolerance·|reference|`. Finite and ≥ 0. Default 0 (any decrease).
+    pub stall_tolerance: f64,
     /// Best candidates passed on unchanged. Default 1.
     pub elite_count: usize,
     /// Places (the worst-ranked) filled by mutants each generation. `elite_count +
@@ -75,6 +82,7 @@ impl Default for PaperGa {
             population: 20,
             max_generations: 300,
             stall_generations: Some(50),
+            stall_tolerance: 0.0,
             elite_count: 1,
             mutated_count: 6,
             crossover_eta: 2.0,
@@ -187,6 +195,13 @@ impl PaperGa {
         if let Some(stall) = self.stall_generations {
             check_at_least_one("stall_generations", stall)?;
         }
+        if !(self.stall_tolerance.is_finite() && self.stall_tolerance >= 0.0) {
+            return Err(GaError::InvalidParameter {
+                name: "stall_tolerance",
+                value: self.stall_tolerance.to_string(),
+                allowed: "a finite relative tolerance >= 0",
+            });
+        }
         if self.elite_count + self.mutated_count + 2 > self.population {
             return Err(GaError::InvalidParameter {
                 name: "elite_count + mutated_count",
@@ -249,12 +264,14 @@ impl PaperGa {
 
         let mut best = current.candidates[current.best_index].clone();
         let mut best_generation = 0;
+        // the best at the last improvement that counts for the stall rule, and its generation
+        let (mut stall_reference, mut stall_generation) = (best.fitness, 0);
         let mut history = Vec::with_capacity(self.max_generations);
         let stop_reason = loop {
             let generation = current.generation;
             if self
                 .stall_generations
-                .is_some_and(|stall| generation - best_generation >= stall)
+                .is_some_and(|stall| generation - stall_generation >= stall)
             {
                 break StopReason::Stall;
             }
@@ -287,6 +304,14 @@ impl PaperGa {
             if current.best_fitness < best.fitness {
                 best = current.candidates[current.best_index].clone();
                 best_generation = generation;
+            }
+            // (a non-finite reference, e.g. every initial candidate failed: any finite best
+            // is an improvement)
+            let significant = !stall_reference.is_finite()
+                || best.fitness < stall_reference - self.stall_tolerance * stall_reference.abs();
+            if significant && best.fitness < stall_reference {
+                stall_reference = best.fitness;
+                stall_generation = generation;
             }
         };
         history.push(current);

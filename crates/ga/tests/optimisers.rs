@@ -351,6 +351,69 @@ impl Problem for Flat {
     }
 }
 
+/// A sphere lifted far above zero: every improvement the GA finds is below 1e-8 relative.
+struct LiftedSphere;
+
+impl Problem for LiftedSphere {
+    type Error = Infallible;
+    fn bounds(&self) -> Vec<(f64, f64)> {
+        vec![(-1.0, 1.0); 3]
+    }
+    fn n_objectives(&self) -> usize {
+        1
+    }
+    fn evaluate(&mut self, candidates: &[Vec<f64>]) -> Result<Vec<Vec<f64>>, Infallible> {
+        Ok(candidates
+            .iter()
+            .map(|x| vec![1.0e8 + x.iter().map(|v| v * v).sum::<f64>()])
+            .collect())
+    }
+}
+
+#[test]
+fn stall_tolerance_ignores_improvements_below_it() {
+    let run = |stall_tolerance: f64| {
+        PaperGa {
+            max_generations: 200,
+            stall_generations: Some(10),
+            stall_tolerance,
+            ..PaperGa::default()
+        }
+        .run(&mut LiftedSphere)
+        .unwrap()
+    };
+    // Strict: the GA keeps improving the sphere in the last digits and runs long.
+    let strict = run(0.0);
+    assert!(strict.best_generation > 10, "{}", strict.best_generation);
+    // 1e-6 relative: no improvement counts (|x|² ≤ 3 is 3e-8 of the fitness), so the run
+    // stops 10 generations after generation 0 ...
+    let tolerant = run(1.0e-6);
+    assert_eq!(tolerant.stop_reason, StopReason::Stall);
+    assert_eq!(tolerant.generations, 11);
+    // ... and still reports the best it found, which improved on generation 0.
+    let best_of_history = tolerant
+        .history
+        .iter()
+        .map(|g| g.best_fitness)
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(tolerant.best_fitness, best_of_history);
+    assert!(tolerant.best_fitness < tolerant.history[0].best_fitness);
+    // Same seed: the two runs agree on every generation the tolerant one made.
+    for (a, b) in tolerant.history.iter().zip(&strict.history) {
+        assert_eq!(a.best_fitness, b.best_fitness);
+    }
+    // A negative or non-finite tolerance is a clear error.
+    for bad in [-1.0e-3, f64::NAN, f64::INFINITY] {
+        let e = PaperGa {
+            stall_tolerance: bad,
+            ..PaperGa::default()
+        }
+        .run(&mut LiftedSphere)
+        .unwrap_err();
+        assert!(e.to_string().contains("stall_tolerance"), "{e}");
+    }
+}
+
 #[test]
 fn paper_ga_stops_when_the_best_stalls() {
     let result = PaperGa {

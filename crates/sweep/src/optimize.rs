@@ -18,6 +18,8 @@
 //! generations: 100          # at most this many, counting the initial one; default 300 / 250
 //! stall_generations: 20     # paper only: stop when the best has not improved for this many
 //!                           # generations; null disables; default 50
+//! stall_tolerance: 1.0e-4   # paper only: an improvement (for the stall rule) lowers the best
+//!                           # fitness by more than this, relative; default 0 (any decrease)
 //! seed: 1                   # default 0
 //! convergence_tolerance: 1.0e-3   # relative; defines `converged_at_generation`; default 1e-3
 //! variables:                # parameter name: [min, max] in its unit, or null = the paper's
@@ -253,6 +255,9 @@ pub struct RawConfig {
     /// Paper GA: stop after this many generations without improvement; `Some(None)` = null.
     #[serde(default, deserialize_with = "present")]
     pub stall_generations: Option<Option<usize>>,
+    /// Paper GA: relative decrease of the best fitness that counts as an improvement for
+    /// `stall_generations` (default 0: any decrease).
+    pub stall_tolerance: Option<f64>,
     /// Seed of the optimiser's random stream.
     pub seed: Option<u64>,
     /// Relative tolerance that defines the reported generation of convergence.
@@ -896,6 +901,7 @@ impl Plan {
                     population,
                     max_generations: raw.generations.unwrap_or(d.max_generations),
                     stall_generations: raw.stall_generations.unwrap_or(d.stall_generations),
+                    stall_tolerance: raw.stall_tolerance.unwrap_or(d.stall_tolerance),
                     elite_count,
                     mutated_count: ops.mutated_count.unwrap_or(mutated_default),
                     crossover_eta: ops.crossover_eta.unwrap_or(d.crossover_eta),
@@ -917,6 +923,7 @@ impl Plan {
             Algorithm::Nsga2 => {
                 let paper_only = [
                     ("stall_generations", None, raw.stall_generations.is_some()),
+                    ("stall_tolerance", None, raw.stall_tolerance.is_some()),
                     ("elite_count", Some("operators"), ops.elite_count.is_some()),
                     (
                         "mutated_count",
@@ -1005,6 +1012,7 @@ impl Plan {
             GaError::InvalidParameter { name, .. } => match *name {
                 "max_generations" => ("generations", locate_key(text, "generations")),
                 "stall_generations" => ("stall_generations", locate_key(text, "stall_generations")),
+                "stall_tolerance" => ("stall_tolerance", locate_key(text, "stall_tolerance")),
                 "elite_count + mutated_count" => (
                     "operators.elite_count + operators.mutated_count",
                     locate_in(text, "operators", "mutated_count")
@@ -1143,6 +1151,7 @@ impl Plan {
                 "population": ga.population,
                 "generations": ga.max_generations,
                 "stall_generations": ga.stall_generations,
+                "stall_tolerance": ga.stall_tolerance,
                 "seed": ga.seed,
                 "operators": {
                     "elite_count": ga.elite_count,
@@ -2402,6 +2411,10 @@ mod tests {
             e.contains("stall_generations") && e.contains("line 2"),
             "{e}"
         );
+        let e = parse("seed: 1\nstall_tolerance: -0.5\n").unwrap_err();
+        assert!(e.contains("stall_tolerance") && e.contains("line 2"), "{e}");
+        let e = parse("algorithm: nsga2\nstall_tolerance: 1.0e-4\n").unwrap_err();
+        assert!(e.contains("stall_tolerance"), "{e}");
         let e = parse("objectives:\n  dte_rms_m: -1\n").unwrap_err();
         assert!(e.contains("objectives.dte_rms_m"), "{e}");
         let e = parse("base:\n  settle_s: 0.1\n").unwrap_err();
