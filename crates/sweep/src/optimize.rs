@@ -69,7 +69,8 @@
 //! # Output (default `results/<name>/`, `--out DIR` overrides)
 //!
 //! An existing non-empty directory is refused unless `--force` (then the run's files are
-//! replaced and a stale `pareto.parquet` of an earlier NSGA-II run is removed; other files are
+//! replaced, and a stale `pareto.parquet` of an earlier NSGA-II run and the figures and
+//! `report.html` of the earlier run are removed; other files are
 //! left alone). The directory is created only when the run has finished; every file is written
 //! under a temporary name (`*.partial`) and renamed when complete.
 //!
@@ -2132,6 +2133,8 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
             .with_context(|| format!("cannot remove stale {}", pareto_path.display()))?,
         None => {}
     }
+    // figures and a report of the run these files replace
+    crate::plot::remove_derived_outputs(&out)?;
 
     let converged_at = summary.best.as_ref().and_then(|(_, best)| {
         converged_generation(

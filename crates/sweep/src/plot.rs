@@ -285,6 +285,39 @@ pub fn axis_ticks(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
     }
 }
 
+/// Removes what `sweep plot`, `sweep sensitivity` and `sweep report` derived from the results
+/// in `dir` (`figures/*.png|svg`, `sensitivity.{parquet,png,svg}`, `report.html`), so that a run
+/// that replaces or extends those results leaves nothing describing the old ones. A file that
+/// is already gone is fine; `figures/` goes too when that leaves it empty.
+pub fn remove_derived_outputs(dir: &Path) -> anyhow::Result<()> {
+    let remove = |p: &Path| match std::fs::remove_file(p) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(anyhow!("cannot remove stale {}: {e}", p.display()))
+        }
+        _ => Ok(()),
+    };
+    for name in [
+        "report.html",
+        "sensitivity.parquet",
+        "sensitivity.png",
+        "sensitivity.svg",
+    ] {
+        remove(&dir.join(name))?;
+    }
+    let figures = dir.join("figures");
+    if let Ok(entries) = std::fs::read_dir(&figures) {
+        for e in entries.flatten() {
+            let p = e.path();
+            if matches!(p.extension().and_then(|x| x.to_str()), Some("png" | "svg")) {
+                remove(&p)?;
+            }
+        }
+        // left in place when it holds anything else
+        let _ = std::fs::remove_dir(&figures);
+    }
+    Ok(())
+}
+
 /// Writes every figure of `dir` into `dir/figures/`; returns the files written.
 pub fn plot(dir: &Path, measure: Option<&str>) -> anyhow::Result<Vec<PathBuf>> {
     let kind = detect(dir)?;

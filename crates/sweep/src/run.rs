@@ -178,6 +178,8 @@ fn prepare_dir(plan: &Plan, opts: &RunOptions, yaml: &str) -> anyhow::Result<()>
         }
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    // figures, Sobol indices and a report of the dataset this run replaces or extends
+    crate::plot::remove_derived_outputs(dir)?;
     write_atomically(&dir.join("sweep.yaml"), yaml.as_bytes())
 }
 

@@ -261,6 +261,25 @@ fn optimisations_get_fitness_comparison_and_pareto_figures() {
         }
         assert_report(&out, &["Best design against the baseline", "fitness"]);
     }
+    // The paper GA run again over the NSGA-II folder: no Pareto front, figure or report of
+    // the NSGA-II run is left to pass for the new one.
+    let out = tmp.path().join("nsga2");
+    ok(&sweep(&[
+        "optimize",
+        s(&tmp.path().join("paper.yaml")),
+        "--out",
+        s(&out),
+        "--force",
+        "--quiet",
+    ]));
+    for gone in [
+        "pareto.parquet",
+        "report.html",
+        "figures/pareto.png",
+        "figures/fitness.png",
+    ] {
+        assert!(!out.join(gone).exists(), "{gone} left behind");
+    }
 }
 
 #[test]

@@ -474,3 +474,53 @@ fn plan_prints_size_variables_estimate_and_writes_nothing() {
     assert!(text.contains("estimated run time"), "{text}");
     assert!(!out.exists());
 }
+
+#[test]
+fn a_run_that_replaces_or_extends_a_dataset_removes_its_figures_and_report() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = write(tmp.path(), "small.yaml", SMALL);
+    let out = tmp.path().join("out");
+    let o = out.to_str().unwrap();
+    ok(&sweep(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        o,
+        "--quiet",
+    ]));
+    // a file of the user's in figures/ stays, and so does the folder
+    let derived = |name: &str| out.join(name).exists();
+    for args in [
+        vec!["--overwrite"],
+        // --resume of a complete run redoes nothing, but what it keeps is a dataset that
+        // may be extended, so the figures go as well
+        vec!["--resume"],
+    ] {
+        ok(&sweep(&["report", o]));
+        std::fs::write(out.join("sensitivity.parquet"), b"stale").unwrap();
+        std::fs::write(out.join("figures/notes.txt"), b"mine").unwrap();
+        assert!(derived("report.html") && derived("figures/scatter-matrix.png"));
+        let mut run = vec!["run", file.to_str().unwrap(), "--out", o, "--quiet"];
+        run.extend(&args);
+        ok(&sweep(&run));
+        for gone in [
+            "report.html",
+            "sensitivity.parquet",
+            "figures/scatter-matrix.png",
+            "figures/scatter-matrix.svg",
+            "figures/main-effects-reducer_torsion_deg.png",
+        ] {
+            assert!(!derived(gone), "{args:?}: {gone} left behind");
+        }
+        assert!(
+            derived("figures/notes.txt"),
+            "{args:?}: a user's file was removed"
+        );
+        assert!(derived("part-00000-of-00001.parquet"));
+    }
+    // a refused run touches nothing
+    ok(&sweep(&["report", o]));
+    let o2 = sweep(&["run", file.to_str().unwrap(), "--out", o, "--quiet"]);
+    assert_clear_error(&o2, &["--overwrite"]);
+    assert!(derived("report.html") && derived("figures/scatter-matrix.png"));
+}
