@@ -630,6 +630,9 @@ pub struct MainEffect {
     sum: Vec<[f64; 12]>,
     /// Count of finite values of each measure per group.
     count: Vec<[u64; 12]>,
+    /// Welford's running mean and sum of squared deviations per group, for the standard
+    /// error of a random design's bin means.
+    welford: Vec<[(f64, f64); 12]>,
     /// `Some((min, max))`: equal bins; `None`: distinct levels.
     bins: Option<(f64, f64)>,
 }
@@ -647,6 +650,7 @@ impl MainEffect {
             x,
             sum: vec![[0.0; 12]; n],
             count: vec![[0; 12]; n],
+            welford: vec![[(0.0, 0.0); 12]; n],
             bins,
         }
     }
@@ -668,6 +672,7 @@ impl MainEffect {
                     self.x.push(value);
                     self.sum.push([0.0; 12]);
                     self.count.push([0; 12]);
+                    self.welford.push([(0.0, 0.0); 12]);
                     self.x.len() - 1
                 }
             },
@@ -676,6 +681,10 @@ impl MainEffect {
             if v.is_finite() {
                 self.sum[g][m] += v;
                 self.count[g][m] += 1;
+                let (mean, m2) = &mut self.welford[g][m];
+                let delta = v - *mean;
+                *mean += delta / self.count[g][m] as f64;
+                *m2 += delta * (v - *mean);
             }
         }
         g
@@ -683,9 +692,33 @@ impl MainEffect {
 
     /// (x, mean) of measure `m`, sorted by x, groups without a finite value left out.
     pub fn means(&self, m: usize) -> Vec<(f64, f64)> {
-        let mut out: Vec<(f64, f64)> = (0..self.x.len())
+        self.means_with_errors(m)
+            .into_iter()
+            .map(|(x, mean, _)| (x, mean))
+            .collect()
+    }
+
+    /// Whether the groups are equal bins of a random design (else a factorial's levels).
+    pub fn binned(&self) -> bool {
+        self.bins.is_some()
+    }
+
+    /// (x, mean, standard error of the mean) of measure `m`, sorted by x. The standard error
+    /// s/√n (s the sample standard deviation in the group) is that of a random design's bin
+    /// mean; a factorial's level means are exact averages over the other levels, so 0 there
+    /// (and 0 for a group of one point).
+    pub fn means_with_errors(&self, m: usize) -> Vec<(f64, f64, f64)> {
+        let mut out: Vec<(f64, f64, f64)> = (0..self.x.len())
             .filter(|&g| self.count[g][m] > 0)
-            .map(|g| (self.x[g], self.sum[g][m] / self.count[g][m] as f64))
+            .map(|g| {
+                let n = self.count[g][m];
+                let se = if self.bins.is_some() && n > 1 {
+                    (self.welford[g][m].1 / (n - 1) as f64 / n as f64).sqrt()
+                } else {
+                    0.0
+                };
+                (self.x[g], self.sum[g][m] / n as f64, se)
+            })
             .collect();
         out.sort_by(|a, b| a.0.total_cmp(&b.0));
         out
@@ -891,10 +924,10 @@ fn grid(n: usize) -> (usize, usize) {
     (n.div_ceil(cols).max(1), cols)
 }
 
-/// Line-and-points panel of (x, y).
+/// Line-and-points panel of (x, y, e): error bars y ± 2e where e > 0.
 fn xy_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
-    pts: &[(f64, f64)],
+    pts: &[(f64, f64, f64)],
     xlabel: &str,
     ylabel: &str,
     color: RGBColor,
@@ -903,7 +936,7 @@ where
     DB::ErrorType: 'static,
 {
     let (x0, x1) = range(pts.iter().map(|p| p.0));
-    let (y0, y1) = range(pts.iter().map(|p| p.1));
+    let (y0, y1) = range(pts.iter().flat_map(|p| [p.1 - 2.0 * p.2, p.1 + 2.0 * p.2]));
     let mut c = ChartBuilder::on(area)
         .margin(8)
         .x_label_area_size(36)
@@ -918,8 +951,19 @@ where
         .x_labels(6)
         .y_labels(6)
         .draw()?;
-    c.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?;
-    c.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+    c.draw_series(
+        pts.iter()
+            .filter(|p| p.2 > 0.0)
+            .map(|&(x, y, e)| ErrorBar::new_vertical(x, y - 2.0 * e, y, y + 2.0 * e, color, 6)),
+    )?;
+    c.draw_series(LineSeries::new(
+        pts.iter().map(|p| (p.0, p.1)),
+        color.stroke_width(2),
+    ))?;
+    c.draw_series(
+        pts.iter()
+            .map(|&(x, y, _)| Circle::new((x, y), 3, color.filled())),
+    )?;
     Ok(())
 }
 
@@ -931,6 +975,7 @@ fn plot_sweep(dir: &Path, figures: &Path, measure: Option<&str>) -> anyhow::Resu
     let names = drivesweep_model::MEASURE_NAMES;
     let units = drivesweep_model::MEASURE_UNITS;
     let vars = &agg.variables;
+    let binned = agg.effects.iter().any(MainEffect::binned);
     let mut out = Vec::new();
     for m in 0..names.len() {
         let (rows, cols) = grid(vars.len());
@@ -940,12 +985,20 @@ fn plot_sweep(dir: &Path, figures: &Path, measure: Option<&str>) -> anyhow::Resu
             (400 * cols as u32, 320 * rows as u32 + 40),
             |root| {
                 let root = root.titled(
-                    &format!("Main effects: mean {} over the other variables", names[m]),
-                    ("sans-serif", 18),
+                    &if binned {
+                        format!(
+                            "Main effects: mean {} over the other variables, in {BINS} bins \
+                             (bars: ±2 standard errors of each bin's mean)",
+                            names[m]
+                        )
+                    } else {
+                        format!("Main effects: mean {} over the other variables", names[m])
+                    },
+                    ("sans-serif", 17),
                 )?;
                 for (k, area) in root.split_evenly((rows, cols)).iter().enumerate() {
                     if let Some(v) = vars.get(k) {
-                        let pts = agg.effects[k].means(m);
+                        let pts = agg.effects[k].means_with_errors(m);
                         xy_panel(
                             area,
                             &pts,
@@ -966,7 +1019,7 @@ fn plot_sweep(dir: &Path, figures: &Path, measure: Option<&str>) -> anyhow::Resu
                 ("sans-serif", 18),
             )?;
             for (m, area) in root.split_evenly((4, 3)).iter().enumerate() {
-                let pts = agg.effects[0].means(m);
+                let pts = agg.effects[0].means_with_errors(m);
                 xy_panel(
                     area,
                     &pts,
@@ -1421,6 +1474,41 @@ mod tests {
             .map(|(_, x)| *x)
             .fold(0.0, f64::max);
         assert!(leak < 1e-12, "{leak}");
+    }
+
+    #[test]
+    fn bin_means_carry_their_standard_error_and_levels_none() {
+        // four points in bin 0 of [0, 1] with measure 0 = 1, 2, 3, 4 (and far above zero,
+        // where a sum of squares would cancel): mean 2.5, s = √(5/3), s/√4
+        let want = (5.0f64 / 3.0).sqrt() / 2.0;
+        for offset in [0.0, 1.0e8] {
+            let mut e = MainEffect::new(Some((0.0, 1.0)));
+            for v in [1.0, 2.0, 3.0, 4.0] {
+                let mut m = [f64::NAN; 12];
+                m[0] = offset + v;
+                assert_eq!(e.add(0.01, &m), 0);
+            }
+            let got = e.means_with_errors(0);
+            assert_eq!(got.len(), 1, "only bin 0 has points");
+            assert!((got[0].1 - (offset + 2.5)).abs() <= 1e-7, "{got:?}");
+            assert!(
+                (got[0].2 - want).abs() < 1e-6,
+                "offset {offset}: {} vs {want}",
+                got[0].2
+            );
+            assert!(
+                e.means_with_errors(1).is_empty(),
+                "measure 1 was never finite"
+            );
+        }
+        // a factorial's levels: exact averages, no error bar
+        let mut e = MainEffect::new(None);
+        for v in [1.0, 3.0] {
+            let mut m = [0.0; 12];
+            m[0] = v;
+            e.add(0.2, &m);
+        }
+        assert_eq!(e.means_with_errors(0), vec![(0.2, 2.0, 0.0)]);
     }
 
     #[test]
