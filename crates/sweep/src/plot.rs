@@ -122,6 +122,46 @@ pub fn for_each_batch(
     Ok(())
 }
 
+/// Streams every record batch of a sweep dataset's parts to `f`, part by part. A long read
+/// (a dataset of many millions of rows) says how far it is on stderr every 5 s, as `what:
+/// N of M rows read (P %), T s`.
+pub fn for_each_dataset_batch(
+    dir: &Path,
+    what: &str,
+    mut f: impl FnMut(&RecordBatch) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let parts = part_files(dir)?;
+    let mut total = 0i64;
+    for part in &parts {
+        let file = File::open(part).with_context(|| format!("cannot open {}", part.display()))?;
+        total += ParquetRecordBatchReaderBuilder::try_new(file)
+            .with_context(|| format!("cannot read {}", part.display()))?
+            .metadata()
+            .file_metadata()
+            .num_rows();
+    }
+    let start = std::time::Instant::now();
+    let mut last = start;
+    let mut done = 0i64;
+    for part in &parts {
+        for_each_batch(part, |b| {
+            f(b)?;
+            done += b.num_rows() as i64;
+            if last.elapsed() >= std::time::Duration::from_secs(5) {
+                last = std::time::Instant::now();
+                eprintln!(
+                    "{what}: {done} of {total} rows read ({:.0} %), {:.0} s",
+                    100.0 * done as f64 / total.max(1) as f64,
+                    start.elapsed().as_secs_f64()
+                );
+            }
+            Ok(())
+        })
+        .with_context(|| format!("reading {}", part.display()))?;
+    }
+    Ok(())
+}
+
 /// A float64 column of a batch, by name.
 pub fn f64_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a Float64Array> {
     b.column_by_name(name)
@@ -855,57 +895,55 @@ pub fn aggregate_sweep(
     let mut heap: BinaryHeap<Sampled> = BinaryHeap::new();
     let (mut rows, mut ok) = (0u64, 0u64);
     let mut groups = vec![0usize; d];
-    for part in part_files(dir)? {
-        for_each_batch(&part, |b| {
-            let ids = u64_col(b, "point_id")?;
-            let status = str_col(b, "status")?;
-            let vcols = variables
-                .iter()
-                .map(|v| f64_col(b, &v.name))
-                .collect::<anyhow::Result<Vec<_>>>()?;
-            let mcols = drivesweep_model::MEASURE_NAMES
-                .iter()
-                .map(|m| f64_col(b, m))
-                .collect::<anyhow::Result<Vec<_>>>()?;
-            for r in 0..b.num_rows() {
-                rows += 1;
-                if status.value(r) == "ok" {
-                    ok += 1;
-                }
-                let mut m = [f64::NAN; 12];
-                for (k, c) in mcols.iter().enumerate() {
-                    m[k] = get(c, r);
-                }
-                let x: Vec<f64> = vcols.iter().map(|c| get(c, r)).collect();
-                for ((e, &xv), g) in effects.iter_mut().zip(&x).zip(groups.iter_mut()) {
-                    *g = e.add(xv, &m);
-                }
-                if let Some(mi) = pair_measure.filter(|&mi| m[mi].is_finite()) {
-                    for p in &mut pair_sums {
-                        let cell = p.cells.entry((groups[p.vars.0], groups[p.vars.1]));
-                        let c = cell.or_insert((0.0, 0));
-                        c.0 += m[mi];
-                        c.1 += 1;
-                    }
-                }
-                let id = ids.value(r);
-                let prio = mix(id);
-                let s = Sampled {
-                    priority: prio,
-                    point_id: id,
-                    x,
-                    measures: m,
-                };
-                if (heap.len() as u64) < max_sample {
-                    heap.push(s);
-                } else if heap.peek().is_some_and(|top| s < *top) {
-                    heap.pop();
-                    heap.push(s);
+    for_each_dataset_batch(dir, "sweep plot", |b| {
+        let ids = u64_col(b, "point_id")?;
+        let status = str_col(b, "status")?;
+        let vcols = variables
+            .iter()
+            .map(|v| f64_col(b, &v.name))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let mcols = drivesweep_model::MEASURE_NAMES
+            .iter()
+            .map(|m| f64_col(b, m))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        for r in 0..b.num_rows() {
+            rows += 1;
+            if status.value(r) == "ok" {
+                ok += 1;
+            }
+            let mut m = [f64::NAN; 12];
+            for (k, c) in mcols.iter().enumerate() {
+                m[k] = get(c, r);
+            }
+            let x: Vec<f64> = vcols.iter().map(|c| get(c, r)).collect();
+            for ((e, &xv), g) in effects.iter_mut().zip(&x).zip(groups.iter_mut()) {
+                *g = e.add(xv, &m);
+            }
+            if let Some(mi) = pair_measure.filter(|&mi| m[mi].is_finite()) {
+                for p in &mut pair_sums {
+                    let cell = p.cells.entry((groups[p.vars.0], groups[p.vars.1]));
+                    let c = cell.or_insert((0.0, 0));
+                    c.0 += m[mi];
+                    c.1 += 1;
                 }
             }
-            Ok(())
-        })?;
-    }
+            let id = ids.value(r);
+            let prio = mix(id);
+            let s = Sampled {
+                priority: prio,
+                point_id: id,
+                x,
+                measures: m,
+            };
+            if (heap.len() as u64) < max_sample {
+                heap.push(s);
+            } else if heap.peek().is_some_and(|top| s < *top) {
+                heap.pop();
+                heap.push(s);
+            }
+        }
+        Ok(())
+    })?;
     let mut sample = heap.into_vec();
     sample.sort_by_key(|s| s.point_id);
     Ok(SweepAggregate {

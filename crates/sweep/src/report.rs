@@ -76,38 +76,36 @@ fn top_points(dir: &Path, mi: usize) -> anyhow::Result<(Vec<String>, Vec<Vec<Str
     let names = drivesweep_model::MEASURE_NAMES;
     // (value, point_id, variables, measures), kept sorted, at most TOP
     let mut best: Vec<(f64, u64, Vec<f64>, Vec<f64>)> = Vec::new();
-    for part in plot::part_files(dir)? {
-        plot::for_each_batch(&part, |b| {
-            let ids = plot::u64_col(b, "point_id")?;
-            let vcols = vars
-                .iter()
-                .map(|v| plot::f64_col(b, &v.name))
-                .collect::<anyhow::Result<Vec<_>>>()?;
-            let mcols = names
-                .iter()
-                .map(|m| plot::f64_col(b, m))
-                .collect::<anyhow::Result<Vec<_>>>()?;
-            for r in 0..b.num_rows() {
-                let v = plot::get(mcols[mi], r);
-                if !v.is_finite() {
-                    continue;
-                }
-                if best.len() == TOP && v >= best[TOP - 1].0 {
-                    continue;
-                }
-                let row = (
-                    v,
-                    ids.value(r),
-                    vcols.iter().map(|c| plot::get(c, r)).collect(),
-                    mcols.iter().map(|c| plot::get(c, r)).collect(),
-                );
-                let at = best.partition_point(|b| (b.0, b.1) < (v, row.1));
-                best.insert(at, row);
-                best.truncate(TOP);
+    plot::for_each_dataset_batch(dir, "sweep report", |b| {
+        let ids = plot::u64_col(b, "point_id")?;
+        let vcols = vars
+            .iter()
+            .map(|v| plot::f64_col(b, &v.name))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let mcols = names
+            .iter()
+            .map(|m| plot::f64_col(b, m))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        for r in 0..b.num_rows() {
+            let v = plot::get(mcols[mi], r);
+            if !v.is_finite() {
+                continue;
             }
-            Ok(())
-        })?;
-    }
+            if best.len() == TOP && v >= best[TOP - 1].0 {
+                continue;
+            }
+            let row = (
+                v,
+                ids.value(r),
+                vcols.iter().map(|c| plot::get(c, r)).collect(),
+                mcols.iter().map(|c| plot::get(c, r)).collect(),
+            );
+            let at = best.partition_point(|b| (b.0, b.1) < (v, row.1));
+            best.insert(at, row);
+            best.truncate(TOP);
+        }
+        Ok(())
+    })?;
     let mut header = vec!["point_id".to_string()];
     header.extend(vars.iter().map(|v| plot::label(&v.name, &v.unit)));
     header.extend(names.iter().map(|m| plot::label(m, plot::measure_unit(m))));

@@ -279,26 +279,23 @@ pub fn sensitivity(args: &SensitivityArgs) -> anyhow::Result<Vec<MeasureSensitiv
     }
     // values[m][point]: NaN until read (a missing point drops its block like a diverged one).
     let mut values = vec![vec![f64::NAN; total as usize]; MEASURE_NAMES.len()];
-    for part in &parts {
-        plot::for_each_batch(part, |b| {
-            let ids = u64_col(b, "point_id")?;
-            let cols = MEASURE_NAMES
-                .iter()
-                .map(|m| f64_col(b, m))
-                .collect::<anyhow::Result<Vec<_>>>()?;
-            for r in 0..b.num_rows() {
-                let id = ids.value(r);
-                if id >= total {
-                    bail!("point_id {id} outside the design's {total} points");
-                }
-                for (m, c) in cols.iter().enumerate() {
-                    values[m][id as usize] = get(c, r);
-                }
+    plot::for_each_dataset_batch(dir, "sweep sensitivity", |b| {
+        let ids = u64_col(b, "point_id")?;
+        let cols = MEASURE_NAMES
+            .iter()
+            .map(|m| f64_col(b, m))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        for r in 0..b.num_rows() {
+            let id = ids.value(r);
+            if id >= total {
+                bail!("point_id {id} outside the design's {total} points");
             }
-            Ok(())
-        })
-        .with_context(|| format!("reading {}", part.display()))?;
-    }
+            for (m, c) in cols.iter().enumerate() {
+                values[m][id as usize] = get(c, r);
+            }
+        }
+        Ok(())
+    })?;
     let results: Vec<MeasureSensitivity> = values
         .par_iter()
         .enumerate()
