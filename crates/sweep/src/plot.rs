@@ -1113,7 +1113,7 @@ fn scatter_matrix(
     let (c0, c1) = if factorial {
         extent(pair_means.iter().flatten().map(|c| c.2)).unwrap_or((0.0, 1.0))
     } else {
-        range(agg.sample.iter().map(|s| s.measures[mi]))
+        extent(agg.sample.iter().map(|s| s.measures[mi])).unwrap_or((0.0, 1.0))
     };
     let colour = |v: f64| {
         if v.is_finite() {
