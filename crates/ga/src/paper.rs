@@ -32,8 +32,8 @@ use crate::{GaError, Problem};
 /// if both hold, the reason is [`StopReason::Stall`]). An improvement, for this rule, lowers
 /// the best fitness by more than `stall_tolerance` relative to the best at the last
 /// improvement (the default 0: any strict decrease); the reported best is always the best
-/// found. Same seed and same
-/// problem: bitwise the same run (a single ChaCha8 stream, no threads).
+/// found. Same seed and same problem: bitwise the same run (a single ChaCha8 stream, no
+/// threads).
 ///
 /// Defaults were chosen on the textbook problems of [`crate::test_problems`] with the paper's
 /// population of 20 (see the crate's tests for the budgets).
