@@ -2232,11 +2232,7 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
                 converged_at.unwrap_or(0),
                 summary.best_found_at.unwrap_or(0)
             )?;
-            // a quantity's name with its unit, `name [unit]` (just the name when dimensionless)
-            let labelled = |name: &str, unit: &str| match unit {
-                "" | "-" => name.to_string(),
-                u => format!("{name} [{u}]"),
-            };
+            let labelled = crate::plot::label;
             writeln!(
                 stdout,
                 "  {:<32} {:>14} {:>14}",

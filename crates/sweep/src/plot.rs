@@ -162,31 +162,28 @@ pub fn for_each_dataset_batch(
     Ok(())
 }
 
-/// A float64 column of a batch, by name.
-pub fn f64_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a Float64Array> {
+/// A column of a batch, by name, as the Arrow array type `A` (`kind` names it in the error).
+fn typed_col<'a, A: 'static>(b: &'a RecordBatch, name: &str, kind: &str) -> anyhow::Result<&'a A> {
     b.column_by_name(name)
         .ok_or_else(|| anyhow!("no column `{name}`"))?
         .as_any()
-        .downcast_ref::<Float64Array>()
-        .ok_or_else(|| anyhow!("column `{name}` is not float64"))
+        .downcast_ref::<A>()
+        .ok_or_else(|| anyhow!("column `{name}` is not {kind}"))
+}
+
+/// A float64 column of a batch, by name.
+pub fn f64_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a Float64Array> {
+    typed_col(b, name, "float64")
 }
 
 /// A uint64 column of a batch, by name.
 pub fn u64_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a UInt64Array> {
-    b.column_by_name(name)
-        .ok_or_else(|| anyhow!("no column `{name}`"))?
-        .as_any()
-        .downcast_ref::<UInt64Array>()
-        .ok_or_else(|| anyhow!("column `{name}` is not uint64"))
+    typed_col(b, name, "uint64")
 }
 
 /// A string column of a batch, by name.
 pub fn str_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a StringArray> {
-    b.column_by_name(name)
-        .ok_or_else(|| anyhow!("no column `{name}`"))?
-        .as_any()
-        .downcast_ref::<StringArray>()
-        .ok_or_else(|| anyhow!("column `{name}` is not a string"))
+    typed_col(b, name, "a string")
 }
 
 /// Value `i` of a nullable float column, NaN when null.
@@ -834,7 +831,7 @@ pub struct SweepAggregate {
     pub effects: Vec<MainEffect>,
     /// Subsample for the scatter-matrix, by `point_id`.
     pub sample: Vec<Sampled>,
-    /// Full factorial with a chosen measure: for each pair of variables (i < j), the sum and
+    /// Full factorial: for each pair of variables (i < j), the sum and
     /// count of the measure's finite values at each pair of levels (level of i, level of j),
     /// keyed by the levels' positions in `effects[i].x` and `effects[j].x`. Empty otherwise.
     pub pair_sums: Vec<PairCells>,
@@ -867,11 +864,11 @@ impl PairCells {
 
 /// Reads every part of a dataset in record batches: main effects, a deterministic
 /// subsample of at most `max_sample` points (the smallest splitmix64 hashes of `point_id`),
-/// and for a full factorial with `pair_measure` the two-way means of that measure.
+/// and for a full factorial the two-way means of measure `pair_measure`.
 pub fn aggregate_sweep(
     dir: &Path,
     max_sample: u64,
-    pair_measure: Option<usize>,
+    pair_measure: usize,
 ) -> anyhow::Result<SweepAggregate> {
     use std::collections::BinaryHeap;
     let cfg = read_sweep_yaml(dir)?;
@@ -882,15 +879,16 @@ pub fn aggregate_sweep(
         .map(|v| MainEffect::new((!factorial).then_some((v.min, v.max))))
         .collect();
     let d = variables.len();
-    let mut pair_sums: Vec<PairCells> = match pair_measure {
-        Some(_) if factorial => (0..d)
+    let mut pair_sums: Vec<PairCells> = if factorial {
+        (0..d)
             .flat_map(|i| (i + 1..d).map(move |j| (i, j)))
             .map(|vars| PairCells {
                 vars,
                 cells: Default::default(),
             })
-            .collect(),
-        _ => Vec::new(),
+            .collect()
+    } else {
+        Vec::new()
     };
     let mut heap: BinaryHeap<Sampled> = BinaryHeap::new();
     let (mut rows, mut ok) = (0u64, 0u64);
@@ -919,11 +917,11 @@ pub fn aggregate_sweep(
             for ((e, &xv), g) in effects.iter_mut().zip(&x).zip(groups.iter_mut()) {
                 *g = e.add(xv, &m);
             }
-            if let Some(mi) = pair_measure.filter(|&mi| m[mi].is_finite()) {
+            if m[pair_measure].is_finite() {
                 for p in &mut pair_sums {
                     let cell = p.cells.entry((groups[p.vars.0], groups[p.vars.1]));
                     let c = cell.or_insert((0.0, 0));
-                    c.0 += m[mi];
+                    c.0 += m[pair_measure];
                     c.1 += 1;
                 }
             }
@@ -1009,7 +1007,7 @@ where
 fn plot_sweep(dir: &Path, figures: &Path, measure: Option<&str>) -> anyhow::Result<Vec<PathBuf>> {
     let measure = measure.unwrap_or("reducer_torsion_deg");
     let mi = check_measure(measure)?;
-    let agg = aggregate_sweep(dir, SCATTER_POINTS, Some(mi))?;
+    let agg = aggregate_sweep(dir, SCATTER_POINTS, mi)?;
     let names = drivesweep_model::MEASURE_NAMES;
     let units = drivesweep_model::MEASURE_UNITS;
     let vars = &agg.variables;

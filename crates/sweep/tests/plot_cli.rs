@@ -360,7 +360,7 @@ fn factorial_two_way_means_equal_a_direct_group_by() {
     ];
     let m = "reducer_torsion_deg";
     let mi = drivesweep::plot::check_measure(m).unwrap();
-    let agg = drivesweep::plot::aggregate_sweep(&out, 1000, Some(mi)).unwrap();
+    let agg = drivesweep::plot::aggregate_sweep(&out, 1000, mi).unwrap();
     let data = rows(&out, &vars, m);
     assert_eq!(data.len(), 12);
     assert_eq!(agg.rows, 12);
