@@ -481,18 +481,17 @@ fn chart(
                     }
                 }
             }
-            c.draw_series(std::iter::once(Rectangle::new(
-                [(0.0, 0.0), (0.0, 0.0)],
-                BLUE.mix(0.6).filled(),
-            )))?
-            .label("S1")
-            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], BLUE.mix(0.6).filled()));
-            c.draw_series(std::iter::once(Rectangle::new(
-                [(0.0, 0.0), (0.0, 0.0)],
-                RED.mix(0.6).filled(),
-            )))?
-            .label("ST")
-            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], RED.mix(0.6).filled()));
+            // legend entries: an empty rectangle per index, labelled
+            for (name, col) in [("S1", BLUE), ("ST", RED)] {
+                c.draw_series(std::iter::once(Rectangle::new(
+                    [(0.0, 0.0), (0.0, 0.0)],
+                    col.mix(0.6).filled(),
+                )))?
+                .label(name)
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 10, y + 5)], col.mix(0.6).filled())
+                });
+            }
             c.configure_series_labels()
                 .background_style(WHITE.mix(0.8))
                 .border_style(BLACK)
