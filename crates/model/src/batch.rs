@@ -15,19 +15,22 @@ use rayon::prelude::*;
 
 use crate::driveline::{initial_state, Derived, State, N_STATE};
 use crate::error::ModelError;
-use crate::integrate::{rk4_step, Driveline, OdeSystem};
-use crate::lanes::{F64x, SimdWidth};
+use crate::integrate::{rk4_step, Driveline, OdeSystem, RunInfo};
+use crate::lanes::{F64x, Mask, SimdWidth};
 use crate::measures::{MeasureAccumulator, Measures, Status};
 use crate::params::Params;
 use crate::real::Real;
+use crate::steady::{Next, Period, SteadyOptions, SteadySolver};
 
 /// The outcome of one parameter set in a batch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SetOutcome {
-    /// `ok`, or `diverged` when a state became non-finite.
+    /// `ok`, `not_settled` (periodic mode), or `diverged` when a state became non-finite.
     pub status: Status,
     /// The section-10 measures; `None` when diverged.
     pub measures: Option<Measures>,
+    /// Steady-state error, periods, step and cost of the point.
+    pub info: RunInfo,
 }
 
 /// How a batch is run.
@@ -48,24 +51,54 @@ impl Default for BatchOptions {
     }
 }
 
-/// The simulation setting shared by every set of a batch: time step and step counts.
+/// The simulation setting shared by every set of a batch: the requested time step, and either
+/// the periodic steady state's options or the fixed mode's step counts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Setting {
-    /// RK4 step \[s\].
+    /// Requested RK4 step dt_s \[s\] (the periodic mode uses the largest step not above it
+    /// that divides each point's period).
     pub dt_s: f64,
-    /// Steps before the measurement window.
+    /// Fixed mode: steps before the measurement window (0 in the periodic mode).
     pub settle_steps: u64,
-    /// Steps (samples) in the window.
+    /// Fixed mode: steps (samples) in the window (0 in the periodic mode).
     pub window_steps: u64,
+    /// Periodic mode: how the steady state is sought; `None` for the fixed mode.
+    pub periodic: Option<SteadyOptions>,
 }
 
 impl Setting {
     /// The setting of one parameter set.
     pub fn of(p: &Params) -> Self {
-        Self {
-            dt_s: p.dt_s,
-            settle_steps: p.settle_steps(),
-            window_steps: p.window_steps(),
+        if p.periodic_steady_state != 0.0 {
+            Self {
+                dt_s: p.dt_s,
+                settle_steps: 0,
+                window_steps: 0,
+                periodic: Some(SteadyOptions::of(p)),
+            }
+        } else {
+            Self {
+                dt_s: p.dt_s,
+                settle_steps: p.settle_steps(),
+                window_steps: p.window_steps(),
+                periodic: None,
+            }
+        }
+    }
+
+    /// The setting in words, for an error message.
+    fn describe(&self) -> String {
+        match self.periodic {
+            Some(o) => format!(
+                "dt_s = {:e} s, periodic steady state with steady_tol = {:e}, max_settle_periods = {}, window_periods = {}",
+                self.dt_s, o.tol, o.max_settle_periods, o.window_periods
+            ),
+            None => format!(
+                "dt_s = {:e} s, fixed mode with settle_s = {} s, window_s = {} s",
+                self.dt_s,
+                self.settle_steps as f64 * self.dt_s,
+                self.window_steps as f64 * self.dt_s
+            ),
         }
     }
 }
@@ -86,10 +119,8 @@ pub fn validate_batch(sets: &[Params]) -> Result<Setting, (usize, ModelError)> {
                     name: "dt_s".into(),
                     value: p.dt_s,
                     allowed: format!(
-                        "one simulation setting for the whole batch: dt_s = {:e} s, settle_s = {} s, window_s = {} s as in set 0",
-                        f.dt_s,
-                        f.settle_steps as f64 * f.dt_s,
-                        f.window_steps as f64 * f.dt_s
+                        "one simulation setting for the whole batch: {} as in set 0",
+                        f.describe()
                     ),
                 },
             ));
@@ -99,6 +130,7 @@ pub fn validate_batch(sets: &[Params]) -> Result<Setting, (usize, ModelError)> {
         dt_s: 1e-5,
         settle_steps: 0,
         window_steps: 0,
+        periodic: None,
     }))
 }
 
@@ -127,13 +159,29 @@ pub fn simulate_validated(
     let mut out = vec![
         SetOutcome {
             status: Status::Ok,
-            measures: None
+            measures: None,
+            info: RunInfo::fixed(setting.dt_s, 0),
         };
         sets.len()
     ];
-    out.par_chunks_mut(chunk)
-        .zip(derived.par_chunks(chunk))
-        .for_each(|(out, d)| simulate_chunk(d, setting, simd, out));
+    match setting.periodic {
+        Some(steady) => {
+            let periods: Vec<Period> = sets
+                .par_iter()
+                .map(|p| Period::of(p).expect("a validated set has a period"))
+                .collect();
+            out.par_chunks_mut(chunk)
+                .zip(derived.par_chunks(chunk))
+                .zip(periods.par_chunks(chunk))
+                .for_each(|((out, d), periods)| {
+                    simulate_periodic_chunk(d, periods, &steady, simd, out)
+                });
+        }
+        None => out
+            .par_chunks_mut(chunk)
+            .zip(derived.par_chunks(chunk))
+            .for_each(|(out, d)| simulate_chunk(d, setting, simd, out)),
+    }
     out
 }
 
@@ -206,16 +254,19 @@ fn run_group<const N: usize>(sets: &[Derived<f64>], setting: &Setting, out: &mut
     debug_assert!(!sets.is_empty() && sets.len() <= N);
     let (d, mut y) = pack_group::<N>(sets);
     let (acc, alive) = integrate(&d, setting, &mut y);
+    let info = RunInfo::fixed(setting.dt_s, setting.settle_steps + setting.window_steps);
     for (l, o) in out.iter_mut().enumerate() {
         *o = if alive.lane(l) {
             SetOutcome {
                 status: Status::Ok,
                 measures: Some(acc.finish_with(|v| v.lane(l))),
+                info,
             }
         } else {
             SetOutcome {
                 status: Status::Diverged,
                 measures: None,
+                info,
             }
         };
     }
@@ -263,11 +314,258 @@ fn integrate<T: Real>(
     (acc, alive)
 }
 
+/// Simulates one chunk of already-derived sets on the periodic steady state, on the calling
+/// thread: one lane group works through the chunk as a queue. Every lane carries its own
+/// point's step and period; a lane whose point is done (settled, out of periods, or diverged)
+/// is refilled at once with the next point of the queue, so a chunk costs the sum of what its
+/// points need. `periods[i]` is the period of `sets[i]`.
+pub fn simulate_periodic_chunk(
+    sets: &[Derived<f64>],
+    periods: &[Period],
+    options: &SteadyOptions,
+    simd: SimdWidth,
+    out: &mut [SetOutcome],
+) {
+    assert_eq!(sets.len(), out.len(), "one outcome per set");
+    assert_eq!(sets.len(), periods.len(), "one period per set");
+    if sets.is_empty() {
+        return;
+    }
+    let simd = simd.min(SimdWidth::detect_hardware());
+    match simd {
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        SimdWidth::Avx512 => {
+            // SAFETY: `simd` was capped by `detect_hardware()` above (see `simulate_chunk`).
+            unsafe { periodic_avx512(sets, periods, options, out) }
+        }
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        SimdWidth::Avx2 => {
+            // SAFETY: as above.
+            unsafe { periodic_avx2(sets, periods, options, out) }
+        }
+        _ => periodic_queue::<1>(sets, periods, options, out),
+    }
+}
+
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]
+unsafe fn periodic_avx512(
+    sets: &[Derived<f64>],
+    periods: &[Period],
+    options: &SteadyOptions,
+    out: &mut [SetOutcome],
+) {
+    periodic_queue::<8>(sets, periods, options, out)
+}
+
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn periodic_avx2(
+    sets: &[Derived<f64>],
+    periods: &[Period],
+    options: &SteadyOptions,
+    out: &mut [SetOutcome],
+) {
+    periodic_queue::<4>(sets, periods, options, out)
+}
+
+/// What one lane of a periodic group is doing.
+struct LaneWork {
+    /// The point (index into the chunk), `None` once the queue is empty.
+    point: Option<usize>,
+    solver: Option<SteadySolver>,
+    /// Steps per period of the point.
+    steps: u64,
+    /// Steps done in the current period.
+    k: u64,
+    /// Window periods still to integrate after the search (0 while searching).
+    window_left: u32,
+    /// RK4 steps the point has cost.
+    cost: u64,
+}
+
+/// The lane-group work queue of [`simulate_periodic_chunk`].
+#[inline(always)]
+fn periodic_queue<const N: usize>(
+    sets: &[Derived<f64>],
+    periods: &[Period],
+    options: &SteadyOptions,
+    out: &mut [SetOutcome],
+) {
+    let (mut d, mut y) = pack_group::<N>(&sets[..sets.len().min(N)]);
+    let mut dt = F64x::<N>::splat(0.0);
+    let mut kf = F64x::<N>::splat(0.0);
+    let mut acc = MeasureAccumulator::<F64x<N>>::new();
+    let mut k1 = [F64x::<N>::splat(0.0); N_STATE];
+    let mut next_point = 0usize;
+    let mut lanes: Vec<LaneWork> = (0..N)
+        .map(|_| LaneWork {
+            point: None,
+            solver: None,
+            steps: u64::MAX,
+            k: 0,
+            window_left: 0,
+            cost: 0,
+        })
+        .collect();
+    // Loads the next point of the queue into lane `l` (or leaves it idle).
+    let load = |l: usize,
+                lane: &mut LaneWork,
+                next_point: &mut usize,
+                d: &mut Derived<F64x<N>>,
+                y: &mut State<F64x<N>>,
+                dt: &mut F64x<N>| {
+        if *next_point >= sets.len() {
+            lane.point = None;
+            lane.solver = None;
+            lane.steps = u64::MAX;
+            return;
+        }
+        let i = *next_point;
+        *next_point += 1;
+        sets[i].write_lane(d, |slot, v| slot.0[l] = v);
+        let y0 = initial_state(&sets[i]);
+        for (slot, v) in y.iter_mut().zip(y0) {
+            slot.0[l] = v;
+        }
+        dt.0[l] = periods[i].dt_s;
+        *lane = LaneWork {
+            point: Some(i),
+            solver: Some(SteadySolver::new(&sets[i], &periods[i], &y0, *options)),
+            steps: periods[i].steps,
+            k: 0,
+            window_left: 0,
+            cost: 0,
+        };
+    };
+    for (l, lane) in lanes.iter_mut().enumerate() {
+        load(l, lane, &mut next_point, &mut d, &mut y, &mut dt);
+    }
+    while lanes.iter().any(|l| l.point.is_some()) {
+        // Steps until the next lane ends a period.
+        let run = lanes
+            .iter()
+            .map(|l| l.steps - l.k)
+            .min()
+            .unwrap_or(1)
+            .max(1);
+        let mut finite_all = F64x::<N>::splat(0.0).is_finite();
+        {
+            let sys = Driveline(&d);
+            for _ in 0..run {
+                let t = kf * dt;
+                let y_n = y;
+                let aux = rk4_step(&sys, t, dt, &mut y, &mut k1);
+                acc.add(t, &y_n, &k1, &aux, d.omega, d.half_backlash);
+                kf += F64x::splat(1.0);
+                let mut sum = F64x::<N>::splat(0.0);
+                for i in 0..N_STATE {
+                    sum += y[i] + k1[i];
+                }
+                let finite = sum.is_finite();
+                if !F64x::<N>::mask_all(finite) {
+                    finite_all = F64x::<N>::mask_and(finite_all, finite);
+                    // a diverged lane stops where it is; it is reported below
+                    for i in 0..N_STATE {
+                        y[i] = F64x::select(finite, y[i], y_n[i]);
+                    }
+                }
+            }
+        }
+        for lane in lanes.iter_mut() {
+            if lane.point.is_some() {
+                lane.k += run;
+            }
+        }
+        let mut refresh = Mask::<N>::splat(true);
+        for l in 0..N {
+            let lane = &mut lanes[l];
+            let Some(point) = lane.point else { continue };
+            let diverged = !finite_all.lane(l);
+            if !diverged && lane.k < lane.steps {
+                continue;
+            }
+            let done = if diverged {
+                lane.cost += lane.k;
+                let solver = lane.solver.as_ref().expect("a busy lane has a solver");
+                out[point] = SetOutcome {
+                    status: Status::Diverged,
+                    measures: None,
+                    info: RunInfo {
+                        steady_error: Some(solver.steady_error()),
+                        settle_periods: Some(solver.settle_periods()),
+                        dt_used_s: periods[point].dt_s,
+                        set_steps: lane.cost,
+                    },
+                };
+                true
+            } else {
+                lane.cost += lane.steps;
+                let mut end: State<f64> = std::array::from_fn(|i| y[i].0[l]);
+                periods[point].unwind(&mut end);
+                let measures = acc.finish_with(|v| v.lane(l));
+                let solver = lane.solver.as_mut().expect("a busy lane has a solver");
+                let start = if lane.window_left > 0 {
+                    lane.window_left -= 1;
+                    (lane.window_left > 0).then_some((end, false))
+                } else {
+                    match solver.after_period(&end, &measures) {
+                        Next::Period(x) => Some((x, true)),
+                        Next::Finish if options.window_periods > 1 => {
+                            lane.window_left = options.window_periods - 1;
+                            Some((end, false))
+                        }
+                        Next::Finish => None,
+                    }
+                };
+                match start {
+                    Some((x, fresh_window)) => {
+                        for (slot, v) in y.iter_mut().zip(x) {
+                            slot.0[l] = v;
+                        }
+                        if fresh_window {
+                            refresh.0[l] = 0;
+                        }
+                        lane.k = 0;
+                        kf.0[l] = 0.0;
+                        false
+                    }
+                    None => {
+                        out[point] = SetOutcome {
+                            status: if solver.settled() {
+                                Status::Ok
+                            } else {
+                                Status::NotSettled
+                            },
+                            measures: Some(measures),
+                            info: RunInfo {
+                                steady_error: Some(solver.steady_error()),
+                                settle_periods: Some(solver.settle_periods()),
+                                dt_used_s: periods[point].dt_s,
+                                set_steps: lane.cost,
+                            },
+                        };
+                        true
+                    }
+                }
+            };
+            if done {
+                load(l, lane, &mut next_point, &mut d, &mut y, &mut dt);
+                refresh.0[l] = 0;
+                lane.k = 0;
+                kf.0[l] = 0.0;
+            }
+        }
+        acc.reset_lanes(refresh);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn short(mut p: Params) -> Params {
+        p.periodic_steady_state = 0.0;
         p.settle_s = 0.02;
         p.window_s = 0.01;
         p

@@ -112,6 +112,16 @@ macro_rules! derived {
                     n_te: sets.iter().map(|d| d.n_te).max().unwrap_or(0),
                 }
             }
+
+            /// Writes this set's constants into one lane of `target`: `put` stores a value in
+            /// a lane vector. Harmonic counts become the larger of the two (a lane evaluates
+            /// zero-amplitude harmonics bitwise as if it skipped them).
+            pub fn write_lane<L>(&self, target: &mut Derived<L>, mut put: impl FnMut(&mut L, f64)) {
+                $( put(&mut target.$f, self.$f); )*
+                $( for i in 0..HARMONICS { put(&mut target.$h[i], self.$h[i]); } )*
+                target.n_ripple = target.n_ripple.max(self.n_ripple);
+                target.n_te = target.n_te.max(self.n_te);
+            }
         }
     };
 }

@@ -10,6 +10,7 @@ use crate::error::ModelError;
 use crate::measures::{MeasureAccumulator, Measures, Status};
 use crate::params::Params;
 use crate::real::Real;
+use crate::steady::{Next, Period, SteadyOptions, SteadySolver};
 
 /// A first-order system dy/dt = f(t, y) of `N` values, evaluated over the number type `T`.
 ///
@@ -74,12 +75,43 @@ pub fn rk4_step<T: Real, const N: usize, S: OdeSystem<T, N>>(
 /// What one scalar simulation returns.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome {
-    /// `ok`, or `diverged` when a state became non-finite.
+    /// `ok`, `not_settled` (periodic mode), or `diverged` when a state became non-finite.
     pub status: Status,
     /// The section-10 measures; `None` when the run diverged.
     pub measures: Option<Measures>,
-    /// The final state (the last window sample; the diverging step's state when diverged).
+    /// How the answer was reached: steady-state error, periods, step and cost.
+    pub info: RunInfo,
+    /// The final state (the last window sample in the fixed mode, the state at the window's
+    /// end with the rigid rotation removed in the periodic mode; the diverging step's state
+    /// when diverged).
     pub final_state: State<f64>,
+}
+
+/// How one point's answer was reached (the dataset columns beside the measures).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunInfo {
+    /// Periodic mode: estimated largest relative error of the measures (contact fractions
+    /// aside) against the exact orbit \[-\], infinite while no estimate exists; `None` in
+    /// the fixed mode.
+    pub steady_error: Option<f64>,
+    /// Periodic mode: periods integrated before the window; `None` in the fixed mode.
+    pub settle_periods: Option<u32>,
+    /// The RK4 step used \[s\]: T_p/ceil(T_p/dt_s) in the periodic mode, dt_s in the fixed one.
+    pub dt_used_s: f64,
+    /// RK4 steps the point cost (settling and window).
+    pub set_steps: u64,
+}
+
+impl RunInfo {
+    /// The information of a fixed-mode run of `steps` steps of `dt_s`.
+    pub fn fixed(dt_s: f64, steps: u64) -> Self {
+        Self {
+            steady_error: None,
+            settle_periods: None,
+            dt_used_s: dt_s,
+            set_steps: steps,
+        }
+    }
 }
 
 /// A sample of the trajectory, handed to an observer of [`simulate_observed`].
@@ -97,20 +129,152 @@ pub struct Sample<'a> {
     pub aux: Aux<f64>,
 }
 
-/// Simulates one validated parameter set with the scalar reference integrator.
+/// Simulates one parameter set with the scalar reference integrator, after validating it:
+/// on the periodic steady state, or in the fixed mode when `periodic_steady_state` is 0.
 pub fn simulate(p: &Params) -> Result<Outcome, ModelError> {
-    simulate_observed(p, |_| {})
+    p.validate()?;
+    let d = Derived::new(p);
+    if p.periodic_steady_state != 0.0 {
+        let period = Period::of(p)?;
+        Ok(run_periodic(&d, &period, &SteadyOptions::of(p), None))
+    } else {
+        Ok(run_scalar(&d, p, |_| {}))
+    }
 }
 
-/// [`simulate`], handing every sample (t_n = n·dt for n = 0 … N_settle + N_w − 1) to
-/// `observe` as it is computed; nothing is stored.
+/// [`simulate`], handing samples to `observe` as they are computed; nothing is stored. In the
+/// fixed mode every sample, t_n = n·dt for n = 0 … N_settle + N_w − 1; in the periodic mode
+/// the window's, t_k = k·dt from the window's start.
 pub fn simulate_observed(
     p: &Params,
-    observe: impl FnMut(&Sample<'_>),
+    mut observe: impl FnMut(&Sample<'_>),
 ) -> Result<Outcome, ModelError> {
     p.validate()?;
     let d = Derived::new(p);
-    Ok(run_scalar(&d, p, observe))
+    if p.periodic_steady_state != 0.0 {
+        let period = Period::of(p)?;
+        Ok(run_periodic(
+            &d,
+            &period,
+            &SteadyOptions::of(p),
+            Some(&mut observe),
+        ))
+    } else {
+        Ok(run_scalar(&d, p, observe))
+    }
+}
+
+/// Integrates one period from `y` (t from 0), adding every sample to `acc` and handing it to
+/// `observe` with time `t0 + t`. Returns false as soon as a value becomes non-finite.
+fn integrate_period(
+    d: &Derived<f64>,
+    period: &Period,
+    y: &mut State<f64>,
+    acc: &mut MeasureAccumulator<f64>,
+    t0: f64,
+    step0: u64,
+    observe: &mut impl FnMut(&Sample<'_>),
+) -> bool {
+    let sys = Driveline(d);
+    let mut k1 = [0.0; N_STATE];
+    for k in 0..period.steps {
+        let t = k as f64 * period.dt_s;
+        let y_k = *y;
+        let aux = rk4_step(&sys, t, period.dt_s, y, &mut k1);
+        observe(&Sample {
+            step: step0 + k,
+            t: t0 + t,
+            y: &y_k,
+            dy: &k1,
+            aux,
+        });
+        acc.add(t, &y_k, &k1, &aux, d.omega, d.half_backlash);
+        if !y.iter().chain(k1.iter()).all(|v| v.is_finite()) {
+            return false;
+        }
+    }
+    true
+}
+
+/// The scalar periodic-steady-state run of already-derived constants (docs/model.md §7b):
+/// the search for the orbit, then the window. `observe` sees the window's samples only.
+pub fn run_periodic(
+    d: &Derived<f64>,
+    period: &Period,
+    options: &SteadyOptions,
+    mut observe: Option<&mut dyn FnMut(&Sample<'_>)>,
+) -> Outcome {
+    let y0 = initial_state(d);
+    let mut solver = SteadySolver::new(d, period, &y0, *options);
+    let mut x = y0;
+    let mut steps = 0u64;
+    let info = |solver: &SteadySolver, steps: u64| RunInfo {
+        steady_error: Some(solver.steady_error()),
+        settle_periods: Some(solver.settle_periods()),
+        dt_used_s: period.dt_s,
+        set_steps: steps,
+    };
+    let mut acc;
+    let mut y;
+    loop {
+        acc = MeasureAccumulator::<f64>::new();
+        y = x;
+        steps += period.steps;
+        if !integrate_period(d, period, &mut y, &mut acc, 0.0, 0, &mut |_| {}) {
+            return Outcome {
+                status: Status::Diverged,
+                measures: None,
+                info: info(&solver, steps),
+                final_state: y,
+            };
+        }
+        period.unwind(&mut y);
+        match solver.after_period(&y, &acc.finish()) {
+            Next::Period(next) => x = next,
+            Next::Finish => break,
+        }
+    }
+    // The window: the period just measured, then window_periods − 1 more. An observer sees
+    // the whole window, so for one the first period is integrated again (bitwise the same,
+    // not counted in the cost).
+    let windows = u64::from(options.window_periods.max(1));
+    let mut first = 1;
+    if let Some(observe) = observe.as_mut() {
+        acc = MeasureAccumulator::<f64>::new();
+        y = x;
+        integrate_period(d, period, &mut y, &mut acc, 0.0, 0, observe);
+        period.unwind(&mut y);
+        first = 1;
+    }
+    for w in first..windows {
+        steps += period.steps;
+        let t0 = w as f64 * period.period_s;
+        let finite = match observe.as_mut() {
+            Some(observe) => {
+                integrate_period(d, period, &mut y, &mut acc, t0, w * period.steps, observe)
+            }
+            None => integrate_period(d, period, &mut y, &mut acc, t0, 0, &mut |_| {}),
+        };
+        if !finite {
+            return Outcome {
+                status: Status::Diverged,
+                measures: None,
+                info: info(&solver, steps),
+                final_state: y,
+            };
+        }
+        period.unwind(&mut y);
+    }
+    Outcome {
+        status: if solver.settled() {
+            Status::Ok
+        } else {
+            Status::NotSettled
+        },
+        measures: Some(acc.finish()),
+        info: info(&solver, steps),
+        final_state: y,
+    }
 }
 
 /// The scalar run of already-derived constants (no validation).
@@ -145,6 +309,7 @@ pub fn run_scalar(d: &Derived<f64>, p: &Params, mut observe: impl FnMut(&Sample<
             return Outcome {
                 status: Status::Diverged,
                 measures: None,
+                info: RunInfo::fixed(dt, n + 1),
                 final_state: y,
             };
         }
@@ -152,6 +317,7 @@ pub fn run_scalar(d: &Derived<f64>, p: &Params, mut observe: impl FnMut(&Sample<
     Outcome {
         status: Status::Ok,
         measures: Some(acc.finish()),
+        info: RunInfo::fixed(dt, total),
         final_state: y,
     }
 }

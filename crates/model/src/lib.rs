@@ -21,14 +21,16 @@ pub mod measures;
 pub mod modes;
 pub mod params;
 pub mod real;
+pub mod steady;
 
 pub use driveline::{initial_state, mechanical_energy, rhs, Aux, Derived, State, N_DOF, N_STATE};
 pub use error::ModelError;
-pub use integrate::{rk4_step, simulate, simulate_observed, Outcome, Sample};
+pub use integrate::{rk4_step, simulate, simulate_observed, Outcome, RunInfo, Sample};
 pub use measures::{MeasureAccumulator, Measures, Status, MEASURE_NAMES, MEASURE_UNITS};
 pub use modes::{modes, Modes};
 pub use params::{Kind, ParamSpec, Params, PARAMS};
 pub use real::Real;
+pub use steady::{Period, SteadyOptions};
 
 /// The engine's version, recorded in every output file.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -28,17 +28,21 @@ pub const MEASURE_UNITS: [&str; 12] = [
 /// Outcome of one simulation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
-    /// Every state stayed finite.
+    /// Every state stayed finite (and, in the periodic mode, the point settled).
     Ok,
+    /// Periodic mode: no steady state within `max_settle_periods` (or a subharmonic or
+    /// chaotic response); the measures are those of the last window.
+    NotSettled,
     /// A state became non-finite; the measures are not defined.
     Diverged,
 }
 
 impl Status {
-    /// `"ok"` or `"diverged"`, as written in output.
+    /// `"ok"`, `"not_settled"` or `"diverged"`, as written in output.
     pub fn as_str(self) -> &'static str {
         match self {
             Status::Ok => "ok",
+            Status::NotSettled => "not_settled",
             Status::Diverged => "diverged",
         }
     }
@@ -147,7 +151,8 @@ pub struct MeasureAccumulator<T> {
     disp_sq_sum: T,
     gap_count: T,
     backside_count: T,
-    samples: u64,
+    /// Samples added, per lane (lanes of a batch start their windows at different steps).
+    samples: T,
 }
 
 impl<T: Real> Default for MeasureAccumulator<T> {
@@ -177,8 +182,38 @@ impl<T: Real> MeasureAccumulator<T> {
             disp_sq_sum: zero,
             gap_count: zero,
             backside_count: zero,
-            samples: 0,
+            samples: zero,
         }
+    }
+
+    /// Starts the lanes outside `keep` afresh (an empty window), leaving the lanes in `keep`.
+    #[inline(always)]
+    pub fn reset_lanes(&mut self, keep: T::Mask) {
+        let fresh = Self::new();
+        let pick = |a: T, b: T| T::select(keep, a, b);
+        let range = |a: Range<T>, b: Range<T>| Range {
+            min: pick(a.min, b.min),
+            max: pick(a.max, b.max),
+        };
+        *self = Self {
+            torsion: range(self.torsion, fresh.torsion),
+            yp: range(self.yp, fresh.yp),
+            zp: range(self.zp, fresh.zp),
+            yg: range(self.yg, fresh.yg),
+            zg: range(self.zg, fresh.zg),
+            force: range(self.force, fresh.force),
+            pinion_speed: range(self.pinion_speed, fresh.pinion_speed),
+            accel_y_peak: pick(self.accel_y_peak, fresh.accel_y_peak),
+            accel_z_peak: pick(self.accel_z_peak, fresh.accel_z_peak),
+            accel_sq_sum: pick(self.accel_sq_sum, fresh.accel_sq_sum),
+            force_sum: pick(self.force_sum, fresh.force_sum),
+            disp_ref: pick(self.disp_ref, fresh.disp_ref),
+            disp_sum: pick(self.disp_sum, fresh.disp_sum),
+            disp_sq_sum: pick(self.disp_sq_sum, fresh.disp_sq_sum),
+            gap_count: pick(self.gap_count, fresh.gap_count),
+            backside_count: pick(self.backside_count, fresh.backside_count),
+            samples: pick(self.samples, fresh.samples),
+        };
     }
 
     /// Adds the sample at time `t` \[s\]: state `y`, its derivative `dy` and the mesh quantities
@@ -208,27 +243,25 @@ impl<T: Real> MeasureAccumulator<T> {
         self.accel_z_peak = self.accel_z_peak.max(az.abs());
         self.accel_sq_sum += ay * ay + az * az;
         self.force_sum += aux.mesh_force;
-        if self.samples == 0 {
-            self.disp_ref = aux.mesh_disp;
-        }
+        self.disp_ref = T::select(self.samples.le(zero), aux.mesh_disp, self.disp_ref);
         let dx = aux.mesh_disp - self.disp_ref;
         self.disp_sum += dx;
         self.disp_sq_sum += dx * dx;
         let xn = aux.mesh_disp;
         self.gap_count += T::select(xn.abs().le(half_backlash), one, zero);
         self.backside_count += T::select(xn.lt(-half_backlash), one, zero);
-        self.samples += 1;
+        self.samples += one;
     }
 
-    /// Number of samples added.
-    pub fn samples(&self) -> u64 {
+    /// Number of samples added (per lane).
+    pub fn samples(&self) -> T {
         self.samples
     }
 
     /// The measures, lane by lane: `lane(v)` turns each accumulated quantity into `f64` for
     /// the lane wanted (the identity for scalars).
     pub fn finish_with(&self, lane: impl Fn(T) -> f64) -> Measures {
-        let n = self.samples.max(1) as f64;
+        let n = lane(self.samples).max(1.0);
         let h = |r: &Range<T>| lane(r.half_span());
         let mean_dx = lane(self.disp_sum) / n;
         let var = (lane(self.disp_sq_sum) / n - mean_dx * mean_dx).max(0.0);

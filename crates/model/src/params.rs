@@ -50,6 +50,11 @@ const fn lt(value: f64) -> Bound {
 }
 const ANY_LO: Bound = gt(f64::NEG_INFINITY);
 const ANY_HI: Bound = lt(f64::INFINITY);
+/// Upper limit of the period counts (so step counts cannot overflow).
+const MAX_PERIODS: Bound = Bound {
+    value: 1.0e7,
+    inclusive: true,
+};
 
 /// Description of one named parameter.
 #[derive(Clone, Copy)]
@@ -400,10 +405,18 @@ params! {
     // --- Simulation ------------------------------------------------------------------------
     /// RK4 time step; at most the stability bound 2.78/ω_max.
     dt_s: "s" = 1.0e-5, Real, gt(0.0), ANY_HI, "MODEL.md §7";
-    /// Settling time before the measurement window; a whole multiple of dt_s.
+    /// Fixed mode only: settling time before the measurement window; a whole multiple of dt_s (not used in the periodic mode).
     settle_s: "s" = 1.0, Real, ge(0.0), ANY_HI, "MODEL.md §7";
-    /// Measurement window; a whole multiple of dt_s.
+    /// Fixed mode only: measurement window; a whole multiple of dt_s (not used in the periodic mode).
     window_s: "s" = 0.4, Real, gt(0.0), ANY_HI, "MODEL.md §7";
+    /// 1 = measure on the periodic steady state (default); 0 = the fixed mode: settle_s, then window_s.
+    periodic_steady_state: "-" = 1.0, Flag, ANY_LO, ANY_HI, "MODEL.md §7b";
+    /// Periodic mode: a point is settled when its steady_error (estimated largest relative error of the measures) is at most this.
+    steady_tol: "-" = 1.0e-6, Real, gt(0.0), lt(1.0), "MODEL.md §7b";
+    /// Periodic mode: periods allowed before the window; a point not settled by then is `not_settled`.
+    max_settle_periods: "-" = 2000.0, Integer, ge(1.0), MAX_PERIODS, "MODEL.md §7b";
+    /// Periodic mode: whole periods in the measurement window.
+    window_periods: "-" = 1.0, Integer, ge(1.0), MAX_PERIODS, "MODEL.md §7b";
 }
 
 /// The description of the parameter called `name`, if the model has one.
@@ -510,7 +523,9 @@ impl Params {
 
     /// Checks every parameter's own range, then the checks that involve several of them:
     /// support span below l1, |E| below R_ε, β2 below β1_ref, d below D, Σ|a_i| below 1,
-    /// settle and window whole multiples of dt, and dt within the RK4 stability bound.
+    /// in the periodic mode a common period (speed above 0, a ripple order with n_e·q whole
+    /// for q ≤ 4), in the fixed mode settle and window whole multiples of dt, and dt within
+    /// the RK4 stability bound.
     pub fn validate(&self) -> Result<(), ModelError> {
         self.validate_without_stability()?;
         let modes = crate::modes::modes(self)?;
@@ -590,6 +605,11 @@ impl Params {
                 self.mesh_ripple_amp_1,
                 format!("amplitudes with Σ a_i < 1 so the mesh stiffness stays positive (Σ a_i = {ripple})"),
             ));
+        }
+        if self.periodic_steady_state != 0.0 {
+            // the periodic mode needs a common period; settle_s and window_s are not used
+            crate::steady::Period::of(self)?;
+            return Ok(());
         }
         for (name, value) in [("settle_s", self.settle_s), ("window_s", self.window_s)] {
             let n = value / self.dt_s;
@@ -691,6 +711,7 @@ mod tests {
         let e = p.validate_without_stability().unwrap_err().to_string();
         assert!(e.contains("support_span_mm"), "{e}");
         let mut p = Params::default();
+        p.periodic_steady_state = 0.0;
         p.settle_s = 0.100_005;
         let e = p.validate_without_stability().unwrap_err().to_string();
         assert!(

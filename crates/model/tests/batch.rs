@@ -32,6 +32,7 @@ fn random_sets(n: usize, seed: u64) -> Vec<Params> {
             shaft_damping_ratio: rng.uniform(0.005, 0.075),
             mesh_damping_ratio: rng.uniform(0.03, 0.17),
             speed_rpm: rng.uniform(500.0, 4000.0),
+            periodic_steady_state: 0.0,
             settle_s: 0.02,
             window_s: 0.02,
             ..Params::default()
@@ -177,4 +178,185 @@ fn a_diverged_set_is_reported_and_the_batch_goes_on() {
         }
     }
     assert_eq!(simulate(&sets[4]).unwrap().status, Status::Diverged);
+}
+
+/// Sets for the periodic mode: random speeds (so different periods and steps in one group),
+/// damping across its range, and a short search so that points stop after different numbers
+/// of periods, some settled and some not, and lanes are refilled at different steps.
+fn periodic_sets(n: usize, seed: u64, window_periods: f64) -> Vec<Params> {
+    let mut rng = SplitMix(seed);
+    (0..n)
+        .map(|_| Params {
+            flywheel_inertia_kgm2: rng.uniform(0.1, 0.3),
+            backlash_mm: rng.uniform(0.1, 0.2),
+            shaft_damping_ratio: rng.uniform(0.005, 0.075),
+            mesh_damping_ratio: rng.uniform(0.03, 0.17),
+            speed_rpm: rng.uniform(1200.0, 2500.0),
+            steady_tol: 1e-7,
+            max_settle_periods: 4.0,
+            window_periods,
+            ..Params::default()
+        })
+        .collect()
+}
+
+/// Every bit of an outcome that goes into a dataset.
+fn outcome_bits(o: &drivesweep_model::batch::SetOutcome) -> Vec<u64> {
+    let mut v: Vec<u64> = o
+        .measures
+        .map_or([f64::NAN; 12], |m| m.to_array())
+        .iter()
+        .map(|x| x.to_bits())
+        .collect();
+    v.extend([
+        o.info.steady_error.unwrap_or(f64::NAN).to_bits(),
+        u64::from(o.info.settle_periods.unwrap_or(u32::MAX)),
+        o.info.dt_used_s.to_bits(),
+        o.info.set_steps,
+        o.status as u64,
+    ]);
+    v
+}
+
+#[test]
+fn periodic_batch_is_bitwise_the_scalar_run_whatever_threads_chunks_width_and_order() {
+    for window_periods in [1.0, 2.0] {
+        // 29 sets: not a multiple of any lane width
+        let sets = periodic_sets(29, 11 + window_periods as u64, window_periods);
+        // The scalar reference computes sin/cos with the platform's libm, the lanes with the
+        // engine's own kernels (equal to 1e-9; see `lanes`): the batch agrees with it to that,
+        // and bitwise with itself at every width, thread count, chunk size and order.
+        let one_lane = simulate_batch(
+            &sets,
+            &BatchOptions {
+                chunk_sets: 1,
+                simd: Some(SimdWidth::Scalar),
+            },
+        )
+        .unwrap();
+        for (p, b) in sets.iter().zip(&one_lane) {
+            let s = simulate(p).unwrap();
+            assert_eq!(
+                (
+                    s.status,
+                    s.info.settle_periods,
+                    s.info.set_steps,
+                    s.info.dt_used_s
+                ),
+                (
+                    b.status,
+                    b.info.settle_periods,
+                    b.info.set_steps,
+                    b.info.dt_used_s
+                )
+            );
+            let (es, eb) = (s.info.steady_error.unwrap(), b.info.steady_error.unwrap());
+            assert!(
+                es == eb || (es - eb).abs() < 1e-6 * es.abs().max(1e-3),
+                "{es} vs {eb}"
+            );
+            let (s, b) = (
+                s.measures.unwrap().to_array(),
+                b.measures.unwrap().to_array(),
+            );
+            for k in 0..12 {
+                assert!(rel(s[k], b[k]) < 1e-9, "measure {k}: {} vs {}", s[k], b[k]);
+            }
+        }
+        let scalar: Vec<Vec<u64>> = one_lane.iter().map(outcome_bits).collect();
+        let statuses: Vec<Status> = one_lane.iter().map(|o| o.status).collect();
+        let periods: Vec<_> = one_lane
+            .iter()
+            .map(|o| (o.info.settle_periods, o.info.steady_error))
+            .collect();
+        assert!(
+            statuses.contains(&Status::Ok) && statuses.contains(&Status::NotSettled),
+            "{statuses:?} {periods:?}"
+        );
+        let hw = SimdWidth::detect_hardware();
+        for (threads, chunk) in [(1, 1), (2, 8), (3, 64), (2, 5)] {
+            for simd in [SimdWidth::Scalar, SimdWidth::Avx2, SimdWidth::Avx512] {
+                if simd.lanes() > hw.lanes() {
+                    continue;
+                }
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let out = pool.install(|| {
+                    simulate_batch(
+                        &sets,
+                        &BatchOptions {
+                            chunk_sets: chunk,
+                            simd: Some(simd),
+                        },
+                    )
+                    .unwrap()
+                });
+                let bits: Vec<Vec<u64>> = out.iter().map(outcome_bits).collect();
+                assert_eq!(
+                    bits, scalar,
+                    "{threads} threads, chunk {chunk}, {simd:?}, {window_periods} window periods"
+                );
+            }
+        }
+        let mut reversed = sets.clone();
+        reversed.reverse();
+        let out = simulate_batch(&reversed, &BatchOptions::default()).unwrap();
+        let mut bits: Vec<Vec<u64>> = out.iter().map(outcome_bits).collect();
+        bits.reverse();
+        assert_eq!(bits, scalar, "reversed order");
+    }
+}
+
+#[test]
+fn a_lane_is_refilled_as_soon_as_its_point_is_done() {
+    // One slow point (low damping, near a torsional resonance) among quick ones: the group's
+    // cost is the sum of what each point needs, which the per-point counts report, and every
+    // count is a whole number of that point's periods.
+    let mut sets = periodic_sets(16, 3, 1.0);
+    for p in sets.iter_mut() {
+        p.max_settle_periods = 40.0;
+        p.steady_tol = 1e-6;
+    }
+    sets[2].shaft_damping_ratio = 0.005;
+    let out = simulate_batch(&sets, &BatchOptions::default()).unwrap();
+    for (p, o) in sets.iter().zip(&out) {
+        let period = drivesweep_model::Period::of(p).unwrap();
+        assert_eq!(o.status, Status::Ok, "{p:?} {o:?}");
+        assert_eq!(o.info.dt_used_s, period.dt_s);
+        let periods = o.info.settle_periods.unwrap() as u64 + 1;
+        assert_eq!(o.info.set_steps, periods * period.steps);
+        assert!(o.info.steady_error.unwrap() <= 1e-6);
+    }
+}
+
+#[test]
+fn a_diverging_point_in_a_periodic_batch_is_reported_and_its_lane_reused() {
+    let mut sets = periodic_sets(12, 5, 1.0);
+    sets[3].fluct_torque_nm = 1e300;
+    let out = simulate_batch(&sets, &BatchOptions::default()).unwrap();
+    assert_eq!(out[3].status, Status::Diverged);
+    assert!(out[3].measures.is_none());
+    for (i, o) in out.iter().enumerate() {
+        if i != 3 {
+            let alone = simulate(&sets[i]).unwrap();
+            assert_eq!(
+                (o.status, o.info.settle_periods, o.info.set_steps),
+                (
+                    alone.status,
+                    alone.info.settle_periods,
+                    alone.info.set_steps
+                ),
+                "set {i}"
+            );
+            let (a, b) = (
+                alone.measures.unwrap().to_array(),
+                o.measures.unwrap().to_array(),
+            );
+            for k in 0..12 {
+                assert!(rel(a[k], b[k]) < 1e-9, "set {i} measure {k}");
+            }
+        }
+    }
 }

@@ -99,6 +99,7 @@ fn ideal(torque: f64, speed: f64) -> Params {
     p.fluct_torque_nm = 0.0;
     p.torque_nm = torque;
     p.speed_rpm = speed;
+    p.periodic_steady_state = 0.0;
     p.settle_s = 0.05;
     p.window_s = 0.05;
     p
@@ -196,6 +197,7 @@ fn stability_bound_is_the_real_rk4_limit() {
     assert!((bound * m.omega_rad_s[stiffest] - 2.78).abs() < 1e-12);
     // Validation enforces it, naming the bound and the mode.
     let mut p = Params::default();
+    p.periodic_steady_state = 0.0;
     p.dt_s = bound * 1.05;
     p.settle_s = 200.0 * p.dt_s;
     p.window_s = 100.0 * p.dt_s;
@@ -219,6 +221,7 @@ fn stability_bound_is_the_real_rk4_limit() {
     let run = |dt: f64| {
         let mut q = Params::default();
         q.dt_s = dt;
+        q.periodic_steady_state = 0.0;
         q.settle_s = 2000.0 * dt;
         q.window_s = 1000.0 * dt;
         run_scalar(&Derived::new(&q), &q, |_| {}).status

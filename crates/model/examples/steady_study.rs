@@ -1,0 +1,97 @@
+//! Study of the periodic steady-state search: per period, the solver's estimate against the
+//! error to a plainly settled reference. `cargo run --release --example steady_study -- name=value ...`
+use drivesweep_model::integrate::Driveline;
+use drivesweep_model::steady::{Next, Period, SteadyOptions, SteadySolver, STEADY_MEASURES};
+use drivesweep_model::{initial_state, rk4_step, Derived, MeasureAccumulator, Params, N_STATE};
+
+fn period_measures(d: &Derived<f64>, per: &Period, y: &mut [f64; N_STATE]) -> [f64; 12] {
+    let sys = Driveline(d);
+    let mut k1 = [0.0; N_STATE];
+    let mut acc = MeasureAccumulator::<f64>::new();
+    for k in 0..per.steps {
+        let t = k as f64 * per.dt_s;
+        let yk = *y;
+        let aux = rk4_step(&sys, t, per.dt_s, y, &mut k1);
+        acc.add(t, &yk, &k1, &aux, d.omega, d.half_backlash);
+    }
+    per.unwind(y);
+    acc.finish().to_array()
+}
+
+fn err(a: &[f64; 12], b: &[f64; 12]) -> f64 {
+    STEADY_MEASURES
+        .iter()
+        .map(|&i| ((a[i] - b[i]) / b[i]).abs())
+        .fold(0.0, f64::max)
+}
+
+fn main() {
+    let mut p = Params::default();
+    let mut plain_periods = 3000;
+    for a in std::env::args().skip(1) {
+        let (k, v) = a.split_once('=').unwrap();
+        if k == "plain" {
+            plain_periods = v.parse().unwrap();
+            continue;
+        }
+        p.set(k, v.parse().unwrap()).unwrap();
+    }
+    p.validate().unwrap();
+    let d = Derived::new(&p);
+    let per = Period::of(&p).unwrap();
+    // reference: plain settling
+    let mut y = initial_state(&d);
+    let mut reference = [0.0; 12];
+    let mut prev = [0.0; 12];
+    for n in 0..plain_periods {
+        reference = period_measures(&d, &per, &mut y);
+        if n > 10 && err(&reference, &prev) < 1e-13 {
+            eprintln!("plain settled at {n}");
+            break;
+        }
+        prev = reference;
+    }
+    eprintln!("reference {:?}", reference);
+    let opts = SteadyOptions {
+        tol: 1e-9,
+        max_settle_periods: std::env::var("MAXP")
+            .map(|v| v.parse().unwrap())
+            .unwrap_or(60),
+        window_periods: 1,
+    };
+    let y0 = initial_state(&d);
+    let t = std::time::Instant::now();
+    let mut solver = SteadySolver::new(&d, &per, &y0, opts);
+    eprintln!("preconditioner {:?}", t.elapsed());
+    let mut x = y0;
+    loop {
+        let mut y = x;
+        let m = period_measures(&d, &per, &mut y);
+        let mm = drivesweep_model::Measures {
+            reducer_torsion_deg: m[0],
+            reducer_planar_m: m[1],
+            gear_planar_m: m[2],
+            support_accel_y_peak_ms2: m[3],
+            support_accel_z_peak_ms2: m[4],
+            support_accel_rms_ms2: m[5],
+            mesh_force_mean_n: m[6],
+            mesh_force_amp_n: m[7],
+            dte_rms_m: m[8],
+            contact_loss_frac: m[9],
+            backside_contact_frac: m[10],
+            pinion_speed_fluct_rpm: m[11],
+        };
+        let next = solver.after_period(&y, &mm);
+        println!(
+            "period {:3}  true {:9.2e}  est {:9.2e}  torsion {:.9e}",
+            solver.settle_periods(),
+            err(&m, &reference),
+            solver.steady_error(),
+            m[0]
+        );
+        match next {
+            Next::Period(n) => x = n,
+            Next::Finish => break,
+        }
+    }
+}
