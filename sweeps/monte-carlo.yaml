@@ -3,7 +3,7 @@
 name: monte-carlo
 seed: 2022
 base: {torque_nm: 50, speed_rpm: 1500}
-simulation: {dt_s: 1.0e-5, settle_s: 1.0, window_s: 0.4}
+simulation: {dt_s: 1.0e-5}   # each point on its periodic steady state (the default)
 design:
   monte_carlo:
     samples: 10000

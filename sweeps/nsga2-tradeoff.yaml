@@ -21,5 +21,5 @@ variables:
 objectives:
   reducer_planar_m: 1
   mesh_force_amp_n: 1
-simulation: {dt_s: 1.0e-5, settle_s: 1.0, window_s: 0.2}
+simulation: {dt_s: 1.0e-5}   # each point on its periodic steady state (the default)
 operating_point: {torque_nm: 50, speed_rpm: 1500}

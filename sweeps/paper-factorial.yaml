@@ -1,11 +1,11 @@
 # The paper's four design variables over Table 5's ranges at 5 levels each, with the shaft and
 # mesh damping ratios at 3 levels each: 5^4 × 3^2 = 5,625 points, at the validation operating
-# point (50 N·m, 1500 rpm). Each point: 1.0 s settling + 0.4 s window at dt = 1e-5 s
-# (140,000 RK4 steps, the model's defaults).
+# point (50 N·m, 1500 rpm). Each point on its periodic steady state (the default: steady_error
+# ≤ 1e-6, a one-period window), 5–7 periods of 4,000 RK4 steps at dt = 1e-5 s.
 name: paper-factorial
 seed: 1
 base: {torque_nm: 50, speed_rpm: 1500}
-simulation: {dt_s: 1.0e-5, settle_s: 1.0, window_s: 0.4}
+simulation: {dt_s: 1.0e-5}   # each point on its periodic steady state (the default)
 design:
   full_factorial:
     flywheel_inertia_kgm2: {min: 0.1, max: 0.3, levels: 5}

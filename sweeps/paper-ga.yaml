@@ -25,8 +25,7 @@ objectives:               # the paper's torsional and planar vibration of the ma
   reducer_torsion_deg: 1  # the support acceleration (the support span acts on the support only)
   reducer_planar_m: 1
   support_accel_rms_ms2: 1
-# 1.0 s lets the speed governor's transient die out (the torsion measure is within 0.2 % of a
-# 2 s settle at both ends of the flywheel range); a 0.2 s window holds 10 periods of the
-# second-order torque fluctuation at 1500 rpm. 120 000 RK4 steps per candidate.
-simulation: {dt_s: 1.0e-5, settle_s: 1.0, window_s: 0.2}
+# Every candidate is measured on its periodic steady state (steady_error ≤ 1e-6), one period
+# (0.04 s at 1500 rpm) as the window: typically 5–8 periods, 20,000–32,000 RK4 steps.
+simulation: {dt_s: 1.0e-5}   # each point on its periodic steady state (the default)
 operating_point: {torque_nm: 50, speed_rpm: 1500}

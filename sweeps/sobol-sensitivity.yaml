@@ -1,9 +1,9 @@
 # Saltelli's scheme for Sobol sensitivity indices of the four design variables:
-# N = 256 base samples × (d + 2) = 1,536 points; shorter windows to keep it quick.
+# N = 256 base samples × (d + 2) = 1,536 points, each on its periodic steady state.
 name: sobol-sensitivity
 seed: 0
 base: {torque_nm: 50, speed_rpm: 1500}
-simulation: {dt_s: 1.0e-5, settle_s: 0.5, window_s: 0.2}
+simulation: {dt_s: 1.0e-5}   # each point on its periodic steady state (the default)
 design:
   sobol:
     samples: 256

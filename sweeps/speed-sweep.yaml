@@ -3,7 +3,7 @@
 name: speed-sweep
 seed: 0
 base: {torque_nm: 50}
-simulation: {dt_s: 1.0e-5, settle_s: 1.0, window_s: 0.4}
+simulation: {dt_s: 1.0e-5}   # each point on its periodic steady state (the default)
 design:
   full_factorial:
     speed_rpm: {min: 500, max: 4000, levels: 71}

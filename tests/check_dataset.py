@@ -6,11 +6,12 @@
 - `polars.scan_parquet("DIR/part-*.parquet")` and `pyarrow.dataset` both read it (the folder
   may also hold sensitivity.parquet of `sweep sensitivity`, a different table);
 - columns: point_id (uint64), the varied parameters, every section-10 measure (float64),
-  status (string); every float column carries its unit in the field metadata;
+  how each answer was reached (steady_error, settle_periods, dt_used_s, set_steps), status
+  (string); every float column carries its unit in the field metadata;
 - the row count equals summary.json's points; the file metadata holds the configuration,
   the engine version and the seed;
-- one row equals `sweep simulate --json` at the same parameters (1e-8 relative): the batch
-  path of the sweep against the scalar reference of simulate.
+- one row equals `sweep simulate --json` at the same parameters (1e-8 relative, the same
+  periods and steps): the batch path of the sweep against the scalar reference of simulate.
 """
 import json
 import subprocess
@@ -27,6 +28,7 @@ MEASURES = [
     "mesh_force_mean_n", "mesh_force_amp_n", "dte_rms_m",
     "contact_loss_frac", "backside_contact_frac", "pinion_speed_fluct_rpm",
 ]
+STEADY = ["steady_error", "settle_periods", "dt_used_s", "set_steps"]
 
 
 def main(d: str, sweep: str) -> None:
@@ -38,8 +40,9 @@ def main(d: str, sweep: str) -> None:
     lf = pl.scan_parquet(str(d / "part-*.parquet"))
     df = lf.collect()
     assert df.height == summary["points"] == resolved["points"], (df.height, summary)
-    want = ["point_id", *variables, *MEASURES, "status"]
-    assert df.columns == want, df.columns
+    want = ["point_id", *variables, *MEASURES]
+    assert df.columns[:len(want)] == want, df.columns
+    assert set(df.columns[len(want):]) == set(STEADY + ["status"]), df.columns
     assert df.schema["point_id"] == pl.UInt64
     assert df.schema["status"] == pl.String
     for c in [*variables, *MEASURES]:
@@ -61,8 +64,9 @@ def main(d: str, sweep: str) -> None:
     args = [sweep, "simulate", "--json"]
     for k, v in resolved["base"].items():
         args += ["--set", f"{k}={v}"]
-    for k in ("dt_s", "settle_s", "window_s"):
-        args += ["--set", f"{k}={resolved['simulation'][k]}"]
+    for k, v in resolved["simulation"].items():
+        v = str(v).lower() if isinstance(v, bool) else v
+        args += ["--set", f"{k}={v}"]
     for k in variables:
         args += ["--set", f"{k}={row[k]!r}"]
     ref = json.loads(subprocess.run(args, check=True, capture_output=True, text=True).stdout)
@@ -79,6 +83,10 @@ def main(d: str, sweep: str) -> None:
         # (SIMD kernels vs libm) can differ by a few 1e-9 there. The batch-vs-scalar property
         # test (crates/model/tests/batch.rs) holds 1e-9 on shorter runs.
         assert rel <= 1e-8, (m, a, b)
+    for k in ("settle_periods", "set_steps", "dt_used_s"):
+        assert row[k] == ref[k], (k, row[k], ref[k])
+    if row["settle_periods"] is not None:
+        assert row["steady_error"] <= resolved["simulation"].get("steady_tol", 1e-6), row
     print(f"dataset {d}: {df.height} rows, {len(df.columns)} columns, units on every float column; "
           f"point {row['point_id']} equals `sweep simulate --json` (worst relative difference {worst:.2e})")
 

@@ -13,6 +13,16 @@ import time
 
 SWEEP = sys.argv[1] if len(sys.argv) > 1 else "target/release/sweep"
 SHORT = {"settle_s": 0.1, "window_s": 0.05}
+# The Python reference implements the fixed mode (settle, then window); the engine is run in it
+# too. Its periodic steady state is checked against long-settled runs of this same fixed mode in
+# crates/model/tests/steady.rs.
+FIXED = ["--set", "periodic_steady_state=0"]
+MEASURES = [
+    "reducer_torsion_deg", "reducer_planar_m", "gear_planar_m",
+    "support_accel_y_peak_ms2", "support_accel_z_peak_ms2", "support_accel_rms_ms2",
+    "mesh_force_mean_n", "mesh_force_amp_n", "dte_rms_m",
+    "contact_loss_frac", "backside_contact_frac", "pinion_speed_fluct_rpm",
+]
 
 CASES = {
     "defaults": {},
@@ -51,14 +61,12 @@ def main():
     worst_all, failed = 0.0, 0
     for name, overrides in CASES.items():
         t = time.time()
-        rust = run([SWEEP, "simulate", "--json", *sets(overrides)])
+        rust = run([SWEEP, "simulate", "--json", *FIXED, *sets(overrides)])
         py = run([sys.executable, "tools/reference/model.py", *sets(overrides)])
         assert rust["status"] == py["status"] == "ok", (rust["status"], py["status"])
         worst, where = 0.0, None
-        for key, a in rust.items():
-            if key == "status":
-                continue
-            b = py[key]
+        for key in MEASURES:
+            a, b = rust[key], py[key]
             scale = max(abs(a), abs(b))
             err = 0.0 if scale < FLOOR else abs(a - b) / scale
             if err > worst:

@@ -27,9 +27,11 @@
 //! |m_n − m_(n−1)|/|m_n| bounds the error of m_(n−1); with the observed contraction
 //! ρ = d_n/d_(n−1), the error of m_n is about ρ/(1 − ρ)·d_n. `steady_error` is
 //! d_n·max(1, ρ/(1 − ρ)) — never below the asymptotic estimate, and d_n itself while the
-//! contraction is faster than 1/2 — and infinite until two windows exist or while the
-//! iteration does not contract. A step that does not contract is undone and the point goes on
-//! with plain settling, which cannot leave the physics.
+//! contraction is faster than 1/2 — and infinite until three windows exist or while the
+//! iteration does not contract. When a step fails to halve the residual (tooth separation, a
+//! subharmonic: the linear model does not hold), the point goes on by plain settling from where
+//! it is, which follows the physics; a point that never settles ends `not_settled` with the
+//! measures of its last window, never an average.
 
 use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
@@ -257,7 +259,9 @@ impl SteadyOptions {
     }
 }
 
-/// What the solver wants next after a period.
+/// What the solver wants next after a period (a return value, never stored: the size of the
+/// state it carries costs nothing).
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Next {
     /// Integrate one more period from this state (t = 0), measuring it.
@@ -279,8 +283,8 @@ pub struct SteadySolver {
     prev: Option<[f64; 12]>,
     /// Relative changes d of the last two windows.
     changes: [f64; 2],
-    /// The residual norm of the previous quasi-Newton step, and the state it started from.
-    last_step: Option<(f64, State<f64>, State<f64>)>,
+    /// The residual norm before the previous quasi-Newton step.
+    last_norm: Option<f64>,
     /// Plain settling only (after a step that did not contract).
     plain: bool,
     /// Periods integrated so far (window periods excluded).
@@ -318,7 +322,7 @@ impl SteadySolver {
             x: *y0,
             prev: None,
             changes: [f64::INFINITY; 2],
-            last_step: None,
+            last_norm: None,
             plain: false,
             periods: 0,
             error: f64::INFINITY,
@@ -364,18 +368,18 @@ impl SteadySolver {
             self.periods -= 1;
             return Next::Finish;
         }
-        if !self.plain {
-            if let Some((prev_norm, _, _)) = self.last_step {
-                if !(norm < 0.5 * prev_norm) {
-                    self.plain = true;
-                }
+        // A step must at least halve the residual; otherwise the linear model does not hold
+        // (tooth separation, a subharmonic) and the point goes on by plain settling.
+        if let Some(before) = self.last_norm {
+            if norm.is_nan() || norm >= 0.5 * before {
+                self.plain = true;
             }
         }
         self.x = if self.plain {
             *y_end
         } else {
             let s = self.pre.step(&residual);
-            self.last_step = Some((norm, self.x, *y_end));
+            self.last_norm = Some(norm);
             std::array::from_fn(|i| self.x[i] + s[i])
         };
         Next::Period(self.x)
