@@ -43,8 +43,10 @@ fn main() {
     let mut y = initial_state(&d);
     let mut reference = [0.0; 12];
     let mut prev = [0.0; 12];
+    let mut history = Vec::new();
     for n in 0..plain_periods {
         reference = period_measures(&d, &per, &mut y);
+        history.push(reference);
         if n > 10 && err(&reference, &prev) < 1e-13 {
             eprintln!("plain settled at {n}");
             break;
@@ -52,6 +54,56 @@ fn main() {
         prev = reference;
     }
     eprintln!("reference {:?}", reference);
+    for tol in [1e-4, 1e-6] {
+        let n = history.iter().position(|m| err(m, &reference) < tol);
+        println!("plain settling: error below {tol:e} after {n:?} periods");
+    }
+    if let Ok(k) = std::env::var("RRE") {
+        // Reduced-rank extrapolation: 5 plain periods, then cycles of k plain periods whose
+        // differences are extrapolated (min ‖Σγ_j u_j‖, Σγ_j = 1), for comparison.
+        let k: usize = k.parse().unwrap();
+        let mut x = initial_state(&d);
+        let mut periods = 0;
+        for _ in 0..5 {
+            period_measures(&d, &per, &mut x);
+            periods += 1;
+        }
+        for cycle in 0..6 {
+            let mut iterates = vec![x];
+            for _ in 0..k {
+                let mut y = *iterates.last().unwrap();
+                period_measures(&d, &per, &mut y);
+                iterates.push(y);
+                periods += 1;
+            }
+            let u: Vec<[f64; N_STATE]> = iterates
+                .windows(2)
+                .map(|w| std::array::from_fn(|i| w[1][i] - w[0][i]))
+                .collect();
+            let scale: Vec<f64> = (0..N_STATE)
+                .map(|i| u.iter().map(|v| v[i].abs()).fold(1e-300, f64::max))
+                .collect();
+            // normal equations of the constrained least squares: [G 1; 1ᵀ 0]
+            let n = u.len();
+            let mut a = faer::Mat::<f64>::zeros(n + 1, n + 1);
+            let mut b = faer::Mat::<f64>::zeros(n + 1, 1);
+            for i in 0..n {
+                for j in 0..n {
+                    a[(i, j)] = (0..N_STATE).map(|c| u[i][c] * u[j][c] / (scale[c] * scale[c])).sum();
+                }
+                a[(i, n)] = 1.0;
+                a[(n, i)] = 1.0;
+            }
+            b[(n, 0)] = 1.0;
+            use faer::linalg::solvers::Solve;
+            let g = a.partial_piv_lu().solve(&b);
+            x = std::array::from_fn(|c| (0..n).map(|j| g[(j, 0)] * iterates[j][c]).sum());
+            let mut y = x;
+            let m = period_measures(&d, &per, &mut y);
+            println!("RRE({k}) cycle {cycle}: {} periods (+1 to measure), true error {:.2e}", periods, err(&m, &reference));
+        }
+        return;
+    }
     let opts = SteadyOptions {
         tol: 1e-9,
         max_settle_periods: std::env::var("MAXP")
