@@ -9,6 +9,10 @@
 //!   `DRIVESWEEP_SIMD=avx2|scalar`), [`SIM_STEPS`] RK4 steps per set, all in the measurement
 //!   window; throughput in set-steps. `scalar_reference/1` is `run_scalar` on one set.
 //!
+//! - `steady/*`: the periodic steady state, search and window: one default point on the
+//!   scalar path, 64 points across the main job's damping corners on the batch path (2
+//!   threads); throughput in points.
+//!
 //! Run: `cargo bench -p drivesweep-model --bench batch` (a filter after `--` picks a subset,
 //! e.g. `-- rhs/`).
 
@@ -43,6 +47,7 @@ fn bench_sets() -> Vec<Params> {
             let mut p = Params::default();
             p.speed_rpm = 1000.0 + 500.0 * i as f64;
             p.torque_nm = 30.0 + 10.0 * i as f64;
+            p.periodic_steady_state = 0.0; // raw throughput: a fixed number of steps
             p.settle_s = 0.0;
             p.window_s = SIM_STEPS as f64 * p.dt_s;
             p
@@ -123,12 +128,45 @@ fn simulations(c: &mut Criterion) {
     group.finish();
 }
 
+/// The periodic steady state: one default point on the scalar path, and 64 points across the
+/// damping corners of the main job on the batch path (2 threads); throughput in points.
+fn steady_states(c: &mut Criterion) {
+    let mut group = c.benchmark_group("steady");
+    group.sampling_mode(SamplingMode::Flat);
+    let p = Params::default();
+    group.throughput(Throughput::Elements(1));
+    group.bench_function(BenchmarkId::new("scalar_point", 1), |b| {
+        b.iter(|| drivesweep_model::simulate(black_box(&p)).expect("valid"))
+    });
+    let points: Vec<Params> = (0..64)
+        .map(|i| {
+            let mut q = Params::default();
+            q.shaft_damping_ratio = [0.005, 0.04, 0.075][i % 3];
+            q.mesh_damping_ratio = [0.03, 0.1, 0.17][(i / 3) % 3];
+            q.flywheel_inertia_kgm2 = 0.1 + 0.2 * (i % 5) as f64 / 4.0;
+            q
+        })
+        .collect();
+    let setting = validate_batch(&points).expect("the benchmark points are valid");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("a rayon pool");
+    let options = BatchOptions::default();
+    group.throughput(Throughput::Elements(points.len() as u64));
+    let id = BenchmarkId::new(format!("batch_{}_2t", SimdWidth::detect().name()), points.len());
+    group.bench_with_input(id, &points, |b, points| {
+        b.iter(|| pool.install(|| simulate_validated(points, &setting, &options)))
+    });
+    group.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
         .sample_size(10)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(3));
-    targets = rhs_evaluations, simulations
+    targets = rhs_evaluations, simulations, steady_states
 }
 criterion_main!(benches);
