@@ -504,7 +504,13 @@ fn plot_simulation(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>> {
     ];
     let (t, data, units, params) = read_timeseries(&dir.join("timeseries.parquet"), &cols)?;
     let speed_rpm = param(&params, "speed_rpm")?;
-    let settle = param(&params, "settle_s").unwrap_or(0.0);
+    // the periodic mode writes the window only, from t = 0; the fixed mode every step
+    let periodic = param(&params, "periodic_steady_state").unwrap_or(0.0) != 0.0;
+    let settle = if periodic {
+        0.0
+    } else {
+        param(&params, "settle_s").unwrap_or(0.0)
+    };
     let teeth = param(&params, "pinion_teeth")?;
     let omega = speed_rpm * std::f64::consts::PI / 30.0;
     // the measurement window (the settling is transient)
@@ -793,7 +799,7 @@ pub struct Sampled {
     pub point_id: u64,
     /// The variables' values.
     pub x: Vec<f64>,
-    /// The 12 measures (NaN when null).
+    /// The 12 measures (NaN when null or when the row's status is not `ok`).
     pub measures: [f64; 12],
 }
 
@@ -837,8 +843,10 @@ pub struct SweepAggregate {
     pub pair_sums: Vec<PairCells>,
     /// Rows read.
     pub rows: u64,
-    /// Rows with status `ok`.
+    /// Rows with status `ok`: the only rows whose measures enter the figures.
     pub ok: u64,
+    /// Rows with status `not_settled` (their measures are left out, as a diverged row's).
+    pub not_settled: u64,
 }
 
 /// One pair of variables (i, j) of a full factorial: sum and count of a measure per cell.
@@ -864,7 +872,9 @@ impl PairCells {
 
 /// Reads every part of a dataset in record batches: main effects, a deterministic
 /// subsample of at most `max_sample` points (the smallest splitmix64 hashes of `point_id`),
-/// and for a full factorial the two-way means of measure `pair_measure`.
+/// and for a full factorial the two-way means of measure `pair_measure`. Only rows with
+/// status `ok` carry measures into them (a `not_settled` row's are those of an unsettled
+/// window, a diverged one's are null).
 pub fn aggregate_sweep(
     dir: &Path,
     max_sample: u64,
@@ -891,7 +901,7 @@ pub fn aggregate_sweep(
         Vec::new()
     };
     let mut heap: BinaryHeap<Sampled> = BinaryHeap::new();
-    let (mut rows, mut ok) = (0u64, 0u64);
+    let (mut rows, mut ok, mut not_settled) = (0u64, 0u64, 0u64);
     let mut groups = vec![0usize; d];
     for_each_dataset_batch(dir, "sweep plot", |b| {
         let ids = u64_col(b, "point_id")?;
@@ -906,12 +916,17 @@ pub fn aggregate_sweep(
             .collect::<anyhow::Result<Vec<_>>>()?;
         for r in 0..b.num_rows() {
             rows += 1;
-            if status.value(r) == "ok" {
+            let settled = status.value(r) == "ok";
+            if settled {
                 ok += 1;
+            } else if status.value(r) == "not_settled" {
+                not_settled += 1;
             }
             let mut m = [f64::NAN; 12];
-            for (k, c) in mcols.iter().enumerate() {
-                m[k] = get(c, r);
+            if settled {
+                for (k, c) in mcols.iter().enumerate() {
+                    m[k] = get(c, r);
+                }
             }
             let x: Vec<f64> = vcols.iter().map(|c| get(c, r)).collect();
             for ((e, &xv), g) in effects.iter_mut().zip(&x).zip(groups.iter_mut()) {
@@ -951,6 +966,7 @@ pub fn aggregate_sweep(
         pair_sums,
         rows,
         ok,
+        not_settled,
     })
 }
 
@@ -1008,6 +1024,13 @@ fn plot_sweep(dir: &Path, figures: &Path, measure: Option<&str>) -> anyhow::Resu
     let measure = measure.unwrap_or("reducer_torsion_deg");
     let mi = check_measure(measure)?;
     let agg = aggregate_sweep(dir, SCATTER_POINTS, mi)?;
+    if agg.not_settled > 0 {
+        eprintln!(
+            "note: {} of {} rows are `not_settled` (no periodic steady state within \
+             max_settle_periods); their measures are left out of the figures",
+            agg.not_settled, agg.rows
+        );
+    }
     let names = drivesweep_model::MEASURE_NAMES;
     let units = drivesweep_model::MEASURE_UNITS;
     let vars = &agg.variables;
@@ -1126,7 +1149,7 @@ fn scatter_matrix(
         tick(&c0),
         tick(&c1)
     );
-    let subtitle = if factorial {
+    let mut subtitle = if factorial {
         format!(
             "off the diagonal: its mean over the other variables at each pair of levels; \
              diagonal: {} points",
@@ -1135,6 +1158,12 @@ fn scatter_matrix(
     } else {
         format!("{} points; diagonal: the measure itself", agg.sample.len())
     };
+    if agg.not_settled > 0 {
+        subtitle.push_str(&format!(
+            "; {} not-settled rows left out (grey)",
+            agg.not_settled
+        ));
+    }
     // the axis range of variable k: the sampled values, or the levels and their cells
     let var_range = |k: usize| {
         let levels = &agg.effects[k].x;

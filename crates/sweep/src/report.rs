@@ -69,15 +69,28 @@ fn num(v: f64) -> String {
     }
 }
 
-/// The `TOP` ok points with the smallest value of measure `mi` (streamed, never all held).
-fn top_points(dir: &Path, mi: usize) -> anyhow::Result<(Vec<String>, Vec<Vec<String>>)> {
+/// A sweep's best-designs table and its row counts.
+struct TopPoints {
+    header: Vec<String>,
+    rows: Vec<Vec<String>>,
+    /// Rows read.
+    read: u64,
+    /// Rows with status `not_settled` (left out of the table).
+    not_settled: u64,
+}
+
+/// The `TOP` ok points with the smallest value of measure `mi` (streamed, never all held);
+/// rows of any other status (`not_settled`, `diverged`, `invalid`) are left out.
+fn top_points(dir: &Path, mi: usize) -> anyhow::Result<TopPoints> {
     let cfg = plot::read_sweep_yaml(dir)?;
     let vars = plot::sweep_variables(&cfg)?;
     let names = drivesweep_model::MEASURE_NAMES;
     // (value, point_id, variables, measures), kept sorted, at most TOP
     let mut best: Vec<(f64, u64, Vec<f64>, Vec<f64>)> = Vec::new();
+    let (mut read, mut not_settled) = (0u64, 0u64);
     plot::for_each_dataset_batch(dir, "sweep report", |b| {
         let ids = plot::u64_col(b, "point_id")?;
+        let status = plot::str_col(b, "status")?;
         let vcols = vars
             .iter()
             .map(|v| plot::f64_col(b, &v.name))
@@ -87,6 +100,15 @@ fn top_points(dir: &Path, mi: usize) -> anyhow::Result<(Vec<String>, Vec<Vec<Str
             .map(|m| plot::f64_col(b, m))
             .collect::<anyhow::Result<Vec<_>>>()?;
         for r in 0..b.num_rows() {
+            read += 1;
+            match status.value(r) {
+                "ok" => {}
+                "not_settled" => {
+                    not_settled += 1;
+                    continue;
+                }
+                _ => continue,
+            }
             let v = plot::get(mcols[mi], r);
             if !v.is_finite() {
                 continue;
@@ -118,7 +140,12 @@ fn top_points(dir: &Path, mi: usize) -> anyhow::Result<(Vec<String>, Vec<Vec<Str
             r
         })
         .collect();
-    Ok((header, rows))
+    Ok(TopPoints {
+        header,
+        rows,
+        read,
+        not_settled,
+    })
 }
 
 /// Baseline and best design of an optimisation, from `best.json`.
@@ -246,13 +273,22 @@ pub fn report(dir: &Path, measure: Option<&str>) -> anyhow::Result<PathBuf> {
         }
     }
     if kind == ResultKind::Sweep {
-        let (header, rows) = top_points(dir, mi)?;
+        let top = top_points(dir, mi)?;
+        if top.not_settled > 0 {
+            let _ = writeln!(
+                html,
+                "<p><strong>{} of {} points did not settle</strong> (status <code>not_settled</code>: \
+                 no periodic steady state within <code>max_settle_periods</code>); their measures \
+                 are left out of the figures and of the table below.</p>",
+                top.not_settled, top.read
+            );
+        }
         let _ = writeln!(
             html,
             "<h2>Best designs: the {TOP} smallest {}</h2>",
             escape(&plot::label(measure, plot::measure_unit(measure)))
         );
-        table(&mut html, &header, &rows);
+        table(&mut html, &top.header, &top.rows);
         let sens = dir.join("sensitivity.png");
         if sens.is_file() {
             html.push_str("<h2>Sobol indices (sweep sensitivity)</h2>\n");

@@ -3,8 +3,9 @@
 //!
 //! With d variables and N base samples the dataset has N·(d+2) points; point `j·(d+2)+k` is
 //! row j of A (k = 0), of B (k = 1), or of A with column k−2 taken from B (A_B^(k−2)). For each
-//! measure f, over the blocks j that are complete (a block with any null value of f — a
-//! diverged or missing point — is dropped whole, and the number kept is reported):
+//! measure f, over the blocks j that are complete (a block with any point whose status is not
+//! `ok` — diverged, not settled, invalid — or missing is dropped whole, and the number kept is
+//! reported):
 //!
 //! - V = variance of the 2·N values f(A) ∪ f(B);
 //! - first order, Saltelli et al. (2010), *Comput. Phys. Commun.* 181, 259, Table 2 (b):
@@ -281,6 +282,7 @@ pub fn sensitivity(args: &SensitivityArgs) -> anyhow::Result<Vec<MeasureSensitiv
     let mut values = vec![vec![f64::NAN; total as usize]; MEASURE_NAMES.len()];
     plot::for_each_dataset_batch(dir, "sweep sensitivity", |b| {
         let ids = u64_col(b, "point_id")?;
+        let status = plot::str_col(b, "status")?;
         let cols = MEASURE_NAMES
             .iter()
             .map(|m| f64_col(b, m))
@@ -289,6 +291,10 @@ pub fn sensitivity(args: &SensitivityArgs) -> anyhow::Result<Vec<MeasureSensitiv
             let id = ids.value(r);
             if id >= total {
                 bail!("point_id {id} outside the design's {total} points");
+            }
+            // a not-settled point's measures are an unsettled window's: dropped with its block
+            if status.value(r) != "ok" {
+                continue;
             }
             for (m, c) in cols.iter().enumerate() {
                 values[m][id as usize] = get(c, r);
@@ -549,7 +555,7 @@ pub fn print(results: &[MeasureSensitivity], vars: &[(String, String)], level: f
                 }
                 if r.dropped > 0 {
                     println!(
-                        "{:<26} {} of {} blocks dropped (a diverged or missing point)",
+                        "{:<26} {} of {} blocks dropped (a diverged, not settled or missing point)",
                         r.measure,
                         r.dropped,
                         r.dropped + r.blocks

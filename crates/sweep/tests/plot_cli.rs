@@ -89,28 +89,32 @@ fn assert_report(dir: &Path, needles: &[&str]) {
 #[test]
 fn simulate_folder_gets_time_histories_and_spectra() {
     let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("sim");
-    ok(&sweep(&[
-        "simulate",
+    // the periodic mode (its window, one period, from t = 0) and the fixed mode (every step,
+    // the settling cut off by the plot)
+    let fixed = [
+        "--set",
+        "periodic_steady_state=false",
         "--set",
         "settle_s=0.02",
         "--set",
         "window_s=0.04",
-        "--every",
-        "2",
-        "--out",
-        s(&out),
-    ]));
-    let stdout = ok(&sweep(&["plot", s(&out)]));
-    assert!(stdout.contains("spectra.png"), "{stdout}");
-    assert_figures(
-        &out.join("figures"),
-        &["support-acceleration", "torsion-mesh-force", "spectra"],
-    );
-    let svg = std::fs::read_to_string(out.join("figures/spectra.svg")).unwrap();
-    assert!(svg.contains("frequency [Hz]"), "axis label missing");
-    assert!(svg.contains("10×"), "mesh order not marked");
-    assert_report(&out, &["measures.json", "spectra"]);
+    ];
+    for (name, mode) in [("periodic", &[][..]), ("fixed", &fixed[..])] {
+        let out = tmp.path().join(name);
+        let mut args = vec!["simulate", "--every", "2", "--out", s(&out)];
+        args.extend(mode);
+        ok(&sweep(&args));
+        let stdout = ok(&sweep(&["plot", s(&out)]));
+        assert!(stdout.contains("spectra.png"), "{name}: {stdout}");
+        assert_figures(
+            &out.join("figures"),
+            &["support-acceleration", "torsion-mesh-force", "spectra"],
+        );
+        let svg = std::fs::read_to_string(out.join("figures/spectra.svg")).unwrap();
+        assert!(svg.contains("frequency [Hz]"), "{name}: axis label missing");
+        assert!(svg.contains("10×"), "{name}: mesh order not marked");
+        assert_report(&out, &["measures.json", "spectra", "set_steps"]);
+    }
 }
 
 /// A Sobol/Saltelli sweep of three variables, short windows.
@@ -119,7 +123,7 @@ fn saltelli_sweep(tmp: &Path) -> PathBuf {
     let out = tmp.join("sobol");
     std::fs::write(
         &file,
-        "name: sobol\nseed: 0\nsimulation: {dt_s: 1.0e-5, settle_s: 0.02, window_s: 0.02}\n\
+        "name: sobol\nseed: 0\nsimulation: {dt_s: 1.0e-5}\n\
          design:\n  sobol:\n    samples: 32\n    saltelli: true\n    variables:\n      \
          flywheel_inertia_kgm2: {min: 0.1, max: 0.3}\n      support_span_mm: {min: 40, max: 120}\n      \
          backlash_mm: {min: 0.1, max: 0.2}\n\
@@ -223,7 +227,7 @@ fn speed_sweep_gets_a_run_up_curve() {
     let out = tmp.path().join("speed");
     std::fs::write(
         &file,
-        "name: speed\nsimulation: {dt_s: 1.0e-5, settle_s: 0.02, window_s: 0.02}\n\
+        "name: speed\nsimulation: {dt_s: 1.0e-5}\n\
          design:\n  full_factorial:\n    speed_rpm: {min: 1000, max: 2000, levels: 3}\n",
     )
     .unwrap();
@@ -249,7 +253,7 @@ fn optimisations_get_fitness_comparison_and_pareto_figures() {
             &file,
             format!(
                 "algorithm: {algo}\npopulation: 4\ngenerations: 2\nseed: 5\n{extra}\
-                 simulation: {{settle_s: 0.05, window_s: 0.02}}\n"
+                 simulation: {{steady_tol: 1.0e-6}}\n"
             ),
         )
         .unwrap();
@@ -343,7 +347,7 @@ fn factorial_two_way_means_equal_a_direct_group_by() {
     let file = tmp.path().join("f.yaml");
     std::fs::write(
         &file,
-        "name: f\nseed: 1\nsimulation: {dt_s: 1.0e-5, settle_s: 0.02, window_s: 0.02}\n\
+        "name: f\nseed: 1\nsimulation: {dt_s: 1.0e-5}\n\
          design:\n  full_factorial:\n    \
          flywheel_inertia_kgm2: {min: 0.1, max: 0.3, levels: 3}\n    \
          backlash_mm: {values: [0.1, 0.2]}\n    \
