@@ -48,9 +48,11 @@ pub struct BenchFigures {
     pub scalar_sets: usize,
 }
 
-/// The benchmark's parameter set: the default model, `steps` steps, all measured.
+/// The benchmark's parameter set: the default model in the fixed mode (raw RK4 throughput,
+/// no steady-state search), `steps` steps, all measured.
 pub fn bench_params(steps: u64) -> Params {
     let mut p = Params::default();
+    p.periodic_steady_state = 0.0;
     p.settle_s = 0.0;
     p.window_s = steps as f64 * p.dt_s;
     p
@@ -69,12 +71,13 @@ pub fn measure(sets: usize, steps: u64, threads: usize) -> anyhow::Result<BenchF
     let batch_sets = vec![p; sets];
     let simd = SimdWidth::detect();
     let options = BatchOptions::default();
-    let (batch_s, _) = pool.install(|| {
+    let (batch_s, out) = pool.install(|| {
         let start = Instant::now();
         let out =
             simulate_batch(&batch_sets, &options).map_err(|(i, e)| anyhow::anyhow!("set {i}: {e}"));
         (start.elapsed().as_secs_f64(), out)
     });
+    out?;
     let scalar_sets = sets.min(8 * threads);
     let d = Derived::new(&p);
     let scalar_s = pool.install(|| {

@@ -4,7 +4,7 @@
 //! name: small
 //! seed: 7
 //! base: {torque_nm: 50, speed_rpm: 1500}
-//! simulation: {dt_s: 1.0e-5, settle_s: 0.05, window_s: 0.05}
+//! simulation: {dt_s: 1.0e-5, steady_tol: 1.0e-6}   # periodic steady state (the default)
 //! design:
 //!   full_factorial:
 //!     flywheel_inertia_kgm2: {min: 0.1, max: 0.3, levels: 3}
@@ -40,7 +40,7 @@ pub struct SweepFile {
     /// Parameter overrides of the model's defaults, by canonical name.
     #[serde(default)]
     pub base: CaseFile,
-    /// Time step and windows shared by every point.
+    /// Time step and how the measured orbit is reached, shared by every point.
     #[serde(default)]
     pub simulation: Simulation,
     /// How the points are chosen (`design: {full_factorial: ...}`; enums as single-key maps).
@@ -54,16 +54,89 @@ pub struct SweepFile {
     pub limits: Limits,
 }
 
-/// The simulation setting of a sweep; each field overrides the parameter of the same name.
+/// The simulation setting of a sweep, shared by every point (none of it can be a design
+/// variable); each field overrides the parameter of the same name (see `sweep params`).
 #[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Simulation {
-    /// RK4 step \[s\].
+    /// RK4 step \[s\] (the periodic mode uses the largest step not above it that divides the
+    /// period).
     pub dt_s: Option<f64>,
-    /// Settling time before the window \[s\].
+    /// Fixed mode only: settling time before the window \[s\].
     pub settle_s: Option<f64>,
-    /// Measurement window \[s\].
+    /// Fixed mode only: measurement window \[s\].
     pub window_s: Option<f64>,
+    /// 1 (or `true`, the default) = measure on the periodic steady state; 0 (`false`) = the
+    /// fixed mode, `settle_s` then `window_s`.
+    #[serde(default, deserialize_with = "optional_flag")]
+    pub periodic_steady_state: Option<f64>,
+    /// Periodic mode: a point is settled when its `steady_error` is at most this \[-\].
+    pub steady_tol: Option<f64>,
+    /// Periodic mode: periods allowed before the window (a whole number ≥ 1).
+    pub max_settle_periods: Option<f64>,
+    /// Periodic mode: whole periods in the measurement window (≥ 1).
+    pub window_periods: Option<f64>,
+}
+
+impl Simulation {
+    /// Every given field as (parameter name, value), in the order above.
+    pub fn given(&self) -> Vec<(&'static str, f64)> {
+        [
+            ("dt_s", self.dt_s),
+            ("settle_s", self.settle_s),
+            ("window_s", self.window_s),
+            ("periodic_steady_state", self.periodic_steady_state),
+            ("steady_tol", self.steady_tol),
+            ("max_settle_periods", self.max_settle_periods),
+            ("window_periods", self.window_periods),
+        ]
+        .into_iter()
+        .filter_map(|(n, v)| v.map(|v| (n, v)))
+        .collect()
+    }
+}
+
+/// The parameters that make up the simulation setting: shared by every point of a batch, so
+/// never design variables (nor, in an optimisation, base or operating-point overrides).
+pub const SIMULATION_KEYS: [&str; 7] = [
+    "dt_s",
+    "settle_s",
+    "window_s",
+    "periodic_steady_state",
+    "steady_tol",
+    "max_settle_periods",
+    "window_periods",
+];
+
+/// Deserializes an optional flag written as `true`/`false` or a number (checked later against
+/// the parameter's range, so `0.5` is refused with the parameter's name).
+pub fn optional_flag<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    struct V;
+    impl Visitor<'_> for V {
+        type Value = Option<f64>;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("true/false or 0/1")
+        }
+        fn visit_bool<E: de::Error>(self, v: bool) -> Result<Option<f64>, E> {
+            Ok(Some(f64::from(u8::from(v))))
+        }
+        fn visit_f64<E: de::Error>(self, v: f64) -> Result<Option<f64>, E> {
+            Ok(Some(v))
+        }
+        fn visit_i64<E: de::Error>(self, v: i64) -> Result<Option<f64>, E> {
+            Ok(Some(v as f64))
+        }
+        fn visit_u64<E: de::Error>(self, v: u64) -> Result<Option<f64>, E> {
+            Ok(Some(v as f64))
+        }
+        fn visit_unit<E: de::Error>(self) -> Result<Option<f64>, E> {
+            Ok(None)
+        }
+        fn visit_none<E: de::Error>(self) -> Result<Option<f64>, E> {
+            Ok(None)
+        }
+    }
+    d.deserialize_any(V)
 }
 
 /// Output options.
@@ -258,6 +331,10 @@ const KNOWN_KEYS: &[&str] = &[
     "dt_s",
     "settle_s",
     "window_s",
+    "periodic_steady_state",
+    "steady_tol",
+    "max_settle_periods",
+    "window_periods",
     "full_factorial",
     "monte_carlo",
     "latin_hypercube",

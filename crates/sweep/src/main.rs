@@ -96,9 +96,20 @@ fn main() -> ExitCode {
         Command::Params { json } => commands::params(json),
         Command::Run { sweep, options } => drivesweep::run::run(&sweep, &options).map(|s| {
             if !options.quiet {
+                let mut counts = format!("{} ok", s.ok);
+                if s.not_settled > 0 {
+                    counts.push_str(&format!(", {} not settled", s.not_settled));
+                }
+                counts.push_str(&format!(", {} diverged", s.diverged));
+                if s.invalid > 0 {
+                    counts.push_str(&format!(", {} invalid", s.invalid));
+                }
+                let steps = s
+                    .mean_set_steps_per_point
+                    .map_or(String::new(), |m| format!(", {m:.0} RK4 steps per point on average"));
                 eprintln!(
-                    "{} points ({} ok, {} diverged) in {:.1} s, {:.0} points/s; {} parts written, {} kept",
-                    s.points, s.ok, s.diverged, s.wall_time_s, s.points_per_s, s.parts_written, s.parts_kept
+                    "{} points ({counts}) in {:.1} s, {:.0} points/s{steps}; {} parts written, {} kept",
+                    s.points, s.wall_time_s, s.points_per_s, s.parts_written, s.parts_kept
                 );
             }
         }),

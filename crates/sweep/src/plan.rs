@@ -7,16 +7,22 @@
 use std::path::{Path, PathBuf};
 
 use drivesweep_model::params::{self, Kind};
-use drivesweep_model::Params;
+use drivesweep_model::{Params, Period};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution as _, LogNormal, Normal, Triangular};
 use serde_json::{json, Value};
 
-use crate::config::{Design, Distribution, Levels, SweepFile};
+use crate::config::{Design, Distribution, Levels, SweepFile, SIMULATION_KEYS};
 
 /// Points per part file unless the file says otherwise.
 pub const DEFAULT_PART_POINTS: u64 = 100_000;
+
+/// Periods a point is expected to take in the periodic mode, settling included, with a
+/// one-period window: the quasi-Newton search of the model settles a typical point in about
+/// seven (the real number depends on the damping; the dataset's `settle_periods` column
+/// has it). Used only for estimates (`sweep plan`).
+pub const EXPECTED_SETTLE_PERIODS: u64 = 7;
 
 /// Draws allowed per truncated sample before the truncation is declared too narrow.
 const MAX_REJECTIONS: u32 = 10_000;
@@ -85,6 +91,9 @@ pub struct Plan {
     pub output_dir: PathBuf,
     /// The resolved configuration, as JSON (written to `sweep.yaml` and the file metadata).
     pub resolved: Value,
+    /// Simulation keys the file sets that the run does not use (`settle_s`, `window_s` in the
+    /// periodic mode).
+    pub unused_keys: Vec<&'static str>,
     generator: Generator,
     /// Ranges (lo, hi) of the Sobol / Latin-hypercube variables.
     ranges: Vec<(f64, f64)>,
@@ -114,29 +123,36 @@ impl Plan {
         for (name, v) in &file.base.values {
             base.set(name, *v).map_err(|e| err(format!("base: {e}")))?;
         }
-        for (name, v) in [
-            ("dt_s", file.simulation.dt_s),
-            ("settle_s", file.simulation.settle_s),
-            ("window_s", file.simulation.window_s),
-        ] {
-            if let Some(v) = v {
-                let spec = params::lookup(name).expect("simulation parameter");
-                spec.check(v)
-                    .map_err(|e| err(format!("simulation.{name}: {e}")))?;
-                base.set(name, v).expect("checked");
-            }
+        for (name, v) in file.simulation.given() {
+            let spec = params::lookup(name).expect("simulation parameter");
+            spec.check(v)
+                .map_err(|e| err(format!("simulation.{name}: {e}")))?;
+            base.set(name, v).expect("checked");
         }
         base.validate()
             .map_err(|e| err(format!("the base parameter set: {e}")))?;
+        // settle_s and window_s given but not used: say so (`sweep plan`, `sweep run`)
+        let unused_keys: Vec<&'static str> = if base.periodic_steady_state != 0.0 {
+            ["settle_s", "window_s"]
+                .into_iter()
+                .filter(|k| {
+                    file.simulation.given().iter().any(|(n, _)| n == k)
+                        || file.base.values.iter().any(|(n, _)| n == k)
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
 
         let (design_kind, generator, variables, points, ranges) =
             Self::design(file).map_err(err)?;
         for v in &variables {
-            if matches!(v.name.as_str(), "dt_s" | "settle_s" | "window_s") {
+            if SIMULATION_KEYS.contains(&v.name.as_str()) {
                 return Err(err(format!(
                     "design variable `{}`: the simulation setting cannot vary within a sweep \
-                     (every point shares one dt_s, settle_s and window_s); set it under `simulation`",
-                    v.name
+                     (every point shares one {}); set it under `simulation`",
+                    v.name,
+                    SIMULATION_KEYS.join(", ")
                 )));
             }
             let spec = params::lookup(&v.name).map_err(|e| err(e.to_string()))?;
@@ -161,6 +177,9 @@ impl Plan {
                     ))
                 })?;
             }
+        }
+        if base.periodic_steady_state != 0.0 {
+            check_periods(&base, &variables, &generator).map_err(err)?;
         }
         let max_points = file
             .limits
@@ -188,6 +207,7 @@ impl Plan {
             max_points,
             output_dir,
             resolved: Value::Null,
+            unused_keys,
             generator,
             ranges,
         };
@@ -470,9 +490,33 @@ impl Plan {
         )
     }
 
-    /// RK4 steps per point.
+    /// Whether the points are measured on the periodic steady state (else the fixed mode).
+    pub fn periodic(&self) -> bool {
+        self.base.periodic_steady_state != 0.0
+    }
+
+    /// The period of the base parameter set (periodic mode; `None` in the fixed mode). Points
+    /// that vary `speed_rpm` or `fluct_order` have periods of their own.
+    pub fn base_period(&self) -> Option<Period> {
+        if self.periodic() {
+            Period::of(&self.base).ok()
+        } else {
+            None
+        }
+    }
+
+    /// RK4 steps per point: exact in the fixed mode, (settle + window)/dt; in the periodic
+    /// mode an estimate at the base speed, ([`EXPECTED_SETTLE_PERIODS`] (at most
+    /// `max_settle_periods`) + `window_periods`) periods of ceil(T_p/dt) steps.
     pub fn steps_per_point(&self) -> u64 {
-        self.base.settle_steps() + self.base.window_steps()
+        match self.base_period() {
+            Some(period) => {
+                let settle = EXPECTED_SETTLE_PERIODS.min(self.base.max_settle_periods as u64);
+                (settle + self.base.window_periods as u64) * period.steps
+            }
+            None if self.periodic() => 0,
+            None => self.base.settle_steps() + self.base.window_steps(),
+        }
     }
 
     /// Checks the model's validation (ranges, geometry, RK4 stability) at every corner of the
@@ -572,6 +616,10 @@ impl Plan {
                 "dt_s": self.base.dt_s,
                 "settle_s": self.base.settle_s,
                 "window_s": self.base.window_s,
+                "periodic_steady_state": self.periodic(),
+                "steady_tol": self.base.steady_tol,
+                "max_settle_periods": self.base.max_settle_periods as u64,
+                "window_periods": self.base.window_periods as u64,
             },
             "design": serde_json::to_value(&file.design).unwrap_or(Value::Null),
             "design_kind": self.design_kind,
@@ -587,6 +635,34 @@ impl Plan {
             "limits": {"max_points": max_points},
         })
     }
+}
+
+/// In the periodic mode every point needs a common period: a design varying `fluct_order`
+/// must list orders that have one (a full factorial's levels, each checked); a random design
+/// over a range of orders would almost never draw one.
+fn check_periods(
+    base: &Params,
+    variables: &[Variable],
+    generator: &Generator,
+) -> Result<(), String> {
+    let Some(k) = variables.iter().position(|v| v.name == "fluct_order") else {
+        return Ok(());
+    };
+    let Generator::Factorial(levels) = generator else {
+        return Err(
+            "design variable `fluct_order`: in the periodic mode every point needs a common period \
+             (an order n_e with n_e·q whole for q = 1, 2, 3 or 4), which a random draw from a range \
+             almost never has; list the orders as full_factorial `values`, or set \
+             `simulation: {periodic_steady_state: false}` for the fixed mode"
+                .to_string(),
+        );
+    };
+    for &x in &levels[k] {
+        let mut p = *base;
+        p.fluct_order = x;
+        Period::of(&p).map_err(|e| format!("design variable `fluct_order` reaches {x}: {e}"))?;
+    }
+    Ok(())
 }
 
 /// The level list of a full-factorial variable.

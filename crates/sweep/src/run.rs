@@ -1,8 +1,9 @@
 //! `sweep run` and `sweep plan`: a resolved plan's points through the batch integrator, in
 //! chunks across rayon threads, streamed to a Parquet dataset directory.
 //!
-//! The dataset is `part-NNNNN-of-MMMMM.parquet` files of [`Plan::part_points`] points each,
-//! `sweep.yaml` (the resolved configuration) and `summary.json`. A part is written to
+//! The dataset is `part-NNNNN-of-MMMMM.parquet` files of [`Plan::part_points`] points each
+//! (columns: [`part_columns`]), `sweep.yaml` (the resolved configuration) and `summary.json`
+//! (counts per status, the RK4 steps the points cost, throughput). A part is written to
 //! `<name>.partial` and renamed when complete, so a file under a final name is always whole;
 //! `--resume` keeps the complete parts and redoes the rest. `--shard I/N` runs the I-th of N
 //! contiguous slices of the parts: the parts are the same files whoever writes them, so the
@@ -24,7 +25,7 @@ use drivesweep_model::lanes::SimdWidth;
 use drivesweep_model::{Params, MEASURE_NAMES, MEASURE_UNITS};
 use parquet::arrow::ArrowWriter;
 use rayon::prelude::*;
-use serde_json::json;
+use serde_json::{json, Value};
 
 use crate::config::SweepFile;
 use crate::plan::Plan;
@@ -92,6 +93,9 @@ pub struct Summary {
     pub points: u64,
     /// Points with status `ok`.
     pub ok: u64,
+    /// Points with status `not_settled` (periodic mode: no steady state within
+    /// `max_settle_periods`; their measures are written).
+    pub not_settled: u64,
     /// Points with status `diverged`.
     pub diverged: u64,
     /// Points the model's validation refused (status `invalid`; none for a checked plan).
@@ -102,8 +106,62 @@ pub struct Summary {
     pub parts_kept: u64,
     /// Wall time \[s\].
     pub wall_time_s: f64,
-    /// Points simulated per second of wall time (kept parts excluded) [1/s].
+    /// Points simulated per second of wall time (kept parts excluded) \[1/s\].
     pub points_per_s: f64,
+    /// RK4 steps of the points simulated by this run (kept parts excluded), summed over the
+    /// points \[set-steps\].
+    pub set_steps: u64,
+    /// RK4 steps simulated per second of wall time \[set-steps/s\].
+    pub set_steps_per_s: f64,
+    /// Mean RK4 steps of a simulated point of this run's parts (kept parts included;
+    /// `invalid` points excluded), `None` when there is none.
+    pub mean_set_steps_per_point: Option<f64>,
+    /// Largest RK4 steps of one point of this run's parts, `None` when there is none.
+    pub max_set_steps_per_point: Option<u64>,
+}
+
+/// Counts of a set of rows: per status, and the `set_steps` of the simulated ones.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Counts {
+    ok: u64,
+    not_settled: u64,
+    diverged: u64,
+    invalid: u64,
+    /// Rows with a `set_steps` value, their sum and largest value.
+    stepped: u64,
+    steps: u64,
+    max_steps: u64,
+}
+
+impl Counts {
+    fn rows(&self) -> u64 {
+        self.ok + self.not_settled + self.diverged + self.invalid
+    }
+
+    fn add_status(&mut self, status: &str) {
+        match status {
+            "ok" => self.ok += 1,
+            "not_settled" => self.not_settled += 1,
+            "diverged" => self.diverged += 1,
+            _ => self.invalid += 1,
+        }
+    }
+
+    fn add_steps(&mut self, steps: u64) {
+        self.stepped += 1;
+        self.steps += steps;
+        self.max_steps = self.max_steps.max(steps);
+    }
+
+    fn merge(&mut self, o: &Counts) {
+        self.ok += o.ok;
+        self.not_settled += o.not_settled;
+        self.diverged += o.diverged;
+        self.invalid += o.invalid;
+        self.stepped += o.stepped;
+        self.steps += o.steps;
+        self.max_steps = self.max_steps.max(o.max_steps);
+    }
 }
 
 /// `sweep run`.
@@ -270,34 +328,46 @@ pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Summary> {
             b - a
         })
         .sum();
+    if !opts.quiet && !plan.unused_keys.is_empty() {
+        eprintln!(
+            "note: {} not used in the periodic mode (set `periodic_steady_state: false` under \
+             `simulation` for the fixed mode)",
+            plan.unused_keys.join(" and ")
+        );
+    }
     let mut summary = Summary {
         points,
         ok: 0,
+        not_settled: 0,
         diverged: 0,
         invalid: 0,
         parts_written: 0,
         parts_kept: 0,
         wall_time_s: 0.0,
         points_per_s: 0.0,
+        set_steps: 0,
+        set_steps_per_s: 0.0,
+        mean_set_steps_per_point: None,
+        max_set_steps_per_point: None,
     };
+    // every row of this run's parts, kept ones included
+    let mut all = Counts::default();
     let mut progress = Progress::new(points, opts.quiet);
     let mut simulated = 0u64;
     for k in first..end {
         let path = plan.output_dir.join(plan.part_name(k));
         let (a, b) = plan.part_range(k);
         if opts.resume && path.exists() {
-            let counts = count_statuses(&path)
+            let counts = count_rows(&path)
                 .with_context(|| format!("cannot read the kept part {}", path.display()))?;
             anyhow::ensure!(
-                counts.0 + counts.1 + counts.2 == b - a,
+                counts.rows() == b - a,
                 "kept part {} has {} rows, expected {}; remove it and resume",
                 path.display(),
-                counts.0 + counts.1 + counts.2,
+                counts.rows(),
                 b - a
             );
-            summary.ok += counts.0;
-            summary.diverged += counts.1;
-            summary.invalid += counts.2;
+            all.merge(&counts);
             summary.parts_kept += 1;
             progress.add(b - a);
             continue;
@@ -309,12 +379,12 @@ pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Summary> {
             let rows = simulate_points(plan, i, j);
             for r in &rows {
                 match r.outcome {
-                    Some(SetOutcome {
-                        status: drivesweep_model::Status::Ok,
-                        ..
-                    }) => summary.ok += 1,
-                    Some(_) => summary.diverged += 1,
-                    None => summary.invalid += 1,
+                    Some(o) => {
+                        all.add_status(o.status.as_str());
+                        all.add_steps(o.info.set_steps);
+                        summary.set_steps += o.info.set_steps;
+                    }
+                    None => all.add_status("invalid"),
                 }
             }
             w.push(&rows)?;
@@ -326,38 +396,80 @@ pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Summary> {
         summary.parts_written += 1;
     }
     progress.finish();
+    summary.ok = all.ok;
+    summary.not_settled = all.not_settled;
+    summary.diverged = all.diverged;
+    summary.invalid = all.invalid;
     summary.wall_time_s = start.elapsed().as_secs_f64();
     summary.points_per_s = simulated as f64 / summary.wall_time_s.max(1e-9);
+    summary.set_steps_per_s = summary.set_steps as f64 / summary.wall_time_s.max(1e-9);
+    if all.stepped > 0 {
+        summary.mean_set_steps_per_point = Some(all.steps as f64 / all.stepped as f64);
+        summary.max_set_steps_per_point = Some(all.max_steps);
+    }
     let name = match opts.shard {
         Some((i, n)) => format!("summary-shard-{i:05}-of-{n:05}.json"),
         None => "summary.json".to_string(),
     };
-    let j = json!({
-        "name": plan.name,
-        "points": summary.points,
-        "ok": summary.ok,
-        "diverged": summary.diverged,
-        "invalid": summary.invalid,
-        "parts_written": summary.parts_written,
-        "parts_kept": summary.parts_kept,
-        "parts": [first, end],
-        "shard": opts.shard.map(|(i, n)| json!({"index": i, "count": n})),
-        "wall_time_s": summary.wall_time_s,
-        "points_per_s": summary.points_per_s,
-        "set_steps_per_s": summary.points_per_s * plan.steps_per_point() as f64,
-        "steps_per_point": plan.steps_per_point(),
-        "threads": rayon::current_num_threads(),
-        "simd": SimdWidth::detect().name(),
-        "engine_version": env!("CARGO_PKG_VERSION"),
-    });
-    write_atomically(&plan.output_dir.join(name), &serde_json::to_vec_pretty(&j)?)?;
+    write_atomically(
+        &plan.output_dir.join(name),
+        &serde_json::to_vec_pretty(&summary_json(plan, &summary, opts, (first, end)))?,
+    )?;
     if summary.invalid > 0 {
         eprintln!(
             "warning: {} points were refused by the model's validation (status `invalid`)",
             summary.invalid
         );
     }
+    if summary.not_settled > 0 {
+        eprintln!(
+            "warning: {} of {} points did not settle within max_settle_periods = {} (status \
+             `not_settled`: steady_error above steady_tol = {:e}); their measures, those of the \
+             last window, are written but left out of figures and Sobol indices; raise \
+             max_settle_periods or steady_tol",
+            summary.not_settled, summary.points, plan.base.max_settle_periods, plan.base.steady_tol
+        );
+    }
     Ok(summary)
+}
+
+/// The `summary.json` (or shard summary) of a run of parts `[first, end)`.
+fn summary_json(plan: &Plan, s: &Summary, opts: &RunOptions, (first, end): (u64, u64)) -> Value {
+    // fixed mode: every point costs the plan's steps; periodic mode: the measured mean
+    let steps_per_point = if plan.periodic() {
+        s.mean_set_steps_per_point.map_or(Value::Null, |m| json!(m))
+    } else {
+        json!(plan.steps_per_point())
+    };
+    json!({
+        "name": plan.name,
+        "mode": if plan.periodic() { "periodic_steady_state" } else { "fixed" },
+        "points": s.points,
+        "ok": s.ok,
+        "not_settled": s.not_settled,
+        "diverged": s.diverged,
+        "invalid": s.invalid,
+        "status_counts": {
+            "ok": s.ok,
+            "not_settled": s.not_settled,
+            "diverged": s.diverged,
+            "invalid": s.invalid,
+        },
+        "parts_written": s.parts_written,
+        "parts_kept": s.parts_kept,
+        "parts": [first, end],
+        "shard": opts.shard.map(|(i, n)| json!({"index": i, "count": n})),
+        "wall_time_s": s.wall_time_s,
+        "points_per_s": s.points_per_s,
+        "set_steps": s.set_steps,
+        "set_steps_per_s": s.set_steps_per_s,
+        "mean_set_steps_per_point": s.mean_set_steps_per_point,
+        "max_set_steps_per_point": s.max_set_steps_per_point,
+        "steps_per_point": steps_per_point,
+        "threads": rayon::current_num_threads(),
+        "simd": SimdWidth::detect().name(),
+        "engine_version": env!("CARGO_PKG_VERSION"),
+    })
 }
 
 /// One output row: the point, its variable values, and its outcome (`None`: invalid).
@@ -397,13 +509,29 @@ fn simulate_points(plan: &Plan, a: u64, b: u64) -> Vec<Row> {
         .collect()
 }
 
-/// Column names and units of a part file.
+/// The columns after the measures that say how each point's answer was reached, with their
+/// units: `steady_error` (float64, null in the fixed mode and for invalid points, +inf while
+/// no estimate exists), `settle_periods` (uint64, null in the fixed mode and for invalid
+/// points), `dt_used_s` (float64 \[s\], the RK4 step used) and `set_steps` (uint64, the RK4
+/// steps the point cost; null for invalid points).
+pub const INFO_COLUMNS: [(&str, &str); 4] = [
+    ("steady_error", "-"),
+    ("settle_periods", "-"),
+    ("dt_used_s", "s"),
+    ("set_steps", "-"),
+];
+
+/// Column names and units of a part file: `point_id`, the variables, the 12 measures,
+/// [`INFO_COLUMNS`], `status` (`ok`, `not_settled`, `diverged`, `invalid`).
 pub fn part_columns(plan: &Plan) -> Vec<(String, String)> {
     let mut cols = vec![("point_id".to_string(), "-".to_string())];
     for v in &plan.variables {
         cols.push((v.name.clone(), v.unit.to_string()));
     }
     for (n, u) in MEASURE_NAMES.iter().zip(MEASURE_UNITS) {
+        cols.push((n.to_string(), u.to_string()));
+    }
+    for (n, u) in INFO_COLUMNS {
         cols.push((n.to_string(), u.to_string()));
     }
     cols.push(("status".to_string(), "-".to_string()));
@@ -427,6 +555,13 @@ impl PartWriter {
         }
         for (n, u) in MEASURE_NAMES.iter().zip(MEASURE_UNITS) {
             fields.push(Field::new(*n, DataType::Float64, true).with_metadata(unit(u)));
+        }
+        for (n, u) in INFO_COLUMNS {
+            let data_type = match n {
+                "settle_periods" | "set_steps" => DataType::UInt64,
+                _ => DataType::Float64,
+            };
+            fields.push(Field::new(n, data_type, true).with_metadata(unit(u)));
         }
         fields.push(Field::new("status", DataType::Utf8, false));
         let meta = [
@@ -465,6 +600,10 @@ impl PartWriter {
         let mut meas: Vec<Float64Builder> = (0..MEASURE_NAMES.len())
             .map(|_| Float64Builder::with_capacity(n))
             .collect();
+        let mut steady_error = Float64Builder::with_capacity(n);
+        let mut settle_periods = UInt64Builder::with_capacity(n);
+        let mut dt_used = Float64Builder::with_capacity(n);
+        let mut set_steps = UInt64Builder::with_capacity(n);
         let mut status = StringBuilder::with_capacity(n, n * 8);
         for r in rows {
             id.append_value(r.id);
@@ -475,6 +614,11 @@ impl PartWriter {
             for (k, b) in meas.iter_mut().enumerate() {
                 b.append_option(m.map(|m| m[k]));
             }
+            let info = r.outcome.map(|o| o.info);
+            steady_error.append_option(info.and_then(|i| i.steady_error));
+            settle_periods.append_option(info.and_then(|i| i.settle_periods).map(u64::from));
+            dt_used.append_option(info.map(|i| i.dt_used_s));
+            set_steps.append_option(info.map(|i| i.set_steps));
             status.append_value(match r.outcome {
                 Some(o) => o.status.as_str(),
                 None => "invalid",
@@ -483,6 +627,10 @@ impl PartWriter {
         let mut arrays: Vec<ArrayRef> = vec![Arc::new(id.finish())];
         arrays.extend(vars.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
         arrays.extend(meas.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
+        arrays.push(Arc::new(steady_error.finish()));
+        arrays.push(Arc::new(settle_periods.finish()));
+        arrays.push(Arc::new(dt_used.finish()));
+        arrays.push(Arc::new(set_steps.finish()));
         arrays.push(Arc::new(status.finish()));
         let batch = RecordBatch::try_new(self.schema.clone(), arrays)?;
         self.writer.as_mut().expect("open writer").write(&batch)?;
@@ -510,31 +658,35 @@ impl Drop for PartWriter {
     }
 }
 
-/// (ok, diverged, invalid) counts of a complete part file's `status` column.
-fn count_statuses(path: &Path) -> anyhow::Result<(u64, u64, u64)> {
-    use arrow::array::{Array, StringArray};
+/// The counts per status and the `set_steps` of a complete part file (read from its `status`
+/// and `set_steps` columns).
+fn count_rows(path: &Path) -> anyhow::Result<Counts> {
+    use arrow::array::{Array, StringArray, UInt64Array};
     use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
     use parquet::arrow::ProjectionMask;
     let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)?;
-    let idx = builder
-        .schema()
-        .index_of("status")
-        .context("no status column")?;
-    let mask = ProjectionMask::roots(builder.parquet_schema(), [idx]);
+    let schema = builder.schema().clone();
+    let status_idx = schema.index_of("status").context("no status column")?;
+    let steps_idx = schema
+        .index_of("set_steps")
+        .context("no set_steps column")?;
+    let mask = ProjectionMask::roots(builder.parquet_schema(), [status_idx, steps_idx]);
     let reader = builder.with_projection(mask).build()?;
-    let mut c = (0, 0, 0);
+    let mut c = Counts::default();
     for batch in reader {
         let batch = batch?;
         let s = batch
-            .column(0)
-            .as_any()
-            .downcast_ref::<StringArray>()
+            .column_by_name("status")
+            .and_then(|a| a.as_any().downcast_ref::<StringArray>())
             .context("status is not a string column")?;
+        let steps = batch
+            .column_by_name("set_steps")
+            .and_then(|a| a.as_any().downcast_ref::<UInt64Array>())
+            .context("set_steps is not a uint64 column")?;
         for i in 0..s.len() {
-            match s.value(i) {
-                "ok" => c.0 += 1,
-                "diverged" => c.1 += 1,
-                _ => c.2 += 1,
+            c.add_status(s.value(i));
+            if !steps.is_null(i) {
+                c.add_steps(steps.value(i));
             }
         }
     }
@@ -559,19 +711,55 @@ pub fn print_plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> an
         );
     }
     let steps = plan.steps_per_point();
-    println!(
-        "simulation: dt_s = {:e} s, settle_s = {} s, window_s = {} s ({} RK4 steps per point)",
-        plan.base.dt_s, plan.base.settle_s, plan.base.window_s, steps
-    );
+    match plan.base_period() {
+        Some(period) => {
+            let b = &plan.base;
+            println!(
+                "simulation: periodic steady state (T_p = {} s at the base speed {} rpm, \
+                 {} shaft revolution(s); dt {:e} s, {} steps per period); steady_tol = {:e}, \
+                 at most {} settling periods, a window of {} period(s)",
+                period.period_s,
+                b.speed_rpm,
+                period.revolutions,
+                period.dt_s,
+                period.steps,
+                b.steady_tol,
+                b.max_settle_periods,
+                b.window_periods
+            );
+            println!(
+                "  expected cost: about {} periods, {steps} RK4 steps per point at the base speed \
+                 (an estimate: the real number depends on the damping)",
+                steps / period.steps
+            );
+            if !plan.unused_keys.is_empty() {
+                println!(
+                    "  {} not used in the periodic mode (`periodic_steady_state: false` selects \
+                     the fixed mode)",
+                    plan.unused_keys.join(" and ")
+                );
+            }
+        }
+        None => println!(
+            "simulation: dt_s = {:e} s, settle_s = {} s, window_s = {} s ({} RK4 steps per point)",
+            plan.base.dt_s, plan.base.settle_s, plan.base.window_s, steps
+        ),
+    }
     let (secs, rate) = estimate_seconds(&plan, threads)?;
     println!(
-        "estimated run time: {} on {threads} threads ({:.3e} set-steps/s measured on this plan's first points, {})",
+        "estimated run time: {}{} on {threads} threads ({:.3e} set-steps/s measured on this plan's first points, {})",
         human_duration(secs),
+        if plan.periodic() {
+            " (from the expected periods per point)"
+        } else {
+            ""
+        },
         rate,
         SimdWidth::detect().name()
     );
-    // Per row: point_id, the variables and the measures as 8-byte values, the status string.
-    let row_bytes = 8 * (1 + plan.variables.len() + MEASURE_NAMES.len()) + 4;
+    // Per row: point_id, the variables, the measures and the four columns of how the answer
+    // was reached as 8-byte values, the status string.
+    let row_bytes = 8 * (1 + plan.variables.len() + MEASURE_NAMES.len() + INFO_COLUMNS.len()) + 4;
     println!(
         "output: {} ({} part files of up to {} points, about {:.1} MB)",
         plan.output_dir.display(),
@@ -583,7 +771,9 @@ pub fn print_plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> an
 }
 
 /// Calibrates on the plan's own first points: the time to build and validate them, and to
-/// integrate them for a short run; scaled to the whole design. Returns (seconds, set-steps/s).
+/// integrate them for a short run (fixed mode, raw RK4 steps); scaled to the whole design by
+/// [`Plan::steps_per_point`] (in the periodic mode an expected number of periods). Returns
+/// (seconds, set-steps/s).
 pub fn estimate_seconds(plan: &Plan, threads: usize) -> anyhow::Result<(f64, f64)> {
     const STEPS: u64 = 2000;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -602,8 +792,10 @@ pub fn estimate_seconds(plan: &Plan, threads: usize) -> anyhow::Result<(f64, f64
             !sets.is_empty(),
             "none of the first {n} points passes the model's validation"
         );
+        // the raw RK4 rate: fixed mode, every step in the window
         let mut short = sets.clone();
         for p in &mut short {
+            p.periodic_steady_state = 0.0;
             p.settle_s = 0.0;
             p.window_s = STEPS as f64 * p.dt_s;
         }

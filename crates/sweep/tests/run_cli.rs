@@ -39,11 +39,12 @@ fn assert_clear_error(o: &Output, needles: &[&str]) {
     }
 }
 
-/// The issue's example, with a short simulation and the output folder left to `--out`.
+/// The issue's example on the periodic steady state (the default), the output folder left
+/// to `--out`.
 const SMALL: &str = "name: small
 seed: 7
 base: {torque_nm: 50, speed_rpm: 1500}
-simulation: {dt_s: 1.0e-5, settle_s: 0.02, window_s: 0.01}
+simulation: {dt_s: 1.0e-5}
 design:
   full_factorial:
     flywheel_inertia_kgm2: {min: 0.1, max: 0.3, levels: 3}
@@ -95,7 +96,11 @@ fn read_dataset(dir: &Path) -> (Rows, Vec<arrow::datatypes::FieldRef>) {
                     } else if let Some(a) = col.as_any().downcast_ref::<StringArray>() {
                         a.value(r).to_string()
                     } else if let Some(a) = col.as_any().downcast_ref::<UInt64Array>() {
-                        a.value(r).to_string()
+                        if a.is_null(r) {
+                            "null".to_string()
+                        } else {
+                            a.value(r).to_string()
+                        }
                     } else {
                         panic!("unexpected column type {:?}", f.data_type())
                     };
@@ -115,6 +120,30 @@ fn f64_of(row: &[(String, String)], name: &str) -> f64 {
     let v = &row.iter().find(|(n, _)| n == name).unwrap().1;
     f64::from_bits(u64::from_str_radix(v, 16).unwrap())
 }
+
+/// A column's value as written by [`read_dataset`] (`null`, a uint64, a status, or float bits).
+fn raw_of<'a>(row: &'a [(String, String)], name: &str) -> &'a str {
+    &row.iter()
+        .find(|(n, _)| n == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
+        .1
+}
+
+fn u64_of(row: &[(String, String)], name: &str) -> u64 {
+    raw_of(row, name).parse().unwrap()
+}
+
+fn summary_of(dir: &Path, name: &str) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(dir.join(name)).unwrap()).unwrap()
+}
+
+/// The columns after the measures, with their Arrow types and units.
+const INFO_COLUMNS: [(&str, arrow::datatypes::DataType, &str); 4] = [
+    ("steady_error", arrow::datatypes::DataType::Float64, "-"),
+    ("settle_periods", arrow::datatypes::DataType::UInt64, "-"),
+    ("dt_used_s", arrow::datatypes::DataType::Float64, "s"),
+    ("set_steps", arrow::datatypes::DataType::UInt64, "-"),
+];
 
 #[test]
 fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
@@ -137,8 +166,23 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
     let names: Vec<&str> = fields.iter().map(|f| f.name().as_str()).collect();
     let mut want = vec!["point_id", "flywheel_inertia_kgm2", "backlash_mm"];
     want.extend(MEASURE_NAMES);
+    want.extend(INFO_COLUMNS.iter().map(|c| c.0));
     want.push("status");
     assert_eq!(names, want);
+    // How each answer was reached: types and units in the field metadata.
+    for (name, data_type, unit) in INFO_COLUMNS {
+        let f = fields.iter().find(|f| f.name() == name).unwrap();
+        assert_eq!(f.data_type(), &data_type, "{name}");
+        assert_eq!(f.metadata()["unit"], unit, "{name}");
+    }
+    for row in rows.values() {
+        assert_eq!(raw_of(row, "status"), "ok");
+        assert!(f64_of(row, "steady_error") <= 1e-6);
+        let periods = u64_of(row, "settle_periods");
+        // 1500 rpm: 4000 steps per period, settling and a one-period window
+        assert_eq!(u64_of(row, "set_steps"), (periods + 1) * 4000);
+        assert_eq!(f64_of(row, "dt_used_s"), 1e-5);
+    }
     // Units on every float column.
     for f in &fields {
         if f.data_type() == &arrow::datatypes::DataType::Float64 {
@@ -153,10 +197,31 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
     assert_eq!(fields[2].metadata()["unit"], "mm");
     // Companion files.
     assert!(out.join("sweep.yaml").exists());
-    let summary: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let summary = summary_of(&out, "summary.json");
     assert_eq!(summary["points"], 6);
     assert_eq!(summary["ok"], 6);
+    assert_eq!(summary["mode"], "periodic_steady_state");
+    assert_eq!(
+        summary["status_counts"],
+        serde_json::json!({"ok": 6, "not_settled": 0, "diverged": 0, "invalid": 0})
+    );
+    // the cost from the points' own set_steps
+    let steps: Vec<u64> = rows.values().map(|r| u64_of(r, "set_steps")).collect();
+    let total: u64 = steps.iter().sum();
+    assert_eq!(summary["set_steps"], total);
+    assert_eq!(
+        summary["max_set_steps_per_point"],
+        *steps.iter().max().unwrap()
+    );
+    let mean = summary["mean_set_steps_per_point"].as_f64().unwrap();
+    assert!((mean - total as f64 / 6.0).abs() < 1e-9, "{mean}");
+    assert_eq!(summary["steps_per_point"].as_f64().unwrap(), mean);
+    let rate = summary["set_steps_per_s"].as_f64().unwrap();
+    let wall = summary["wall_time_s"].as_f64().unwrap();
+    assert!(
+        (rate * wall - total as f64).abs() <= 1e-6 * total as f64,
+        "{rate} × {wall}"
+    );
     // Point 5 = (0.3, 0.2): the batch row equals the scalar reference within 1e-9.
     let row = &rows[&5];
     assert_eq!(f64_of(row, "flywheel_inertia_kgm2"), 0.3);
@@ -169,16 +234,14 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
         "--set",
         "speed_rpm=1500",
         "--set",
-        "settle_s=0.02",
-        "--set",
-        "window_s=0.01",
-        "--set",
         "flywheel_inertia_kgm2=0.3",
         "--set",
         "backlash_mm=0.2",
     ]);
     ok(&o);
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["set_steps"], u64_of(row, "set_steps"));
+    assert_eq!(j["settle_periods"], u64_of(row, "settle_periods"));
     for m in MEASURE_NAMES {
         let (a, b) = (f64_of(row, m), j[m].as_f64().unwrap());
         let scale = a.abs().max(b.abs());
@@ -203,12 +266,12 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
     assert!(kv["drivesweep.config"].contains("full_factorial"));
 }
 
-/// A Monte Carlo sweep of 40 points in parts of 7.
+/// A Monte Carlo sweep of 40 points in parts of 7, on the periodic steady state.
 fn mc(extra: &str) -> String {
     format!(
         "name: mc
 seed: 11
-simulation: {{dt_s: 1.0e-5, settle_s: 0.01, window_s: 0.01}}
+simulation: {{dt_s: 1.0e-5}}
 output: {{part_points: 7}}
 design:
   monte_carlo:
@@ -282,11 +345,12 @@ fn same_file_same_numbers_whatever_threads_and_shards() {
 #[test]
 fn killed_run_resumes_to_the_uninterrupted_dataset() {
     let tmp = tempfile::tempdir().unwrap();
-    // Longer points so the kill lands mid-run: 120 points × 20,000 steps, parts of 7.
+    // Longer points so the kill lands mid-run: 120 points × 20,000 steps (the fixed mode, so
+    // that every point costs the same), parts of 7.
     let text = mc("")
         .replace(
-            "settle_s: 0.01, window_s: 0.01",
-            "settle_s: 0.15, window_s: 0.05",
+            "{dt_s: 1.0e-5}",
+            "{dt_s: 1.0e-5, periodic_steady_state: false, settle_s: 0.15, window_s: 0.05}",
         )
         .replace("samples: 40", "samples: 120");
     let cfg = write(tmp.path(), "mc.yaml", &text);
@@ -354,6 +418,20 @@ fn killed_run_resumes_to_the_uninterrupted_dataset() {
     let (a, _) = read_dataset(&whole);
     let (b, _) = read_dataset(&killed);
     assert_eq!(a, b);
+    // The resumed run's summary counts the kept parts' rows and steps as well.
+    let (s1, s2) = (
+        summary_of(&whole, "summary.json"),
+        summary_of(&killed, "summary.json"),
+    );
+    assert_eq!(s1["status_counts"], s2["status_counts"]);
+    for s in [&s1, &s2] {
+        assert_eq!(s["mode"], "fixed");
+        assert_eq!(s["mean_set_steps_per_point"], 20_000.0);
+        assert_eq!(s["max_set_steps_per_point"], 20_000);
+        assert_eq!(s["steps_per_point"], 20_000);
+    }
+    assert!(s2["parts_kept"].as_u64().unwrap() >= 1);
+    assert!(s2["set_steps"].as_u64().unwrap() < s1["set_steps"].as_u64().unwrap());
     // No partial file is left once the run completes.
     assert!(std::fs::read_dir(&killed).unwrap().all(|e| !e
         .unwrap()
@@ -379,7 +457,7 @@ fn a_diverging_point_is_a_row_with_null_measures_and_the_sweep_goes_on() {
         tmp.path(),
         "div.yaml",
         "name: div
-simulation: {dt_s: 1.0e-5, settle_s: 0.01, window_s: 0.01}
+simulation: {dt_s: 1.0e-5}
 design:
   full_factorial:
     fluct_torque_nm: {values: [0.0, 1.0e300, 10.0]}
@@ -409,9 +487,10 @@ design:
         .iter()
         .filter(|(n, _)| MEASURE_NAMES.contains(&n.as_str()))
         .all(|(_, v)| v == "null"));
-    let summary: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let summary = summary_of(&out, "summary.json");
     assert_eq!(summary["diverged"], 1);
+    assert_eq!(summary["status_counts"]["diverged"], 1);
+    assert_eq!(summary["status_counts"]["ok"], 2);
 }
 
 #[test]
@@ -523,4 +602,263 @@ fn a_run_that_replaces_or_extends_a_dataset_removes_its_figures_and_report() {
     let o2 = sweep(&["run", file.to_str().unwrap(), "--out", o, "--quiet"]);
     assert_clear_error(&o2, &["--overwrite"]);
     assert!(derived("report.html") && derived("figures/scatter-matrix.png"));
+}
+
+fn status_of(row: &[(String, String)]) -> &str {
+    raw_of(row, "status")
+}
+
+#[test]
+fn points_without_time_to_settle_are_not_settled_rows_with_their_measures() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(
+        tmp.path(),
+        "ns.yaml",
+        "name: ns
+simulation: {max_settle_periods: 2}
+design:
+  full_factorial:
+    shaft_damping_ratio: {values: [0.001, 0.002]}
+    backlash_mm: {values: [0.1, 0.2]}
+",
+    );
+    let out = tmp.path().join("out");
+    let o = sweep(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    ok(&o);
+    let err = stderr(&o);
+    assert!(
+        err.contains("warning: 4 of 4 points did not settle") && err.contains("not_settled"),
+        "{err}"
+    );
+    assert!(err.contains("4 not settled"), "{err}");
+    let (rows, _) = read_dataset(&out);
+    assert_eq!(rows.len(), 4);
+    for row in rows.values() {
+        assert_eq!(status_of(row), "not_settled");
+        for m in MEASURE_NAMES {
+            assert_ne!(raw_of(row, m), "null", "{m}");
+            assert!(f64_of(row, m).is_finite(), "{m}");
+        }
+        // steady_tol is the default 1e-6
+        assert!(f64_of(row, "steady_error") > 1e-6);
+        assert_eq!(u64_of(row, "settle_periods"), 2);
+        assert_eq!(u64_of(row, "set_steps"), 3 * 4000);
+    }
+    let summary = summary_of(&out, "summary.json");
+    assert_eq!(summary["not_settled"], 4);
+    assert_eq!(
+        summary["status_counts"],
+        serde_json::json!({"ok": 0, "not_settled": 4, "diverged": 0, "invalid": 0})
+    );
+    assert_eq!(summary["mean_set_steps_per_point"], 12_000.0);
+    assert_eq!(summary["max_set_steps_per_point"], 12_000);
+}
+
+#[test]
+fn not_settled_rows_stay_out_of_figures_report_and_best_designs() {
+    // three settling periods and steady_tol 1e-4: a lightly damped shaft does not settle in
+    // that time, a well-damped one does
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(
+        tmp.path(),
+        "mix.yaml",
+        "name: mix
+simulation: {max_settle_periods: 3, steady_tol: 1.0e-4}
+design:
+  full_factorial:
+    shaft_damping_ratio: {values: [0.001, 0.05, 0.1]}
+    backlash_mm: {values: [0.1, 0.2]}
+",
+    );
+    let out = tmp.path().join("out");
+    ok(&sweep(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let (rows, _) = read_dataset(&out);
+    let unsettled: Vec<u64> = rows
+        .iter()
+        .filter(|(_, r)| status_of(r) == "not_settled")
+        .map(|(id, _)| *id)
+        .collect();
+    let settled = rows.values().filter(|r| status_of(r) == "ok").count() as u64;
+    assert!(
+        !unsettled.is_empty() && settled > 0,
+        "the test needs both kinds: {} not settled, {settled} ok",
+        unsettled.len()
+    );
+    for id in &unsettled {
+        assert!(f64_of(&rows[id], "steady_error") > 1e-4);
+    }
+    let summary = summary_of(&out, "summary.json");
+    assert_eq!(summary["not_settled"], unsettled.len());
+    assert_eq!(summary["ok"], settled);
+    // the figures' aggregation takes the measures of ok rows only
+    let mi = drivesweep::plot::check_measure("reducer_torsion_deg").unwrap();
+    let agg = drivesweep::plot::aggregate_sweep(&out, 100, mi).unwrap();
+    assert_eq!((agg.rows, agg.ok), (6, settled));
+    assert_eq!(agg.not_settled, unsettled.len() as u64);
+    for s in &agg.sample {
+        let is_unsettled = unsettled.contains(&s.point_id);
+        assert_eq!(
+            s.measures[mi].is_nan(),
+            is_unsettled,
+            "point {}",
+            s.point_id
+        );
+    }
+    let o = sweep(&["plot", out.to_str().unwrap()]);
+    ok(&o);
+    assert!(stderr(&o).contains("not_settled"), "{}", stderr(&o));
+    ok(&sweep(&["report", out.to_str().unwrap()]));
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        html.contains(&format!("{} of 6 points did not settle", unsettled.len())),
+        "report does not mention the not-settled points"
+    );
+    // the best-designs table lists the ok points only
+    for id in &unsettled {
+        assert!(
+            !html.contains(&format!("<tr><td>{id}</td>")),
+            "point {id} is in the table"
+        );
+    }
+}
+
+#[test]
+fn the_fixed_mode_has_no_steady_state_columns_and_a_fixed_cost() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(
+        tmp.path(),
+        "fixed.yaml",
+        "name: fixed
+simulation: {dt_s: 1.0e-5, periodic_steady_state: false, settle_s: 0.01, window_s: 0.01}
+design:
+  full_factorial:
+    backlash_mm: {values: [0.1, 0.2]}
+    fluct_order: {values: [0.3, 2.0]}
+",
+    );
+    let out = tmp.path().join("out");
+    ok(&sweep(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let (rows, _) = read_dataset(&out);
+    assert_eq!(rows.len(), 4);
+    for row in rows.values() {
+        assert_eq!(status_of(row), "ok");
+        assert_eq!(raw_of(row, "steady_error"), "null");
+        assert_eq!(raw_of(row, "settle_periods"), "null");
+        assert_eq!(f64_of(row, "dt_used_s"), 1e-5);
+        // (settle_s + window_s)/dt_s
+        assert_eq!(u64_of(row, "set_steps"), 2000);
+    }
+    let summary = summary_of(&out, "summary.json");
+    assert_eq!(summary["mode"], "fixed");
+    assert_eq!(summary["steps_per_point"], 2000);
+    assert_eq!(summary["mean_set_steps_per_point"], 2000.0);
+    assert_eq!(summary["set_steps"], 8000);
+    let yaml = std::fs::read_to_string(out.join("sweep.yaml")).unwrap();
+    assert!(yaml.contains("periodic_steady_state: false"), "{yaml}");
+    // `sweep plan` describes the fixed mode as before
+    let o = sweep(&["plan", cfg.to_str().unwrap()]);
+    ok(&o);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("settle_s = 0.01 s, window_s = 0.01 s (2000 RK4 steps per point)"),
+        "{text}"
+    );
+}
+
+#[test]
+fn plan_in_the_periodic_mode_describes_periods_and_an_estimate() {
+    let tmp = tempfile::tempdir().unwrap();
+    // settle_s and window_s given: not used, and said so
+    let cfg = write(
+        tmp.path(),
+        "small.yaml",
+        &SMALL.replace(
+            "{dt_s: 1.0e-5}",
+            "{dt_s: 1.0e-5, settle_s: 0.02, window_s: 0.01}",
+        ),
+    );
+    let o = sweep(&["plan", cfg.to_str().unwrap()]);
+    ok(&o);
+    let text = String::from_utf8_lossy(&o.stdout);
+    for needle in [
+        "periodic steady state (T_p = 0.04 s at the base speed 1500 rpm",
+        "4000 steps per period",
+        "about 8 periods, 32000 RK4 steps per point",
+        "an estimate",
+        "settle_s and window_s not used in the periodic mode",
+        "estimated run time",
+    ] {
+        assert!(text.contains(needle), "`{needle}` missing: {text}");
+    }
+    assert!(!text.contains("settle_s = "), "{text}");
+}
+
+#[test]
+fn bad_periodic_settings_in_a_sweep_file_are_clear_errors_and_write_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let with_sim = |sim: &str| SMALL.replace("{dt_s: 1.0e-5}", sim);
+    let with_base = |base: &str| {
+        SMALL.replace(
+            "base: {torque_nm: 50, speed_rpm: 1500}",
+            &format!("base: {{torque_nm: 50, speed_rpm: 1500, {base}}}"),
+        )
+    };
+    let cases: Vec<(String, &[&str])> = vec![
+        (with_sim("{steady_tol: 0}"), &["simulation.steady_tol", "(0, 1)"]),
+        (with_sim("{steady_tol: 1.0}"), &["simulation.steady_tol", "(0, 1)"]),
+        (with_sim("{window_periods: 0}"), &["simulation.window_periods", "whole number [1, "]),
+        (
+            with_sim("{max_settle_periods: 0}"),
+            &["simulation.max_settle_periods", "whole number [1, "],
+        ),
+        (
+            with_sim("{periodic_steady_state: 2}"),
+            &["simulation.periodic_steady_state", "false/true"],
+        ),
+        (with_base("steady_tol: 0"), &["steady_tol", "(0, 1)", "line 3"]),
+        (with_base("window_periods: 0"), &["window_periods", "whole number [1, ", "line 3"]),
+        (
+            with_base("max_settle_periods: 0"),
+            &["max_settle_periods", "whole number [1, ", "line 3"],
+        ),
+        (
+            with_base("fluct_order: 0.3"),
+            &["base parameter set", "fluct_order", "common period", "periodic_steady_state: false"],
+        ),
+        (
+            SMALL.replace("backlash_mm: {values: [0.1, 0.2]}", "fluct_order: {values: [2.0, 0.3]}"),
+            &["fluct_order", "0.3", "common period"],
+        ),
+        (
+            SMALL.replace(
+                "  full_factorial:\n    flywheel_inertia_kgm2: {min: 0.1, max: 0.3, levels: 3}\n    backlash_mm: {values: [0.1, 0.2]}\n",
+                "  latin_hypercube:\n    samples: 10\n    variables:\n      fluct_order: {min: 1.0, max: 3.0}\n",
+            ),
+            &["fluct_order", "full_factorial", "periodic_steady_state: false"],
+        ),
+        (
+            SMALL.replace("backlash_mm: {values: [0.1, 0.2]}", "steady_tol: {values: [1.0e-6, 1.0e-4]}"),
+            &["design variable `steady_tol`", "simulation"],
+        ),
+    ];
+    for (text, needles) in cases {
+        let cfg = write(tmp.path(), "bad.yaml", &text);
+        let o = sweep(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_clear_error(&o, needles);
+        assert!(!out.exists(), "output written for:\n{text}");
+        assert_clear_error(&sweep(&["plan", cfg.to_str().unwrap()]), needles);
+    }
 }
