@@ -205,8 +205,9 @@ pub fn parse_set(arg: &str) -> Result<(String, f64), CaseError> {
     let (name, value) = (name.trim(), value.trim());
     let spec = params::lookup(name).map_err(|e| err(e.to_string()))?;
     let v = match value {
-        "true" => 1.0,
-        "false" => 0.0,
+        // any case: `True` is how Python prints a YAML flag
+        _ if value.eq_ignore_ascii_case("true") => 1.0,
+        _ if value.eq_ignore_ascii_case("false") => 0.0,
         "none" | "null" if spec.kind == Kind::Optional => f64::NAN,
         _ => value.parse::<f64>().map_err(|_| {
             err(format!(

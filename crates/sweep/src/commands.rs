@@ -8,14 +8,18 @@ use anyhow::Context;
 use drivesweep_model::driveline::{idx, STATE_NAMES};
 use drivesweep_model::modes::{self, Modes};
 use drivesweep_model::params::Kind;
-use drivesweep_model::{Outcome, Params, MEASURE_NAMES, MEASURE_UNITS, N_DOF, PARAMS};
+use drivesweep_model::{
+    Outcome, Params, Period, Status, MEASURE_NAMES, MEASURE_UNITS, N_DOF, PARAMS,
+};
 use serde_json::{json, Map, Value};
 
 use crate::case;
 use crate::parquet_out::F64TableWriter;
 
-/// The measures of an outcome as one JSON object: exactly the section-10 names, numbers (null
-/// when diverged), and `status`.
+/// The measures of an outcome as one JSON object: the section-10 names, numbers (null when
+/// diverged); how the answer was reached: `steady_error` \[-\] (null in the fixed mode or when
+/// not finite: JSON has no infinity), `settle_periods` (null in the fixed mode), `dt_used_s`
+/// \[s\], `set_steps` (RK4 steps); and `status` (`ok`, `not_settled`, `diverged`).
 pub fn measures_json(outcome: &Outcome) -> Value {
     let mut m = Map::new();
     let values = outcome.measures.map(|m| m.to_array());
@@ -25,6 +29,19 @@ pub fn measures_json(outcome: &Outcome) -> Value {
             values.map_or(Value::Null, |v| json!(v[i])),
         );
     }
+    let info = &outcome.info;
+    m.insert(
+        "steady_error".into(),
+        info.steady_error
+            .filter(|e| e.is_finite())
+            .map_or(Value::Null, |e| json!(e)),
+    );
+    m.insert(
+        "settle_periods".into(),
+        info.settle_periods.map_or(Value::Null, |n| json!(n)),
+    );
+    m.insert("dt_used_s".into(), json!(info.dt_used_s));
+    m.insert("set_steps".into(), json!(info.set_steps));
     m.insert("status".into(), json!(outcome.status.as_str()));
     Value::Object(m)
 }
@@ -37,10 +54,13 @@ pub struct SimulateArgs {
     /// Override a parameter, NAME=VALUE (repeatable; see `sweep params`).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub sets: Vec<String>,
-    /// Print one JSON object of the measures and nothing else.
+    /// Print one JSON object of the measures (with steady_error, settle_periods, dt_used_s,
+    /// set_steps and status) and nothing else.
     #[arg(long)]
     pub json: bool,
-    /// Also write DIR/measures.json and DIR/timeseries.parquet.
+    /// Also write DIR/measures.json and DIR/timeseries.parquet. In the periodic mode (the
+    /// default) the time series is the measurement window only, its time from 0 at the
+    /// window's start; in the fixed mode every step from t = 0, settling included.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Keep every N-th RK4 step in timeseries.parquet.
@@ -68,16 +88,25 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
         writeln!(out, "{}", serde_json::to_string(&j)?)?;
         return Ok(());
     }
-    writeln!(
-        out,
-        "driveline simulation: {} rpm, {} N·m, dt {:e} s, settle {} s, window {} s ({} steps)",
-        p.speed_rpm,
-        p.torque_nm,
-        p.dt_s,
-        p.settle_s,
-        p.window_s,
-        p.settle_steps() + p.window_steps()
-    )?;
+    if p.periodic_steady_state != 0.0 {
+        let period = Period::of(&p)?;
+        writeln!(
+            out,
+            "driveline simulation: {} rpm, {} N·m, periodic steady state (T_p = {} s, dt {:e} s, {} steps per period)",
+            p.speed_rpm, p.torque_nm, period.period_s, period.dt_s, period.steps
+        )?;
+    } else {
+        writeln!(
+            out,
+            "driveline simulation: {} rpm, {} N·m, dt {:e} s, settle {} s, window {} s ({} steps)",
+            p.speed_rpm,
+            p.torque_nm,
+            p.dt_s,
+            p.settle_s,
+            p.window_s,
+            p.settle_steps() + p.window_steps()
+        )?;
+    }
     match outcome.measures {
         Some(m) => {
             for ((name, unit), v) in MEASURE_NAMES.iter().zip(MEASURE_UNITS).zip(m.to_array()) {
@@ -86,7 +115,38 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
         }
         None => writeln!(out, "  (no measures: the run diverged)")?,
     }
+    let info = &outcome.info;
+    if let Some(e) = info.steady_error {
+        writeln!(
+            out,
+            "  {:<26} {:>14} -  (steady_tol {:e})",
+            "steady_error",
+            if e.is_finite() {
+                format!("{e:.6e}")
+            } else {
+                "inf".to_string()
+            },
+            p.steady_tol
+        )?;
+    }
+    if let Some(n) = info.settle_periods {
+        writeln!(
+            out,
+            "  {:<26} {:>14}    (max_settle_periods {})",
+            "settle_periods", n, p.max_settle_periods
+        )?;
+    }
+    writeln!(out, "  {:<26} {:>14.6e} s", "dt_used_s", info.dt_used_s)?;
+    writeln!(out, "  {:<26} {:>14}", "set_steps", info.set_steps)?;
     writeln!(out, "  {:<26} {:>14}", "status", outcome.status.as_str())?;
+    if outcome.status == Status::NotSettled {
+        writeln!(
+            out,
+            "warning: no periodic steady state within max_settle_periods = {}: the measures are \
+             those of the last window (raise max_settle_periods or steady_tol)",
+            p.max_settle_periods
+        )?;
+    }
     writeln!(out, "wall time {wall:.3} s")?;
     if let Some(dir) = &args.out {
         writeln!(
