@@ -34,7 +34,9 @@
 //! combine: mean             # over operating points: mean | worst; default mean
 //! base:                     # parameter overrides applied to every candidate (a case mapping)
 //!   fluct_torque_nm: 5
-//! simulation: {dt_s: 1.0e-5, settle_s: 1.0, window_s: 0.2}   # default: the model's
+//! simulation: {dt_s: 1.0e-5, steady_tol: 1.0e-6}   # default: the model's (periodic steady
+//!                           # state); also max_settle_periods, window_periods, and
+//!                           # periodic_steady_state: false with settle_s, window_s (fixed mode)
 //! operating_points:         # or `operating_point: {...}`; default: one, the base's own
 //!   - {torque_nm: 50, speed_rpm: 1500}
 //!   - {torque_nm: 20, speed_rpm: 1500}
@@ -48,8 +50,10 @@
 //!   mutation_probability: 0.25     # null: 1 / number of variables
 //! ```
 //!
-//! Design variables must be real-valued parameters other than `dt_s`, `settle_s`, `window_s`
-//! (set under `simulation`, shared by the whole batch) and not set by an operating point.
+//! Design variables must be real-valued parameters other than the simulation setting (`dt_s`,
+//! `settle_s`, `window_s`, `periodic_steady_state`, `steady_tol`, `max_settle_periods`,
+//! `window_periods`: set under `simulation`, shared by the whole batch) and not set by an
+//! operating point.
 //!
 //! # Objective and fitness
 //!
@@ -61,8 +65,10 @@
 //! and 0.8 means 20 % less vibration on the weighted average. The paper GA minimises the
 //! fitness; NSGA-II minimises the vector J (the weights only pick the reported best design: the
 //! member of the final Pareto front with the lowest fitness). A candidate that diverges at any
-//! operating point, or whose parameter set is invalid (e.g. unstable dt), gets J = fitness = +∞
-//! (ranked worst) and is listed under `failed_candidates` in `best.json`.
+//! operating point, does not settle there (periodic mode: no steady state within
+//! `max_settle_periods`, status `not_settled`), or whose parameter set is invalid (e.g.
+//! unstable dt), gets J = fitness = +∞ (ranked worst) and is listed under `failed_candidates`
+//! in `best.json`.
 //!
 //! A measure whose baseline value is zero cannot be normalised: that is an error.
 //!
@@ -81,7 +87,8 @@
 //!   metadata `unit`), the raw value of each objective measure at each operating point (named
 //!   after the measure with one operating point, `<measure>_op<k>` with several; null if the
 //!   candidate failed), `<measure>_rel` (J, combined over the operating points), `fitness`,
-//!   for NSGA-II `rank` and `crowding`, `status` (`ok`, `diverged`, `invalid`) and `origin`
+//!   for NSGA-II `rank` and `crowding`, `status` (`ok`, `not_settled`, `diverged`, `invalid`)
+//!   and `origin`
 //!   (paper: `initial`, `elite`, `crossover`, `mutated`; NSGA-II: `initial`, `survivor`,
 //!   `offspring`). File metadata: `drivesweep.version`, `drivesweep.algorithm`,
 //!   `drivesweep.config` (the resolved configuration as JSON).
@@ -117,7 +124,7 @@ use drivesweep_ga::{
     GaError, MutationParents, Nsga2, Nsga2Generation, Origin, PaperGa, PaperGeneration, Problem,
     StopReason,
 };
-use drivesweep_model::batch::{simulate_batch, BatchOptions};
+use drivesweep_model::batch::{simulate_batch, BatchOptions, SetOutcome};
 use drivesweep_model::lanes::SimdWidth;
 use drivesweep_model::params::{self, Kind, ParamSpec};
 use drivesweep_model::{Measures, ModelError, Params, Status, MEASURE_NAMES, MEASURE_UNITS};
@@ -127,6 +134,9 @@ use serde::Deserialize;
 use serde_json::{json, Map, Value};
 
 use crate::case::{locate_key, with_location, CaseFile};
+// the simulation parameters shared by every set of a batch: set under `simulation`, never
+// design variables, base or operating-point overrides
+use crate::config::SIMULATION_KEYS;
 
 /// The four design variables of the paper's Table 5, searched over their design ranges when a
 /// configuration names none.
@@ -145,10 +155,6 @@ pub const DEFAULT_OBJECTIVES: [&str; 3] = [
     "reducer_planar_m",
     "support_accel_rms_ms2",
 ];
-
-/// The simulation parameters shared by every set of a batch: set under `simulation`, never
-/// design variables, base or operating-point overrides.
-const SIMULATION_KEYS: [&str; 3] = ["dt_s", "settle_s", "window_s"];
 
 // ---------------------------------------------------------------------------------------------
 // Errors
@@ -271,7 +277,7 @@ pub struct RawConfig {
     pub combine: Option<Combine>,
     /// Parameter overrides of the base (baseline) design.
     pub base: Option<CaseFile>,
-    /// Time step, settling time and window.
+    /// The simulation setting: time step, periodic steady state or fixed windows.
     pub simulation: Option<RawSimulation>,
     /// One operating point (parameter overrides).
     pub operating_point: Option<CaseFile>,
@@ -281,17 +287,10 @@ pub struct RawConfig {
     pub operators: Option<RawOperators>,
 }
 
-/// `simulation` as written, in seconds.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawSimulation {
-    /// RK4 step, in seconds.
-    pub dt_s: Option<f64>,
-    /// Settling time before the window, in seconds.
-    pub settle_s: Option<f64>,
-    /// Measurement window, in seconds.
-    pub window_s: Option<f64>,
-}
+/// `simulation` as written: the keys of a sweep file's `simulation` block (`dt_s` \[s\],
+/// `periodic_steady_state`, `steady_tol`, `max_settle_periods`, `window_periods`, and for the
+/// fixed mode `settle_s`, `window_s` \[s\]).
+pub type RawSimulation = crate::config::Simulation;
 
 /// `operators` as written: the optimisers' tuning knobs (see [`PaperGa`] and [`Nsga2`]).
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -695,19 +694,13 @@ impl Plan {
             base.set(n, *v).map_err(|e| fail(format!("base: {e}")))?;
         }
         let sim = raw.simulation.clone().unwrap_or_default();
-        for (n, v) in [
-            ("dt_s", sim.dt_s),
-            ("settle_s", sim.settle_s),
-            ("window_s", sim.window_s),
-        ] {
-            if let Some(v) = v {
-                base.set(n, v).map_err(|e| {
-                    fail(at(
-                        format!("simulation.{n}: {e}"),
-                        locate_in(text, "simulation", n),
-                    ))
-                })?;
-            }
+        for (n, v) in sim.given() {
+            base.set(n, v).map_err(|e| {
+                fail(at(
+                    format!("simulation.{n}: {e}"),
+                    locate_in(text, "simulation", n),
+                ))
+            })?;
         }
 
         // Operating points.
@@ -1241,6 +1234,10 @@ impl Plan {
                 "dt_s": self.base.dt_s,
                 "settle_s": self.base.settle_s,
                 "window_s": self.base.window_s,
+                "periodic_steady_state": self.base.periodic_steady_state != 0.0,
+                "steady_tol": self.base.steady_tol,
+                "max_settle_periods": self.base.max_settle_periods as u64,
+                "window_periods": self.base.window_periods as u64,
             }),
         );
         out.insert(
@@ -1265,6 +1262,9 @@ impl Plan {
 pub enum CandidateStatus {
     /// Simulated at every operating point with finite measures.
     Ok,
+    /// Periodic mode: reached no steady state within `max_settle_periods` at some operating
+    /// point (and diverged at none); failed like a diverged candidate.
+    NotSettled,
     /// Diverged (or gave a non-finite measure) at some operating point.
     Diverged,
     /// Its parameter set failed validation (e.g. dt above the RK4 bound) and was not simulated.
@@ -1272,10 +1272,11 @@ pub enum CandidateStatus {
 }
 
 impl CandidateStatus {
-    /// `"ok"`, `"diverged"` or `"invalid"`.
+    /// `"ok"`, `"not_settled"`, `"diverged"` or `"invalid"`.
     pub fn as_str(self) -> &'static str {
         match self {
             CandidateStatus::Ok => "ok",
+            CandidateStatus::NotSettled => "not_settled",
             CandidateStatus::Diverged => "diverged",
             CandidateStatus::Invalid => "invalid",
         }
@@ -1283,7 +1284,7 @@ impl CandidateStatus {
 }
 
 /// A simulation's status and measures at one operating point (`None`, `None`: not simulated;
-/// measures `None`: diverged).
+/// measures `None`: diverged; a `not_settled` simulation has the measures of its last window).
 pub type PointOutcome = (Option<Status>, Option<Measures>);
 
 /// What the batch gave one design: its outcome at every operating point and, if it diverged,
@@ -1313,10 +1314,45 @@ pub struct Failure {
     pub generation: usize,
     /// Its design variables.
     pub variables: Vec<f64>,
-    /// `diverged` or `invalid`.
+    /// `not_settled`, `diverged` or `invalid`.
     pub status: CandidateStatus,
     /// What went wrong.
     pub message: String,
+}
+
+/// Why a candidate simulated at every operating point (`sims`, in order) failed, or `None`
+/// when every simulation is `ok`: the operating points where it diverged, and those where it
+/// did not settle (with their `steady_error` and the setting of `base`).
+fn failure_message(sims: &[SetOutcome], base: &Params) -> Option<String> {
+    let at = |status: Status| -> Vec<String> {
+        sims.iter()
+            .enumerate()
+            .filter(|(_, o)| o.status == status)
+            .map(|(k, o)| match o.info.steady_error {
+                Some(e) if status == Status::NotSettled => format!("{k} (steady_error {e:.3e})"),
+                _ => k.to_string(),
+            })
+            .collect()
+    };
+    let mut problems = Vec::new();
+    let diverged = at(Status::Diverged);
+    if !diverged.is_empty() {
+        problems.push(format!(
+            "diverged at operating point {}",
+            diverged.join(", ")
+        ));
+    }
+    let unsettled = at(Status::NotSettled);
+    if !unsettled.is_empty() {
+        problems.push(format!(
+            "not settled (no periodic steady state within max_settle_periods = {}, steady_tol = \
+             {:e}) at operating point {}",
+            base.max_settle_periods,
+            base.steady_tol,
+            unsettled.join(", ")
+        ));
+    }
+    (!problems.is_empty()).then(|| problems.join("; "))
 }
 
 /// The bit pattern of a design, a key that identifies re-used candidates (elites, survivors).
@@ -1398,7 +1434,13 @@ impl<'a> DrivelineProblem<'a> {
             baseline.push(*m);
         }
         if let Some(message) = message {
-            return Err(OptimizeError::Baseline(message));
+            let hint = if outcomes.iter().any(|(s, _)| *s == Some(Status::NotSettled)) {
+                "; it cannot normalise the objectives (raise simulation.max_settle_periods or \
+                 simulation.steady_tol)"
+            } else {
+                ""
+            };
+            return Err(OptimizeError::Baseline(format!("{message}{hint}")));
         }
         problem.baseline = baseline;
         problem.baseline_evaluation = problem.score(outcomes, None);
@@ -1437,19 +1479,10 @@ impl<'a> DrivelineProblem<'a> {
             .map(|message| match message {
                 Some(m) => Err(m),
                 None => {
-                    let per_op: Vec<PointOutcome> = next
-                        .by_ref()
-                        .take(n_ops)
-                        .map(|o| (Some(o.status), o.measures))
-                        .collect();
-                    let diverged: Vec<String> = per_op
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, (s, _))| *s != Some(Status::Ok))
-                        .map(|(k, _)| k.to_string())
-                        .collect();
-                    let message = (!diverged.is_empty())
-                        .then(|| format!("diverged at operating point {}", diverged.join(", ")));
+                    let sims: Vec<SetOutcome> = next.by_ref().take(n_ops).collect();
+                    let message = failure_message(&sims, &self.plan.base);
+                    let per_op: Vec<PointOutcome> =
+                        sims.iter().map(|o| (Some(o.status), o.measures)).collect();
                     Ok((per_op, message))
                 }
             })
@@ -1467,7 +1500,15 @@ impl<'a> DrivelineProblem<'a> {
             message: Some(message),
         };
         if let Some(message) = message {
-            return failed(CandidateStatus::Diverged, outcomes, message);
+            // diverged anywhere is the worse failure; else not settled somewhere
+            let status = if outcomes.iter().any(|(s, _)| *s == Some(Status::NotSettled))
+                && !outcomes.iter().any(|(s, _)| *s == Some(Status::Diverged))
+            {
+                CandidateStatus::NotSettled
+            } else {
+                CandidateStatus::Diverged
+            };
+            return failed(status, outcomes, message);
         }
         let mut relative = Vec::with_capacity(n);
         for o in &self.plan.objectives {
@@ -2276,6 +2317,22 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
             )?;
         }
     }
+    let failed_of = |status: CandidateStatus| {
+        problem
+            .failures
+            .iter()
+            .filter(|f| f.status == status)
+            .count()
+    };
+    if !problem.failures.is_empty() {
+        writeln!(
+            stdout,
+            "  failed candidates (fitness +inf, listed in best.json): {} not settled, {} diverged, {} invalid",
+            failed_of(CandidateStatus::NotSettled),
+            failed_of(CandidateStatus::Diverged),
+            failed_of(CandidateStatus::Invalid)
+        )?;
+    }
     writeln!(
         stdout,
         "wrote {}",
@@ -2432,7 +2489,9 @@ mod tests {
 
     #[test]
     fn failed_candidates_rank_worst_and_are_recorded() {
-        let plan = parse("simulation: {settle_s: 0.01, window_s: 0.01}\n").unwrap();
+        let plan =
+            parse("simulation: {periodic_steady_state: false, settle_s: 0.01, window_s: 0.01}\n")
+                .unwrap();
         let mut problem = DrivelineProblem::new(&plan).unwrap();
         assert_eq!(problem.baseline_evaluation().fitness, 1.0);
         let baseline = plan.baseline_design();
@@ -2456,6 +2515,121 @@ mod tests {
         assert_eq!(diverged.status, CandidateStatus::Diverged);
         assert_eq!(diverged.fitness, f64::INFINITY);
         assert!(diverged.relative.iter().all(|j| *j == f64::INFINITY));
+    }
+
+    #[test]
+    fn a_candidate_that_does_not_settle_fails_as_not_settled() {
+        use drivesweep_model::RunInfo;
+        let plan = parse("simulation: {max_settle_periods: 40, steady_tol: 1.0e-7}\n").unwrap();
+        let problem = DrivelineProblem::new(&plan).unwrap();
+        let measures = problem.baseline[0];
+        let sim = |status, measures| SetOutcome {
+            status,
+            measures,
+            info: RunInfo {
+                steady_error: Some(3.0e-4),
+                settle_periods: Some(40),
+                dt_used_s: 1e-5,
+                set_steps: 41 * 4000,
+            },
+        };
+        let unsettled = [sim(Status::NotSettled, Some(measures))];
+        let message = failure_message(&unsettled, &plan.base).unwrap();
+        assert!(
+            message.contains("not settled")
+                && message.contains("max_settle_periods = 40")
+                && message.contains("steady_error 3.000e-4")
+                && message.contains("operating point 0"),
+            "{message}"
+        );
+        let e = problem.score(
+            vec![(Some(Status::NotSettled), Some(measures))],
+            Some(message),
+        );
+        assert_eq!(e.status, CandidateStatus::NotSettled);
+        assert_eq!(e.status.as_str(), "not_settled");
+        assert_eq!(e.fitness, f64::INFINITY);
+        assert!(e.relative.iter().all(|j| *j == f64::INFINITY));
+        // diverged somewhere is the worse failure
+        let both = [
+            sim(Status::NotSettled, Some(measures)),
+            sim(Status::Diverged, None),
+        ];
+        let message = failure_message(&both, &plan.base).unwrap();
+        assert!(
+            message.contains("diverged at operating point 1"),
+            "{message}"
+        );
+        let e = problem.score(
+            vec![
+                (Some(Status::NotSettled), Some(measures)),
+                (Some(Status::Diverged), None),
+            ],
+            Some(message),
+        );
+        assert_eq!(e.status, CandidateStatus::Diverged);
+        assert!(failure_message(&[sim(Status::Ok, Some(measures))], &plan.base).is_none());
+    }
+
+    #[test]
+    fn the_periodic_settings_are_simulation_keys() {
+        let plan = parse(
+            "simulation: {periodic_steady_state: true, steady_tol: 1.0e-7, max_settle_periods: 50, window_periods: 2}\n",
+        )
+        .unwrap();
+        assert_eq!(
+            (
+                plan.base.periodic_steady_state,
+                plan.base.steady_tol,
+                plan.base.max_settle_periods,
+                plan.base.window_periods
+            ),
+            (1.0, 1.0e-7, 50.0, 2.0)
+        );
+        let sim = &plan.config_json()["simulation"];
+        assert_eq!(sim["periodic_steady_state"], true);
+        assert_eq!(sim["max_settle_periods"], 50);
+        let plan = parse("simulation: {periodic_steady_state: 0}\n").unwrap();
+        assert_eq!(plan.base.periodic_steady_state, 0.0);
+        for (text, needles) in [
+            (
+                "simulation: {steady_tol: 0}\n",
+                &["simulation.steady_tol", "(0, 1)", "line 1"][..],
+            ),
+            (
+                "simulation:\n  window_periods: 0\n",
+                &["simulation.window_periods", "line 2"],
+            ),
+            (
+                "simulation: {max_settle_periods: 0}\n",
+                &["simulation.max_settle_periods"],
+            ),
+            (
+                "simulation: {periodic_steady_state: 3}\n",
+                &["periodic_steady_state", "false/true"],
+            ),
+            (
+                "base:\n  steady_tol: 1.0e-3\n",
+                &["base.steady_tol", "simulation"],
+            ),
+            (
+                "operating_point: {window_periods: 2}\n",
+                &["operating_point[0].window_periods", "simulation"],
+            ),
+            (
+                "variables:\n  steady_tol: [1.0e-7, 1.0e-5]\n",
+                &["variables.steady_tol"],
+            ),
+            (
+                "base: {fluct_order: 0.3}\n",
+                &["fluct_order", "common period"],
+            ),
+        ] {
+            let e = parse(text).unwrap_err();
+            for n in needles {
+                assert!(e.contains(n), "{text}: `{n}` missing from {e}");
+            }
+        }
     }
 
     #[test]

@@ -10,8 +10,9 @@ use arrow::record_batch::RecordBatch;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde_json::Value;
 
-/// Short simulations so that a whole run takes a fraction of a second.
-const SHORT: &str = "simulation: {settle_s: 0.05, window_s: 0.02}\n";
+/// The periodic steady state with its defaults: a point costs a few periods, so a whole run
+/// takes a fraction of a second.
+const SHORT: &str = "simulation: {dt_s: 1.0e-5}\n";
 
 fn sweep(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_sweep"))
@@ -271,6 +272,61 @@ fn bad_files_fail_with_the_field_named_and_nothing_written() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("missing.yaml"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_baseline_that_does_not_settle_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ns");
+    let o = optimize(
+        dir.path(),
+        "ns.yaml",
+        "simulation: {max_settle_periods: 2}\n",
+        "ns",
+        &[],
+    );
+    assert_config_error(
+        &o,
+        &out,
+        &[
+            "baseline design",
+            "not settled",
+            "max_settle_periods = 2",
+            "raise",
+        ],
+    );
+}
+
+#[test]
+fn bad_periodic_settings_fail_with_the_field_named_and_nothing_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, &[&str]); 5] = [
+        (
+            "simulation: {steady_tol: 1.5}\n",
+            &["simulation.steady_tol", "(0, 1)"],
+        ),
+        (
+            "simulation:\n  window_periods: 0\n",
+            &["simulation.window_periods", "line 2"],
+        ),
+        (
+            "simulation: {max_settle_periods: 0}\n",
+            &["simulation.max_settle_periods"],
+        ),
+        (
+            "base: {fluct_order: 0.3}\n",
+            &["fluct_order", "common period"],
+        ),
+        (
+            "variables:\n  max_settle_periods: [1, 10]\n",
+            &["variables.max_settle_periods"],
+        ),
+    ];
+    for (i, (text, needles)) in cases.iter().enumerate() {
+        let out = dir.path().join(format!("p{i}"));
+        let o = optimize(dir.path(), "bad.yaml", text, &format!("p{i}"), &[]);
+        assert_config_error(&o, &out, needles);
+    }
 }
 
 #[test]
