@@ -154,7 +154,10 @@ fn steady_states(c: &mut Criterion) {
         .expect("a rayon pool");
     let options = BatchOptions::default();
     group.throughput(Throughput::Elements(points.len() as u64));
-    let id = BenchmarkId::new(format!("batch_{}_2t", SimdWidth::detect().name()), points.len());
+    let id = BenchmarkId::new(
+        format!("batch_{}_2t", SimdWidth::detect().name()),
+        points.len(),
+    );
     group.bench_with_input(id, &points, |b, points| {
         b.iter(|| pool.install(|| simulate_validated(points, &setting, &options)))
     });

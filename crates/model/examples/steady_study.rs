@@ -89,7 +89,9 @@ fn main() {
             let mut b = faer::Mat::<f64>::zeros(n + 1, 1);
             for i in 0..n {
                 for j in 0..n {
-                    a[(i, j)] = (0..N_STATE).map(|c| u[i][c] * u[j][c] / (scale[c] * scale[c])).sum();
+                    a[(i, j)] = (0..N_STATE)
+                        .map(|c| u[i][c] * u[j][c] / (scale[c] * scale[c]))
+                        .sum();
                 }
                 a[(i, n)] = 1.0;
                 a[(n, i)] = 1.0;
@@ -100,7 +102,11 @@ fn main() {
             x = std::array::from_fn(|c| (0..n).map(|j| g[(j, 0)] * iterates[j][c]).sum());
             let mut y = x;
             let m = period_measures(&d, &per, &mut y);
-            println!("RRE({k}) cycle {cycle}: {} periods (+1 to measure), true error {:.2e}", periods, err(&m, &reference));
+            println!(
+                "RRE({k}) cycle {cycle}: {} periods (+1 to measure), true error {:.2e}",
+                periods,
+                err(&m, &reference)
+            );
         }
         return;
     }
