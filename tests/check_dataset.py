@@ -86,7 +86,8 @@ def main(d: str, sweep: str) -> None:
     for k in ("settle_periods", "set_steps", "dt_used_s"):
         assert row[k] == ref[k], (k, row[k], ref[k])
     if row["settle_periods"] is not None:
-        assert row["steady_error"] <= resolved["simulation"].get("steady_tol", 1e-6), row
+        # (PyYAML reads an exponent without a dot, 1e-6, as a string)
+        assert row["steady_error"] <= float(resolved["simulation"].get("steady_tol", 1e-6)), row
     print(f"dataset {d}: {df.height} rows, {len(df.columns)} columns, units on every float column; "
           f"point {row['point_id']} equals `sweep simulate --json` (worst relative difference {worst:.2e})")
 

@@ -177,14 +177,27 @@ fn integrate_period(
 ) -> bool {
     let sys = Driveline(d);
     let mut k1 = [0.0; N_STATE];
+    // The observer sees the angles continuous over the window: the rigid rotation removed at
+    // the end of each earlier window period is added back.
+    let turns = (step0 / period.steps) as f64;
     for k in 0..period.steps {
         let t = k as f64 * period.dt_s;
         let y_k = *y;
         let aux = rk4_step(&sys, t, period.dt_s, y, &mut k1);
+        let mut seen = y_k;
+        if turns > 0.0 {
+            use crate::driveline::idx::*;
+            for i in [THETA1, THETA3, THETA5, THETA_P] {
+                seen[i] += turns * period.shaft_turn_rad;
+            }
+            for i in [THETA_G, THETA_L, THETA_R] {
+                seen[i] += turns * period.gear_turn_rad;
+            }
+        }
         observe(&Sample {
             step: step0 + k,
             t: t0 + t,
-            y: &y_k,
+            y: &seen,
             dy: &k1,
             aux,
         });

@@ -330,3 +330,27 @@ fn the_periodic_mode_refuses_what_has_no_period() {
         assert!(e.contains(name), "{e}");
     }
 }
+
+#[test]
+fn an_observer_sees_the_window_continuous_in_time_and_angle() {
+    let mut p = Params::default();
+    p.window_periods = 3.0;
+    let period = Period::of(&p).unwrap();
+    let omega = p.speed_rpm * std::f64::consts::TAU / 60.0;
+    let mut samples = Vec::new();
+    let o = drivesweep_model::simulate_observed(&p, |s| {
+        samples.push((s.step, s.t, s.y[3] - omega * s.t))
+    })
+    .unwrap();
+    assert_eq!(samples.len() as u64, 3 * period.steps);
+    for (i, w) in samples.windows(2).enumerate() {
+        assert_eq!(w[1].0, w[0].0 + 1, "steps count on at {i}");
+        assert!((w[1].1 - w[0].1 - period.dt_s).abs() < 1e-12, "time at {i}");
+        // θP − Ω·t moves by the torsional vibration only (≈ 1e-4 rad a step at most)
+        assert!(
+            (w[1].2 - w[0].2).abs() < 1e-3,
+            "θP − Ω·t jumps at sample {i}"
+        );
+    }
+    assert_eq!(o.status, Status::Ok);
+}
