@@ -406,9 +406,9 @@ params! {
     /// RK4 time step; at most the stability bound 2.78/ω_max.
     dt_s: "s" = 1.0e-5, Real, gt(0.0), ANY_HI, "MODEL.md §7";
     /// Fixed mode only: settling time before the measurement window; a whole multiple of dt_s (not used in the periodic mode).
-    settle_s: "s" = 1.0, Real, ge(0.0), ANY_HI, "MODEL.md §7";
+    settle_s: "s" = 1.0, Real, ge(0.0), ANY_HI, "MODEL.md §7 (fixed mode only)";
     /// Fixed mode only: measurement window; a whole multiple of dt_s (not used in the periodic mode).
-    window_s: "s" = 0.4, Real, gt(0.0), ANY_HI, "MODEL.md §7";
+    window_s: "s" = 0.4, Real, gt(0.0), ANY_HI, "MODEL.md §7 (fixed mode only)";
     /// 1 = measure on the periodic steady state (default); 0 = the fixed mode: settle_s, then window_s.
     periodic_steady_state: "-" = 1.0, Flag, ANY_LO, ANY_HI, "MODEL.md §7b";
     /// Periodic mode: a point is settled when its steady_error (estimated largest relative error of the measures) is at most this.

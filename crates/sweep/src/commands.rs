@@ -345,5 +345,12 @@ pub fn params(as_json: bool) -> anyhow::Result<()> {
             s.source
         )?;
     }
+    writeln!(
+        out,
+        "\nIn the periodic mode (periodic_steady_state = true, the default) settle_s and window_s \
+         are not used: each point is measured on its periodic steady state (steady_tol, \
+         max_settle_periods, window_periods), with the largest step not above dt_s that divides \
+         the period."
+    )?;
     Ok(())
 }

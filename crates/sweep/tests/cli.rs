@@ -383,6 +383,11 @@ fn modes_and_params_run() {
         "support_span_mm",
         "window_s",
         "paper Table 5",
+        "periodic_steady_state",
+        "steady_tol",
+        "max_settle_periods",
+        "window_periods",
+        "settle_s and window_s are not used",
     ] {
         assert!(text.contains(n), "{n}");
     }
