@@ -491,12 +491,7 @@ fn periodic_queue<const N: usize>(
                 out[point] = SetOutcome {
                     status: Status::Diverged,
                     measures: None,
-                    info: RunInfo {
-                        steady_error: Some(solver.steady_error()),
-                        settle_periods: Some(solver.settle_periods()),
-                        dt_used_s: periods[point].dt_s,
-                        set_steps: lane.cost,
-                    },
+                    info: solver.info(&periods[point], lane.cost),
                 };
                 true
             } else {
@@ -532,18 +527,9 @@ fn periodic_queue<const N: usize>(
                     }
                     None => {
                         out[point] = SetOutcome {
-                            status: if solver.settled() {
-                                Status::Ok
-                            } else {
-                                Status::NotSettled
-                            },
+                            status: solver.status(),
                             measures: Some(measures),
-                            info: RunInfo {
-                                steady_error: Some(solver.steady_error()),
-                                settle_periods: Some(solver.settle_periods()),
-                                dt_used_s: periods[point].dt_s,
-                                set_steps: lane.cost,
-                            },
+                            info: solver.info(&periods[point], lane.cost),
                         };
                         true
                     }

@@ -132,14 +132,7 @@ pub struct Sample<'a> {
 /// Simulates one parameter set with the scalar reference integrator, after validating it:
 /// on the periodic steady state, or in the fixed mode when `periodic_steady_state` is 0.
 pub fn simulate(p: &Params) -> Result<Outcome, ModelError> {
-    p.validate()?;
-    let d = Derived::new(p);
-    if p.periodic_steady_state != 0.0 {
-        let period = Period::of(p)?;
-        Ok(run_periodic(&d, &period, &SteadyOptions::of(p), None))
-    } else {
-        Ok(run_scalar(&d, p, |_| {}))
-    }
+    run(p, None)
 }
 
 /// [`simulate`], handing samples to `observe` as they are computed; nothing is stored. In the
@@ -149,58 +142,59 @@ pub fn simulate_observed(
     p: &Params,
     mut observe: impl FnMut(&Sample<'_>),
 ) -> Result<Outcome, ModelError> {
+    run(p, Some(&mut observe))
+}
+
+/// Validates `p` and runs it in its mode, observed or not.
+fn run(p: &Params, observe: Option<&mut dyn FnMut(&Sample<'_>)>) -> Result<Outcome, ModelError> {
     p.validate()?;
     let d = Derived::new(p);
     if p.periodic_steady_state != 0.0 {
         let period = Period::of(p)?;
-        Ok(run_periodic(
-            &d,
-            &period,
-            &SteadyOptions::of(p),
-            Some(&mut observe),
-        ))
-    } else {
-        Ok(run_scalar(&d, p, observe))
+        return Ok(run_periodic(&d, &period, &SteadyOptions::of(p), observe));
     }
+    Ok(match observe {
+        Some(observe) => run_scalar(&d, p, observe),
+        None => run_scalar(&d, p, |_| {}),
+    })
 }
 
-/// Integrates one period from `y` (t from 0), adding every sample to `acc` and handing it to
-/// `observe` with time `t0 + t`. Returns false as soon as a value becomes non-finite.
+/// Integrates one period from `y` (t from 0), adding every sample to `acc`. Returns false as
+/// soon as a value becomes non-finite. An observer sees the samples as period `w` of the
+/// window: time w·T_p + t, and the angles continuous over the window (the rigid rotation
+/// removed at the end of each earlier period added back).
 fn integrate_period(
     d: &Derived<f64>,
     period: &Period,
     y: &mut State<f64>,
     acc: &mut MeasureAccumulator<f64>,
-    t0: f64,
-    step0: u64,
-    observe: &mut impl FnMut(&Sample<'_>),
+    w: u64,
+    mut observe: Option<&mut (dyn FnMut(&Sample<'_>) + '_)>,
 ) -> bool {
+    use crate::driveline::idx::*;
     let sys = Driveline(d);
     let mut k1 = [0.0; N_STATE];
-    // The observer sees the angles continuous over the window: the rigid rotation removed at
-    // the end of each earlier window period is added back.
-    let turns = (step0 / period.steps) as f64;
+    let turns = w as f64;
     for k in 0..period.steps {
         let t = k as f64 * period.dt_s;
         let y_k = *y;
         let aux = rk4_step(&sys, t, period.dt_s, y, &mut k1);
-        let mut seen = y_k;
-        if turns > 0.0 {
-            use crate::driveline::idx::*;
+        if let Some(observe) = observe.as_mut() {
+            let mut seen = y_k;
             for i in [THETA1, THETA3, THETA5, THETA_P] {
                 seen[i] += turns * period.shaft_turn_rad;
             }
             for i in [THETA_G, THETA_L, THETA_R] {
                 seen[i] += turns * period.gear_turn_rad;
             }
+            observe(&Sample {
+                step: w * period.steps + k,
+                t: turns * period.period_s + t,
+                y: &seen,
+                dy: &k1,
+                aux,
+            });
         }
-        observe(&Sample {
-            step: step0 + k,
-            t: t0 + t,
-            y: &seen,
-            dy: &k1,
-            aux,
-        });
         acc.add(t, &y_k, &k1, &aux, d.omega, d.half_backlash);
         if !y.iter().chain(k1.iter()).all(|v| v.is_finite()) {
             return false;
@@ -221,11 +215,12 @@ pub fn run_periodic(
     let mut solver = SteadySolver::new(d, period, &y0, *options);
     let mut x = y0;
     let mut steps = 0u64;
-    let info = |solver: &SteadySolver, steps: u64| RunInfo {
-        steady_error: Some(solver.steady_error()),
-        settle_periods: Some(solver.settle_periods()),
-        dt_used_s: period.dt_s,
-        set_steps: steps,
+
+    let diverged = |solver: &SteadySolver, steps: u64, y: State<f64>| Outcome {
+        status: Status::Diverged,
+        measures: None,
+        info: solver.info(period, steps),
+        final_state: y,
     };
     let mut acc;
     let mut y;
@@ -233,13 +228,8 @@ pub fn run_periodic(
         acc = MeasureAccumulator::<f64>::new();
         y = x;
         steps += period.steps;
-        if !integrate_period(d, period, &mut y, &mut acc, 0.0, 0, &mut |_| {}) {
-            return Outcome {
-                status: Status::Diverged,
-                measures: None,
-                info: info(&solver, steps),
-                final_state: y,
-            };
+        if !integrate_period(d, period, &mut y, &mut acc, 0, None) {
+            return diverged(&solver, steps, y);
         }
         period.unwind(&mut y);
         match solver.after_period(&y, &acc.finish()) {
@@ -250,42 +240,23 @@ pub fn run_periodic(
     // The window: the period just measured, then window_periods − 1 more. An observer sees
     // the whole window, so for one the first period is integrated again (bitwise the same,
     // not counted in the cost).
-    let windows = u64::from(options.window_periods.max(1));
-    let mut first = 1;
     if let Some(observe) = observe.as_mut() {
         acc = MeasureAccumulator::<f64>::new();
         y = x;
-        integrate_period(d, period, &mut y, &mut acc, 0.0, 0, observe);
+        integrate_period(d, period, &mut y, &mut acc, 0, Some(&mut **observe));
         period.unwind(&mut y);
-        first = 1;
     }
-    for w in first..windows {
+    for w in 1..u64::from(options.window_periods.max(1)) {
         steps += period.steps;
-        let t0 = w as f64 * period.period_s;
-        let finite = match observe.as_mut() {
-            Some(observe) => {
-                integrate_period(d, period, &mut y, &mut acc, t0, w * period.steps, observe)
-            }
-            None => integrate_period(d, period, &mut y, &mut acc, t0, 0, &mut |_| {}),
-        };
-        if !finite {
-            return Outcome {
-                status: Status::Diverged,
-                measures: None,
-                info: info(&solver, steps),
-                final_state: y,
-            };
+        if !integrate_period(d, period, &mut y, &mut acc, w, observe.as_deref_mut()) {
+            return diverged(&solver, steps, y);
         }
         period.unwind(&mut y);
     }
     Outcome {
-        status: if solver.settled() {
-            Status::Ok
-        } else {
-            Status::NotSettled
-        },
+        status: solver.status(),
         measures: Some(acc.finish()),
-        info: info(&solver, steps),
+        info: solver.info(period, steps),
         final_state: y,
     }
 }

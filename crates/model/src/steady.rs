@@ -38,7 +38,8 @@ use faer::Mat;
 
 use crate::driveline::{idx, rhs, Derived, State, N_STATE};
 use crate::error::ModelError;
-use crate::measures::Measures;
+use crate::integrate::RunInfo;
+use crate::measures::{Measures, Status};
 use crate::params::Params;
 
 /// Whole multiples of the shaft period tried for the common period, in order.
@@ -343,6 +344,25 @@ impl SteadySolver {
     /// Whether the last window is settled.
     pub fn settled(&self) -> bool {
         self.settled
+    }
+
+    /// The status of a point that ended without diverging: `ok` when settled.
+    pub fn status(&self) -> Status {
+        if self.settled {
+            Status::Ok
+        } else {
+            Status::NotSettled
+        }
+    }
+
+    /// How the point's answer was reached, after `set_steps` RK4 steps of `period`'s step.
+    pub fn info(&self, period: &Period, set_steps: u64) -> RunInfo {
+        RunInfo {
+            steady_error: Some(self.error),
+            settle_periods: Some(self.periods),
+            dt_used_s: period.dt_s,
+            set_steps,
+        }
     }
 
     /// Takes the end state `y_end` (rigid rotation removed) and the measures of the period just

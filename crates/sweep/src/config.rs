@@ -319,7 +319,8 @@ impl<'de, V: Deserialize<'de>> Deserialize<'de> for Ordered<V> {
     }
 }
 
-/// Every key a sweep file may contain, for "did you mean" suggestions.
+/// Every key a sweep file may contain besides [`SIMULATION_KEYS`], for "did you mean"
+/// suggestions.
 const KNOWN_KEYS: &[&str] = &[
     "name",
     "seed",
@@ -328,13 +329,6 @@ const KNOWN_KEYS: &[&str] = &[
     "design",
     "output",
     "limits",
-    "dt_s",
-    "settle_s",
-    "window_s",
-    "periodic_steady_state",
-    "steady_tol",
-    "max_settle_periods",
-    "window_periods",
     "full_factorial",
     "monte_carlo",
     "latin_hypercube",
@@ -404,10 +398,10 @@ fn explain(text: &str, message: &str) -> String {
                 .nth(1)
                 .map(|e| e.split('`').skip(1).step_by(2).collect())
                 .unwrap_or_default();
-            let pool: &[&str] = if listed.is_empty() {
-                KNOWN_KEYS
+            let pool: Vec<&str> = if listed.is_empty() {
+                KNOWN_KEYS.iter().chain(&SIMULATION_KEYS).copied().collect()
             } else {
-                &listed
+                listed
             };
             if let Some(best) = pool
                 .iter()
