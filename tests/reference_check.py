@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Cross-check `sweep simulate --json` against the independent pure-Python implementation of
-MODEL.md in tools/reference/model.py, on cases that exercise every branch of the model.
+docs/model.md in tools/reference/model.py, on cases that exercise every branch of the model.
 
 Each case runs a short simulation in both and compares every section-10 measure to 1e-6
 relative (values below an absolute floor per unit are compared absolutely). Exit 1 on any

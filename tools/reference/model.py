@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Independent reference implementation of the driveline model of /work/shared/MODEL.md.
+"""Independent reference implementation of the driveline model of docs/model.md.
 
-Plain Python 3 (standard library only).  It follows MODEL.md's formulas literally, so that
+Plain Python 3 (standard library only).  It follows docs/model.md's formulas literally, so that
 the Rust engine can be checked against it number by number; it is written for clarity, not
 for speed.
 
@@ -32,7 +32,7 @@ import sys
 import time
 
 # ----------------------------------------------------------------------------------------
-# Parameters (MODEL.md section 9).  Settable from the command line with --set name=value.
+# Parameters (docs/model.md section 9).  Settable from the command line with --set name=value.
 # Units are in the names; everything is converted to SI in build_model().
 # ----------------------------------------------------------------------------------------
 
@@ -84,7 +84,7 @@ DEFAULTS = {
 
 BOOLEAN_NAMES = {"mesh_damping_in_backlash", "stiffness_from_geometry"}
 
-# Fixed data (MODEL.md section 9, Tables 1-3 and the assumed values).
+# Fixed data (docs/model.md section 9, Tables 1-3 and the assumed values).
 J1, J2, J3, J4, J5, J6 = 0.00095, 0.00211, 0.00238, 0.00198, 0.000955, 0.0171  # kg m^2
 J7 = 0.032  # gear + carrier, kg m^2
 J8 = J9 = 1.5  # wheel + brake rotor, kg m^2

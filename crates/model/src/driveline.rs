@@ -1,5 +1,5 @@
 //! The driveline physics: derived quantities, the 31-value state, its initial condition and
-//! the right-hand side (MODEL.md sections 2–7).
+//! the right-hand side (docs/model.md sections 2–7).
 //!
 //! [`Derived`] turns a [`Params`] set into the SI constants the equations use. [`rhs`] is the
 //! right-hand side, written once over [`Real`] so that the scalar reference and the SIMD batch
@@ -309,7 +309,7 @@ pub fn damping_from_ratio(ratio: f64, k: f64, ja: f64, jb: f64) -> f64 {
     2.0 * ratio * (k / (1.0 / ja + 1.0 / jb)).sqrt()
 }
 
-/// Hypoid geometry that follows from the axis offset (MODEL.md §5).
+/// Hypoid geometry that follows from the axis offset (docs/model.md §5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MeshGeometry {
     /// Pinion mean spiral angle β1 = β2 + ε \[rad\].
@@ -507,7 +507,7 @@ impl Derived<f64> {
     }
 }
 
-/// A Cardan joint evaluated at its input angle (MODEL.md §2).
+/// A Cardan joint evaluated at its input angle (docs/model.md §2).
 #[derive(Debug, Clone, Copy)]
 pub struct CardanJoint<T> {
     /// g(θ): output angle \[rad\].
@@ -531,7 +531,7 @@ impl<T: Real> CardanJoint<T> {
     ///
     /// g = θ + atan((1 − c)·s·k / (c·k² + s²)), s = sin(θ+φ), k = cos(θ+φ): continuous over any
     /// number of turns. With Q = c²k² + s² = c·(A − B·cos 2(θ+φ)), g' = c/Q and
-    /// g'' = −2c(1 − c²)·s·k/Q², the forms of MODEL.md §2 rearranged exactly.
+    /// g'' = −2c(1 − c²)·s·k/Q², the forms of docs/model.md §2 rearranged exactly.
     #[inline(always)]
     pub fn eval(theta: T, c: T, phi: T, want_output_angle: bool) -> Self {
         let (s, k) = (theta + phi).sin_cos();
@@ -579,7 +579,7 @@ fn rot<T: Real>(c: T, s: T, cp: T, sp: T) -> (T, T) {
     (c * cp + s * sp, s * cp - c * sp)
 }
 
-/// The right-hand side dy/dt = f(t, y) of MODEL.md §4–6 at time `t` \[s\].
+/// The right-hand side dy/dt = f(t, y) of docs/model.md §4–6 at time `t` \[s\].
 #[inline(always)]
 pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Aux<T> {
     use idx::*;
@@ -726,7 +726,7 @@ pub fn mesh_at(d: &Derived<f64>, psi: f64) -> (f64, f64) {
     (d.km * k, e)
 }
 
-/// The initial condition of MODEL.md §7: rigid rotation at Ω, shafts, bearings and mesh
+/// The initial condition of docs/model.md §7: rigid rotation at Ω, shafts, bearings and mesh
 /// preloaded for the mean torque, teeth on the driving flank.
 pub fn initial_state(d: &Derived<f64>) -> State<f64> {
     use idx::*;
@@ -885,7 +885,7 @@ mod tests {
 
     #[test]
     fn cardan_g_prime_equals_model_md_form() {
-        // g' = 1/(A − B cos 2x), g'' = −2B sin 2x/(A − B cos 2x)², A, B of MODEL.md §2.
+        // g' = 1/(A − B cos 2x), g'' = −2B sin 2x/(A − B cos 2x)², A, B of docs/model.md §2.
         let c = 17f64.to_radians().cos();
         let (a, b) = ((1.0 + c * c) / (2.0 * c), (1.0 - c * c) / (2.0 * c));
         for k in 0..100 {
@@ -927,7 +927,7 @@ mod tests {
 
     #[test]
     fn geometry_reproduces_table_1_stiffness() {
-        // MODEL.md §6: D = 60, d = 54 mm, G = 80 GPa give 51,945 and 30,031 N·m/rad.
+        // docs/model.md §6: D = 60, d = 54 mm, G = 80 GPa give 51,945 and 30,031 N·m/rad.
         let k1 = tube_stiffness(80e9, 0.060, 0.054, 0.6739);
         let k2 = tube_stiffness(80e9, 0.060, 0.054, 1.1656);
         assert!((k1 / 51945.0 - 1.0).abs() < 1e-3, "{k1}");

@@ -2,7 +2,7 @@
 //!
 //! The coupled torsional–planar vibration model of an automobile driveline — a two-piece
 //! propeller shaft with three Cardan joints and an intermediate support, driving a hypoid main
-//! reducer — after Liu et al., *Machines* 2022, 10, 428, as closed by `MODEL.md`.
+//! reducer — after Liu et al., *Machines* 2022, 10, 428, as closed by `docs/model.md`.
 //!
 //! - [`Params`] / [`PARAMS`]: every named quantity with its unit, default, range and source.
 //! - [`Derived`], [`rhs`], [`initial_state`]: the physics, written once over [`Real`].

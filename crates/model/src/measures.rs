@@ -1,4 +1,4 @@
-//! The response measures of MODEL.md section 10, accumulated on the fly over the measurement
+//! The response measures of docs/model.md section 10, accumulated on the fly over the measurement
 //! window, written over [`Real`] so a lane vector of parameter sets accumulates in one pass.
 
 use crate::driveline::{idx, Aux, State, N_DOF};

@@ -1,4 +1,4 @@
-//! Linearised natural frequencies and mode shapes (MODEL.md section 8), with faer.
+//! Linearised natural frequencies and mode shapes (docs/model.md section 8), with faer.
 //!
 //! About the operating point with straight joints (g' = 1), the mesh in contact at its mean
 //! stiffness, no governor and no brakes: K·v = ω²·M·v with M diagonal, solved as the symmetric
@@ -27,7 +27,7 @@ pub const DOF_NAMES: [&str; N_DOF] = [
     "zm (support vertical)",
 ];
 
-/// RK4's stability limit on the imaginary axis, |λ·dt| ≤ 2√2 ≈ 2.83, taken as 2.78 (MODEL.md §7).
+/// RK4's stability limit on the imaginary axis, |λ·dt| ≤ 2√2 ≈ 2.83, taken as 2.78 (docs/model.md §7).
 pub const RK4_STABILITY: f64 = 2.78;
 
 /// Natural frequencies and mode shapes of the linearised driveline.
@@ -72,7 +72,7 @@ impl Modes {
     }
 }
 
-/// The linearised mass diagonal and stiffness matrix of MODEL.md §8.
+/// The linearised mass diagonal and stiffness matrix of docs/model.md §8.
 pub fn mass_and_stiffness(p: &Params) -> ([f64; N_DOF], [[f64; N_DOF]; N_DOF]) {
     let d = Derived::new(p);
     let mass = [

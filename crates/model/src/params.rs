@@ -176,7 +176,7 @@ macro_rules! params {
     )*) => {
         /// One parameter set: every quantity of the model in the unit its name carries.
         ///
-        /// Build with [`Params::default`] (MODEL.md section 9) and change by field or by name
+        /// Build with [`Params::default`] (docs/model.md section 9) and change by field or by name
         /// ([`Params::set`]); check with [`Params::validate`] before integrating.
         #[derive(Debug, Clone, Copy, PartialEq)]
         pub struct Params {
@@ -230,11 +230,11 @@ params! {
     /// J6: hypoid pinion (node θP).
     j6_kgm2: "kg·m²" = 0.0171, Real, gt(0.0), ANY_HI, "paper Table 1";
     /// J7: ring gear + differential carrier (node θG), ≈ mG·R2².
-    j7_kgm2: "kg·m²" = 0.032, Real, gt(0.0), ANY_HI, "assumed (MODEL.md §9)";
+    j7_kgm2: "kg·m²" = 0.032, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
     /// J8: left wheel + brake rotor (node θL).
-    j8_kgm2: "kg·m²" = 1.5, Real, gt(0.0), ANY_HI, "assumed (MODEL.md §9)";
+    j8_kgm2: "kg·m²" = 1.5, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
     /// J9: right wheel + brake rotor (node θR).
-    j9_kgm2: "kg·m²" = 1.5, Real, gt(0.0), ANY_HI, "assumed (MODEL.md §9)";
+    j9_kgm2: "kg·m²" = 1.5, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
     // --- Torsion: shafts -------------------------------------------------------------------
     /// k1: intermediate shaft torsional stiffness (ignored when `stiffness_from_geometry` = 1).
     k1_nm_per_rad: "N·m/rad" = 51945.0, Real, gt(0.0), ANY_HI, "paper Table 1";
@@ -243,9 +243,9 @@ params! {
     /// k3: pinion shaft torsional stiffness.
     k3_nm_per_rad: "N·m/rad" = 651.12, Real, gt(0.0), ANY_HI, "paper Table 1";
     /// k4: left half-shaft torsional stiffness.
-    k4_nm_per_rad: "N·m/rad" = 8000.0, Real, gt(0.0), ANY_HI, "assumed (MODEL.md §9)";
+    k4_nm_per_rad: "N·m/rad" = 8000.0, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
     /// k5: right half-shaft torsional stiffness.
-    k5_nm_per_rad: "N·m/rad" = 8000.0, Real, gt(0.0), ANY_HI, "assumed (MODEL.md §9)";
+    k5_nm_per_rad: "N·m/rad" = 8000.0, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
     /// c1: intermediate shaft damping (used when `shaft_damping_ratio` is absent).
     c1_nms_per_rad: "N·m·s/rad" = 1.3, Real, ge(0.0), ANY_HI, "paper Table 1";
     /// c2: main shaft damping (used when `shaft_damping_ratio` is absent).
@@ -253,45 +253,45 @@ params! {
     /// c3: pinion shaft damping (used when `shaft_damping_ratio` is absent).
     c3_nms_per_rad: "N·m·s/rad" = 0.44, Real, ge(0.0), ANY_HI, "paper Table 1";
     /// c4: left half-shaft damping (used when `shaft_damping_ratio` is absent).
-    c4_nms_per_rad: "N·m·s/rad" = 10.0, Real, ge(0.0), ANY_HI, "assumed (MODEL.md §3)";
+    c4_nms_per_rad: "N·m·s/rad" = 10.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §3)";
     /// c5: right half-shaft damping (used when `shaft_damping_ratio` is absent).
-    c5_nms_per_rad: "N·m·s/rad" = 10.0, Real, ge(0.0), ANY_HI, "assumed (MODEL.md §3)";
+    c5_nms_per_rad: "N·m·s/rad" = 10.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §3)";
     /// Shaft damping ratio ς of Eq. 3; when given, c1…c5 all follow from it and the end inertias.
     shaft_damping_ratio: "-" = f64::NAN, Optional, ge(0.0), ANY_HI, "paper Eq. 3 (absent: Table 1 c1–c3, assumed c4, c5)", design 0.005 => 0.075;
     /// 1 = k1, k2 from Eq. 2 and the tube geometry below; 0 = Table 1's k1, k2.
-    stiffness_from_geometry: "-" = 0.0, Flag, ANY_LO, ANY_HI, "MODEL.md §3 option";
+    stiffness_from_geometry: "-" = 0.0, Flag, ANY_LO, ANY_HI, "docs/model.md §3 option";
     /// Propeller-shaft tube outer diameter D (Eq. 2).
-    tube_outer_diameter_mm: "mm" = 60.0, Real, gt(0.0), ANY_HI, "assumed (MODEL.md §6)";
+    tube_outer_diameter_mm: "mm" = 60.0, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §6)";
     /// Propeller-shaft tube inner diameter d (Eq. 2), below D.
-    tube_inner_diameter_mm: "mm" = 54.0, Real, ge(0.0), ANY_HI, "assumed (MODEL.md §6)";
+    tube_inner_diameter_mm: "mm" = 54.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §6)";
     /// Tube shear modulus G (Eq. 2).
-    shear_modulus_gpa: "GPa" = 80.0, Real, gt(0.0), ANY_HI, "assumed (MODEL.md §6)";
+    shear_modulus_gpa: "GPa" = 80.0, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §6)";
     /// l1: intermediate shaft length, joint 1 to joint 2.
-    intermediate_shaft_length_mm: "mm" = 673.9, Real, gt(0.0), ANY_HI, "assumed (MODEL.md §6)";
+    intermediate_shaft_length_mm: "mm" = 673.9, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §6)";
     /// l2: main shaft length, joint 2 to joint 3.
-    main_shaft_length_mm: "mm" = 1165.6, Real, gt(0.0), ANY_HI, "assumed (MODEL.md §6)";
+    main_shaft_length_mm: "mm" = 1165.6, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §6)";
     // --- Cardan joints ---------------------------------------------------------------------
     /// α1: bend angle of joint 1.
-    alpha1_deg: "°" = 0.5, Real, ge(0.0), lt(30.0), "assumed, calibrated to Fig. 10 (MODEL.md §9)";
+    alpha1_deg: "°" = 0.5, Real, ge(0.0), lt(30.0), "assumed, calibrated to Fig. 10 (docs/model.md §9)";
     /// α2: bend angle of joint 2.
-    alpha2_deg: "°" = 0.1, Real, ge(0.0), lt(30.0), "assumed, calibrated to Fig. 10 (MODEL.md §9)";
+    alpha2_deg: "°" = 0.1, Real, ge(0.0), lt(30.0), "assumed, calibrated to Fig. 10 (docs/model.md §9)";
     /// α3: bend angle of joint 3.
-    alpha3_deg: "°" = 0.5, Real, ge(0.0), lt(30.0), "assumed, calibrated to Fig. 10 (MODEL.md §9)";
+    alpha3_deg: "°" = 0.5, Real, ge(0.0), lt(30.0), "assumed, calibrated to Fig. 10 (docs/model.md §9)";
     /// φ1: phase of joint 1 (its input yoke angle offset).
-    joint1_phase_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §2)";
+    joint1_phase_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §2)";
     /// φ2: phase of joint 2.
-    joint2_phase_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §2)";
+    joint2_phase_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §2)";
     /// φ3: phase of joint 3.
-    joint3_phase_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §2)";
+    joint3_phase_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §2)";
     // --- Intermediate support --------------------------------------------------------------
     /// Support span s: distance from the support to joint 2 along the intermediate shaft, below l1.
-    support_span_mm: "mm" = 82.5, Real, gt(0.0), ANY_HI, "paper Table 5 (definition assumed, MODEL.md §6)", design 40.0 => 120.0;
+    support_span_mm: "mm" = 82.5, Real, gt(0.0), ANY_HI, "paper Table 5 (definition assumed, docs/model.md §6)", design 40.0 => 120.0;
     /// Effective mass mm of the intermediate support.
-    support_mass_kg: "kg" = 2.5, Real, gt(0.0), ANY_HI, "assumed (MODEL.md §9)";
+    support_mass_kg: "kg" = 2.5, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
     /// cY: support damping, horizontal.
-    support_damping_y_ns_per_m: "N·s/m" = 30.0, Real, ge(0.0), ANY_HI, "assumed (MODEL.md §9)";
+    support_damping_y_ns_per_m: "N·s/m" = 30.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §9)";
     /// cZ: support damping, vertical.
-    support_damping_z_ns_per_m: "N·s/m" = 30.0, Real, ge(0.0), ANY_HI, "assumed (MODEL.md §9)";
+    support_damping_z_ns_per_m: "N·s/m" = 30.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §9)";
     /// kb: support bracket stiffness (in series with the bushing, Eq. 4).
     bracket_stiffness_n_per_mm: "N/mm" = 475.0, Real, gt(0.0), ANY_HI, "paper Sec. 2.1.1";
     /// ks: support rubber bushing stiffness (in series with the bracket, Eq. 4).
@@ -311,12 +311,12 @@ params! {
     gear_spiral_deg: "°" = 28.27, Real, ge(0.0), lt(90.0), "paper Table 2";
     /// R1_ref: pinion mean radius at the reference offset.
     pinion_radius_ref_mm: "mm" = 18.8, Real, gt(0.0), ANY_HI, "paper Table 2";
-    /// R2: ring-gear mean radius; recorded for reference only — the equations use λG = λP·N2/N1 (MODEL.md §5).
+    /// R2: ring-gear mean radius; recorded for reference only — the equations use λG = λP·N2/N1 (docs/model.md §5).
     gear_radius_mm: "mm" = 71.7, Real, gt(0.0), ANY_HI, "paper Table 2";
     /// E_ref: the axis offset at which Table 2's spiral angles hold (calibrates R_ε).
     offset_ref_mm: "mm" = 38.0, Real, gt(0.0), ANY_HI, "paper Table 5 (current design)";
     /// E: hypoid axis offset (design variable); |E| below R_ε = E_ref/sin(β1_ref − β2).
-    axis_offset_mm: "mm" = 38.0, Real, ANY_LO, ANY_HI, "paper Table 5 (effect assumed, MODEL.md §5)", design 20.0 => 60.0;
+    axis_offset_mm: "mm" = 38.0, Real, ANY_LO, ANY_HI, "paper Table 5 (effect assumed, docs/model.md §5)", design 20.0 => 60.0;
     // --- Hypoid gear pair: bodies and bearings ---------------------------------------------
     /// mP: pinion mass.
     pinion_mass_kg: "kg" = 1.037, Real, gt(0.0), ANY_HI, "paper Table 3";
@@ -348,43 +348,43 @@ params! {
     gear_bearing_cz_ns_per_m: "N·s/m" = 1000.0, Real, ge(0.0), ANY_HI, "paper Table 3";
     // --- Hypoid gear pair: mesh ------------------------------------------------------------
     /// k_m: mean mesh stiffness along the line of action.
-    mesh_stiffness_n_per_m: "N/m" = 2.0e8, Real, gt(0.0), ANY_HI, "assumed (MODEL.md §9)";
+    mesh_stiffness_n_per_m: "N/m" = 2.0e8, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
     /// a_1: relative mesh-stiffness ripple at the mesh order (Eq. 25); Σ|a_i| below 1.
-    mesh_ripple_amp_1: "-" = 0.10, Real, ge(0.0), lt(1.0), "assumed (MODEL.md §9)";
+    mesh_ripple_amp_1: "-" = 0.10, Real, ge(0.0), lt(1.0), "assumed (docs/model.md §9)";
     /// a_2: relative mesh-stiffness ripple at twice the mesh order.
-    mesh_ripple_amp_2: "-" = 0.0, Real, ge(0.0), lt(1.0), "assumed (MODEL.md §5)";
+    mesh_ripple_amp_2: "-" = 0.0, Real, ge(0.0), lt(1.0), "assumed (docs/model.md §5)";
     /// a_3: relative mesh-stiffness ripple at three times the mesh order.
-    mesh_ripple_amp_3: "-" = 0.0, Real, ge(0.0), lt(1.0), "assumed (MODEL.md §5)";
+    mesh_ripple_amp_3: "-" = 0.0, Real, ge(0.0), lt(1.0), "assumed (docs/model.md §5)";
     /// a_4: relative mesh-stiffness ripple at four times the mesh order.
-    mesh_ripple_amp_4: "-" = 0.0, Real, ge(0.0), lt(1.0), "assumed (MODEL.md §5)";
+    mesh_ripple_amp_4: "-" = 0.0, Real, ge(0.0), lt(1.0), "assumed (docs/model.md §5)";
     /// φ_k,1: phase of the first ripple harmonic.
-    mesh_ripple_phase_1_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §5)";
+    mesh_ripple_phase_1_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
     /// φ_k,2: phase of the second ripple harmonic.
-    mesh_ripple_phase_2_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §5)";
+    mesh_ripple_phase_2_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
     /// φ_k,3: phase of the third ripple harmonic.
-    mesh_ripple_phase_3_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §5)";
+    mesh_ripple_phase_3_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
     /// φ_k,4: phase of the fourth ripple harmonic.
-    mesh_ripple_phase_4_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §5)";
+    mesh_ripple_phase_4_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
     /// e_1: transmission-error amplitude at the mesh order (Eq. 29).
-    te_amp_1_um: "µm" = 5.0, Real, ge(0.0), ANY_HI, "assumed (MODEL.md §9)";
+    te_amp_1_um: "µm" = 5.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §9)";
     /// e_2: transmission-error amplitude at twice the mesh order.
-    te_amp_2_um: "µm" = 0.0, Real, ge(0.0), ANY_HI, "assumed (MODEL.md §5)";
+    te_amp_2_um: "µm" = 0.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §5)";
     /// e_3: transmission-error amplitude at three times the mesh order.
-    te_amp_3_um: "µm" = 0.0, Real, ge(0.0), ANY_HI, "assumed (MODEL.md §5)";
+    te_amp_3_um: "µm" = 0.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §5)";
     /// e_4: transmission-error amplitude at four times the mesh order.
-    te_amp_4_um: "µm" = 0.0, Real, ge(0.0), ANY_HI, "assumed (MODEL.md §5)";
+    te_amp_4_um: "µm" = 0.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §5)";
     /// φ_e,1: phase of the first transmission-error harmonic.
-    te_phase_1_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §5)";
+    te_phase_1_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
     /// φ_e,2: phase of the second transmission-error harmonic.
-    te_phase_2_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §5)";
+    te_phase_2_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
     /// φ_e,3: phase of the third transmission-error harmonic.
-    te_phase_3_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §5)";
+    te_phase_3_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
     /// φ_e,4: phase of the fourth transmission-error harmonic.
-    te_phase_4_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §5)";
+    te_phase_4_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
     /// ξ: mesh damping ratio (Eq. 26), on the mean mesh stiffness.
     mesh_damping_ratio: "-" = 0.07, Real, ge(0.0), ANY_HI, "assumed, inside the paper's 0.03–0.17", design 0.03 => 0.17;
     /// 1 = mesh damping acts always (paper); 0 = only while the teeth touch (|x_n| > b).
-    mesh_damping_in_backlash: "-" = 1.0, Flag, ANY_LO, ANY_HI, "paper Eq. 24 (option MODEL.md §5)";
+    mesh_damping_in_backlash: "-" = 1.0, Flag, ANY_LO, ANY_HI, "paper Eq. 24 (option docs/model.md §5)";
     /// Full backlash 2b (design variable).
     backlash_mm: "mm" = 0.15, Real, ge(0.0), ANY_HI, "paper Table 5", design 0.1 => 0.2;
     // --- Operating point -------------------------------------------------------------------
@@ -393,30 +393,30 @@ params! {
     /// T0: mean motor torque (the brakes take T0·i/2 each).
     torque_nm: "N·m" = 50.0, Real, ANY_LO, ANY_HI, "paper Sec. 3 (validation case)";
     /// Ta: amplitude of the fluctuating motor torque.
-    fluct_torque_nm: "N·m" = 5.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §4)";
+    fluct_torque_nm: "N·m" = 5.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §4)";
     /// n_e: order of the fluctuating torque (per motor revolution).
     fluct_order: "-" = 2.0, Real, ge(0.0), ANY_HI, "assumed: firing order of a four-cylinder engine";
     /// φ_f: phase of the fluctuating torque.
-    fluct_phase_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (MODEL.md §4)";
+    fluct_phase_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §4)";
     /// f_c: speed-governor bandwidth (0 removes the governor).
-    governor_bandwidth_hz: "Hz" = 2.0, Real, ge(0.0), ANY_HI, "assumed (MODEL.md §4)";
+    governor_bandwidth_hz: "Hz" = 2.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §4)";
     /// ζ_c: speed-governor damping ratio.
-    governor_damping_ratio: "-" = 0.7, Real, ge(0.0), ANY_HI, "assumed (MODEL.md §4)";
+    governor_damping_ratio: "-" = 0.7, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §4)";
     // --- Simulation ------------------------------------------------------------------------
     /// RK4 time step; at most the stability bound 2.78/ω_max.
-    dt_s: "s" = 1.0e-5, Real, gt(0.0), ANY_HI, "MODEL.md §7";
+    dt_s: "s" = 1.0e-5, Real, gt(0.0), ANY_HI, "docs/model.md §7";
     /// Fixed mode only: settling time before the measurement window; a whole multiple of dt_s (not used in the periodic mode).
-    settle_s: "s" = 1.0, Real, ge(0.0), ANY_HI, "MODEL.md §7 (fixed mode only)";
+    settle_s: "s" = 1.0, Real, ge(0.0), ANY_HI, "docs/model.md §7 (fixed mode only)";
     /// Fixed mode only: measurement window; a whole multiple of dt_s (not used in the periodic mode).
-    window_s: "s" = 0.4, Real, gt(0.0), ANY_HI, "MODEL.md §7 (fixed mode only)";
+    window_s: "s" = 0.4, Real, gt(0.0), ANY_HI, "docs/model.md §7 (fixed mode only)";
     /// 1 = measure on the periodic steady state (default); 0 = the fixed mode: settle_s, then window_s.
-    periodic_steady_state: "-" = 1.0, Flag, ANY_LO, ANY_HI, "MODEL.md §7b";
+    periodic_steady_state: "-" = 1.0, Flag, ANY_LO, ANY_HI, "docs/model.md §7b";
     /// Periodic mode: a point is settled when its steady_error (estimated largest relative error of the measures) is at most this.
-    steady_tol: "-" = 1.0e-6, Real, gt(0.0), lt(1.0), "MODEL.md §7b";
+    steady_tol: "-" = 1.0e-6, Real, gt(0.0), lt(1.0), "docs/model.md §7b";
     /// Periodic mode: periods allowed before the window; a point not settled by then is `not_settled`.
-    max_settle_periods: "-" = 2000.0, Integer, ge(1.0), MAX_PERIODS, "MODEL.md §7b";
+    max_settle_periods: "-" = 2000.0, Integer, ge(1.0), MAX_PERIODS, "docs/model.md §7b";
     /// Periodic mode: whole periods in the measurement window.
-    window_periods: "-" = 1.0, Integer, ge(1.0), MAX_PERIODS, "MODEL.md §7b";
+    window_periods: "-" = 1.0, Integer, ge(1.0), MAX_PERIODS, "docs/model.md §7b";
 }
 
 /// The description of the parameter called `name`, if the model has one.
@@ -503,7 +503,7 @@ impl Params {
     }
 
     /// R_ε = E_ref / sin(β1_ref − β2) \[mm\]: the radius that turns an axis offset into the
-    /// offset angle ε (MODEL.md §5).
+    /// offset angle ε (docs/model.md §5).
     pub fn offset_radius_mm(&self) -> f64 {
         self.offset_ref_mm
             / (self.pinion_spiral_ref_deg - self.gear_spiral_deg)
@@ -725,7 +725,7 @@ mod tests {
 
     #[test]
     fn offset_radius_matches_model_md() {
-        // MODEL.md §5: R_ε = 38 mm / sin(47.97° − 28.27°) = 112.73 mm.
+        // docs/model.md §5: R_ε = 38 mm / sin(47.97° − 28.27°) = 112.73 mm.
         let r = Params::default().offset_radius_mm();
         assert!((r - 112.73).abs() < 0.01, "{r}");
     }

@@ -176,7 +176,7 @@ fn sensitivity_of_a_saltelli_sweep() {
         }
     }
     assert_eq!(rows, 12 * 3);
-    // the support span drives the support's acceleration (MODEL.md §6)
+    // the support span drives the support's acceleration (docs/model.md §6)
     let st = support.expect("row present");
     assert!(st > 0.5, "ST = {st}");
     // the same seed gives the same file
