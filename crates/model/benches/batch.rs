@@ -13,7 +13,7 @@
 //!   scalar path, 64 points across the main job's damping corners on the batch path (2
 //!   threads); throughput in points.
 //!
-//! Run: `cargo bench -p drivesweep-model --bench batch` (a filter after `--` picks a subset,
+//! Run: `cargo bench -p drivesweep-model --features bench-kernels --bench batch` (a filter after `--` picks a subset,
 //! e.g. `-- rhs/`).
 
 use std::hint::black_box;

@@ -11,6 +11,7 @@
 //! - [`modes()`]: linearised natural frequencies and the RK4 stability bound.
 
 pub mod batch;
+#[cfg(feature = "bench-kernels")]
 #[doc(hidden)]
 pub mod bench_support;
 pub mod driveline;
@@ -22,6 +23,7 @@ pub mod modes;
 pub mod params;
 pub mod real;
 pub mod steady;
+mod validate;
 
 pub use driveline::{initial_state, mechanical_energy, rhs, Aux, Derived, State, N_DOF, N_STATE};
 pub use error::ModelError;
