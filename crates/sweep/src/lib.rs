@@ -1,20 +1,30 @@
-//! # drivesweep
+//! # drivesweep-sweep
 //!
-//! The `sweep` command-line program's library: case files and `--set` overrides ([`case`]),
-//! Parquet output with units ([`parquet_out`]), the subcommands ([`commands`]), sweep files
-//! ([`config`]), resolved plans and their designs ([`plan`]), the sweep runner ([`run`]), Slurm
-//! job arrays ([`slurm`]), optimisation ([`optimize`]), figures ([`plot`]), Sobol indices
-//! ([`sensitivity`]) and HTML reports ([`report`]).
+//! The engine library under both front ends (the `sweep` program and the Python package):
+//! everything a sweep or an optimisation of the driveline does, with no argument parsing, no
+//! terminal and no drawing. The rooms, in the order data passes through them:
+//!
+//! - [`study`]: study files read once — case files and `--set` overrides ([`study::case`]),
+//!   sweep files ([`study::sweep_file`]); names, line:column and closest-name suggestions.
+//! - [`plan`]: a sweep file resolved into a validated [`plan::Plan`] and its design
+//!   (factorial, Monte Carlo, Latin hypercube, Sobol).
+//! - [`run`]: the plan's points through the batch integrator across rayon threads, streamed to
+//!   the dataset; resume and shards; Slurm job arrays ([`run::slurm`]).
+//! - [`optimize`]: the driveline problem on `drivesweep-ga` (the paper's GA, NSGA-II).
+//! - [`simulate`]: one case through the scalar reference: its measures, its time series.
+//! - [`dataset`]: the folder layout, the Parquet writer with units, the one reader.
+//! - [`analysis`]: numbers from results — main effects, Sobol indices, spectra.
+//! - [`bench`]: the batch integrator's throughput against the scalar reference.
+//! - [`progress`]: what long work tells its front end ([`progress::Progress`]).
+//!
+//! study file → `study` → `plan` → `run` / `optimize` → `dataset` → `analysis` → (figures).
 
+pub mod analysis;
 pub mod bench;
-pub mod case;
-pub mod commands;
-pub mod config;
+pub mod dataset;
 pub mod optimize;
-pub mod parquet_out;
 pub mod plan;
-pub mod plot;
-pub mod report;
+pub mod progress;
 pub mod run;
-pub mod sensitivity;
-pub mod slurm;
+pub mod simulate;
+pub mod study;

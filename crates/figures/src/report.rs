@@ -1,5 +1,5 @@
-//! `sweep report DIR`: one self-contained HTML page, `DIR/report.html`, of any result folder
-//! ([`crate::plot::ResultKind`]): what was run (the resolved configuration), the summary, the
+//! One self-contained HTML page, `DIR/report.html`, of any result folder
+//! ([`ResultKind`]): what was run (the resolved configuration), the summary, the
 //! figures of [`crate::plot::plot`] embedded as base64 PNG (no external reference), and the
 //! best designs (the 10 best points by a measure for sweeps, `best.json` for optimisations).
 
@@ -10,7 +10,14 @@ use anyhow::Context;
 use base64::Engine as _;
 use serde_json::Value;
 
-use crate::plot::{self, ResultKind};
+use drivesweep_sweep::analysis::main_effects::{check_measure, sweep_variables};
+use drivesweep_sweep::dataset::layout::{detect, label, measure_unit, ResultKind};
+use drivesweep_sweep::dataset::read::{
+    f64_col, for_each_dataset_batch, get, read_json, read_sweep_yaml, str_col, u64_col,
+};
+use drivesweep_sweep::dataset::write::write_atomically;
+
+use crate::plot;
 
 /// Rows of the best-designs table of a sweep.
 pub const TOP: usize = 10;
@@ -82,22 +89,22 @@ struct TopPoints {
 /// The `TOP` ok points with the smallest value of measure `mi` (streamed, never all held);
 /// rows of any other status (`not_settled`, `diverged`, `invalid`) are left out.
 fn top_points(dir: &Path, mi: usize) -> anyhow::Result<TopPoints> {
-    let cfg = plot::read_sweep_yaml(dir)?;
-    let vars = plot::sweep_variables(&cfg)?;
+    let cfg = read_sweep_yaml(dir)?;
+    let vars = sweep_variables(&cfg)?;
     let names = drivesweep_model::MEASURE_NAMES;
     // (value, point_id, variables, measures), kept sorted, at most TOP
     let mut best: Vec<(f64, u64, Vec<f64>, Vec<f64>)> = Vec::new();
     let (mut read, mut not_settled) = (0u64, 0u64);
-    plot::for_each_dataset_batch(dir, "sweep report", |b| {
-        let ids = plot::u64_col(b, "point_id")?;
-        let status = plot::str_col(b, "status")?;
+    for_each_dataset_batch(dir, "sweep report", |b| {
+        let ids = u64_col(b, "point_id")?;
+        let status = str_col(b, "status")?;
         let vcols = vars
             .iter()
-            .map(|v| plot::f64_col(b, &v.name))
+            .map(|v| f64_col(b, &v.name))
             .collect::<anyhow::Result<Vec<_>>>()?;
         let mcols = names
             .iter()
-            .map(|m| plot::f64_col(b, m))
+            .map(|m| f64_col(b, m))
             .collect::<anyhow::Result<Vec<_>>>()?;
         for r in 0..b.num_rows() {
             read += 1;
@@ -109,7 +116,7 @@ fn top_points(dir: &Path, mi: usize) -> anyhow::Result<TopPoints> {
                 }
                 _ => continue,
             }
-            let v = plot::get(mcols[mi], r);
+            let v = get(mcols[mi], r);
             if !v.is_finite() {
                 continue;
             }
@@ -119,8 +126,8 @@ fn top_points(dir: &Path, mi: usize) -> anyhow::Result<TopPoints> {
             let row = (
                 v,
                 ids.value(r),
-                vcols.iter().map(|c| plot::get(c, r)).collect(),
-                mcols.iter().map(|c| plot::get(c, r)).collect(),
+                vcols.iter().map(|c| get(c, r)).collect(),
+                mcols.iter().map(|c| get(c, r)).collect(),
             );
             let at = best.partition_point(|b| (b.0, b.1) < (v, row.1));
             best.insert(at, row);
@@ -129,8 +136,8 @@ fn top_points(dir: &Path, mi: usize) -> anyhow::Result<TopPoints> {
         Ok(())
     })?;
     let mut header = vec!["point_id".to_string()];
-    header.extend(vars.iter().map(|v| plot::label(&v.name, &v.unit)));
-    header.extend(names.iter().map(|m| plot::label(m, plot::measure_unit(m))));
+    header.extend(vars.iter().map(|v| label(&v.name, &v.unit)));
+    header.extend(names.iter().map(|m| label(m, measure_unit(m))));
     let rows = best
         .iter()
         .map(|(_, id, x, m)| {
@@ -196,9 +203,9 @@ fn best_designs(html: &mut String, best: &Value) {
 
 /// Writes `DIR/report.html` (figures regenerated into `DIR/figures/`); returns its path.
 pub fn report(dir: &Path, measure: Option<&str>) -> anyhow::Result<PathBuf> {
-    let kind = plot::detect(dir)?;
+    let kind = detect(dir)?;
     let measure = measure.unwrap_or("reducer_torsion_deg");
-    let mi = plot::check_measure(measure)?;
+    let mi = check_measure(measure)?;
     let figures = plot::plot(dir, Some(measure))?;
     let title = format!(
         "drivesweep report: {}",
@@ -244,7 +251,7 @@ pub fn report(dir: &Path, measure: Option<&str>) -> anyhow::Result<PathBuf> {
         }
         ResultKind::Optimization => {
             html.push_str("<p>An optimisation (<code>sweep optimize</code>).</p>\n");
-            let best = plot::read_json(&dir.join("best.json"))?;
+            let best = read_json(&dir.join("best.json"))?;
             let _ = write!(
                 html,
                 "<h2>What was run (the resolved configuration)</h2>\n<pre>{}</pre>\n",
@@ -286,7 +293,7 @@ pub fn report(dir: &Path, measure: Option<&str>) -> anyhow::Result<PathBuf> {
         let _ = writeln!(
             html,
             "<h2>Best designs: the {TOP} smallest {}</h2>",
-            escape(&plot::label(measure, plot::measure_unit(measure)))
+            escape(&label(measure, measure_unit(measure)))
         );
         table(&mut html, &top.header, &top.rows);
         let sens = dir.join("sensitivity.png");
@@ -309,7 +316,7 @@ pub fn report(dir: &Path, measure: Option<&str>) -> anyhow::Result<PathBuf> {
     }
     html.push_str("</body>\n</html>\n");
     let out = dir.join("report.html");
-    crate::run::write_atomically(&out, html.as_bytes())?;
+    write_atomically(&out, html.as_bytes())?;
     Ok(out)
 }
 
@@ -322,12 +329,5 @@ fn embed(html: &mut String, png: &Path) -> anyhow::Result<()> {
         escape(&png.file_name().unwrap_or_default().to_string_lossy()),
         base64::engine::general_purpose::STANDARD.encode(bytes)
     );
-    Ok(())
-}
-
-/// `sweep report`: writes the page and says where.
-pub fn run(dir: &Path, measure: Option<&str>) -> anyhow::Result<()> {
-    let out = report(dir, measure)?;
-    println!("wrote {}", out.display());
     Ok(())
 }

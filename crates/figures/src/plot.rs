@@ -1,4 +1,4 @@
-//! `sweep plot DIR`: figures of a result folder, as PNG and SVG in `DIR/figures/`.
+//! Figures of a result folder, as PNG and SVG in `DIR/figures/`.
 //!
 //! [`plot`] detects what the folder holds — a `sweep simulate --out` folder
 //! (`timeseries.parquet` + `measures.json`), a sweep dataset (`sweep.yaml` + `part-*.parquet`),
@@ -7,18 +7,20 @@
 //! SVG cannot drift apart. Large datasets are read in record batches and aggregated; nothing
 //! is loaded whole.
 
-use std::fs::File;
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Context};
-use arrow::array::{Array, Float64Array, RecordBatch, StringArray, UInt64Array};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use drivesweep_sweep::analysis::main_effects::{
+    aggregate_sweep, check_measure, MainEffect, SweepAggregate, BINS,
+};
+use drivesweep_sweep::analysis::spectrum::amplitude_spectrum;
+use drivesweep_sweep::dataset::layout::{detect, label, ResultKind};
+use drivesweep_sweep::dataset::read::{
+    fitness_history, objective_rows, read_json, read_timeseries,
+};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde_json::Value;
-
-/// Rows per record batch when streaming a dataset.
-pub const BATCH_ROWS: usize = 65_536;
 
 /// Largest number of points in a scatter-matrix (a deterministic subsample of the rest).
 pub const SCATTER_POINTS: u64 = 5_000;
@@ -52,180 +54,8 @@ macro_rules! figure {
             }
             Ok(vec![png.clone(), svg.clone()])
         })();
-        result.with_context(|| format!("cannot draw {}", png.display()))
+        anyhow::Context::with_context(result, || format!("cannot draw {}", png.display()))
     }};
-}
-
-/// What a result folder holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ResultKind {
-    /// `sweep simulate --out`: `timeseries.parquet` and `measures.json`.
-    Simulation,
-    /// `sweep run`: `sweep.yaml` and `part-*.parquet`.
-    Sweep,
-    /// `sweep optimize`: `generations.parquet` and `best.json`.
-    Optimization,
-}
-
-/// Detects what `dir` holds; an error naming the three layouts otherwise.
-pub fn detect(dir: &Path) -> anyhow::Result<ResultKind> {
-    if !dir.is_dir() {
-        bail!("{} is not a folder", dir.display());
-    }
-    let has = |n: &str| dir.join(n).is_file();
-    if has("timeseries.parquet") && has("measures.json") {
-        return Ok(ResultKind::Simulation);
-    }
-    if has("generations.parquet") && has("best.json") {
-        return Ok(ResultKind::Optimization);
-    }
-    if has("sweep.yaml") && !part_files(dir)?.is_empty() {
-        return Ok(ResultKind::Sweep);
-    }
-    bail!(
-        "{} is not a result folder: expected a `sweep simulate --out` folder (timeseries.parquet \
-         + measures.json), a sweep dataset (sweep.yaml + part-*.parquet) or an optimisation \
-         (generations.parquet + best.json)",
-        dir.display()
-    )
-}
-
-/// The complete part files of a sweep dataset, sorted by name.
-pub fn part_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("cannot read {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
-        })
-        .collect();
-    parts.sort();
-    Ok(parts)
-}
-
-/// Streams the record batches of a Parquet file to `f`.
-pub fn for_each_batch(
-    path: &Path,
-    mut f: impl FnMut(&RecordBatch) -> anyhow::Result<()>,
-) -> anyhow::Result<()> {
-    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-        .with_context(|| format!("cannot read {}", path.display()))?
-        .with_batch_size(BATCH_ROWS)
-        .build()?;
-    for batch in reader {
-        let batch = batch.with_context(|| format!("cannot read {}", path.display()))?;
-        f(&batch)?;
-    }
-    Ok(())
-}
-
-/// Streams every record batch of a sweep dataset's parts to `f`, part by part. A long read
-/// (a dataset of many millions of rows) says how far it is on stderr every 5 s, as `what:
-/// N of M rows read (P %), T s`.
-pub fn for_each_dataset_batch(
-    dir: &Path,
-    what: &str,
-    mut f: impl FnMut(&RecordBatch) -> anyhow::Result<()>,
-) -> anyhow::Result<()> {
-    let parts = part_files(dir)?;
-    let mut total = 0i64;
-    for part in &parts {
-        let file = File::open(part).with_context(|| format!("cannot open {}", part.display()))?;
-        total += ParquetRecordBatchReaderBuilder::try_new(file)
-            .with_context(|| format!("cannot read {}", part.display()))?
-            .metadata()
-            .file_metadata()
-            .num_rows();
-    }
-    let start = std::time::Instant::now();
-    let mut last = start;
-    let mut done = 0i64;
-    for part in &parts {
-        for_each_batch(part, |b| {
-            f(b)?;
-            done += b.num_rows() as i64;
-            if last.elapsed() >= std::time::Duration::from_secs(5) {
-                last = std::time::Instant::now();
-                eprintln!(
-                    "{what}: {done} of {total} rows read ({:.0} %), {:.0} s",
-                    100.0 * done as f64 / total.max(1) as f64,
-                    start.elapsed().as_secs_f64()
-                );
-            }
-            Ok(())
-        })
-        .with_context(|| format!("reading {}", part.display()))?;
-    }
-    Ok(())
-}
-
-/// A column of a batch, by name, as the Arrow array type `A` (`kind` names it in the error).
-fn typed_col<'a, A: 'static>(b: &'a RecordBatch, name: &str, kind: &str) -> anyhow::Result<&'a A> {
-    b.column_by_name(name)
-        .ok_or_else(|| anyhow!("no column `{name}`"))?
-        .as_any()
-        .downcast_ref::<A>()
-        .ok_or_else(|| anyhow!("column `{name}` is not {kind}"))
-}
-
-/// A float64 column of a batch, by name.
-pub fn f64_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a Float64Array> {
-    typed_col(b, name, "float64")
-}
-
-/// A uint64 column of a batch, by name.
-pub fn u64_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a UInt64Array> {
-    typed_col(b, name, "uint64")
-}
-
-/// A string column of a batch, by name.
-pub fn str_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a StringArray> {
-    typed_col(b, name, "a string")
-}
-
-/// Value `i` of a nullable float column, NaN when null.
-pub fn get(a: &Float64Array, i: usize) -> f64 {
-    if a.is_null(i) {
-        f64::NAN
-    } else {
-        a.value(i)
-    }
-}
-
-/// Reads a JSON file.
-pub fn read_json(path: &Path) -> anyhow::Result<Value> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
-}
-
-/// Reads the resolved configuration `DIR/sweep.yaml` of a dataset (as JSON values).
-pub fn read_sweep_yaml(dir: &Path) -> anyhow::Result<Value> {
-    let path = dir.join("sweep.yaml");
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    serde_norway::from_str(&text).with_context(|| format!("{} is not YAML", path.display()))
-}
-
-/// Axis label `name [unit]` (or just the name for a dimensionless quantity).
-pub fn label(name: &str, unit: &str) -> String {
-    if unit.is_empty() || unit == "-" {
-        name.to_string()
-    } else {
-        format!("{name} [{unit}]")
-    }
-}
-
-/// Unit of a measure, `-` if unknown.
-pub fn measure_unit(name: &str) -> &'static str {
-    drivesweep_model::MEASURE_NAMES
-        .iter()
-        .position(|m| *m == name)
-        .map(|k| drivesweep_model::MEASURE_UNITS[k])
-        .unwrap_or("-")
 }
 
 /// (lo, hi) of the finite values, padded by 5 % of the span; widened to ±5 % of the value
@@ -322,39 +152,6 @@ pub fn axis_ticks(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
     }
 }
 
-/// Removes what `sweep plot`, `sweep sensitivity` and `sweep report` derived from the results
-/// in `dir` (`figures/*.png|svg`, `sensitivity.{parquet,png,svg}`, `report.html`), so that a run
-/// that replaces or extends those results leaves nothing describing the old ones. A file that
-/// is already gone is fine; `figures/` goes too when that leaves it empty.
-pub fn remove_derived_outputs(dir: &Path) -> anyhow::Result<()> {
-    let remove = |p: &Path| match std::fs::remove_file(p) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-            Err(anyhow!("cannot remove stale {}: {e}", p.display()))
-        }
-        _ => Ok(()),
-    };
-    for name in [
-        "report.html",
-        "sensitivity.parquet",
-        "sensitivity.png",
-        "sensitivity.svg",
-    ] {
-        remove(&dir.join(name))?;
-    }
-    let figures = dir.join("figures");
-    if let Ok(entries) = std::fs::read_dir(&figures) {
-        for e in entries.flatten() {
-            let p = e.path();
-            if matches!(p.extension().and_then(|x| x.to_str()), Some("png" | "svg")) {
-                remove(&p)?;
-            }
-        }
-        // left in place when it holds anything else
-        let _ = std::fs::remove_dir(&figures);
-    }
-    Ok(())
-}
-
 /// Writes every figure of `dir` into `dir/figures/`; returns the files written.
 pub fn plot(dir: &Path, measure: Option<&str>) -> anyhow::Result<Vec<PathBuf>> {
     let kind = detect(dir)?;
@@ -384,44 +181,6 @@ struct Trace {
     unit: String,
     t: Vec<f64>,
     v: Vec<f64>,
-}
-
-/// Time, the wanted columns, their units, and the run's parameters (file metadata).
-type TimeSeries = (Vec<f64>, Vec<Vec<f64>>, Vec<String>, Value);
-
-/// Reads `timeseries.parquet`: the wanted columns (with units) and the run's parameters.
-fn read_timeseries(path: &Path, wanted: &[&str]) -> anyhow::Result<TimeSeries> {
-    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let schema = builder.schema().clone();
-    let params: Value = schema
-        .metadata()
-        .get("drivesweep.params")
-        .map(|s| serde_json::from_str(s))
-        .transpose()?
-        .unwrap_or(Value::Null);
-    let units = wanted
-        .iter()
-        .map(|w| {
-            schema
-                .field_with_name(w)
-                .map(|f| f.metadata().get("unit").cloned().unwrap_or_default())
-                .map_err(|_| anyhow!("{}: no column `{w}`", path.display()))
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    let mut t = Vec::new();
-    let mut cols = vec![Vec::new(); wanted.len()];
-    for b in builder.with_batch_size(BATCH_ROWS).build()? {
-        let b = b?;
-        let tc = f64_col(&b, "time_s")?;
-        t.extend((0..b.num_rows()).map(|i| get(tc, i)));
-        for (k, w) in wanted.iter().enumerate() {
-            let c = f64_col(&b, w)?;
-            cols[k].extend((0..b.num_rows()).map(|i| get(c, i)));
-        }
-    }
-    Ok((t, cols, units, params))
 }
 
 /// A number from the parameters JSON.
@@ -463,35 +222,6 @@ fn time_figure(
         }
         Ok(())
     })
-}
-
-/// Single-sided amplitude spectrum of uniformly sampled `v` (mean removed): (f in Hz, |A|).
-pub fn amplitude_spectrum(v: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
-    let n = v.len();
-    if n < 2 {
-        return (Vec::new(), Vec::new());
-    }
-    let mean = v.iter().sum::<f64>() / n as f64;
-    let mut buf: Vec<rustfft::num_complex::Complex<f64>> = v
-        .iter()
-        .map(|x| rustfft::num_complex::Complex::new(x - mean, 0.0))
-        .collect();
-    rustfft::FftPlanner::new()
-        .plan_fft_forward(n)
-        .process(&mut buf);
-    let half = n / 2 + 1;
-    let f = (0..half).map(|k| k as f64 / (n as f64 * dt)).collect();
-    let a = (0..half)
-        .map(|k| {
-            let s = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
-                1.0
-            } else {
-                2.0
-            };
-            s * buf[k].norm() / n as f64
-        })
-        .collect();
-    (f, a)
 }
 
 /// `sweep simulate --out` folder: time histories of the window and their spectra.
@@ -615,159 +345,6 @@ fn plot_simulation(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// A varied parameter of a sweep, from `sweep.yaml`.
-#[derive(Debug, Clone)]
-pub struct SweepVariable {
-    /// Parameter name.
-    pub name: String,
-    /// Unit.
-    pub unit: String,
-    /// Smallest value.
-    pub min: f64,
-    /// Largest value.
-    pub max: f64,
-}
-
-/// The variables of a sweep dataset (from `sweep.yaml`).
-pub fn sweep_variables(cfg: &Value) -> anyhow::Result<Vec<SweepVariable>> {
-    cfg["variables"]
-        .as_array()
-        .ok_or_else(|| anyhow!("sweep.yaml: `variables` missing"))?
-        .iter()
-        .map(|v| {
-            Ok(SweepVariable {
-                name: v["name"]
-                    .as_str()
-                    .ok_or_else(|| anyhow!("sweep.yaml: variable without name"))?
-                    .to_string(),
-                unit: v["unit"].as_str().unwrap_or("-").to_string(),
-                min: v["min"].as_f64().unwrap_or(f64::NAN),
-                max: v["max"].as_f64().unwrap_or(f64::NAN),
-            })
-        })
-        .collect()
-}
-
-/// Checks a measure name, listing the valid ones otherwise.
-pub fn check_measure(name: &str) -> anyhow::Result<usize> {
-    drivesweep_model::MEASURE_NAMES
-        .iter()
-        .position(|m| *m == name)
-        .ok_or_else(|| {
-            anyhow!(
-                "unknown measure `{name}`; the measures are {}",
-                drivesweep_model::MEASURE_NAMES.join(", ")
-            )
-        })
-}
-
-/// Bins of a random design's main effects.
-const BINS: usize = 20;
-
-/// Means of the 12 measures per level (factorial) or per bin (random designs) of one variable.
-#[derive(Debug, Clone)]
-pub struct MainEffect {
-    /// Level value or bin centre, per group.
-    pub x: Vec<f64>,
-    /// Sum of each measure per group (finite values only).
-    sum: Vec<[f64; 12]>,
-    /// Count of finite values of each measure per group.
-    count: Vec<[u64; 12]>,
-    /// Welford's running mean and sum of squared deviations per group, for the standard
-    /// error of a random design's bin means.
-    welford: Vec<[(f64, f64); 12]>,
-    /// `Some((min, max))`: equal bins; `None`: distinct levels.
-    bins: Option<(f64, f64)>,
-}
-
-impl MainEffect {
-    fn new(bins: Option<(f64, f64)>) -> Self {
-        let x = match bins {
-            Some((lo, hi)) => (0..BINS)
-                .map(|b| lo + (hi - lo) * (b as f64 + 0.5) / BINS as f64)
-                .collect(),
-            None => Vec::new(),
-        };
-        let n = x.len();
-        MainEffect {
-            x,
-            sum: vec![[0.0; 12]; n],
-            count: vec![[0; 12]; n],
-            welford: vec![[(0.0, 0.0); 12]; n],
-            bins,
-        }
-    }
-
-    /// Adds one point; returns its group.
-    fn add(&mut self, value: f64, measures: &[f64; 12]) -> usize {
-        let g = match self.bins {
-            Some((lo, hi)) => {
-                let u = if hi > lo {
-                    (value - lo) / (hi - lo)
-                } else {
-                    0.0
-                };
-                ((u * BINS as f64).floor().max(0.0) as usize).min(BINS - 1)
-            }
-            None => match self.x.iter().position(|x| x.to_bits() == value.to_bits()) {
-                Some(g) => g,
-                None => {
-                    self.x.push(value);
-                    self.sum.push([0.0; 12]);
-                    self.count.push([0; 12]);
-                    self.welford.push([(0.0, 0.0); 12]);
-                    self.x.len() - 1
-                }
-            },
-        };
-        for (m, v) in measures.iter().enumerate() {
-            if v.is_finite() {
-                self.sum[g][m] += v;
-                self.count[g][m] += 1;
-                let (mean, m2) = &mut self.welford[g][m];
-                let delta = v - *mean;
-                *mean += delta / self.count[g][m] as f64;
-                *m2 += delta * (v - *mean);
-            }
-        }
-        g
-    }
-
-    /// (x, mean) of measure `m`, sorted by x, groups without a finite value left out.
-    pub fn means(&self, m: usize) -> Vec<(f64, f64)> {
-        self.means_with_errors(m)
-            .into_iter()
-            .map(|(x, mean, _)| (x, mean))
-            .collect()
-    }
-
-    /// Whether the groups are equal bins of a random design (else a factorial's levels).
-    pub fn binned(&self) -> bool {
-        self.bins.is_some()
-    }
-
-    /// (x, mean, standard error of the mean) of measure `m`, sorted by x. The standard error
-    /// s/√n (s the sample standard deviation in the group) is that of a random design's bin
-    /// mean; a factorial's level means are exact averages over the other levels, so 0 there
-    /// (and 0 for a group of one point).
-    pub fn means_with_errors(&self, m: usize) -> Vec<(f64, f64, f64)> {
-        let mut out: Vec<(f64, f64, f64)> = (0..self.x.len())
-            .filter(|&g| self.count[g][m] > 0)
-            .map(|g| {
-                let n = self.count[g][m];
-                let se = if self.bins.is_some() && n > 1 {
-                    (self.welford[g][m].1 / (n - 1) as f64 / n as f64).sqrt()
-                } else {
-                    0.0
-                };
-                (self.x[g], self.sum[g][m] / n as f64, se)
-            })
-            .collect();
-        out.sort_by(|a, b| a.0.total_cmp(&b.0));
-        out
-    }
-}
-
 /// Viridis colour map at u in [0, 1] (piecewise linear between five stops).
 pub fn viridis(u: f64) -> RGBColor {
     const STOPS: [(f64, f64, f64); 5] = [
@@ -788,186 +365,6 @@ pub fn viridis(u: f64) -> RGBColor {
     let (a, b) = (STOPS[i], STOPS[i + 1]);
     let l = |p: f64, q: f64| (p + (q - p) * f).round() as u8;
     RGBColor(l(a.0, b.0), l(a.1, b.1), l(a.2, b.2))
-}
-
-/// One point of the scatter subsample, ordered by its priority then `point_id`.
-#[derive(Debug, Clone)]
-pub struct Sampled {
-    /// splitmix64 of `point_id`: the smallest are kept.
-    pub priority: u64,
-    /// The point.
-    pub point_id: u64,
-    /// The variables' values.
-    pub x: Vec<f64>,
-    /// The 12 measures (NaN when null or when the row's status is not `ok`).
-    pub measures: [f64; 12],
-}
-
-impl PartialEq for Sampled {
-    fn eq(&self, o: &Self) -> bool {
-        (self.priority, self.point_id) == (o.priority, o.point_id)
-    }
-}
-impl Eq for Sampled {}
-impl PartialOrd for Sampled {
-    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Sampled {
-    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-        (self.priority, self.point_id).cmp(&(o.priority, o.point_id))
-    }
-}
-
-/// splitmix64: the deterministic priority of a point in the scatter subsample.
-fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// What one streaming pass over a sweep dataset gathers.
-#[derive(Debug, Clone)]
-pub struct SweepAggregate {
-    /// The varied parameters.
-    pub variables: Vec<SweepVariable>,
-    /// Main effects per variable.
-    pub effects: Vec<MainEffect>,
-    /// Subsample for the scatter-matrix, by `point_id`.
-    pub sample: Vec<Sampled>,
-    /// Full factorial: for each pair of variables (i < j), the sum and
-    /// count of the measure's finite values at each pair of levels (level of i, level of j),
-    /// keyed by the levels' positions in `effects[i].x` and `effects[j].x`. Empty otherwise.
-    pub pair_sums: Vec<PairCells>,
-    /// Rows read.
-    pub rows: u64,
-    /// Rows with status `ok`: the only rows whose measures enter the figures.
-    pub ok: u64,
-    /// Rows with status `not_settled` (their measures are left out, as a diverged row's).
-    pub not_settled: u64,
-}
-
-/// One pair of variables (i, j) of a full factorial: sum and count of a measure per cell.
-#[derive(Debug, Clone)]
-pub struct PairCells {
-    /// The pair, i < j.
-    pub vars: (usize, usize),
-    /// (level of i, level of j) → (sum of the finite values, their count).
-    pub cells: std::collections::BTreeMap<(usize, usize), (f64, u64)>,
-}
-
-impl PairCells {
-    /// (value of i, value of j, mean) of every cell with a finite value.
-    pub fn means(&self, effects: &[MainEffect]) -> Vec<(f64, f64, f64)> {
-        let (i, j) = self.vars;
-        self.cells
-            .iter()
-            .filter(|(_, c)| c.1 > 0)
-            .map(|(&(a, b), c)| (effects[i].x[a], effects[j].x[b], c.0 / c.1 as f64))
-            .collect()
-    }
-}
-
-/// Reads every part of a dataset in record batches: main effects, a deterministic
-/// subsample of at most `max_sample` points (the smallest splitmix64 hashes of `point_id`),
-/// and for a full factorial the two-way means of measure `pair_measure`. Only rows with
-/// status `ok` carry measures into them (a `not_settled` row's are those of an unsettled
-/// window, a diverged one's are null).
-pub fn aggregate_sweep(
-    dir: &Path,
-    max_sample: u64,
-    pair_measure: usize,
-) -> anyhow::Result<SweepAggregate> {
-    use std::collections::BinaryHeap;
-    let cfg = read_sweep_yaml(dir)?;
-    let variables = sweep_variables(&cfg)?;
-    let factorial = cfg["design_kind"].as_str() == Some("full_factorial");
-    let mut effects: Vec<MainEffect> = variables
-        .iter()
-        .map(|v| MainEffect::new((!factorial).then_some((v.min, v.max))))
-        .collect();
-    let d = variables.len();
-    let mut pair_sums: Vec<PairCells> = if factorial {
-        (0..d)
-            .flat_map(|i| (i + 1..d).map(move |j| (i, j)))
-            .map(|vars| PairCells {
-                vars,
-                cells: Default::default(),
-            })
-            .collect()
-    } else {
-        Vec::new()
-    };
-    let mut heap: BinaryHeap<Sampled> = BinaryHeap::new();
-    let (mut rows, mut ok, mut not_settled) = (0u64, 0u64, 0u64);
-    let mut groups = vec![0usize; d];
-    for_each_dataset_batch(dir, "sweep plot", |b| {
-        let ids = u64_col(b, "point_id")?;
-        let status = str_col(b, "status")?;
-        let vcols = variables
-            .iter()
-            .map(|v| f64_col(b, &v.name))
-            .collect::<anyhow::Result<Vec<_>>>()?;
-        let mcols = drivesweep_model::MEASURE_NAMES
-            .iter()
-            .map(|m| f64_col(b, m))
-            .collect::<anyhow::Result<Vec<_>>>()?;
-        for r in 0..b.num_rows() {
-            rows += 1;
-            let settled = status.value(r) == "ok";
-            if settled {
-                ok += 1;
-            } else if status.value(r) == "not_settled" {
-                not_settled += 1;
-            }
-            let mut m = [f64::NAN; 12];
-            if settled {
-                for (k, c) in mcols.iter().enumerate() {
-                    m[k] = get(c, r);
-                }
-            }
-            let x: Vec<f64> = vcols.iter().map(|c| get(c, r)).collect();
-            for ((e, &xv), g) in effects.iter_mut().zip(&x).zip(groups.iter_mut()) {
-                *g = e.add(xv, &m);
-            }
-            if m[pair_measure].is_finite() {
-                for p in &mut pair_sums {
-                    let cell = p.cells.entry((groups[p.vars.0], groups[p.vars.1]));
-                    let c = cell.or_insert((0.0, 0));
-                    c.0 += m[pair_measure];
-                    c.1 += 1;
-                }
-            }
-            let id = ids.value(r);
-            let prio = mix(id);
-            let s = Sampled {
-                priority: prio,
-                point_id: id,
-                x,
-                measures: m,
-            };
-            if (heap.len() as u64) < max_sample {
-                heap.push(s);
-            } else if heap.peek().is_some_and(|top| s < *top) {
-                heap.pop();
-                heap.push(s);
-            }
-        }
-        Ok(())
-    })?;
-    let mut sample = heap.into_vec();
-    sample.sort_by_key(|s| s.point_id);
-    Ok(SweepAggregate {
-        variables,
-        effects,
-        sample,
-        pair_sums,
-        rows,
-        ok,
-        not_settled,
-    })
 }
 
 /// Grid shape (rows, cols) for `n` panels.
@@ -1246,60 +643,6 @@ fn scatter_matrix(
     })
 }
 
-/// Per generation: (generation, best finite fitness, mean finite fitness).
-fn fitness_history(path: &Path) -> anyhow::Result<Vec<(f64, f64, f64)>> {
-    let mut acc: std::collections::BTreeMap<u64, (f64, f64, u64)> = Default::default();
-    for_each_batch(path, |b| {
-        let g = u64_col(b, "generation")?;
-        let f = f64_col(b, "fitness")?;
-        for r in 0..b.num_rows() {
-            let e = acc.entry(g.value(r)).or_insert((f64::INFINITY, 0.0, 0));
-            let v = get(f, r);
-            if v.is_finite() {
-                e.0 = e.0.min(v);
-                e.1 += v;
-                e.2 += 1;
-            }
-        }
-        Ok(())
-    })?;
-    Ok(acc
-        .into_iter()
-        .map(|(g, (best, sum, n))| {
-            (
-                g as f64,
-                best,
-                if n > 0 { sum / n as f64 } else { f64::NAN },
-            )
-        })
-        .collect())
-}
-
-/// The `<measure>_rel` objective columns and the rows of a Parquet file (NaN when null).
-fn objective_rows(path: &Path) -> anyhow::Result<(Vec<String>, Vec<Vec<f64>>)> {
-    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let builder = ParquetRecordBatchReaderBuilder::try_new(file)?;
-    let names: Vec<String> = builder
-        .schema()
-        .fields()
-        .iter()
-        .map(|f| f.name().clone())
-        .filter(|n| n.ends_with("_rel"))
-        .collect();
-    let mut rows = Vec::new();
-    for b in builder.with_batch_size(BATCH_ROWS).build()? {
-        let b = b?;
-        let cols = names
-            .iter()
-            .map(|n| f64_col(&b, n))
-            .collect::<anyhow::Result<Vec<_>>>()?;
-        for r in 0..b.num_rows() {
-            rows.push(cols.iter().map(|c| get(c, r)).collect());
-        }
-    }
-    Ok((names, rows))
-}
-
 /// `sweep optimize` folder: fitness history (Fig. 12), baseline against optimum (Fig. 13),
 /// the Pareto front of NSGA-II.
 fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>> {
@@ -1501,80 +844,9 @@ fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>>
     Ok(out)
 }
 
-/// `sweep plot`: writes the figures and lists them.
-pub fn run(dir: &Path, measure: Option<&str>) -> anyhow::Result<()> {
-    for f in plot(dir, measure)? {
-        println!("wrote {}", f.display());
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn spectrum_of_two_tones_gives_their_amplitudes_at_their_frequencies() {
-        // 0.4 s at 10 kHz (the window of a default simulation sampled every 10th step):
-        // 50 Hz and 250 Hz fall on bins 20 and 100; a 3.0 offset is removed.
-        let (n, dt) = (4000usize, 1.0e-4);
-        let v: Vec<f64> = (0..n)
-            .map(|i| {
-                let t = i as f64 * dt;
-                3.0 + 0.55 * (2.0 * std::f64::consts::PI * 50.0 * t).sin()
-                    + 0.1 * (2.0 * std::f64::consts::PI * 250.0 * t + 0.3).cos()
-            })
-            .collect();
-        let (f, a) = amplitude_spectrum(&v, dt);
-        assert_eq!(f.len(), n / 2 + 1);
-        assert!((f[1] - 2.5).abs() < 1e-12, "resolution 1/(n·dt) = 2.5 Hz");
-        assert!((f[20] - 50.0).abs() < 1e-9 && (f[100] - 250.0).abs() < 1e-9);
-        assert!((a[20] - 0.55).abs() < 1e-12, "{}", a[20]);
-        assert!((a[100] - 0.1).abs() < 1e-12, "{}", a[100]);
-        assert!(a[0].abs() < 1e-12, "mean removed: {}", a[0]);
-        let leak = a
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| *k != 20 && *k != 100)
-            .map(|(_, x)| *x)
-            .fold(0.0, f64::max);
-        assert!(leak < 1e-12, "{leak}");
-    }
-
-    #[test]
-    fn bin_means_carry_their_standard_error_and_levels_none() {
-        // four points in bin 0 of [0, 1] with measure 0 = 1, 2, 3, 4 (and far above zero,
-        // where a sum of squares would cancel): mean 2.5, s = √(5/3), s/√4
-        let want = (5.0f64 / 3.0).sqrt() / 2.0;
-        for offset in [0.0, 1.0e8] {
-            let mut e = MainEffect::new(Some((0.0, 1.0)));
-            for v in [1.0, 2.0, 3.0, 4.0] {
-                let mut m = [f64::NAN; 12];
-                m[0] = offset + v;
-                assert_eq!(e.add(0.01, &m), 0);
-            }
-            let got = e.means_with_errors(0);
-            assert_eq!(got.len(), 1, "only bin 0 has points");
-            assert!((got[0].1 - (offset + 2.5)).abs() <= 1e-7, "{got:?}");
-            assert!(
-                (got[0].2 - want).abs() < 1e-6,
-                "offset {offset}: {} vs {want}",
-                got[0].2
-            );
-            assert!(
-                e.means_with_errors(1).is_empty(),
-                "measure 1 was never finite"
-            );
-        }
-        // a factorial's levels: exact averages, no error bar
-        let mut e = MainEffect::new(None);
-        for v in [1.0, 3.0] {
-            let mut m = [0.0; 12];
-            m[0] = v;
-            e.add(0.2, &m);
-        }
-        assert_eq!(e.means_with_errors(0), vec![(0.2, 2.0, 0.0)]);
-    }
 
     #[test]
     fn a_rounding_residue_at_zero_is_labelled_zero() {

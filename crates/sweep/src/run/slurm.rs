@@ -1,4 +1,4 @@
-//! `sweep slurm`: a sweep as a Slurm job array, one shard per array task.
+//! A sweep as a Slurm job array, one shard per array task.
 //!
 //! The script runs `sweep run --shard $SLURM_ARRAY_TASK_ID/N --resume` on a copy of the sweep
 //! file kept in the output folder, so every task writes its parts into the one dataset folder,
@@ -10,29 +10,22 @@ use std::process::Command;
 
 use anyhow::Context;
 
-use crate::run::{load_plan, write_atomically};
+use crate::dataset::write::write_atomically;
+use crate::run::load_plan;
 
-/// Options of `sweep slurm` (the field docs are its `--help`).
-#[derive(Debug, Clone, clap::Args)]
+/// Options of a Slurm job array.
+#[derive(Debug, Clone)]
 pub struct SlurmOptions {
-    /// Array tasks (shards).
-    #[arg(long)]
+    /// Array tasks (shards), at least 1.
     pub shards: u64,
     /// Slurm partition.
-    #[arg(long)]
     pub partition: Option<String>,
     /// Time limit per task, in Slurm's format (e.g. 02:00:00).
-    #[arg(long)]
     pub time: Option<String>,
-    /// CPUs per task (and threads per shard).
-    #[arg(long, default_value_t = 2)]
+    /// CPUs per task (and threads per shard), at least 1.
     pub cpus_per_task: u32,
     /// Output folder (overrides `output.dir`); the script goes there as sweep.sbatch.
-    #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Submit the script with sbatch.
-    #[arg(long)]
-    pub submit: bool,
 }
 
 /// Single-quotes `s` for bash.
@@ -40,8 +33,8 @@ fn quote(s: &str) -> String {
     format!("'{}'", s.replace('\'', r"'\''"))
 }
 
-/// Writes `<output>/sweep.sbatch` (and `<output>/sweep-input.yaml`, the sweep file it runs),
-/// prints the `sbatch` command, and runs it with `submit`. Returns the script's path.
+/// Writes `<output>/sweep.sbatch` (and `<output>/sweep-input.yaml`, the sweep file it runs).
+/// Returns the script's path.
 pub fn slurm(grid: &Path, opts: &SlurmOptions) -> anyhow::Result<PathBuf> {
     anyhow::ensure!(opts.shards >= 1, "--shards must be at least 1");
     anyhow::ensure!(
@@ -105,21 +98,21 @@ pub fn slurm(grid: &Path, opts: &SlurmOptions) -> anyhow::Result<PathBuf> {
     ));
     let script = out.join("sweep.sbatch");
     write_atomically(&script, s.as_bytes())?;
-    println!("wrote {}", script.display());
-    println!("submit with: sbatch {}", script.display());
-    if opts.submit {
-        let o = Command::new("sbatch")
-            .arg(&script)
-            .output()
-            .context("cannot run sbatch (is Slurm installed and SLURM_CONF set?)")?;
-        print!("{}", String::from_utf8_lossy(&o.stdout));
-        anyhow::ensure!(
-            o.status.success(),
-            "sbatch failed: {}",
-            String::from_utf8_lossy(&o.stderr).trim()
-        );
-    }
     Ok(script)
+}
+
+/// Submits a script with `sbatch`; returns what sbatch printed on stdout (the job id).
+pub fn submit(script: &Path) -> anyhow::Result<String> {
+    let o = Command::new("sbatch")
+        .arg(script)
+        .output()
+        .context("cannot run sbatch (is Slurm installed and SLURM_CONF set?)")?;
+    anyhow::ensure!(
+        o.status.success(),
+        "sbatch failed: {}",
+        String::from_utf8_lossy(&o.stderr).trim()
+    );
+    Ok(String::from_utf8_lossy(&o.stdout).into_owned())
 }
 
 #[cfg(test)]

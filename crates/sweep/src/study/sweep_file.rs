@@ -23,7 +23,7 @@ use std::path::Path;
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
-use crate::case::{locate_key, CaseFile};
+use crate::study::case::{locate_key, CaseFile};
 
 /// Default refusal limit on the number of points of a design.
 pub const DEFAULT_MAX_POINTS: u64 = 100_000_000;
@@ -428,7 +428,7 @@ fn explain(text: &str, message: &str) -> String {
             return format!("{bare} (at line {l} column {c})");
         }
     }
-    crate::case::with_location(text, &msg)
+    crate::study::case::with_location(text, &msg)
 }
 
 #[cfg(test)]

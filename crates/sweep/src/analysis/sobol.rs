@@ -1,4 +1,4 @@
-//! `sweep sensitivity DIR`: first-order and total Sobol indices of every measure of a Sobol
+//! First-order and total Sobol indices of every measure of a Sobol
 //! sweep run in Saltelli's arrangement, with bootstrap confidence intervals.
 //!
 //! With d variables and N base samples the dataset has N·(d+2) points; point `j·(d+2)+k` is
@@ -18,7 +18,7 @@
 //! The confidence intervals are percentile bootstrap intervals over the blocks (resampled with
 //! replacement, seeded, [`DEFAULT_RESAMPLES`] resamples, 95 % by default). [`sobol_indices`]
 //! is the pure estimator; [`sensitivity`] reads a dataset and writes `DIR/sensitivity.parquet`
-//! and the bar chart `DIR/sensitivity.png` / `.svg`.
+//! (the bar chart is drawn by the figures crate).
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -27,15 +27,13 @@ use anyhow::{bail, Context};
 use arrow::array::{ArrayRef, Float64Array, StringArray, UInt64Array};
 use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
-use drivesweep_model::{MEASURE_NAMES, MEASURE_UNITS};
+use drivesweep_model::MEASURE_NAMES;
 use parquet::arrow::ArrowWriter;
-use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use crate::plot::{self, f64_col, get, u64_col};
+use crate::dataset::read::{self as read, f64_col, get, u64_col};
 
 /// Bootstrap resamples unless told otherwise.
 pub const DEFAULT_RESAMPLES: usize = 1000;
@@ -205,25 +203,22 @@ pub fn saltelli_blocks(
     (fa, fb, fab, dropped)
 }
 
-/// Options of `sweep sensitivity` (the field docs are its `--help`).
-#[derive(Debug, Clone, clap::Args)]
-pub struct SensitivityArgs {
+/// Options of a Sobol-index estimate.
+#[derive(Debug, Clone)]
+pub struct SensitivityOptions {
     /// Dataset folder of a `sobol` sweep run with `saltelli: true`.
     pub dir: PathBuf,
     /// Bootstrap resamples.
-    #[arg(long, default_value_t = DEFAULT_RESAMPLES)]
     pub resamples: usize,
-    /// Confidence level of the intervals.
-    #[arg(long, default_value_t = 0.95)]
+    /// Confidence level of the intervals, in (0, 1).
     pub level: f64,
     /// Seed of the bootstrap.
-    #[arg(long, default_value_t = 0)]
     pub seed: u64,
 }
 
 /// The Saltelli layout of a dataset from its `sweep.yaml`: (N, variable names and units).
 pub fn saltelli_layout(dir: &Path) -> anyhow::Result<(u64, Vec<(String, String)>)> {
-    let cfg = plot::read_sweep_yaml(dir)?;
+    let cfg = read::read_sweep_yaml(dir)?;
     let kind = cfg["design_kind"].as_str().unwrap_or("?");
     if kind != "sobol" {
         bail!(
@@ -259,9 +254,9 @@ pub fn saltelli_layout(dir: &Path) -> anyhow::Result<(u64, Vec<(String, String)>
     Ok((n, vars))
 }
 
-/// Reads the dataset, estimates the indices of every measure, writes `sensitivity.parquet` and
-/// the chart; returns the results.
-pub fn sensitivity(args: &SensitivityArgs) -> anyhow::Result<Vec<MeasureSensitivity>> {
+/// Reads the dataset, estimates the indices of every measure, writes `sensitivity.parquet`;
+/// returns the results.
+pub fn sensitivity(args: &SensitivityOptions) -> anyhow::Result<Vec<MeasureSensitivity>> {
     let dir = &args.dir;
     if !dir.join("sweep.yaml").is_file() {
         bail!(
@@ -274,15 +269,15 @@ pub fn sensitivity(args: &SensitivityArgs) -> anyhow::Result<Vec<MeasureSensitiv
     let d = vars.len();
     let stride = d as u64 + 2;
     let total = n * stride;
-    let parts = plot::part_files(dir)?;
+    let parts = read::part_files(dir)?;
     if parts.is_empty() {
         bail!("{}: no part-*.parquet files", dir.display());
     }
     // values[m][point]: NaN until read (a missing point drops its block like a diverged one).
     let mut values = vec![vec![f64::NAN; total as usize]; MEASURE_NAMES.len()];
-    plot::for_each_dataset_batch(dir, "sweep sensitivity", |b| {
+    read::for_each_dataset_batch(dir, "sweep sensitivity", |b| {
         let ids = u64_col(b, "point_id")?;
-        let status = plot::str_col(b, "status")?;
+        let status = read::str_col(b, "status")?;
         let cols = MEASURE_NAMES
             .iter()
             .map(|m| f64_col(b, m))
@@ -317,7 +312,6 @@ pub fn sensitivity(args: &SensitivityArgs) -> anyhow::Result<Vec<MeasureSensitiv
         })
         .collect();
     write_parquet(&dir.join("sensitivity.parquet"), &results, &vars, args)?;
-    chart(dir, &results, &vars, args.level)?;
     Ok(results)
 }
 
@@ -326,7 +320,7 @@ fn write_parquet(
     path: &Path,
     results: &[MeasureSensitivity],
     vars: &[(String, String)],
-    args: &SensitivityArgs,
+    args: &SensitivityOptions,
 ) -> anyhow::Result<()> {
     let (mut measure, mut variable, mut blocks) = (Vec::new(), Vec::new(), Vec::new());
     let mut cols: [Vec<Option<f64>>; 6] = Default::default();
@@ -389,201 +383,11 @@ fn write_parquet(
     Ok(())
 }
 
-/// The bar chart: one panel per measure that varies, S1 and ST per variable with their
-/// confidence intervals.
-fn chart(
-    dir: &Path,
-    results: &[MeasureSensitivity],
-    vars: &[(String, String)],
-    level: f64,
-) -> anyhow::Result<Vec<PathBuf>> {
-    let shown: Vec<&MeasureSensitivity> = results.iter().filter(|r| r.indices.is_some()).collect();
-    let cols = 3usize;
-    let rows = shown.len().div_ceil(cols).max(1);
-    let d = vars.len();
-    let size = (1200u32, (260 * rows as u32).max(300) + 40);
-    crate::figure!(dir, "sensitivity", size, |root| {
-        let (title, body) = root.split_vertically(40);
-        title.titled(
-            &format!(
-                "Sobol indices (S1 Saltelli 2010, ST Jansen; {:.0} % bootstrap intervals)",
-                100.0 * level
-            ),
-            ("sans-serif", 20),
-        )?;
-        let panels = body.split_evenly((rows, cols));
-        for (r, area) in shown.iter().zip(panels.iter()) {
-            let ix = r.indices.as_ref().expect("filtered");
-            let ymax = ix
-                .iter()
-                .flat_map(|x| [x.hi.s1, x.hi.st, x.value.st, x.value.s1])
-                .filter(|v| v.is_finite())
-                .fold(1.0f64, f64::max)
-                .min(1.5)
-                * 1.05;
-            let ymin = ix
-                .iter()
-                .flat_map(|x| [x.lo.s1, x.value.s1])
-                .filter(|v| v.is_finite())
-                .fold(0.0f64, f64::min)
-                .max(-0.5);
-            let names: Vec<Vec<String>> = vars.iter().map(|(n, _)| wrap_name(n, 14)).collect();
-            let lines = names.iter().map(Vec::len).max().unwrap_or(1) as f64;
-            let ymin = ymin - (0.03 + 0.065 * lines) * (ymax - ymin);
-            let mut c = ChartBuilder::on(area)
-                .caption(
-                    format!("{} ({} blocks)", r.measure, r.blocks),
-                    ("sans-serif", 14),
-                )
-                .margin(6)
-                .x_label_area_size(8)
-                .y_label_area_size(44)
-                .build_cartesian_2d(0.0..d as f64, ymin..ymax)?;
-            c.configure_mesh()
-                .disable_x_mesh()
-                .x_label_formatter(&|_| String::new())
-                .y_desc("index [-]")
-                .y_label_formatter(&|v| format!("{v:.1}"))
-                .label_style(("sans-serif", 11))
-                .draw()?;
-            let name_style = TextStyle::from(("sans-serif", 11).into_font())
-                .pos(Pos::new(HPos::Center, VPos::Bottom));
-            // each variable's name under its bars, wrapped at underscores onto up to
-            // `lines` lines so that neighbours do not overlap
-            let name_style = &name_style;
-            c.draw_series(names.iter().enumerate().flat_map(|(i, wrapped)| {
-                let below = wrapped.len();
-                wrapped.iter().enumerate().map(move |(k, line)| {
-                    let up = (below - 1 - k) as f64;
-                    Text::new(
-                        line.clone(),
-                        (i as f64 + 0.5, ymin + (0.02 + 0.065 * up) * (ymax - ymin)),
-                        name_style.clone(),
-                    )
-                })
-            }))?;
-            c.draw_series(std::iter::once(PathElement::new(
-                vec![(0.0, 0.0), (d as f64, 0.0)],
-                BLACK.stroke_width(1),
-            )))?;
-            for (i, x) in ix.iter().enumerate() {
-                let x0 = i as f64;
-                let bars = [
-                    (x0 + 0.12, x0 + 0.48, x.value.s1, x.lo.s1, x.hi.s1, BLUE),
-                    (x0 + 0.52, x0 + 0.88, x.value.st, x.lo.st, x.hi.st, RED),
-                ];
-                for (a, b, v, lo, hi, col) in bars {
-                    let v = v.clamp(ymin, ymax);
-                    c.draw_series(std::iter::once(Rectangle::new(
-                        [(a, 0.0), (b, v)],
-                        col.mix(0.6).filled(),
-                    )))?;
-                    if lo.is_finite() && hi.is_finite() {
-                        let m = 0.5 * (a + b);
-                        c.draw_series(std::iter::once(PathElement::new(
-                            vec![(m, lo.clamp(ymin, ymax)), (m, hi.clamp(ymin, ymax))],
-                            BLACK.stroke_width(2),
-                        )))?;
-                    }
-                }
-            }
-            // legend entries: an empty rectangle per index, labelled
-            for (name, col) in [("S1", BLUE), ("ST", RED)] {
-                c.draw_series(std::iter::once(Rectangle::new(
-                    [(0.0, 0.0), (0.0, 0.0)],
-                    col.mix(0.6).filled(),
-                )))?
-                .label(name)
-                .legend(move |(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 10, y + 5)], col.mix(0.6).filled())
-                });
-            }
-            c.configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 11))
-                .draw()?;
-        }
-        Ok(())
-    })
-}
-
-/// `name`'s underscore-separated words, joined by spaces into lines of at most `width`
-/// characters (a longer word stands on a line of its own).
-fn wrap_name(name: &str, width: usize) -> Vec<String> {
-    let mut lines: Vec<String> = Vec::new();
-    for word in name.split('_').filter(|w| !w.is_empty()) {
-        match lines.last_mut() {
-            Some(line) if line.len() + 1 + word.len() <= width => {
-                line.push(' ');
-                line.push_str(word);
-            }
-            _ => lines.push(word.to_string()),
-        }
-    }
-    if lines.is_empty() {
-        lines.push(name.to_string());
-    }
-    lines
-}
-
-/// Prints the table of indices.
-pub fn print(results: &[MeasureSensitivity], vars: &[(String, String)], level: f64) {
-    println!(
-        "{:<26} {:<24} {:>24} {:>24}",
-        "measure",
-        "variable",
-        format!("S1 [{:.0} % CI]", 100.0 * level),
-        format!("ST [{:.0} % CI]", 100.0 * level)
-    );
-    for r in results {
-        let unit = MEASURE_UNITS[MEASURE_NAMES
-            .iter()
-            .position(|m| *m == r.measure)
-            .unwrap_or(0)];
-        match &r.indices {
-            None => println!(
-                "{:<26} (constant or no complete block: no indices; {} blocks, {} dropped) [{unit}]",
-                r.measure, r.blocks, r.dropped
-            ),
-            Some(ix) => {
-                for (x, (v, _)) in ix.iter().zip(vars) {
-                    println!(
-                        "{:<26} {:<24} {:>7.3} [{:>6.3}, {:>6.3}] {:>7.3} [{:>6.3}, {:>6.3}]",
-                        r.measure, v, x.value.s1, x.lo.s1, x.hi.s1, x.value.st, x.lo.st, x.hi.st
-                    );
-                }
-                if r.dropped > 0 {
-                    println!(
-                        "{:<26} {} of {} blocks dropped (a diverged, not settled or missing point)",
-                        r.measure,
-                        r.dropped,
-                        r.dropped + r.blocks
-                    );
-                }
-            }
-        }
-    }
-}
-
-/// `sweep sensitivity`: estimate, write, print.
-pub fn run(args: &SensitivityArgs) -> anyhow::Result<()> {
-    let results = sensitivity(args)?;
-    let (_, vars) = saltelli_layout(&args.dir)?;
-    print(&results, &vars, args.level);
-    println!(
-        "wrote {} and {}",
-        args.dir.join("sensitivity.parquet").display(),
-        args.dir.join("sensitivity.png").display()
-    );
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::SweepFile;
     use crate::plan::Plan;
+    use crate::study::sweep_file::SweepFile;
 
     /// Ishigami function, a = 7, b = 0.1, on [−π, π]³.
     fn ishigami(x: &[f64]) -> f64 {
@@ -675,26 +479,5 @@ mod tests {
         let a = sobol_indices_ci(&fa, &fb, &fab, 100, 0.95, 3);
         let b = sobol_indices_ci(&fa, &fb, &fab, 100, 0.95, 3);
         assert_eq!(a, b);
-    }
-
-    #[test]
-    fn names_wrap_at_underscores_within_the_width() {
-        assert_eq!(
-            wrap_name("flywheel_inertia_kgm2", 14),
-            ["flywheel", "inertia kgm2"]
-        );
-        assert_eq!(wrap_name("backlash_mm", 14), ["backlash mm"]);
-        assert_eq!(
-            wrap_name("shaft_damping_ratio", 14),
-            ["shaft damping", "ratio"]
-        );
-        // a word longer than the width is kept whole
-        assert_eq!(
-            wrap_name("x_averyveryverylongword", 8),
-            ["x", "averyveryverylongword"]
-        );
-        for line in wrap_name("mesh_damping_ratio_of_the_hypoid_pair", 14) {
-            assert!(line.len() <= 14, "{line}");
-        }
     }
 }

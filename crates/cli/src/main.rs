@@ -4,7 +4,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use drivesweep::commands;
+
+mod commands;
+mod progress;
 
 /// Coupled vibration of a Cardan propeller shaft and hypoid main reducer (Liu et al., Machines
 /// 2022, 10, 428): simulate, analyse and sweep designs.
@@ -18,7 +20,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Simulate one case (default: the paper's validation case) and print its response measures.
-    Simulate(commands::SimulateArgs),
+    Simulate(commands::simulate::SimulateArgs),
     /// Linearised natural frequencies and the RK4 stability bound of a case.
     Modes {
         /// Case file: a YAML mapping of parameter names to values.
@@ -35,14 +37,14 @@ enum Command {
         /// Sweep file (YAML).
         sweep: PathBuf,
         #[command(flatten)]
-        options: drivesweep::run::RunOptions,
+        options: commands::run::RunArgs,
     },
     /// Write a Slurm job-array script that runs a sweep as N shards into one dataset folder.
     Slurm {
         /// Sweep file (YAML).
         sweep: PathBuf,
         #[command(flatten)]
-        options: drivesweep::slurm::SlurmOptions,
+        options: commands::slurm::SlurmArgs,
     },
     /// Check a sweep file and estimate its run: points, variables, time, output size.
     Plan {
@@ -56,11 +58,11 @@ enum Command {
         threads: Option<usize>,
     },
     /// Optimise design variables with a genetic algorithm (the paper's GA or NSGA-II).
-    Optimize(drivesweep::optimize::OptimizeArgs),
+    Optimize(commands::optimize::OptimizeArgs),
     /// Throughput of the batch integrator against the scalar reference [set-steps/s].
-    Bench(drivesweep::bench::BenchArgs),
+    Bench(commands::bench::BenchArgs),
     /// Sobol indices (first order, total) with bootstrap intervals of a Saltelli sweep dataset.
-    Sensitivity(drivesweep::sensitivity::SensitivityArgs),
+    Sensitivity(commands::sensitivity::SensitivityArgs),
     /// Figures (PNG and SVG, in DIR/figures/) of a simulate, sweep or optimize result folder.
     Plot {
         /// Result folder.
@@ -88,41 +90,21 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Simulate(args) => commands::simulate(&args),
-        Command::Modes { case, sets, json } => commands::modes(case.as_deref(), &sets, json),
-        Command::Sensitivity(args) => drivesweep::sensitivity::run(&args),
-        Command::Plot { dir, measure } => drivesweep::plot::run(&dir, measure.as_deref()),
-        Command::Report { dir, measure } => drivesweep::report::run(&dir, measure.as_deref()),
-        Command::Params { json } => commands::params(json),
-        Command::Run { sweep, options } => drivesweep::run::run(&sweep, &options).map(|s| {
-            if !options.quiet {
-                let mut counts = format!("{} ok", s.ok);
-                if s.not_settled > 0 {
-                    counts.push_str(&format!(", {} not settled", s.not_settled));
-                }
-                counts.push_str(&format!(", {} diverged", s.diverged));
-                if s.invalid > 0 {
-                    counts.push_str(&format!(", {} invalid", s.invalid));
-                }
-                let steps = s
-                    .mean_set_steps_per_point
-                    .map_or(String::new(), |m| format!(", {m:.0} RK4 steps per point on average"));
-                eprintln!(
-                    "{} points ({counts}) in {:.1} s, {:.0} points/s{steps}; {} parts written, {} kept",
-                    s.points, s.wall_time_s, s.points_per_s, s.parts_written, s.parts_kept
-                );
-            }
-        }),
-        Command::Slurm { sweep, options } => {
-            drivesweep::slurm::slurm(&sweep, &options).map(|_| ())
-        }
+        Command::Simulate(args) => commands::simulate::simulate(&args),
+        Command::Modes { case, sets, json } => commands::modes::modes(case.as_deref(), &sets, json),
+        Command::Sensitivity(args) => commands::sensitivity::run(&args),
+        Command::Plot { dir, measure } => commands::plot::plot(&dir, measure.as_deref()),
+        Command::Report { dir, measure } => commands::report::report(&dir, measure.as_deref()),
+        Command::Params { json } => commands::params::params(json),
+        Command::Run { sweep, options } => commands::run::run(&sweep, &options),
+        Command::Slurm { sweep, options } => commands::slurm::slurm(&sweep, &options),
         Command::Plan {
             sweep,
             out,
             threads,
-        } => drivesweep::run::print_plan(&sweep, out.as_deref(), threads),
-        Command::Optimize(args) => drivesweep::optimize::optimize(&args),
-        Command::Bench(args) => drivesweep::bench::bench(&args),
+        } => commands::plan::plan(&sweep, out.as_deref(), threads),
+        Command::Optimize(args) => commands::optimize::optimize(&args),
+        Command::Bench(args) => commands::bench::bench(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

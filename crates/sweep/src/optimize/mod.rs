@@ -111,7 +111,7 @@
 use std::collections::{HashMap, HashSet};
 use std::fmt;
 use std::fs::File;
-use std::io::Write;
+
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -133,10 +133,11 @@ use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::Deserialize;
 use serde_json::{json, Map, Value};
 
-use crate::case::{locate_key, with_location, CaseFile};
+use crate::progress::Progress;
+use crate::study::case::{locate_key, with_location, CaseFile};
 // the simulation parameters shared by every set of a batch: set under `simulation`, never
 // design variables, base or operating-point overrides
-use crate::config::SIMULATION_KEYS;
+use crate::study::sweep_file::SIMULATION_KEYS;
 
 /// The four design variables of the paper's Table 5, searched over their design ranges when a
 /// configuration names none.
@@ -290,7 +291,7 @@ pub struct RawConfig {
 /// `simulation` as written: the keys of a sweep file's `simulation` block (`dt_s` \[s\],
 /// `periodic_steady_state`, `steady_tol`, `max_settle_periods`, `window_periods`, and for the
 /// fixed mode `settle_s`, `window_s` \[s\]).
-pub type RawSimulation = crate::config::Simulation;
+pub type RawSimulation = crate::study::sweep_file::Simulation;
 
 /// `operators` as written: the optimisers' tuning knobs (see [`PaperGa`] and [`Nsga2`]).
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -1657,10 +1658,10 @@ fn write_table(
         ),
     );
     let batch = RecordBatch::try_new(schema.clone(), arrays)?;
-    let partial = crate::parquet_out::partial_path(path);
+    let partial = crate::dataset::write::partial_path(path);
     let file =
         File::create(&partial).with_context(|| format!("cannot create {}", partial.display()))?;
-    let props = crate::parquet_out::writer_properties(metadata, None);
+    let props = crate::dataset::write::writer_properties(metadata, None);
     let written = (|| -> anyhow::Result<()> {
         let mut writer = ArrowWriter::try_new(file, schema, Some(props))?;
         writer.write(&batch)?;
@@ -1790,20 +1791,53 @@ fn candidate_columns(plan: &Plan, rows: &[Row], index_columns: &[&str]) -> Vec<C
 // The command
 // ---------------------------------------------------------------------------------------------
 
-/// Options of `sweep optimize` (the field docs are its `--help`).
-#[derive(Debug, Clone, clap::Args)]
-pub struct OptimizeArgs {
-    /// GA configuration file (YAML; see `drivesweep::optimize`).
-    pub config: PathBuf,
+/// Options of an optimisation run.
+#[derive(Debug, Clone, Default)]
+pub struct OptimizeOptions {
     /// Output folder (default: `results/<name>/`).
-    #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Replace the files of an earlier run in a non-empty output folder.
-    #[arg(long, visible_alias = "overwrite")]
     pub force: bool,
-    /// No progress on stderr.
-    #[arg(long, short)]
-    pub quiet: bool,
+}
+
+/// Candidates that failed, by status (their fitness is +inf; they are listed in `best.json`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FailureCounts {
+    /// Candidates with a point that did not settle.
+    pub not_settled: usize,
+    /// Candidates with a point whose integration diverged.
+    pub diverged: usize,
+    /// Candidates the model's validation refused.
+    pub invalid: usize,
+}
+
+/// What a finished optimisation found and wrote: everything its summary shows.
+#[derive(Debug, Clone)]
+pub struct Optimization {
+    /// The resolved configuration.
+    pub plan: Plan,
+    /// Generations run, counting the initial population.
+    pub generations: usize,
+    /// Objective evaluations (candidates).
+    pub evaluations: usize,
+    /// Why the run stopped (`stall`, `generation_limit`).
+    pub stop_reason: &'static str,
+    /// Wall time of the run [s].
+    pub wall_time_s: f64,
+    /// First generation whose best is within `convergence_tolerance` of the best found.
+    pub converged_at: Option<usize>,
+    /// Generation where the best design first appeared.
+    pub best_found_at: Option<usize>,
+    /// The baseline design (the base values of the variables).
+    pub baseline_design: Vec<f64>,
+    /// The baseline's evaluation.
+    pub baseline: Evaluation,
+    /// The best design and its evaluation; `None` when no candidate could be evaluated.
+    pub best: Option<(Vec<f64>, Evaluation)>,
+    /// Failed candidates by status.
+    pub failures: FailureCounts,
+    /// The files written (`generations.parquet`, `pareto.parquet` for NSGA-II, `best.json`).
+    pub files: Vec<PathBuf>,
 }
 
 /// A member of one generation's population.
@@ -1930,8 +1964,8 @@ fn converged_generation(
     None
 }
 
-/// Prints one progress line.
-fn progress(generation: usize, fitness: impl Iterator<Item = f64>, start: Instant) {
+/// One progress line of a generation.
+fn progress_line(generation: usize, fitness: impl Iterator<Item = f64>, start: Instant) -> String {
     let (mut best, mut sum, mut n, mut failed) = (f64::INFINITY, 0.0, 0usize, 0usize);
     for f in fitness {
         if f.is_finite() {
@@ -1943,23 +1977,25 @@ fn progress(generation: usize, fitness: impl Iterator<Item = f64>, start: Instan
         }
     }
     let mean = if n > 0 { sum / n as f64 } else { f64::NAN };
-    eprintln!(
+    format!(
         "generation {generation:>4}  best fitness {best:.6}  mean {mean:.6}  failed {failed}  elapsed {:.1} s",
         start.elapsed().as_secs_f64()
-    );
+    )
 }
 
 /// Runs the paper GA.
 fn run_paper(
     ga: &PaperGa,
     problem: &mut DrivelineProblem,
-    quiet: bool,
+    progress: &mut dyn Progress,
     start: Instant,
 ) -> anyhow::Result<RunSummary> {
     let result = ga.run_with_observer(problem, |g: &PaperGeneration| {
-        if !quiet {
-            progress(g.generation, g.candidates.iter().map(|c| c.fitness), start);
-        }
+        progress.line(&progress_line(
+            g.generation,
+            g.candidates.iter().map(|c| c.fitness),
+            start,
+        ));
     })?;
     let rows = result
         .history
@@ -2004,7 +2040,7 @@ fn run_paper(
 fn run_nsga2(
     ga: &Nsga2,
     problem: &mut DrivelineProblem,
-    quiet: bool,
+    progress: &mut dyn Progress,
     start: Instant,
 ) -> anyhow::Result<RunSummary> {
     let weights: Vec<f64> = problem
@@ -2021,13 +2057,11 @@ fn run_nsga2(
         }
     };
     let result = ga.run_with_observer(problem, |g: &Nsga2Generation| {
-        if !quiet {
-            progress(
-                g.generation,
-                g.candidates.iter().map(|c| weighted(&c.objectives)),
-                start,
-            );
-        }
+        progress.line(&progress_line(
+            g.generation,
+            g.candidates.iter().map(|c| weighted(&c.objectives)),
+            start,
+        ));
     })?;
     let mut rows = Vec::new();
     let mut previous: HashSet<Vec<u64>> = HashSet::new();
@@ -2089,18 +2123,22 @@ fn run_nsga2(
 /// `sweep optimize`: resolve the configuration, evaluate the baseline, run the optimiser (one
 /// batch per generation), and write `generations.parquet`, `best.json` and, for NSGA-II,
 /// `pareto.parquet`.
-pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
-    let plan = Plan::read(&args.config)?;
-    let out = args
+pub fn optimize(
+    config: &Path,
+    opts: &OptimizeOptions,
+    progress: &mut dyn Progress,
+) -> anyhow::Result<Optimization> {
+    let plan = Plan::read(config)?;
+    let out = opts
         .out
         .clone()
         .unwrap_or_else(|| Path::new("results").join(&plan.name));
-    check_output_dir(&out, args.force)?;
+    check_output_dir(&out, opts.force)?;
 
     let start = Instant::now();
     let mut problem = DrivelineProblem::new(&plan)?;
-    if !args.quiet {
-        eprintln!(
+    {
+        progress.line(&format!(
             "optimising {} variable(s) on {} operating point(s) with {}: baseline evaluated in {:.1} s",
             plan.variables.len(),
             plan.operating_points.len(),
@@ -2109,11 +2147,11 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
                 Optimiser::Nsga2(_) => "NSGA-II",
             },
             start.elapsed().as_secs_f64()
-        );
+        ));
     }
     let summary = match &plan.optimiser {
-        Optimiser::Paper(ga) => run_paper(ga, &mut problem, args.quiet, start)?,
-        Optimiser::Nsga2(ga) => run_nsga2(ga, &mut problem, args.quiet, start)?,
+        Optimiser::Paper(ga) => run_paper(ga, &mut problem, progress, start)?,
+        Optimiser::Nsga2(ga) => run_nsga2(ga, &mut problem, progress, start)?,
     };
     let wall_time_s = start.elapsed().as_secs_f64();
 
@@ -2175,7 +2213,7 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
         None => {}
     }
     // figures and a report of the run these files replace
-    crate::plot::remove_derived_outputs(&out)?;
+    crate::dataset::layout::remove_derived_outputs(&out)?;
 
     let converged_at = summary.best.as_ref().and_then(|(_, best)| {
         converged_generation(
@@ -2251,72 +2289,6 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
     std::fs::rename(&tmp, &best_path)
         .with_context(|| format!("cannot rename to {}", best_path.display()))?;
 
-    // Summary.
-    let mut stdout = std::io::stdout().lock();
-    writeln!(
-        stdout,
-        "{} ({}): {} generations, {} evaluations, stop: {}, wall time {:.1} s",
-        plan.name,
-        plan.optimiser.algorithm().as_str(),
-        summary.generations,
-        summary.evaluations,
-        summary.stop_reason,
-        wall_time_s
-    )?;
-    match &summary.best {
-        None => writeln!(stdout, "  no candidate could be evaluated (all failed)")?,
-        Some((x, e)) => {
-            writeln!(
-                stdout,
-                "  converged (within {} of the best) at generation {}; best found at generation {}",
-                plan.convergence_tolerance,
-                converged_at.unwrap_or(0),
-                summary.best_found_at.unwrap_or(0)
-            )?;
-            let labelled = crate::plot::label;
-            writeln!(
-                stdout,
-                "  {:<32} {:>14} {:>14}",
-                "variable", "baseline", "best"
-            )?;
-            for ((v, b), x) in plan.variables.iter().zip(&baseline_design).zip(x) {
-                writeln!(
-                    stdout,
-                    "  {:<32} {:>14.6} {:>14.6}",
-                    labelled(v.spec.name, v.spec.unit),
-                    b,
-                    x
-                )?;
-            }
-            writeln!(
-                stdout,
-                "  {:<32} {:>14} {:>14} {:>10}",
-                "objective (k = 0)", "baseline", "best", "reduction"
-            )?;
-            for o in &plan.objectives {
-                let b = baseline.outcomes[0]
-                    .1
-                    .map_or(f64::NAN, |m| m.to_array()[o.index]);
-                let v = e.outcomes[0].1.map_or(f64::NAN, |m| m.to_array()[o.index]);
-                writeln!(
-                    stdout,
-                    "  {:<32} {:>14.6e} {:>14.6e} {:>8.2} %",
-                    labelled(o.measure, o.unit),
-                    b,
-                    v,
-                    100.0 * (1.0 - v / b)
-                )?;
-            }
-            writeln!(
-                stdout,
-                "  {:<32} {:>14.6} {:>14.6} {:>8.2} %",
-                "fitness",
-                baseline.fitness,
-                e.fitness,
-                100.0 * (1.0 - e.fitness / baseline.fitness)
-            )?;
-        }
-    }
     let failed_of = |status: CandidateStatus| {
         problem
             .failures
@@ -2324,30 +2296,34 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
             .filter(|f| f.status == status)
             .count()
     };
-    if !problem.failures.is_empty() {
-        writeln!(
-            stdout,
-            "  failed candidates (fitness +inf, listed in best.json): {} not settled, {} diverged, {} invalid",
-            failed_of(CandidateStatus::NotSettled),
-            failed_of(CandidateStatus::Diverged),
-            failed_of(CandidateStatus::Invalid)
-        )?;
-    }
-    writeln!(
-        stdout,
-        "wrote {}",
-        [
-            Some("generations.parquet"),
-            summary.pareto.as_ref().map(|_| "pareto.parquet"),
-            Some("best.json")
-        ]
-        .iter()
-        .flatten()
-        .map(|f| out.join(f).display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ")
-    )?;
-    Ok(())
+    let failures = FailureCounts {
+        not_settled: failed_of(CandidateStatus::NotSettled),
+        diverged: failed_of(CandidateStatus::Diverged),
+        invalid: failed_of(CandidateStatus::Invalid),
+    };
+    let files = [
+        Some("generations.parquet"),
+        summary.pareto.as_ref().map(|_| "pareto.parquet"),
+        Some("best.json"),
+    ]
+    .iter()
+    .flatten()
+    .map(|f| out.join(f))
+    .collect();
+    Ok(Optimization {
+        generations: summary.generations,
+        evaluations: summary.evaluations,
+        stop_reason: summary.stop_reason,
+        wall_time_s,
+        converged_at,
+        best_found_at: summary.best_found_at,
+        baseline_design,
+        baseline: baseline.clone(),
+        best: summary.best,
+        failures,
+        files,
+        plan,
+    })
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution as _, LogNormal, Normal, Triangular};
 use serde_json::{json, Value};
 
-use crate::config::{Design, Distribution, Levels, SweepFile, SIMULATION_KEYS};
+use crate::study::sweep_file::{Design, Distribution, Levels, SweepFile, SIMULATION_KEYS};
 
 /// Points per part file unless the file says otherwise.
 pub const DEFAULT_PART_POINTS: u64 = 100_000;
@@ -184,7 +184,7 @@ impl Plan {
         let max_points = file
             .limits
             .max_points
-            .unwrap_or(crate::config::DEFAULT_MAX_POINTS);
+            .unwrap_or(crate::study::sweep_file::DEFAULT_MAX_POINTS);
         let part_points = file.output.part_points.unwrap_or(DEFAULT_PART_POINTS);
         if part_points == 0 {
             return Err(err(

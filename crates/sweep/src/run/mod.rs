@@ -11,10 +11,9 @@
 
 use std::collections::HashMap;
 use std::fs::File;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use anyhow::{bail, Context};
 use arrow::array::{ArrayRef, Float64Builder, StringBuilder, UInt64Builder};
@@ -27,48 +26,31 @@ use parquet::arrow::ArrowWriter;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::config::SweepFile;
+use crate::dataset::write::write_atomically;
 use crate::plan::Plan;
+use crate::progress::Progress;
+use crate::study::sweep_file::SweepFile;
+
+pub mod slurm;
 
 /// Points handed to the batch integrator at a time (then written as one row batch).
 pub const CHUNK_POINTS: u64 = 2048;
 
-/// Options of `sweep run` (the field docs are its `--help`).
-#[derive(Debug, Clone, Default, clap::Args)]
+/// Options of a sweep run.
+#[derive(Debug, Clone, Default)]
 pub struct RunOptions {
     /// Output folder (overrides `output.dir`).
-    #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Run only the I-th of N slices of the parts (0 ≤ I < N), e.g. `--shard 2/8`.
-    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    /// Run only the I-th of N slices of the parts (0 ≤ I < N).
     pub shard: Option<(u64, u64)>,
     /// Keep complete parts of an earlier run of the same sweep and redo the rest.
-    #[arg(long, conflicts_with = "overwrite")]
     pub resume: bool,
     /// Replace an earlier run's dataset in the output folder.
-    #[arg(long)]
     pub overwrite: bool,
     /// Run a design larger than `limits.max_points`.
-    #[arg(long)]
     pub force: bool,
-    /// No progress output.
-    #[arg(long, short)]
-    pub quiet: bool,
     /// Worker threads (default: every core).
-    #[arg(long)]
     pub threads: Option<usize>,
-}
-
-/// Parses `I/N` (0 ≤ I < N).
-pub fn parse_shard(s: &str) -> Result<(u64, u64), String> {
-    let bad = || format!("--shard {s}: expected I/N with 0 ≤ I < N, e.g. 0/4");
-    let (i, n) = s.split_once('/').ok_or_else(bad)?;
-    let i: u64 = i.trim().parse().map_err(|_| bad())?;
-    let n: u64 = n.trim().parse().map_err(|_| bad())?;
-    if n == 0 || i >= n {
-        return Err(bad());
-    }
-    Ok((i, n))
 }
 
 /// Reads, resolves and validates a sweep file.
@@ -164,8 +146,13 @@ impl Counts {
     }
 }
 
-/// `sweep run`.
-pub fn run(path: &Path, opts: &RunOptions) -> anyhow::Result<Summary> {
+/// Worker threads when none are asked for: every core (rayon's global pool).
+pub fn default_threads() -> usize {
+    rayon::current_num_threads()
+}
+
+/// Loads the sweep file at `path`, checks its size and runs it on `opts.threads` threads.
+pub fn run(path: &Path, opts: &RunOptions, progress: &mut dyn Progress) -> anyhow::Result<Summary> {
     let plan = load_plan(path, opts.out.as_deref())?;
     plan.check_size(opts.force)
         .map_err(|e| anyhow::anyhow!(e))?;
@@ -174,7 +161,7 @@ pub fn run(path: &Path, opts: &RunOptions) -> anyhow::Result<Summary> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
-    pool.install(|| run_plan(&plan, opts))
+    pool.install(|| run_plan(&plan, opts, progress))
 }
 
 /// Output files of an earlier run in `dir`: part files, partial files, sweep.yaml, summaries.
@@ -237,84 +224,16 @@ fn prepare_dir(plan: &Plan, opts: &RunOptions, yaml: &str) -> anyhow::Result<()>
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     // figures, Sobol indices and a report of the dataset this run replaces or extends
-    crate::plot::remove_derived_outputs(dir)?;
+    crate::dataset::layout::remove_derived_outputs(dir)?;
     write_atomically(&dir.join("sweep.yaml"), yaml.as_bytes())
 }
 
-/// Writes `bytes` to `path` through a temporary name in the same folder.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(format!(".tmp{}", std::process::id()));
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename to {}", path.display()))
-}
-
-/// Progress on stderr: a bar on a terminal, a plain line every 10 s otherwise.
-struct Progress {
-    bar: Option<indicatif::ProgressBar>,
-    plain: bool,
-    total: u64,
-    done: u64,
-    start: Instant,
-    last: Instant,
-}
-
-impl Progress {
-    fn new(total: u64, quiet: bool) -> Self {
-        let terminal = std::io::stderr().is_terminal();
-        let bar = (!quiet && terminal).then(|| {
-            let b = indicatif::ProgressBar::new(total);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{bar:40} {pos}/{len} points  {per_sec}  ETA {eta}",
-                )
-                .expect("static template"),
-            );
-            b
-        });
-        Self {
-            bar,
-            plain: !quiet && !terminal,
-            total,
-            done: 0,
-            start: Instant::now(),
-            last: Instant::now(),
-        }
-    }
-
-    fn add(&mut self, n: u64) {
-        self.done += n;
-        if let Some(b) = &self.bar {
-            b.inc(n);
-        } else if self.plain
-            && (self.last.elapsed() >= Duration::from_secs(10) || self.done == self.total)
-        {
-            self.last = Instant::now();
-            let t = self.start.elapsed().as_secs_f64();
-            let rate = self.done as f64 / t.max(1e-9);
-            let eta = (self.total - self.done) as f64 / rate.max(1e-9);
-            eprintln!(
-                "{}/{} points ({:.1} %), {:.0} points/s, elapsed {:.0} s, ETA {:.0} s",
-                self.done,
-                self.total,
-                100.0 * self.done as f64 / self.total.max(1) as f64,
-                rate,
-                t,
-                eta
-            );
-        }
-    }
-
-    fn finish(&self) {
-        if let Some(b) = &self.bar {
-            b.finish_and_clear();
-        }
-    }
-}
-
 /// Runs a plan on the current rayon pool.
-pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Summary> {
+pub fn run_plan(
+    plan: &Plan,
+    opts: &RunOptions,
+    progress: &mut dyn Progress,
+) -> anyhow::Result<Summary> {
     let start = Instant::now();
     let yaml = resolved_yaml(plan)?;
     prepare_dir(plan, opts, &yaml)?;
@@ -328,12 +247,12 @@ pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Summary> {
             b - a
         })
         .sum();
-    if !opts.quiet && !plan.unused_keys.is_empty() {
-        eprintln!(
-            "note: {} not used in the periodic mode (set `periodic_steady_state: false` under \
+    if !plan.unused_keys.is_empty() {
+        progress.note(&format!(
+            "{} not used in the periodic mode (set `periodic_steady_state: false` under \
              `simulation` for the fixed mode)",
             plan.unused_keys.join(" and ")
-        );
+        ));
     }
     let mut summary = Summary {
         points,
@@ -352,7 +271,7 @@ pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Summary> {
     };
     // every row of this run's parts, kept ones included
     let mut all = Counts::default();
-    let mut progress = Progress::new(points, opts.quiet);
+    progress.start(points);
     let mut simulated = 0u64;
     for k in first..end {
         let path = plan.output_dir.join(plan.part_name(k));
@@ -369,7 +288,7 @@ pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Summary> {
             );
             all.merge(&counts);
             summary.parts_kept += 1;
-            progress.add(b - a);
+            progress.advance(b - a);
             continue;
         }
         let mut w = PartWriter::create(&path, plan, &yaml)?;
@@ -388,7 +307,7 @@ pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Summary> {
                 }
             }
             w.push(&rows)?;
-            progress.add(j - i);
+            progress.advance(j - i);
             simulated += j - i;
             i = j;
         }
@@ -416,19 +335,19 @@ pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Summary> {
         &serde_json::to_vec_pretty(&summary_json(plan, &summary, opts, (first, end)))?,
     )?;
     if summary.invalid > 0 {
-        eprintln!(
-            "warning: {} points were refused by the model's validation (status `invalid`)",
+        progress.warning(&format!(
+            "{} points were refused by the model's validation (status `invalid`)",
             summary.invalid
-        );
+        ));
     }
     if summary.not_settled > 0 {
-        eprintln!(
-            "warning: {} of {} points did not settle within max_settle_periods = {} (status \
+        progress.warning(&format!(
+            "{} of {} points did not settle within max_settle_periods = {} (status \
              `not_settled`: steady_error above steady_tol = {:e}); their measures, those of the \
              last window, are written but left out of figures and Sobol indices; raise \
              max_settle_periods or steady_tol",
             summary.not_settled, summary.points, plan.base.max_settle_periods, plan.base.steady_tol
-        );
+        ));
     }
     Ok(summary)
 }
@@ -577,11 +496,11 @@ impl PartWriter {
             Schema::new(fields)
                 .with_metadata(meta.iter().cloned().collect::<HashMap<String, String>>()),
         );
-        let partial = crate::parquet_out::partial_path(path);
+        let partial = crate::dataset::write::partial_path(path);
         let file = File::create(&partial)
             .with_context(|| format!("cannot create {}", partial.display()))?;
         // Row groups of one chunk: the writer holds at most one chunk's rows in memory.
-        let props = crate::parquet_out::writer_properties(&meta, Some(CHUNK_POINTS as usize));
+        let props = crate::dataset::write::writer_properties(&meta, Some(CHUNK_POINTS as usize));
         let writer = ArrowWriter::try_new(file, schema.clone(), Some(props))?;
         Ok(Self {
             writer: Some(writer),
@@ -693,83 +612,6 @@ fn count_rows(path: &Path) -> anyhow::Result<Counts> {
     Ok(c)
 }
 
-/// `sweep plan`: validates, prints the size, the variables, an estimated run time from a
-/// short calibration run on this machine, and the expected output size. Writes nothing.
-pub fn print_plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::Result<()> {
-    let plan = load_plan(path, out)?;
-    let threads = threads.unwrap_or_else(rayon::current_num_threads);
-    println!("sweep `{}`: {} design", plan.name, plan.design_kind);
-    println!("points: {}", plan.points);
-    if let Err(e) = plan.check_size(false) {
-        println!("size: {e}");
-    }
-    println!("variables:");
-    for v in &plan.variables {
-        println!(
-            "  {:<28} [{}, {}] {}  ({})",
-            v.name, v.min, v.max, v.unit, v.law
-        );
-    }
-    let steps = plan.steps_per_point();
-    match plan.base_period() {
-        Some(period) => {
-            let b = &plan.base;
-            println!(
-                "simulation: periodic steady state (T_p = {} s at the base speed {} rpm, \
-                 {} shaft revolution(s); dt {:e} s, {} steps per period); steady_tol = {:e}, \
-                 at most {} settling periods, a window of {} period(s)",
-                period.period_s,
-                b.speed_rpm,
-                period.revolutions,
-                period.dt_s,
-                period.steps,
-                b.steady_tol,
-                b.max_settle_periods,
-                b.window_periods
-            );
-            println!(
-                "  expected cost: about {} periods, {steps} RK4 steps per point at the base speed \
-                 (an estimate: the real number depends on the damping)",
-                steps / period.steps
-            );
-            if !plan.unused_keys.is_empty() {
-                println!(
-                    "  {} not used in the periodic mode (`periodic_steady_state: false` selects \
-                     the fixed mode)",
-                    plan.unused_keys.join(" and ")
-                );
-            }
-        }
-        None => println!(
-            "simulation: dt_s = {:e} s, settle_s = {} s, window_s = {} s ({} RK4 steps per point)",
-            plan.base.dt_s, plan.base.settle_s, plan.base.window_s, steps
-        ),
-    }
-    let (secs, rate) = estimate_seconds(&plan, threads)?;
-    println!(
-        "estimated run time: {}{} on {threads} threads ({:.3e} set-steps/s measured on this plan's first points, {})",
-        human_duration(secs),
-        if plan.periodic() {
-            " (from the expected periods per point)"
-        } else {
-            ""
-        },
-        rate,
-        SimdWidth::detect().name()
-    );
-    // Per row: point_id, the variables, the measures and the four columns of how the answer
-    // was reached as 8-byte values, the status string.
-    let row_bytes = 8 * (1 + plan.variables.len() + MEASURE_NAMES.len() + INFO_COLUMNS.len()) + 4;
-    println!(
-        "output: {} ({} part files of up to {} points, about {:.1} MB)",
-        plan.output_dir.display(),
-        plan.parts(),
-        plan.part_points,
-        plan.points as f64 * row_bytes as f64 / 1e6
-    );
-    Ok(())
-}
-
 /// Calibrates on the plan's own first points: the time to build and validate them, and to
 /// integrate them for a short run (fixed mode, raw RK4 steps); scaled to the whole design by
 /// [`Plan::steps_per_point`] (in the periodic mode an expected number of periods). Returns
@@ -811,19 +653,4 @@ pub fn estimate_seconds(plan: &Plan, threads: usize) -> anyhow::Result<(f64, f64
         let per_point = t_build / n as f64 + plan.steps_per_point() as f64 / rate;
         Ok((per_point * plan.points as f64, rate))
     })
-}
-
-/// "1 h 02 min", "3 min 20 s", "12.5 s".
-fn human_duration(s: f64) -> String {
-    if s < 60.0 {
-        format!("{s:.1} s")
-    } else if s < 3600.0 {
-        format!("{} min {:02.0} s", (s / 60.0).floor(), s % 60.0)
-    } else {
-        format!(
-            "{} h {:02.0} min",
-            (s / 3600.0).floor(),
-            (s % 3600.0) / 60.0
-        )
-    }
 }

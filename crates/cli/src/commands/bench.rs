@@ -1,0 +1,73 @@
+//! `sweep bench`: throughput of the batch integrator against the scalar reference.
+
+use std::io::Write;
+
+use drivesweep_model::lanes::SimdWidth;
+use drivesweep_sweep::bench;
+use serde_json::json;
+
+/// Options of `sweep bench` (the field docs are its `--help`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct BenchArgs {
+    /// Parameter sets on the batch path.
+    #[arg(long, default_value_t = 4096)]
+    pub sets: usize,
+    /// RK4 steps per set.
+    // (all inside the measurement window: every measure accumulates)
+    #[arg(long, default_value_t = 2000)]
+    pub steps: u64,
+    /// Worker threads (default: every core).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `sweep bench`.
+pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let f = bench::measure(args.sets, args.steps, threads)?;
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        let j = json!({
+            "simd_width": f.simd_width,
+            "simd": SimdWidth::detect().name(),
+            "threads": f.threads,
+            "sets": f.sets,
+            "steps": f.steps,
+            "batch_set_steps_per_s": f.batch_set_steps_per_s,
+            "scalar_set_steps_per_s": f.scalar_set_steps_per_s,
+            "scalar_sets": f.scalar_sets,
+            "speedup": f.batch_set_steps_per_s / f.scalar_set_steps_per_s,
+        });
+        writeln!(out, "{}", serde_json::to_string(&j)?)?;
+    } else {
+        writeln!(
+            out,
+            "default model, {} steps per set, {} thread(s), SIMD {} ({} lanes)",
+            f.steps,
+            f.threads,
+            SimdWidth::detect().name(),
+            f.simd_width
+        )?;
+        writeln!(
+            out,
+            "  batch  path: {:>6} sets  {:>12.0} set-steps/s",
+            f.sets, f.batch_set_steps_per_s
+        )?;
+        writeln!(
+            out,
+            "  scalar path: {:>6} sets  {:>12.0} set-steps/s",
+            f.scalar_sets, f.scalar_set_steps_per_s
+        )?;
+        writeln!(
+            out,
+            "  speed-up {:.1}×",
+            f.batch_set_steps_per_s / f.scalar_set_steps_per_s
+        )?;
+    }
+    Ok(())
+}

@@ -1,0 +1,69 @@
+//! `sweep modes`: linearised natural frequencies and the RK4 stability bound of a case.
+
+use std::io::Write;
+use std::path::Path;
+
+use drivesweep_model::modes::{self, Modes};
+use drivesweep_sweep::study::case;
+use serde_json::{json, Value};
+
+/// `sweep modes`: linearised natural frequencies and the RK4 stability bound.
+pub fn modes(case: Option<&Path>, sets: &[String], as_json: bool) -> anyhow::Result<()> {
+    let p = case::resolve(case, sets)?;
+    p.validate_without_stability()?;
+    let m: Modes = modes::modes(&p)?;
+    let (bound, stiffest) = m.stability_bound_s();
+    let mut out = std::io::stdout().lock();
+    if as_json {
+        let list: Vec<Value> = (0..m.frequencies_hz.len())
+            .map(|i| {
+                json!({
+                    "index": i + 1,
+                    "frequency_hz": m.frequencies_hz[i],
+                    "omega_rad_per_s": m.omega_rad_s[i],
+                    "dominant_dofs": m.describe(i),
+                })
+            })
+            .collect();
+        let j = json!({
+            "frequencies_hz": m.frequencies_hz,
+            "modes": list,
+            "stability_bound_s": bound,
+            "stiffest_mode": stiffest + 1,
+            "dt_s": p.dt_s,
+            "dt_stable": p.dt_s <= bound,
+        });
+        writeln!(out, "{}", serde_json::to_string(&j)?)?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "linearised modes (straight joints, mesh in contact, no governor):"
+    )?;
+    writeln!(
+        out,
+        "  {:>4} {:>12}  dominant degrees of freedom (kinetic energy share)",
+        "mode", "f [Hz]"
+    )?;
+    for i in 0..m.frequencies_hz.len() {
+        writeln!(
+            out,
+            "  {:>4} {:>12.3}  {}",
+            i + 1,
+            m.frequencies_hz[i],
+            m.describe(i)
+        )?;
+    }
+    writeln!(
+        out,
+        "RK4 stability bound: dt ≤ 2.78/ω_max = {bound:.4e} s (mode {}); dt_s = {:e} s is {}",
+        stiffest + 1,
+        p.dt_s,
+        if p.dt_s <= bound {
+            "stable"
+        } else {
+            "UNSTABLE"
+        }
+    )?;
+    Ok(())
+}

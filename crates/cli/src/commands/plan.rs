@@ -1,0 +1,99 @@
+//! `sweep plan`: a sweep file checked and its run estimated; nothing written.
+
+use std::path::Path;
+
+use drivesweep_model::lanes::SimdWidth;
+use drivesweep_model::MEASURE_NAMES;
+use drivesweep_sweep::run::{self, estimate_seconds, load_plan, INFO_COLUMNS};
+
+/// `sweep plan`: validates, prints the size, the variables, an estimated run time from a
+/// short calibration run on this machine, and the expected output size. Writes nothing.
+pub fn plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::Result<()> {
+    let plan = load_plan(path, out)?;
+    let threads = threads.unwrap_or_else(run::default_threads);
+    println!("sweep `{}`: {} design", plan.name, plan.design_kind);
+    println!("points: {}", plan.points);
+    if let Err(e) = plan.check_size(false) {
+        println!("size: {e}");
+    }
+    println!("variables:");
+    for v in &plan.variables {
+        println!(
+            "  {:<28} [{}, {}] {}  ({})",
+            v.name, v.min, v.max, v.unit, v.law
+        );
+    }
+    let steps = plan.steps_per_point();
+    match plan.base_period() {
+        Some(period) => {
+            let b = &plan.base;
+            println!(
+                "simulation: periodic steady state (T_p = {} s at the base speed {} rpm, \
+                 {} shaft revolution(s); dt {:e} s, {} steps per period); steady_tol = {:e}, \
+                 at most {} settling periods, a window of {} period(s)",
+                period.period_s,
+                b.speed_rpm,
+                period.revolutions,
+                period.dt_s,
+                period.steps,
+                b.steady_tol,
+                b.max_settle_periods,
+                b.window_periods
+            );
+            println!(
+                "  expected cost: about {} periods, {steps} RK4 steps per point at the base speed \
+                 (an estimate: the real number depends on the damping)",
+                steps / period.steps
+            );
+            if !plan.unused_keys.is_empty() {
+                println!(
+                    "  {} not used in the periodic mode (`periodic_steady_state: false` selects \
+                     the fixed mode)",
+                    plan.unused_keys.join(" and ")
+                );
+            }
+        }
+        None => println!(
+            "simulation: dt_s = {:e} s, settle_s = {} s, window_s = {} s ({} RK4 steps per point)",
+            plan.base.dt_s, plan.base.settle_s, plan.base.window_s, steps
+        ),
+    }
+    let (secs, rate) = estimate_seconds(&plan, threads)?;
+    println!(
+        "estimated run time: {}{} on {threads} threads ({:.3e} set-steps/s measured on this plan's first points, {})",
+        human_duration(secs),
+        if plan.periodic() {
+            " (from the expected periods per point)"
+        } else {
+            ""
+        },
+        rate,
+        SimdWidth::detect().name()
+    );
+    // Per row: point_id, the variables, the measures and the four columns of how the answer
+    // was reached as 8-byte values, the status string.
+    let row_bytes = 8 * (1 + plan.variables.len() + MEASURE_NAMES.len() + INFO_COLUMNS.len()) + 4;
+    println!(
+        "output: {} ({} part files of up to {} points, about {:.1} MB)",
+        plan.output_dir.display(),
+        plan.parts(),
+        plan.part_points,
+        plan.points as f64 * row_bytes as f64 / 1e6
+    );
+    Ok(())
+}
+
+/// "1 h 02 min", "3 min 20 s", "12.5 s".
+fn human_duration(s: f64) -> String {
+    if s < 60.0 {
+        format!("{s:.1} s")
+    } else if s < 3600.0 {
+        format!("{} min {:02.0} s", (s / 60.0).floor(), s % 60.0)
+    } else {
+        format!(
+            "{} h {:02.0} min",
+            (s / 3600.0).floor(),
+            (s % 3600.0) / 60.0
+        )
+    }
+}

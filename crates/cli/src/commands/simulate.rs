@@ -1,0 +1,122 @@
+//! `sweep simulate`: one case with the scalar reference integrator, its measures printed.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use drivesweep_model::{Period, Status, MEASURE_NAMES, MEASURE_UNITS};
+use drivesweep_sweep::dataset::write::write_atomically;
+use drivesweep_sweep::simulate::{measures_json, simulate_to_dir};
+use drivesweep_sweep::study::case;
+
+/// Options of `sweep simulate` (the field docs are its `--help`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct SimulateArgs {
+    /// Case file: a YAML mapping of parameter names to values.
+    pub case: Option<PathBuf>,
+    /// Override a parameter, NAME=VALUE (repeatable; see `sweep params`).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub sets: Vec<String>,
+    /// Print one JSON object of the measures (with steady_error, settle_periods, dt_used_s,
+    /// set_steps and status) and nothing else.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write DIR/measures.json and DIR/timeseries.parquet. In the periodic mode (the
+    /// default) the time series is the measurement window only, its time from 0 at the
+    /// window's start; in the fixed mode every step from t = 0, settling included.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Keep every N-th RK4 step in timeseries.parquet.
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    pub every: u64,
+}
+
+/// `sweep simulate`: one simulation of a case with the scalar reference integrator.
+pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
+    let p = case::resolve(args.case.as_deref(), &args.sets)?;
+    p.validate()?;
+    anyhow::ensure!(args.every >= 1, "--every must be at least 1");
+    let start = Instant::now();
+    let outcome = match &args.out {
+        None => drivesweep_model::simulate(&p)?,
+        Some(dir) => simulate_to_dir(&p, dir, args.every)?,
+    };
+    let wall = start.elapsed().as_secs_f64();
+    let j = measures_json(&outcome);
+    if let Some(dir) = &args.out {
+        write_atomically(&dir.join("measures.json"), &serde_json::to_vec_pretty(&j)?)?;
+    }
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string(&j)?)?;
+        return Ok(());
+    }
+    if p.periodic_steady_state != 0.0 {
+        let period = Period::of(&p)?;
+        writeln!(
+            out,
+            "driveline simulation: {} rpm, {} N·m, periodic steady state (T_p = {} s, dt {:e} s, {} steps per period)",
+            p.speed_rpm, p.torque_nm, period.period_s, period.dt_s, period.steps
+        )?;
+    } else {
+        writeln!(
+            out,
+            "driveline simulation: {} rpm, {} N·m, dt {:e} s, settle {} s, window {} s ({} steps)",
+            p.speed_rpm,
+            p.torque_nm,
+            p.dt_s,
+            p.settle_s,
+            p.window_s,
+            p.settle_steps() + p.window_steps()
+        )?;
+    }
+    match outcome.measures {
+        Some(m) => {
+            for ((name, unit), v) in MEASURE_NAMES.iter().zip(MEASURE_UNITS).zip(m.to_array()) {
+                writeln!(out, "  {name:<26} {v:>14.6e} {unit}")?;
+            }
+        }
+        None => writeln!(out, "  (no measures: the run diverged)")?,
+    }
+    let info = &outcome.info;
+    if let Some(e) = info.steady_error {
+        writeln!(
+            out,
+            "  {:<26} {:>14} -  (steady_tol {:e})",
+            "steady_error",
+            if e.is_finite() {
+                format!("{e:.6e}")
+            } else {
+                "inf".to_string()
+            },
+            p.steady_tol
+        )?;
+    }
+    if let Some(n) = info.settle_periods {
+        writeln!(
+            out,
+            "  {:<26} {:>14}    (max_settle_periods {})",
+            "settle_periods", n, p.max_settle_periods
+        )?;
+    }
+    writeln!(out, "  {:<26} {:>14.6e} s", "dt_used_s", info.dt_used_s)?;
+    writeln!(out, "  {:<26} {:>14}", "set_steps", info.set_steps)?;
+    writeln!(out, "  {:<26} {:>14}", "status", outcome.status.as_str())?;
+    if outcome.status == Status::NotSettled {
+        writeln!(
+            out,
+            "warning: no periodic steady state within max_settle_periods = {}: the measures are \
+             those of the last window (raise max_settle_periods or steady_tol)",
+            p.max_settle_periods
+        )?;
+    }
+    writeln!(out, "wall time {wall:.3} s")?;
+    if let Some(dir) = &args.out {
+        writeln!(
+            out,
+            "wrote {0}/measures.json and {0}/timeseries.parquet",
+            dir.display()
+        )?;
+    }
+    Ok(())
+}

@@ -1,0 +1,17 @@
+//! # drivesweep-figures
+//!
+//! Figures and the HTML report of drivesweep result folders; the only crate that draws
+//! (plotters lives here and nowhere else). The numbers come from the engine library
+//! (`drivesweep-sweep`: its dataset reader and its analysis); this crate only lays them out.
+//!
+//! - [`plot`]: every figure of a folder, as PNG and SVG in `DIR/figures/`, for the three kinds
+//!   of folder (a simulation, a sweep dataset, an optimisation), each drawn once per backend
+//!   through [`figure!`].
+//! - [`sensitivity`]: the bar chart of Sobol indices, `DIR/sensitivity.png` and `.svg`.
+//! - [`report`]: one self-contained HTML page, `DIR/report.html`, with the figures embedded.
+//!
+//! result folder → `drivesweep_sweep::dataset::read` / `analysis` → [`plot`] → [`report`].
+
+pub mod plot;
+pub mod report;
+pub mod sensitivity;

@@ -1,0 +1,7 @@
+//! Numbers from results, no drawing: main effects, two-way means and the scatter subsample of
+//! a sweep ([`main_effects`]), Sobol indices of a Saltelli sweep ([`sobol`]), amplitude spectra
+//! ([`spectrum`]).
+
+pub mod main_effects;
+pub mod sobol;
+pub mod spectrum;

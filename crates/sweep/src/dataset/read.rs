@@ -1,0 +1,225 @@
+//! The one reader of result folders: a sweep dataset's part files streamed in record batches,
+//! typed columns by name, and the JSON and YAML files written beside them.
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, Context};
+use arrow::array::{Array, Float64Array, RecordBatch, StringArray, UInt64Array};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use serde_json::Value;
+
+/// Rows per record batch when streaming a dataset.
+pub const BATCH_ROWS: usize = 65_536;
+
+/// The complete part files of a sweep dataset, sorted by name.
+pub fn part_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot read {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+        })
+        .collect();
+    parts.sort();
+    Ok(parts)
+}
+
+/// Streams the record batches of a Parquet file to `f`.
+pub fn for_each_batch(
+    path: &Path,
+    mut f: impl FnMut(&RecordBatch) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+        .with_context(|| format!("cannot read {}", path.display()))?
+        .with_batch_size(BATCH_ROWS)
+        .build()?;
+    for batch in reader {
+        let batch = batch.with_context(|| format!("cannot read {}", path.display()))?;
+        f(&batch)?;
+    }
+    Ok(())
+}
+
+/// Streams every record batch of a sweep dataset's parts to `f`, part by part. A long read
+/// (a dataset of many millions of rows) says how far it is on stderr every 5 s, as `what:
+/// N of M rows read (P %), T s`.
+pub fn for_each_dataset_batch(
+    dir: &Path,
+    what: &str,
+    mut f: impl FnMut(&RecordBatch) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let parts = part_files(dir)?;
+    let mut total = 0i64;
+    for part in &parts {
+        let file = File::open(part).with_context(|| format!("cannot open {}", part.display()))?;
+        total += ParquetRecordBatchReaderBuilder::try_new(file)
+            .with_context(|| format!("cannot read {}", part.display()))?
+            .metadata()
+            .file_metadata()
+            .num_rows();
+    }
+    let start = std::time::Instant::now();
+    let mut last = start;
+    let mut done = 0i64;
+    for part in &parts {
+        for_each_batch(part, |b| {
+            f(b)?;
+            done += b.num_rows() as i64;
+            if last.elapsed() >= std::time::Duration::from_secs(5) {
+                last = std::time::Instant::now();
+                eprintln!(
+                    "{what}: {done} of {total} rows read ({:.0} %), {:.0} s",
+                    100.0 * done as f64 / total.max(1) as f64,
+                    start.elapsed().as_secs_f64()
+                );
+            }
+            Ok(())
+        })
+        .with_context(|| format!("reading {}", part.display()))?;
+    }
+    Ok(())
+}
+
+/// A column of a batch, by name, as the Arrow array type `A` (`kind` names it in the error).
+fn typed_col<'a, A: 'static>(b: &'a RecordBatch, name: &str, kind: &str) -> anyhow::Result<&'a A> {
+    b.column_by_name(name)
+        .ok_or_else(|| anyhow!("no column `{name}`"))?
+        .as_any()
+        .downcast_ref::<A>()
+        .ok_or_else(|| anyhow!("column `{name}` is not {kind}"))
+}
+
+/// A float64 column of a batch, by name.
+pub fn f64_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a Float64Array> {
+    typed_col(b, name, "float64")
+}
+
+/// A uint64 column of a batch, by name.
+pub fn u64_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a UInt64Array> {
+    typed_col(b, name, "uint64")
+}
+
+/// A string column of a batch, by name.
+pub fn str_col<'a>(b: &'a RecordBatch, name: &str) -> anyhow::Result<&'a StringArray> {
+    typed_col(b, name, "a string")
+}
+
+/// Value `i` of a nullable float column, NaN when null.
+pub fn get(a: &Float64Array, i: usize) -> f64 {
+    if a.is_null(i) {
+        f64::NAN
+    } else {
+        a.value(i)
+    }
+}
+
+/// Reads a JSON file.
+pub fn read_json(path: &Path) -> anyhow::Result<Value> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
+}
+
+/// Reads the resolved configuration `DIR/sweep.yaml` of a dataset (as JSON values).
+pub fn read_sweep_yaml(dir: &Path) -> anyhow::Result<Value> {
+    let path = dir.join("sweep.yaml");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    serde_norway::from_str(&text).with_context(|| format!("{} is not YAML", path.display()))
+}
+
+/// Time \[s\], the wanted columns, their units, and the run's parameters (file metadata).
+pub type TimeSeries = (Vec<f64>, Vec<Vec<f64>>, Vec<String>, Value);
+
+/// Reads `timeseries.parquet`: the wanted columns (with units) and the run's parameters.
+pub fn read_timeseries(path: &Path, wanted: &[&str]) -> anyhow::Result<TimeSeries> {
+    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let schema = builder.schema().clone();
+    let params: Value = schema
+        .metadata()
+        .get("drivesweep.params")
+        .map(|s| serde_json::from_str(s))
+        .transpose()?
+        .unwrap_or(Value::Null);
+    let units = wanted
+        .iter()
+        .map(|w| {
+            schema
+                .field_with_name(w)
+                .map(|f| f.metadata().get("unit").cloned().unwrap_or_default())
+                .map_err(|_| anyhow!("{}: no column `{w}`", path.display()))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut t = Vec::new();
+    let mut cols = vec![Vec::new(); wanted.len()];
+    for b in builder.with_batch_size(BATCH_ROWS).build()? {
+        let b = b?;
+        let tc = f64_col(&b, "time_s")?;
+        t.extend((0..b.num_rows()).map(|i| get(tc, i)));
+        for (k, w) in wanted.iter().enumerate() {
+            let c = f64_col(&b, w)?;
+            cols[k].extend((0..b.num_rows()).map(|i| get(c, i)));
+        }
+    }
+    Ok((t, cols, units, params))
+}
+
+/// Per generation: (generation, best finite fitness, mean finite fitness).
+pub fn fitness_history(path: &Path) -> anyhow::Result<Vec<(f64, f64, f64)>> {
+    let mut acc: std::collections::BTreeMap<u64, (f64, f64, u64)> = Default::default();
+    for_each_batch(path, |b| {
+        let g = u64_col(b, "generation")?;
+        let f = f64_col(b, "fitness")?;
+        for r in 0..b.num_rows() {
+            let e = acc.entry(g.value(r)).or_insert((f64::INFINITY, 0.0, 0));
+            let v = get(f, r);
+            if v.is_finite() {
+                e.0 = e.0.min(v);
+                e.1 += v;
+                e.2 += 1;
+            }
+        }
+        Ok(())
+    })?;
+    Ok(acc
+        .into_iter()
+        .map(|(g, (best, sum, n))| {
+            (
+                g as f64,
+                best,
+                if n > 0 { sum / n as f64 } else { f64::NAN },
+            )
+        })
+        .collect())
+}
+
+/// The `<measure>_rel` objective columns and the rows of a Parquet file (NaN when null).
+pub fn objective_rows(path: &Path) -> anyhow::Result<(Vec<String>, Vec<Vec<f64>>)> {
+    let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file)?;
+    let names: Vec<String> = builder
+        .schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().clone())
+        .filter(|n| n.ends_with("_rel"))
+        .collect();
+    let mut rows = Vec::new();
+    for b in builder.with_batch_size(BATCH_ROWS).build()? {
+        let b = b?;
+        let cols = names
+            .iter()
+            .map(|n| f64_col(&b, n))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        for r in 0..b.num_rows() {
+            rows.push(cols.iter().map(|c| get(c, r)).collect());
+        }
+    }
+    Ok((names, rows))
+}

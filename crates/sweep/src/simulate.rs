@@ -1,0 +1,116 @@
+//! One case through the scalar reference integrator: its measures as JSON, its parameters as
+//! JSON, and the time series of a run written to `DIR/timeseries.parquet`.
+
+use std::path::Path;
+
+use anyhow::Context;
+use drivesweep_model::driveline::{idx, STATE_NAMES};
+use drivesweep_model::{Outcome, Params, MEASURE_NAMES, N_DOF, PARAMS};
+use serde_json::{json, Map, Value};
+
+use crate::dataset::write::F64TableWriter;
+
+/// The measures of an outcome as one JSON object: the section-10 names, numbers (null when
+/// diverged); how the answer was reached: `steady_error` \[-\] (null in the fixed mode or when
+/// not finite: JSON has no infinity), `settle_periods` (null in the fixed mode), `dt_used_s`
+/// \[s\], `set_steps` (RK4 steps); and `status` (`ok`, `not_settled`, `diverged`).
+pub fn measures_json(outcome: &Outcome) -> Value {
+    let mut m = Map::new();
+    let values = outcome.measures.map(|m| m.to_array());
+    for (i, name) in MEASURE_NAMES.iter().enumerate() {
+        m.insert(
+            name.to_string(),
+            values.map_or(Value::Null, |v| json!(v[i])),
+        );
+    }
+    let info = &outcome.info;
+    m.insert(
+        "steady_error".into(),
+        info.steady_error
+            .filter(|e| e.is_finite())
+            .map_or(Value::Null, |e| json!(e)),
+    );
+    m.insert(
+        "settle_periods".into(),
+        info.settle_periods.map_or(Value::Null, |n| json!(n)),
+    );
+    m.insert("dt_used_s".into(), json!(info.dt_used_s));
+    m.insert("set_steps".into(), json!(info.set_steps));
+    m.insert("status".into(), json!(outcome.status.as_str()));
+    Value::Object(m)
+}
+
+/// Column names and units of `timeseries.parquet`.
+pub fn timeseries_columns() -> Vec<(String, String)> {
+    let unit_of = |name: &str| {
+        let u = if name.ends_with("_rad_per_s") {
+            "rad/s"
+        } else if name.ends_with("_m_per_s") {
+            "m/s"
+        } else if name.ends_with("_rad") {
+            "rad"
+        } else {
+            "m"
+        };
+        u.to_string()
+    };
+    let mut cols = vec![("time_s".to_string(), "s".to_string())];
+    cols.extend(STATE_NAMES.iter().map(|n| (n.to_string(), unit_of(n))));
+    cols.push(("support_accel_y_ms2".into(), "m/s²".into()));
+    cols.push(("support_accel_z_ms2".into(), "m/s²".into()));
+    cols.push(("mesh_disp_m".into(), "m".into()));
+    cols.push(("mesh_force_n".into(), "N".into()));
+    cols
+}
+
+/// Simulates `p` (validated) with the scalar reference, writing every `every`-th step of the
+/// time series to `DIR/timeseries.parquet` ([`timeseries_columns`]); returns the outcome.
+pub fn simulate_to_dir(p: &Params, dir: &Path, every: u64) -> anyhow::Result<Outcome> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let config = params_json(p).to_string();
+    let metadata = vec![
+        (
+            "drivesweep.version".to_string(),
+            drivesweep_model::VERSION.to_string(),
+        ),
+        ("drivesweep.params".to_string(), config),
+    ];
+    let mut writer = F64TableWriter::create(
+        &dir.join("timeseries.parquet"),
+        &timeseries_columns(),
+        &metadata,
+    )?;
+    let mut error = None;
+    let outcome = drivesweep_model::simulate_observed(p, |s| {
+        if s.step % every != 0 || error.is_some() {
+            return;
+        }
+        let row = std::iter::once(s.t).chain(s.y.iter().copied()).chain([
+            s.dy[idx::YM + N_DOF],
+            s.dy[idx::ZM + N_DOF],
+            s.aux.mesh_disp,
+            s.aux.mesh_force,
+        ]);
+        if let Err(e) = writer.push_row(row) {
+            error = Some(e);
+        }
+    })?;
+    if let Some(e) = error {
+        return Err(e);
+    }
+    writer.finish()?;
+    Ok(outcome)
+}
+
+/// Every parameter of a set as a JSON object (name → value; null for an absent optional one).
+pub fn params_json(p: &Params) -> Value {
+    let mut m = Map::new();
+    for s in PARAMS {
+        let v = (s.get)(p);
+        m.insert(
+            s.name.to_string(),
+            if v.is_nan() { Value::Null } else { json!(v) },
+        );
+    }
+    Value::Object(m)
+}
