@@ -134,7 +134,8 @@ use serde::Deserialize;
 use serde_json::{json, Map, Value};
 
 use crate::progress::Progress;
-use crate::study::case::{locate_key, with_location, CaseFile};
+use crate::study::case::CaseFile;
+use crate::study::names::{at, closest, locate_in, locate_key, with_location};
 // the simulation parameters shared by every set of a batch: set under `simulation`, never
 // design variables, base or operating-point overrides
 use crate::study::sweep_file::SIMULATION_KEYS;
@@ -415,43 +416,6 @@ impl<'de> Deserialize<'de> for MeasureName {
     }
 }
 
-/// Levenshtein distance between two strings, by characters.
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut diagonal = row[0];
-        row[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let above = row[j + 1];
-            row[j + 1] = (diagonal + usize::from(ca != cb))
-                .min(row[j] + 1)
-                .min(above + 1);
-            diagonal = above;
-        }
-    }
-    row[b.len()]
-}
-
-/// The candidate closest to `name`, if one is close enough to be a likely typo (or `name` is a
-/// prefix of it, as in a name written without its unit).
-fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    let limit = (name.chars().count() / 3).max(2);
-    candidates
-        .into_iter()
-        .map(|c| {
-            let d = if c.starts_with(name) && !name.is_empty() {
-                0
-            } else {
-                edit_distance(name, c)
-            };
-            (d, c)
-        })
-        .filter(|(d, _)| *d <= limit)
-        .min_by_key(|(d, _)| *d)
-        .map(|(_, c)| c)
-}
-
 /// Rewrites serde's "unknown field/variant `x`, expected one of …" so that it suggests the
 /// closest allowed name; other messages are returned unchanged.
 fn suggest_known(message: &str) -> String {
@@ -489,22 +453,6 @@ fn is_blank_yaml(text: &str) -> bool {
     text.lines()
         .map(str::trim)
         .all(|l| l.is_empty() || l.starts_with('#') || l == "---")
-}
-
-/// Line and column of `key` written as a mapping key at or after the top-level `section` key.
-fn locate_in(text: &str, section: &str, key: &str) -> Option<(usize, usize)> {
-    let (line, _) = locate_key(text, section)?;
-    let rest: Vec<&str> = text.lines().skip(line - 1).collect();
-    let (l, c) = locate_key(&rest.join("\n"), key)?;
-    Some((line + l - 1, c))
-}
-
-/// `message` with " (at line L column C)" appended when the location is known.
-fn at(message: String, location: Option<(usize, usize)>) -> String {
-    match location {
-        Some((line, column)) => format!("{message} (at line {line} column {column})"),
-        None => message,
-    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -2617,15 +2565,5 @@ mod tests {
         );
         assert_eq!(converged_generation(history.into_iter(), 1.0, 0.0), Some(3));
         assert_eq!(converged_generation(history.into_iter(), 0.5, 0.0), None);
-    }
-
-    #[test]
-    fn closest_names() {
-        assert_eq!(
-            closest("populaton", ["population", "seed"]),
-            Some("population")
-        );
-        assert_eq!(closest("zzz", ["population", "seed"]), None);
-        assert_eq!(edit_distance("kitten", "sitting"), 3);
     }
 }

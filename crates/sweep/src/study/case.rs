@@ -22,6 +22,8 @@ use drivesweep_model::Params;
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::Deserialize;
 
+use crate::study::names::with_location;
+
 /// What can be wrong with a case.
 #[derive(Debug, thiserror::Error)]
 pub enum CaseError {
@@ -156,41 +158,6 @@ impl CaseFile {
         })?;
         Self::parse(&text, &name)
     }
-}
-
-/// Adds "at line L column C" to a deserialization message that has no location, finding the
-/// first key it names (the first `name` in backticks) in the text.
-pub fn with_location(text: &str, message: &str) -> String {
-    if message.contains(" line ") {
-        return message.to_string();
-    }
-    let key = message.split('`').nth(1);
-    match key.and_then(|k| locate_key(text, k)) {
-        Some((line, col)) => format!("{message} (at line {line} column {col})"),
-        None => message.to_string(),
-    }
-}
-
-/// Line and column (1-based) of the first place `key` is written as a mapping key.
-pub fn locate_key(text: &str, key: &str) -> Option<(usize, usize)> {
-    for (i, line) in text.lines().enumerate() {
-        let mut from = 0;
-        while let Some(pos) = line[from..].find(key) {
-            let start = from + pos;
-            let before = line[..start].chars().next_back();
-            let after = line[start + key.len()..].trim_start();
-            let starts_token = before.is_none_or(|c| c.is_whitespace() || "{,-'\"".contains(c));
-            let after = after
-                .strip_prefix(['"', '\''])
-                .unwrap_or(after)
-                .trim_start();
-            if starts_token && after.starts_with(':') {
-                return Some((i + 1, start + 1));
-            }
-            from = start + key.len();
-        }
-    }
-    None
 }
 
 /// Parses `NAME=VALUE` (VALUE a number, `true`/`false`, or `none`) into a checked pair.

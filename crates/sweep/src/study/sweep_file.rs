@@ -23,7 +23,8 @@ use std::path::Path;
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
-use crate::study::case::{locate_key, CaseFile};
+use crate::study::case::CaseFile;
+use crate::study::names::{closest, locate_key, with_location};
 
 /// Default refusal limit on the number of points of a design.
 pub const DEFAULT_MAX_POINTS: u64 = 100_000_000;
@@ -403,13 +404,8 @@ fn explain(text: &str, message: &str) -> String {
             } else {
                 listed
             };
-            if let Some(best) = pool
-                .iter()
-                .map(|k| (strsim::jaro_winkler(key, k), *k))
-                .max_by(|a, b| a.0.total_cmp(&b.0))
-                .filter(|(s, _)| *s > 0.7)
-            {
-                msg.push_str(&format!("; did you mean `{}`?", best.1));
+            if let Some(best) = closest(key, pool) {
+                msg.push_str(&format!("; did you mean `{best}`?"));
             }
             if !msg.contains(" line ") {
                 if let Some((l, c)) = locate_key(text, key) {
@@ -428,7 +424,7 @@ fn explain(text: &str, message: &str) -> String {
             return format!("{bare} (at line {l} column {c})");
         }
     }
-    crate::study::case::with_location(text, &msg)
+    with_location(text, &msg)
 }
 
 #[cfg(test)]
