@@ -5,4 +5,5 @@
 
 pub mod case;
 pub mod names;
+pub mod optimization_file;
 pub mod sweep_file;

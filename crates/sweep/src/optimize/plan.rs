@@ -1,0 +1,748 @@
+//! The optimisation file resolved into a validated [`Plan`]: variables, objectives, operating
+//! points and the optimiser, every name and bound checked before any simulation.
+
+#[allow(unused_imports)]
+use super::*;
+
+/// A design variable: a real-valued model parameter and the interval searched.
+#[derive(Debug, Clone, Copy)]
+pub struct Variable {
+    /// The parameter.
+    pub spec: &'static ParamSpec,
+    /// Lower bound, in the parameter's unit.
+    pub lower: f64,
+    /// Upper bound, in the parameter's unit.
+    pub upper: f64,
+}
+
+/// An objective: a response measure and its weight.
+#[derive(Debug, Clone, Copy)]
+pub struct Objective {
+    /// Index in [`MEASURE_NAMES`].
+    pub index: usize,
+    /// The measure's name.
+    pub measure: &'static str,
+    /// Its unit.
+    pub unit: &'static str,
+    /// The weight as written.
+    pub weight: f64,
+    /// The weight divided by the sum of all weights (the fitness's coefficient).
+    pub normalised_weight: f64,
+}
+
+/// An operating point: parameter overrides applied after the base, before the design variables.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OperatingPoint {
+    /// (canonical name, value) in file order.
+    pub overrides: Vec<(String, f64)>,
+}
+
+impl OperatingPoint {
+    /// The overrides as a JSON object.
+    pub fn to_json(&self) -> Value {
+        Value::Object(
+            self.overrides
+                .iter()
+                .map(|(n, v)| (n.clone(), json!(v)))
+                .collect(),
+        )
+    }
+}
+
+/// The configured optimiser.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Optimiser {
+    /// The paper's elitist GA.
+    Paper(PaperGa),
+    /// NSGA-II.
+    Nsga2(Nsga2),
+}
+
+impl Optimiser {
+    /// Which algorithm.
+    pub fn algorithm(&self) -> Algorithm {
+        match self {
+            Optimiser::Paper(_) => Algorithm::Paper,
+            Optimiser::Nsga2(_) => Algorithm::Nsga2,
+        }
+    }
+}
+
+/// A validated optimisation run: everything resolved and checked, ready to start.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// Run name (default output folder `results/<name>/`).
+    pub name: String,
+    /// The configuration file, as given.
+    pub source: String,
+    /// The optimiser and its settings.
+    pub optimiser: Optimiser,
+    /// Design variables, in order.
+    pub variables: Vec<Variable>,
+    /// Objectives, in order.
+    pub objectives: Vec<Objective>,
+    /// How objectives are combined over operating points.
+    pub combine: Combine,
+    /// Relative tolerance on the fitness that defines `converged_at_generation`.
+    pub convergence_tolerance: f64,
+    /// The base parameter set (defaults, `base`, `simulation`): the baseline design.
+    pub base: Params,
+    /// The `base` overrides as written.
+    pub base_overrides: Vec<(String, f64)>,
+    /// Operating points (at least one).
+    pub operating_points: Vec<OperatingPoint>,
+}
+
+/// A stand-in problem that stops at the first evaluation: running an optimiser on it checks
+/// the optimiser's configuration (which is checked before any evaluation) without simulating.
+struct ConfigProbe {
+    bounds: Vec<(f64, f64)>,
+    n_objectives: usize,
+}
+
+/// The probe's deliberate stop.
+#[derive(Debug, thiserror::Error)]
+#[error("configuration probe")]
+struct ProbeStop;
+
+impl Problem for ConfigProbe {
+    type Error = ProbeStop;
+    fn bounds(&self) -> Vec<(f64, f64)> {
+        self.bounds.clone()
+    }
+    fn n_objectives(&self) -> usize {
+        self.n_objectives
+    }
+    fn evaluate(&mut self, _: &[Vec<f64>]) -> Result<Vec<Vec<f64>>, ProbeStop> {
+        Err(ProbeStop)
+    }
+}
+
+impl Plan {
+    /// Reads and resolves a configuration file.
+    pub fn read(path: &Path) -> Result<Self, OptimizeError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| OptimizeError::Read {
+            path: name.clone(),
+            source,
+        })?;
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "optimize".to_string());
+        Self::parse(&text, &name, &stem)
+    }
+
+    /// Parses and resolves a configuration from YAML text; `path` names it in errors and
+    /// `default_name` is the run name when the file gives none.
+    pub fn parse(text: &str, path: &str, default_name: &str) -> Result<Self, OptimizeError> {
+        let raw: RawConfig = if is_blank_yaml(text) {
+            RawConfig::default()
+        } else {
+            serde_norway::from_str(text).map_err(|e| OptimizeError::Config {
+                path: path.to_string(),
+                message: with_location(text, &suggest_known(&e.to_string())),
+            })?
+        };
+        Self::resolve(raw, text, path, default_name)
+    }
+
+    /// Resolves a raw configuration; `text` (the file's content) is used to locate errors.
+    pub fn resolve(
+        raw: RawConfig,
+        text: &str,
+        path: &str,
+        default_name: &str,
+    ) -> Result<Self, OptimizeError> {
+        let fail = |message: String| OptimizeError::Config {
+            path: path.to_string(),
+            message,
+        };
+
+        // Name.
+        let name = raw.name.clone().unwrap_or_else(|| default_name.to_string());
+        let name_ok = !name.is_empty()
+            && !name.starts_with('.')
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+        if !name_ok {
+            return Err(fail(at(
+                format!(
+                    "name: `{name}` is not a folder name (letters, digits, `-`, `_`, `.`; not starting with `.`)"
+                ),
+                locate_key(text, "name"),
+            )));
+        }
+
+        // Base and simulation.
+        let mut base = Params::default();
+        let base_overrides = raw.base.clone().unwrap_or_default().values;
+        for (n, v) in &base_overrides {
+            if SIMULATION_KEYS.contains(&n.as_str()) {
+                return Err(fail(at(
+                    format!("base.{n}: set the simulation under `simulation`, not `base`"),
+                    locate_in(text, "base", n),
+                )));
+            }
+            base.set(n, *v).map_err(|e| fail(format!("base: {e}")))?;
+        }
+        let sim = raw.simulation.clone().unwrap_or_default();
+        for (n, v) in sim.given() {
+            base.set(n, v).map_err(|e| {
+                fail(at(
+                    format!("simulation.{n}: {e}"),
+                    locate_in(text, "simulation", n),
+                ))
+            })?;
+        }
+
+        // Operating points.
+        let operating_points: Vec<OperatingPoint> =
+            match (&raw.operating_point, &raw.operating_points) {
+                (Some(_), Some(_)) => {
+                    return Err(fail(at(
+                        "operating_point and operating_points: give one of them, not both"
+                            .to_string(),
+                        locate_key(text, "operating_point"),
+                    )))
+                }
+                (Some(op), None) => vec![OperatingPoint {
+                    overrides: op.values.clone(),
+                }],
+                (None, Some(ops)) if ops.is_empty() => {
+                    return Err(fail(at(
+                        "operating_points: the list is empty".to_string(),
+                        locate_key(text, "operating_points"),
+                    )))
+                }
+                (None, Some(ops)) => ops
+                    .iter()
+                    .map(|op| OperatingPoint {
+                        overrides: op.values.clone(),
+                    })
+                    .collect(),
+                (None, None) => vec![OperatingPoint::default()],
+            };
+        let op_section = if raw.operating_point.is_some() {
+            "operating_point"
+        } else {
+            "operating_points"
+        };
+        for (k, op) in operating_points.iter().enumerate() {
+            for (n, _) in &op.overrides {
+                if SIMULATION_KEYS.contains(&n.as_str()) {
+                    return Err(fail(at(
+                        format!(
+                            "{op_section}[{k}].{n}: every operating point shares one simulation; set it under `simulation`"
+                        ),
+                        locate_in(text, op_section, n),
+                    )));
+                }
+            }
+        }
+
+        // Variables.
+        let raw_variables: Vec<(&'static ParamSpec, Option<[f64; 2]>)> = match &raw.variables {
+            Some(NamedMap(v)) if !v.is_empty() => v.iter().map(|(n, b)| (n.0, *b)).collect(),
+            Some(_) => {
+                return Err(fail(at(
+                    "variables: no design variable given".to_string(),
+                    locate_key(text, "variables"),
+                )))
+            }
+            None => DEFAULT_VARIABLES
+                .iter()
+                .map(|n| (params::spec(n).expect("a model parameter"), None))
+                .collect(),
+        };
+        let mut variables = Vec::with_capacity(raw_variables.len());
+        for (spec, bounds) in raw_variables {
+            let n = spec.name;
+            let here = || locate_in(text, "variables", n);
+            if SIMULATION_KEYS.contains(&n) {
+                return Err(fail(at(
+                    format!(
+                        "variables.{n}: the simulation setting cannot be a design variable (one setting per batch)"
+                    ),
+                    here(),
+                )));
+            }
+            if matches!(spec.kind, Kind::Flag | Kind::Integer) {
+                return Err(fail(at(
+                    format!(
+                        "variables.{n}: only real-valued parameters can be design variables (`{n}` is {})",
+                        if spec.kind == Kind::Flag { "a flag" } else { "a whole number" }
+                    ),
+                    here(),
+                )));
+            }
+            if let Some(k) = operating_points
+                .iter()
+                .position(|op| op.overrides.iter().any(|(o, _)| o == n))
+            {
+                return Err(fail(at(
+                    format!(
+                        "variables.{n}: also set by operating point {k}; a design variable cannot vary with the operating point"
+                    ),
+                    here(),
+                )));
+            }
+            let [lower, upper] = match bounds.or(spec.design_range.map(|(a, b)| [a, b])) {
+                Some(b) => b,
+                None => {
+                    return Err(fail(at(
+                        format!(
+                            "variables.{n}: the paper gives no design range for `{n}`; give [min, max] in {}",
+                            spec.unit
+                        ),
+                        here(),
+                    )))
+                }
+            };
+            if !(lower.is_finite() && upper.is_finite() && lower < upper) {
+                return Err(fail(at(
+                    format!(
+                        "variables.{n}: bounds [{lower}, {upper}] must be finite with min < max"
+                    ),
+                    here(),
+                )));
+            }
+            for (which, v) in [("lower", lower), ("upper", upper)] {
+                if spec.check(v).is_err() {
+                    return Err(fail(at(
+                        format!(
+                            "variables.{n}: {which} bound {v} {} is outside the parameter's allowed range {}",
+                            spec.unit,
+                            spec.allowed()
+                        ),
+                        here(),
+                    )));
+                }
+            }
+            variables.push(Variable { spec, lower, upper });
+        }
+
+        // Objectives.
+        let raw_objectives: Vec<(usize, f64)> = match &raw.objectives {
+            Some(NamedMap(o)) if !o.is_empty() => {
+                let mut list = Vec::with_capacity(o.len());
+                for (m, w) in o {
+                    let w = w.unwrap_or(1.0);
+                    if !(w.is_finite() && w > 0.0) {
+                        return Err(fail(at(
+                            format!(
+                                "objectives.{m}: weight {w} is not allowed: a finite number > 0"
+                            ),
+                            locate_in(text, "objectives", &m.to_string()),
+                        )));
+                    }
+                    list.push((m.0, w));
+                }
+                list
+            }
+            Some(_) => {
+                return Err(fail(at(
+                    "objectives: no objective given".to_string(),
+                    locate_key(text, "objectives"),
+                )))
+            }
+            None => DEFAULT_OBJECTIVES
+                .iter()
+                .map(|m| {
+                    (
+                        MEASURE_NAMES
+                            .iter()
+                            .position(|n| n == m)
+                            .expect("a measure"),
+                        1.0,
+                    )
+                })
+                .collect(),
+        };
+        let total: f64 = raw_objectives.iter().map(|(_, w)| w).sum();
+        let objectives = raw_objectives
+            .into_iter()
+            .map(|(index, weight)| Objective {
+                index,
+                measure: MEASURE_NAMES[index],
+                unit: MEASURE_UNITS[index],
+                weight,
+                normalised_weight: weight / total,
+            })
+            .collect();
+
+        // The optimiser.
+        let algorithm = raw.algorithm.unwrap_or(Algorithm::Paper);
+        let ops = raw.operators.clone().unwrap_or_default();
+        let optimiser = match algorithm {
+            Algorithm::Paper => {
+                let d = PaperGa::default();
+                let population = raw.population.unwrap_or(d.population);
+                let elite_count = ops.elite_count.unwrap_or(d.elite_count);
+                // The crate's default, 6 of 20, as a share of any population.
+                let mutated_default = ((population as f64 * d.mutated_count as f64
+                    / d.population as f64)
+                    .round() as usize)
+                    .min(population.saturating_sub(elite_count + 2));
+                Optimiser::Paper(PaperGa {
+                    population,
+                    max_generations: raw.generations.unwrap_or(d.max_generations),
+                    stall_generations: raw.stall_generations.unwrap_or(d.stall_generations),
+                    stall_tolerance: raw.stall_tolerance.unwrap_or(d.stall_tolerance),
+                    elite_count,
+                    mutated_count: ops.mutated_count.unwrap_or(mutated_default),
+                    crossover_eta: ops.crossover_eta.unwrap_or(d.crossover_eta),
+                    crossover_probability: ops
+                        .crossover_probability
+                        .unwrap_or(d.crossover_probability),
+                    mutation_parents: match ops.mutation_parents {
+                        None => d.mutation_parents,
+                        Some(RawMutationParents::Tournament) => MutationParents::Tournament,
+                        Some(RawMutationParents::Worst) => MutationParents::Worst,
+                    },
+                    mutation_eta: ops.mutation_eta.unwrap_or(d.mutation_eta),
+                    mutation_probability: ops
+                        .mutation_probability
+                        .unwrap_or(d.mutation_probability),
+                    seed: raw.seed.unwrap_or(d.seed),
+                })
+            }
+            Algorithm::Nsga2 => {
+                let paper_only = [
+                    ("stall_generations", None, raw.stall_generations.is_some()),
+                    ("stall_tolerance", None, raw.stall_tolerance.is_some()),
+                    ("elite_count", Some("operators"), ops.elite_count.is_some()),
+                    (
+                        "mutated_count",
+                        Some("operators"),
+                        ops.mutated_count.is_some(),
+                    ),
+                    (
+                        "mutation_parents",
+                        Some("operators"),
+                        ops.mutation_parents.is_some(),
+                    ),
+                ];
+                if let Some((key, section, _)) = paper_only.iter().find(|(_, _, given)| *given) {
+                    let location = match section {
+                        Some(s) => locate_in(text, s, key),
+                        None => locate_key(text, key),
+                    };
+                    return Err(fail(at(
+                        format!(
+                            "{}{key}: applies to `algorithm: paper` only (NSGA-II runs all `generations`)",
+                            section.map_or(String::new(), |s| format!("{s}."))
+                        ),
+                        location,
+                    )));
+                }
+                let d = Nsga2::default();
+                Optimiser::Nsga2(Nsga2 {
+                    population: raw.population.unwrap_or(d.population),
+                    max_generations: raw.generations.unwrap_or(d.max_generations),
+                    crossover_eta: ops.crossover_eta.unwrap_or(d.crossover_eta),
+                    crossover_probability: ops
+                        .crossover_probability
+                        .unwrap_or(d.crossover_probability),
+                    mutation_eta: ops.mutation_eta.unwrap_or(d.mutation_eta),
+                    mutation_probability: ops
+                        .mutation_probability
+                        .unwrap_or(d.mutation_probability),
+                    seed: raw.seed.unwrap_or(d.seed),
+                })
+            }
+        };
+
+        let convergence_tolerance = raw.convergence_tolerance.unwrap_or(1e-3);
+        if !(convergence_tolerance.is_finite() && convergence_tolerance >= 0.0) {
+            return Err(fail(at(
+                format!(
+                    "convergence_tolerance: {convergence_tolerance} is not allowed: a finite number ≥ 0"
+                ),
+                locate_key(text, "convergence_tolerance"),
+            )));
+        }
+        let plan = Plan {
+            name,
+            convergence_tolerance,
+            source: path.to_string(),
+            optimiser,
+            variables,
+            objectives,
+            combine: raw.combine.unwrap_or(Combine::Mean),
+            base,
+            base_overrides,
+            operating_points,
+        };
+        plan.check_optimiser(text).map_err(&fail)?;
+        plan.check_designs(text, op_section).map_err(&fail)?;
+        Ok(plan)
+    }
+
+    /// Checks the optimiser's settings by running it on a probe that stops at the first
+    /// evaluation (every setting is checked before it).
+    fn check_optimiser(&self, text: &str) -> Result<(), String> {
+        let mut probe = ConfigProbe {
+            bounds: self.variables.iter().map(|v| (v.lower, v.upper)).collect(),
+            n_objectives: self.n_objectives(),
+        };
+        let outcome = match &self.optimiser {
+            Optimiser::Paper(ga) => ga.run(&mut probe).map(|_| ()),
+            Optimiser::Nsga2(ga) => ga.run(&mut probe).map(|_| ()),
+        };
+        let e = match outcome {
+            Ok(()) | Err(GaError::Evaluation { .. }) => return Ok(()),
+            Err(e) => e,
+        };
+        let (field, location) = match &e {
+            GaError::PopulationTooSmall { .. } => ("population", locate_key(text, "population")),
+            GaError::InvalidParameter { name, .. } => match *name {
+                "max_generations" => ("generations", locate_key(text, "generations")),
+                "stall_generations" => ("stall_generations", locate_key(text, "stall_generations")),
+                "stall_tolerance" => ("stall_tolerance", locate_key(text, "stall_tolerance")),
+                "elite_count + mutated_count" => (
+                    "operators.elite_count + operators.mutated_count",
+                    locate_in(text, "operators", "mutated_count")
+                        .or_else(|| locate_key(text, "population")),
+                ),
+                other => (other, locate_in(text, "operators", other)),
+            },
+            _ => ("variables", locate_key(text, "variables")),
+        };
+        let field = match field {
+            "crossover_eta" | "crossover_probability" | "mutation_eta" | "mutation_probability" => {
+                format!("operators.{field}")
+            }
+            f => f.to_string(),
+        };
+        Err(at(format!("{field}: {e}"), location))
+    }
+
+    /// Validates the baseline, each variable at each bound, and all variables at their lower
+    /// and at their upper bounds, at every operating point: the checks that involve several
+    /// parameters (support span below l1, |E| below R_ε, dt within the RK4 bound, …).
+    fn check_designs(&self, text: &str, op_section: &str) -> Result<(), String> {
+        let baseline = self.baseline_design();
+        for k in 0..self.operating_points.len() {
+            if let Err(e) = self.parameter_set(&baseline, k).validate() {
+                let context = if self.operating_points[k].overrides.is_empty() {
+                    "baseline design".to_string()
+                } else {
+                    format!("{op_section}[{k}], baseline design")
+                };
+                return Err(with_location(text, &format!("{context}: {e}")));
+            }
+        }
+        let mut trials: Vec<(Option<usize>, &str, Vec<f64>)> = Vec::new();
+        for (j, v) in self.variables.iter().enumerate() {
+            for (which, bound) in [("lower", v.lower), ("upper", v.upper)] {
+                let mut design = baseline.clone();
+                design[j] = bound;
+                trials.push((Some(j), which, design));
+            }
+        }
+        trials.push((
+            None,
+            "lower",
+            self.variables.iter().map(|v| v.lower).collect(),
+        ));
+        trials.push((
+            None,
+            "upper",
+            self.variables.iter().map(|v| v.upper).collect(),
+        ));
+        for (j, which, design) in &trials {
+            for k in 0..self.operating_points.len() {
+                let Err(e) = self.parameter_set(design, k).validate() else {
+                    continue;
+                };
+                let op = if self.operating_points.len() > 1 {
+                    format!(" at operating point {k}")
+                } else {
+                    String::new()
+                };
+                return Err(match j {
+                    Some(j) => {
+                        let v = &self.variables[*j];
+                        let n = v.spec.name;
+                        let value = if *which == "lower" { v.lower } else { v.upper };
+                        at(
+                            format!(
+                                "variables.{n}: the {which} bound {value} {} gives an invalid design{op}: {e}",
+                                v.spec.unit
+                            ),
+                            locate_in(text, "variables", n),
+                        )
+                    }
+                    None => at(
+                        format!(
+                            "variables: every variable at its {which} bound gives an invalid design{op}: {e}"
+                        ),
+                        locate_key(text, "variables"),
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Number of objectives the optimiser sees: 1 (the fitness) for the paper GA, one per
+    /// objective for NSGA-II.
+    pub fn n_objectives(&self) -> usize {
+        match self.optimiser {
+            Optimiser::Paper(_) => 1,
+            Optimiser::Nsga2(_) => self.objectives.len(),
+        }
+    }
+
+    /// Operating point `k` as JSON: its effective `torque_nm` and `speed_rpm`, then its other
+    /// overrides.
+    pub fn operating_point_json(&self, k: usize) -> Value {
+        let p = self.parameter_set(&self.baseline_design(), k);
+        let mut m = Map::new();
+        m.insert("torque_nm".into(), json!(p.torque_nm));
+        m.insert("speed_rpm".into(), json!(p.speed_rpm));
+        for (n, v) in &self.operating_points[k].overrides {
+            m.insert(n.clone(), json!(v));
+        }
+        Value::Object(m)
+    }
+
+    /// The baseline design: the base parameter set's value of each variable.
+    pub fn baseline_design(&self) -> Vec<f64> {
+        self.variables
+            .iter()
+            .map(|v| (v.spec.get)(&self.base))
+            .collect()
+    }
+
+    /// The parameter set of `design` (one value per variable) at operating point `k`: the
+    /// base, then the operating point's overrides, then the design variables.
+    pub fn parameter_set(&self, design: &[f64], k: usize) -> Params {
+        let mut p = self.base;
+        for (n, v) in &self.operating_points[k].overrides {
+            let spec = params::spec(n).expect("checked while parsing");
+            (spec.set)(&mut p, *v);
+        }
+        for (v, &x) in self.variables.iter().zip(design) {
+            (v.spec.set)(&mut p, x);
+        }
+        p
+    }
+
+    /// The resolved configuration as JSON (recorded in `best.json` and the Parquet metadata).
+    pub fn config_json(&self) -> Value {
+        let optimiser = match &self.optimiser {
+            Optimiser::Paper(ga) => json!({
+                "algorithm": "paper",
+                "population": ga.population,
+                "generations": ga.max_generations,
+                "stall_generations": ga.stall_generations,
+                "stall_tolerance": ga.stall_tolerance,
+                "seed": ga.seed,
+                "operators": {
+                    "elite_count": ga.elite_count,
+                    "mutated_count": ga.mutated_count,
+                    "mutation_parents": match ga.mutation_parents {
+                        MutationParents::Tournament => "tournament",
+                        MutationParents::Worst => "worst",
+                    },
+                    "crossover_eta": ga.crossover_eta,
+                    "crossover_probability": ga.crossover_probability,
+                    "mutation_eta": ga.mutation_eta,
+                    "mutation_probability": ga.mutation_probability,
+                },
+            }),
+            Optimiser::Nsga2(ga) => json!({
+                "algorithm": "nsga2",
+                "population": ga.population,
+                "generations": ga.max_generations,
+                "seed": ga.seed,
+                "operators": {
+                    "crossover_eta": ga.crossover_eta,
+                    "crossover_probability": ga.crossover_probability,
+                    "mutation_eta": ga.mutation_eta,
+                    "mutation_probability": ga.mutation_probability,
+                },
+            }),
+        };
+        let mut m = match optimiser {
+            Value::Object(m) => m,
+            _ => Map::new(),
+        };
+        let mut out = Map::new();
+        out.insert("name".into(), json!(self.name));
+        out.insert("source".into(), json!(self.source));
+        out.append(&mut m);
+        out.insert(
+            "variables".into(),
+            Value::Array(
+                self.variables
+                    .iter()
+                    .map(|v| {
+                        json!({
+                            "name": v.spec.name,
+                            "unit": v.spec.unit,
+                            "min": v.lower,
+                            "max": v.upper,
+                            "baseline": (v.spec.get)(&self.base),
+                        })
+                    })
+                    .collect(),
+            ),
+        );
+        out.insert(
+            "objectives".into(),
+            Value::Array(
+                self.objectives
+                    .iter()
+                    .map(|o| {
+                        json!({
+                            "measure": o.measure,
+                            "unit": o.unit,
+                            "weight": o.weight,
+                            "normalised_weight": o.normalised_weight,
+                        })
+                    })
+                    .collect(),
+            ),
+        );
+        out.insert("combine".into(), json!(self.combine.as_str()));
+        out.insert(
+            "convergence_tolerance".into(),
+            json!(self.convergence_tolerance),
+        );
+        out.insert(
+            "base".into(),
+            Value::Object(
+                self.base_overrides
+                    .iter()
+                    .map(|(n, v)| (n.clone(), json!(v)))
+                    .collect(),
+            ),
+        );
+        out.insert(
+            "simulation".into(),
+            json!({
+                "dt_s": self.base.dt_s,
+                "settle_s": self.base.settle_s,
+                "window_s": self.base.window_s,
+                "periodic_steady_state": self.base.periodic_steady_state != 0.0,
+                "steady_tol": self.base.steady_tol,
+                "max_settle_periods": self.base.max_settle_periods as u64,
+                "window_periods": self.base.window_periods as u64,
+            }),
+        );
+        out.insert(
+            "operating_points".into(),
+            Value::Array(
+                self.operating_points
+                    .iter()
+                    .map(OperatingPoint::to_json)
+                    .collect(),
+            ),
+        );
+        Value::Object(out)
+    }
+}
