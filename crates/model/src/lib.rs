@@ -4,11 +4,22 @@
 //! propeller shaft with three Cardan joints and an intermediate support, driving a hypoid main
 //! reducer — after Liu et al., *Machines* 2022, 10, 428, as closed by `docs/model.md`.
 //!
-//! - [`Params`] / [`PARAMS`]: every named quantity with its unit, default, range and source.
-//! - [`Derived`], [`rhs`], [`initial_state`]: the physics, written once over [`Real`].
-//! - [`rk4_step`], [`simulate`]: classical RK4 and the scalar reference simulation.
-//! - [`MeasureAccumulator`], [`Measures`]: the section-10 response measures, streamed.
+//! The rooms, in the order a parameter set passes through them:
+//!
+//! - [`params`]: every named quantity ([`Params`], [`PARAMS`]) with its unit, default, range and
+//!   source; `validate` (a private room above `params`, `steady` and `modes`) checks a whole
+//!   set: cross-parameter limits, the common period, the RK4 stability bound.
+//! - [`driveline`]: the physics, written once over [`Real`] ([`real`]): [`Derived`] quantities,
+//!   [`rhs`], [`initial_state`].
+//! - [`integrate`]: classical RK4 and the scalar reference simulation ([`simulate`]).
+//! - [`steady`]: the periodic steady state ([`Period`], the quasi-Newton settling).
+//! - [`measures`]: the section-10 response measures, streamed ([`MeasureAccumulator`]).
+//! - [`batch`]: the same run for many sets at once in SIMD lanes ([`lanes`]; `unsafe` lives
+//!   only in these two, each block with its `SAFETY` reason), across rayon threads.
 //! - [`modes()`]: linearised natural frequencies and the RK4 stability bound.
+//!
+//! `Params` → `validate` → `Derived` → `rhs` stepped by `integrate` (one set) or `batch` (many),
+//! settled by `steady` → `Measures`.
 
 pub mod batch;
 #[cfg(feature = "bench-kernels")]

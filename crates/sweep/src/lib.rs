@@ -14,7 +14,7 @@
 //! - [`simulate`]: one case through the scalar reference: its measures, its time series.
 //! - [`dataset`]: the folder layout, the Parquet writer with units, the one reader.
 //! - [`analysis`]: numbers from results — main effects, Sobol indices, spectra.
-//! - [`bench`]: the batch integrator's throughput against the scalar reference.
+//! - [`bench`](mod@bench): the batch integrator's throughput against the scalar reference.
 //! - [`progress`]: what long work tells its front end ([`progress::Progress`]).
 //!
 //! study file → `study` → `plan` → `run` / `optimize` → `dataset` → `analysis` → (figures).

@@ -237,7 +237,7 @@ pub struct Optimization {
     pub evaluations: usize,
     /// Why the run stopped (`stall`, `generation_limit`).
     pub stop_reason: &'static str,
-    /// Wall time of the run [s].
+    /// Wall time of the run \[s\].
     pub wall_time_s: f64,
     /// First generation whose best is within `convergence_tolerance` of the best found.
     pub converged_at: Option<usize>,

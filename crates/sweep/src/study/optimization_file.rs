@@ -16,9 +16,9 @@ use crate::study::names::closest;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Algorithm {
-    /// The single-objective elitist GA of the paper's Fig. 9 ([`PaperGa`]) on the fitness.
+    /// The single-objective elitist GA of the paper's Fig. 9 ([`PaperGa`](drivesweep_ga::PaperGa)) on the fitness.
     Paper,
-    /// NSGA-II ([`Nsga2`]) on the vector of relative objectives.
+    /// NSGA-II ([`Nsga2`](drivesweep_ga::Nsga2)) on the vector of relative objectives.
     Nsga2,
 }
 
@@ -56,9 +56,9 @@ impl Combine {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RawMutationParents {
-    /// [`MutationParents::Tournament`].
+    /// [`MutationParents::Tournament`](drivesweep_ga::MutationParents::Tournament).
     Tournament,
-    /// [`MutationParents::Worst`].
+    /// [`MutationParents::Worst`](drivesweep_ga::MutationParents::Worst).
     Worst,
 }
 
@@ -107,7 +107,7 @@ pub struct RawConfig {
 /// fixed mode `settle_s`, `window_s` \[s\]).
 pub type RawSimulation = crate::study::sweep_file::Simulation;
 
-/// `operators` as written: the optimisers' tuning knobs (see [`PaperGa`] and [`Nsga2`]).
+/// `operators` as written: the optimisers' tuning knobs (see [`PaperGa`](drivesweep_ga::PaperGa) and [`Nsga2`](drivesweep_ga::Nsga2)).
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawOperators {
