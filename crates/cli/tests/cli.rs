@@ -1,35 +1,12 @@
 //! The `sweep` program as a user runs it: output shapes, files written, and clear errors.
 
-use std::fs::File;
-use std::process::{Command, Output};
+mod common;
 
+use std::fs::File;
+
+use common::{assert_clear_error, f64_column, ok, read_json, read_table, s, sweep, unit, write};
 use drivesweep_model::MEASURE_NAMES;
 use parquet::file::reader::{FileReader, SerializedFileReader};
-
-fn sweep(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sweep"))
-        .args(args)
-        .output()
-        .expect("run sweep")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A failed run: exit code 2, a message containing every `needle`, and no panic.
-fn assert_clear_error(o: &Output, needles: &[&str]) {
-    let err = stderr(o);
-    assert_eq!(
-        o.status.code(),
-        Some(2),
-        "expected exit code 2, stderr: {err}"
-    );
-    assert!(!err.contains("panicked"), "panic: {err}");
-    for n in needles {
-        assert!(err.contains(n), "`{n}` missing from: {err}");
-    }
-}
 
 /// The fixed mode with a short settling and window: 3000 steps.
 const FIXED: [&str; 6] = [
@@ -47,10 +24,8 @@ const INFO_KEYS: [&str; 4] = ["steady_error", "settle_periods", "dt_used_s", "se
 fn simulate_json(args: &[&str]) -> serde_json::Map<String, serde_json::Value> {
     let mut all = vec!["simulate", "--json"];
     all.extend(args);
-    let o = sweep(&all);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value =
-        serde_json::from_slice(&o.stdout).expect("stdout is one JSON object");
+    let stdout = ok(&sweep(&all));
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("stdout is one JSON object");
     v.as_object().unwrap().clone()
 }
 
@@ -100,9 +75,7 @@ fn simulate_json_has_the_section_10_keys_and_how_they_were_reached() {
 
 #[test]
 fn simulate_text_describes_the_mode_and_the_cost() {
-    let o = sweep(&["simulate"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = String::from_utf8_lossy(&o.stdout);
+    let text = ok(&sweep(&["simulate"]));
     assert!(
         text.contains("periodic steady state (T_p = 0.04 s, dt 1e-5 s, 4000 steps per period)"),
         "{text}"
@@ -112,9 +85,7 @@ fn simulate_text_describes_the_mode_and_the_cost() {
     }
     let mut args = vec!["simulate"];
     args.extend(FIXED);
-    let o = sweep(&args);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = String::from_utf8_lossy(&o.stdout);
+    let text = ok(&sweep(&args));
     assert!(
         text.contains("settle 0.02 s, window 0.01 s (3000 steps)"),
         "{text}"
@@ -123,9 +94,7 @@ fn simulate_text_describes_the_mode_and_the_cost() {
         text.contains("set_steps") && !text.contains("steady_error"),
         "{text}"
     );
-    let o = sweep(&["simulate", "--set", "max_settle_periods=2"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let text = String::from_utf8_lossy(&o.stdout);
+    let text = ok(&sweep(&["simulate", "--set", "max_settle_periods=2"]));
     assert!(
         text.contains("not_settled") && text.contains("warning"),
         "{text}"
@@ -134,36 +103,15 @@ fn simulate_text_describes_the_mode_and_the_cost() {
 
 /// The `time_s` column of a time series.
 fn times(path: &std::path::Path) -> Vec<f64> {
-    use arrow::array::Float64Array;
-    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(
-        File::open(path).unwrap(),
-    )
-    .unwrap()
-    .build()
-    .unwrap();
-    let mut t = Vec::new();
-    for b in reader {
-        let b = b.unwrap();
-        let c = b
-            .column_by_name("time_s")
-            .unwrap()
-            .as_any()
-            .downcast_ref::<Float64Array>()
-            .unwrap()
-            .clone();
-        t.extend(c.values().iter().copied());
-    }
-    t
+    f64_column(&read_table(path), "time_s").values().to_vec()
 }
 
 #[test]
 fn simulate_out_in_the_periodic_mode_writes_the_window_only() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("case");
-    let o = sweep(&["simulate", "--out", out.to_str().unwrap(), "--every", "5"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let m: serde_json::Value =
-        serde_json::from_reader(File::open(out.join("measures.json")).unwrap()).unwrap();
+    ok(&sweep(&["simulate", "--out", s(&out), "--every", "5"]));
+    let m = read_json(&out.join("measures.json"));
     assert_eq!(m["status"], "ok");
     for key in INFO_KEYS {
         assert!(m.get(key).is_some(), "measures.json lacks {key}");
@@ -179,12 +127,10 @@ fn simulate_out_in_the_periodic_mode_writes_the_window_only() {
 fn simulate_out_writes_measures_and_timeseries_with_units() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("case");
-    let mut args = vec!["simulate", "--out", out.to_str().unwrap(), "--every", "5"];
+    let mut args = vec!["simulate", "--out", s(&out), "--every", "5"];
     args.extend(FIXED);
-    let o = sweep(&args);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let m: serde_json::Value =
-        serde_json::from_reader(File::open(out.join("measures.json")).unwrap()).unwrap();
+    ok(&sweep(&args));
+    let m = read_json(&out.join("measures.json"));
     assert_eq!(m["status"], "ok");
     let reader =
         SerializedFileReader::new(File::open(out.join("timeseries.parquet")).unwrap()).unwrap();
@@ -212,11 +158,7 @@ fn simulate_out_writes_measures_and_timeseries_with_units() {
     assert!(kv.iter().any(|e| e.key == "drivesweep.version"));
     let arrow_schema = parquet::arrow::parquet_to_arrow_schema(schema, Some(kv)).unwrap();
     for f in arrow_schema.fields() {
-        assert!(
-            f.metadata().contains_key("unit"),
-            "{} has no unit",
-            f.name()
-        );
+        assert!(unit(f).is_some(), "{} has no unit", f.name());
     }
 }
 
@@ -253,31 +195,25 @@ fn value_out_of_range_names_the_parameter_and_range() {
 #[test]
 fn malformed_or_unknown_yaml_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
-    let bad = dir.path().join("bad.yaml");
-    std::fs::write(&bad, "torque_nm: [1, 2\nspeed_rpm: 100\n").unwrap();
-    let o = sweep(&["simulate", bad.to_str().unwrap()]);
+    let bad = write(dir.path(), "bad.yaml", "torque_nm: [1, 2\nspeed_rpm: 100\n");
+    let o = sweep(&["simulate", s(&bad)]);
     assert_clear_error(&o, &["bad.yaml", "line"]);
-    let unknown = dir.path().join("unknown.yaml");
-    std::fs::write(&unknown, "torque_nm: 80\nbacklash: 0.1\n").unwrap();
-    let o = sweep(&["simulate", unknown.to_str().unwrap()]);
+    let unknown = write(dir.path(), "unknown.yaml", "torque_nm: 80\nbacklash: 0.1\n");
+    let o = sweep(&["simulate", s(&unknown)]);
     assert_clear_error(&o, &["unknown.yaml", "line 2", "backlash_mm"]);
-    let o = sweep(&[
-        "simulate",
-        dir.path().join("missing.yaml").to_str().unwrap(),
-    ]);
+    let o = sweep(&["simulate", s(&dir.path().join("missing.yaml"))]);
     assert_clear_error(&o, &["missing.yaml"]);
 }
 
 #[test]
 fn case_file_and_set_agree() {
     let dir = tempfile::tempdir().unwrap();
-    let case = dir.path().join("case.yaml");
-    std::fs::write(
-        &case,
+    let case = write(
+        dir.path(),
+        "case.yaml",
         "torque_nm: 80\nalpha2_deg: 1.0\nsteady_tol: 1.0e-8\nwindow_periods: 2\n",
-    )
-    .unwrap();
-    let a = sweep(&["simulate", "--json", case.to_str().unwrap()]);
+    );
+    let a = sweep(&["simulate", "--json", s(&case)]);
     let b = sweep(&[
         "simulate",
         "--json",
@@ -290,7 +226,8 @@ fn case_file_and_set_agree() {
         "--set",
         "window_periods=2",
     ]);
-    assert!(a.status.success() && b.status.success());
+    ok(&a);
+    ok(&b);
     assert_eq!(a.stdout, b.stdout);
     let j: serde_json::Value = serde_json::from_slice(&a.stdout).unwrap();
     assert!(j["steady_error"].as_f64().unwrap() <= 1e-8, "{j}");
@@ -338,11 +275,10 @@ const BAD_PERIODIC: [(&str, &str, &[&str]); 7] = [
 fn bad_periodic_settings_are_clear_errors_and_write_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let o_arg = out.to_str().unwrap();
+    let o_arg = s(&out);
     for (line, set, needles) in BAD_PERIODIC {
-        let case = dir.path().join("case.yaml");
-        std::fs::write(&case, format!("torque_nm: 50\n{line}\n")).unwrap();
-        let o = sweep(&["simulate", case.to_str().unwrap(), "--out", o_arg]);
+        let case = write(dir.path(), "case.yaml", &format!("torque_nm: 50\n{line}\n"));
+        let o = sweep(&["simulate", s(&case), "--out", o_arg]);
         assert_clear_error(&o, needles);
         assert!(!out.exists(), "{line}: output written");
         let o = sweep(&["simulate", "--set", set, "--out", o_arg]);
@@ -365,19 +301,15 @@ fn bad_periodic_settings_are_clear_errors_and_write_nothing() {
         "--set",
         "window_s=0.01",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    ok(&o);
 }
 
 #[test]
 fn modes_and_params_run() {
-    let o = sweep(&["modes", "--json"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&ok(&sweep(&["modes", "--json"]))).unwrap();
     assert_eq!(v["frequencies_hz"].as_array().unwrap().len(), 15);
     assert_eq!(v["dt_stable"], true);
-    let o = sweep(&["params"]);
-    assert!(o.status.success());
-    let text = String::from_utf8_lossy(&o.stdout);
+    let text = ok(&sweep(&["params"]));
     for n in [
         "flywheel_inertia_kgm2",
         "support_span_mm",

@@ -1,83 +1,28 @@
 //! `sweep optimize` as a user runs it: the files a run writes, determinism, NSGA-II's Pareto
 //! front, and clear errors (exit code 2, the field named, nothing written) for bad files.
 
-use std::fs::File;
-use std::path::Path;
-use std::process::{Command, Output};
+mod common;
 
-use arrow::array::{Array, Float64Array, StringArray, UInt64Array};
-use arrow::record_batch::RecordBatch;
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use serde_json::Value;
+use std::path::Path;
+use std::process::Output;
+
+use common::{
+    assert_clear_error, f64_column, ok, read_json, read_table, s, stderr, str_column, sweep,
+    sweep_out, u64_column, unit_of, write,
+};
 
 /// The periodic steady state with its defaults: a point costs a few periods, so a whole run
 /// takes a fraction of a second.
 const SHORT: &str = "simulation: {dt_s: 1.0e-5}\n";
 
-fn sweep(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sweep"))
-        .args(args)
-        .output()
-        .expect("run sweep")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
 /// Writes `text` to `dir/name` and runs `sweep optimize` on it with `--out dir/out` and `extra`.
 fn optimize(dir: &Path, name: &str, text: &str, out: &str, extra: &[&str]) -> Output {
-    let config = dir.join(name);
-    std::fs::write(&config, text).unwrap();
-    let out = dir.join(out);
-    let mut args = vec![
-        "optimize",
-        config.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    args.extend(extra);
-    sweep(&args)
-}
-
-fn read_json(path: &Path) -> Value {
-    serde_json::from_reader(File::open(path).unwrap()).unwrap()
-}
-
-/// Every row group of a Parquet file, concatenated.
-fn read_table(path: &Path) -> RecordBatch {
-    let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path).unwrap()).unwrap();
-    let schema = builder.schema().clone();
-    let batches: Vec<RecordBatch> = builder.build().unwrap().map(|b| b.unwrap()).collect();
-    arrow::compute::concat_batches(&schema, &batches).unwrap()
-}
-
-fn f64_column<'a>(t: &'a RecordBatch, name: &str) -> &'a Float64Array {
-    t.column_by_name(name)
-        .unwrap_or_else(|| panic!("column {name}"))
-        .as_any()
-        .downcast_ref::<Float64Array>()
-        .unwrap()
-}
-
-fn unit_of(t: &RecordBatch, name: &str) -> String {
-    t.schema()
-        .field_with_name(name)
-        .unwrap()
-        .metadata()
-        .get("unit")
-        .cloned()
-        .unwrap_or_default()
+    sweep_out("optimize", &write(dir, name, text), &dir.join(out), extra)
 }
 
 /// A failed run: exit code 2, every needle in the message, no panic, nothing written.
 fn assert_config_error(o: &Output, out: &Path, needles: &[&str]) {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
-    assert!(!err.contains("panicked"), "panic: {err}");
-    for n in needles {
-        assert!(err.contains(n), "`{n}` missing from: {err}");
-    }
+    assert_clear_error(o, needles);
     assert!(!out.exists(), "{} was written", out.display());
 }
 
@@ -86,7 +31,7 @@ fn small_paper_run_writes_generations_and_best_and_is_deterministic() {
     let dir = tempfile::tempdir().unwrap();
     let text = format!("algorithm: paper\npopulation: 8\ngenerations: 3\nseed: 11\n{SHORT}");
     let o = optimize(dir.path(), "small.yaml", &text, "a", &["--quiet"]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    ok(&o);
     assert!(
         !stderr(&o).contains("generation "),
         "--quiet prints no progress"
@@ -95,12 +40,7 @@ fn small_paper_run_writes_generations_and_best_and_is_deterministic() {
     // generations.parquet: population × generations rows.
     let t = read_table(&dir.path().join("a/generations.parquet"));
     assert_eq!(t.num_rows(), 8 * 3);
-    let generation = t
-        .column_by_name("generation")
-        .unwrap()
-        .as_any()
-        .downcast_ref::<UInt64Array>()
-        .unwrap();
+    let generation = u64_column(&t, "generation");
     assert_eq!(generation.value(0), 0);
     assert_eq!(generation.value(23), 2);
     for name in [
@@ -119,16 +59,11 @@ fn small_paper_run_writes_generations_and_best_and_is_deterministic() {
     ] {
         assert!(t.column_by_name(name).is_some(), "column {name}");
     }
-    assert_eq!(unit_of(&t, "flywheel_inertia_kgm2"), "kg·m²");
-    assert_eq!(unit_of(&t, "reducer_planar_m"), "m");
+    assert_eq!(unit_of(&t, "flywheel_inertia_kgm2"), Some("kg·m²"));
+    assert_eq!(unit_of(&t, "reducer_planar_m"), Some("m"));
     let span = f64_column(&t, "support_span_mm");
     assert!((0..span.len()).all(|i| (40.0..=120.0).contains(&span.value(i))));
-    let origin = t
-        .column_by_name("origin")
-        .unwrap()
-        .as_any()
-        .downcast_ref::<StringArray>()
-        .unwrap();
+    let origin = str_column(&t, "origin");
     assert_eq!(origin.value(0), "initial");
     assert_eq!(origin.value(8), "elite");
 
@@ -165,23 +100,21 @@ fn small_paper_run_writes_generations_and_best_and_is_deterministic() {
 
     // Same seed, same result.
     let o = optimize(dir.path(), "small.yaml", &text, "b", &["--quiet"]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    ok(&o);
     let again = read_json(&dir.path().join("b/best.json"));
     assert_eq!(best["best"]["variables"], again["best"]["variables"]);
     assert_eq!(best["best"]["fitness"], again["best"]["fitness"]);
 
     // An existing non-empty output directory is refused without --force.
     let o = optimize(dir.path(), "small.yaml", &text, "a", &["--quiet"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
-    let o = optimize(
+    assert_clear_error(&o, &["--force"]);
+    ok(&optimize(
         dir.path(),
         "small.yaml",
         &text,
         "a",
         &["--quiet", "--force"],
-    );
-    assert!(o.status.success(), "{}", stderr(&o));
+    ));
 }
 
 #[test]
@@ -193,7 +126,7 @@ fn nsga2_writes_the_pareto_front_over_two_operating_points() {
          operating_points:\n  - {{torque_nm: 50, speed_rpm: 1500}}\n  - {{torque_nm: 30, speed_rpm: 1500}}\n{SHORT}"
     );
     let o = optimize(dir.path(), "nsga.yaml", &text, "n", &[]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    ok(&o);
     assert!(stderr(&o).contains("generation    2"), "{}", stderr(&o));
 
     let t = read_table(&dir.path().join("n/generations.parquet"));
@@ -266,12 +199,8 @@ fn bad_files_fail_with_the_field_named_and_nothing_written() {
         let o = optimize(dir.path(), "bad.yaml", text, &format!("out{i}"), &[]);
         assert_config_error(&o, &out, needles);
     }
-    let o = sweep(&[
-        "optimize",
-        dir.path().join("missing.yaml").to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("missing.yaml"), "{}", stderr(&o));
+    let o = sweep(&["optimize", s(&dir.path().join("missing.yaml"))]);
+    assert_clear_error(&o, &["missing.yaml"]);
 }
 
 #[test]

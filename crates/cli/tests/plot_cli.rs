@@ -3,29 +3,14 @@
 //! the PNG signature, SVGs look like SVG, the report is self-contained, and a folder that is
 //! none of the three is a clear error (exit code 2).
 
-use std::fs::File;
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-use arrow::array::{Array, Float64Array, StringArray, UInt64Array};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-
-fn sweep(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sweep"))
-        .args(args)
-        .output()
-        .expect("run sweep")
-}
-
-fn ok(o: &Output) -> String {
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(o.status.success(), "exit {:?}: {err}", o.status.code());
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use common::{
+    assert_clear_error, f64_column, ok, read_table, s, stderr, str_column, sweep, sweep_out,
+    u64_column, write,
+};
 
 /// A PNG file: the signature and a non-empty image header.
 fn assert_png(p: &Path) {
@@ -70,8 +55,7 @@ fn assert_figures(dir: &Path, stems: &[&str]) {
 
 /// The report: one page, no external reference, every image a data: URI.
 fn assert_report(dir: &Path, needles: &[&str]) {
-    let o = sweep(&["report", s(dir)]);
-    ok(&o);
+    ok(&sweep(&["report", s(dir)]));
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert!(html.starts_with("<!DOCTYPE html>"));
     assert!(html.trim_end().ends_with("</html>"));
@@ -119,18 +103,17 @@ fn simulate_folder_gets_time_histories_and_spectra() {
 
 /// A Sobol/Saltelli sweep of three variables, short windows.
 fn saltelli_sweep(tmp: &Path) -> PathBuf {
-    let file = tmp.join("sobol.yaml");
     let out = tmp.join("sobol");
-    std::fs::write(
-        &file,
+    let file = write(
+        tmp,
+        "sobol.yaml",
         "name: sobol\nseed: 0\nsimulation: {dt_s: 1.0e-5}\n\
          design:\n  sobol:\n    samples: 32\n    saltelli: true\n    variables:\n      \
          flywheel_inertia_kgm2: {min: 0.1, max: 0.3}\n      support_span_mm: {min: 40, max: 120}\n      \
          backlash_mm: {min: 0.1, max: 0.2}\n\
          output: {part_points: 50}\n",
-    )
-    .unwrap();
-    ok(&sweep(&["run", s(&file), "--out", s(&out), "--quiet"]));
+    );
+    ok(&sweep_out("run", &file, &out, &["--quiet"]));
     out
 }
 
@@ -141,38 +124,20 @@ fn sensitivity_of_a_saltelli_sweep() {
     let stdout = ok(&sweep(&["sensitivity", s(&out), "--resamples", "200"]));
     assert!(stdout.contains("support_span_mm"), "{stdout}");
     assert_figures(&out, &["sensitivity"]);
-    let f = File::open(out.join("sensitivity.parquet")).unwrap();
-    let reader = ParquetRecordBatchReaderBuilder::try_new(f)
-        .unwrap()
-        .build()
-        .unwrap();
-    let mut rows = 0;
+    let t = read_table(&out.join("sensitivity.parquet"));
+    let measure = str_column(&t, "measure");
+    let variable = str_column(&t, "variable");
+    let st = f64_column(&t, "ST");
+    let blocks = u64_column(&t, "blocks");
+    for n in ["S1", "S1_lo", "S1_hi", "ST_lo", "ST_hi"] {
+        assert!(t.column_by_name(n).is_some(), "column {n}");
+    }
+    let rows = t.num_rows();
     let mut support = None;
-    for b in reader {
-        let b = b.unwrap();
-        let col = |n: &str| {
-            b.column_by_name(n)
-                .unwrap_or_else(|| panic!("column {n}"))
-                .clone()
-        };
-        let measure = col("measure");
-        let measure = measure.as_any().downcast_ref::<StringArray>().unwrap();
-        let variable = col("variable");
-        let variable = variable.as_any().downcast_ref::<StringArray>().unwrap();
-        let st = col("ST");
-        let st = st.as_any().downcast_ref::<Float64Array>().unwrap();
-        let blocks = col("blocks");
-        let blocks = blocks.as_any().downcast_ref::<UInt64Array>().unwrap();
-        for n in ["S1", "S1_lo", "S1_hi", "ST_lo", "ST_hi"] {
-            col(n);
-        }
-        for r in 0..b.num_rows() {
-            rows += 1;
-            assert_eq!(blocks.value(r), 32);
-            if measure.value(r) == "support_accel_rms_ms2" && variable.value(r) == "support_span_mm"
-            {
-                support = Some(st.value(r));
-            }
+    for r in 0..rows {
+        assert_eq!(blocks.value(r), 32);
+        if measure.value(r) == "support_accel_rms_ms2" && variable.value(r) == "support_span_mm" {
+            support = Some(st.value(r));
         }
     }
     assert_eq!(rows, 12 * 3);
@@ -216,48 +181,43 @@ fn sweep_dataset_gets_main_effects_and_scatter_matrix() {
 
     // an unknown measure is a clear error
     let o = sweep(&["plot", s(&out), "--measure", "torsion"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("reducer_torsion_deg"));
+    assert_clear_error(&o, &["reducer_torsion_deg"]);
 }
 
 #[test]
 fn speed_sweep_gets_a_run_up_curve() {
     let tmp = tempfile::tempdir().unwrap();
-    let file = tmp.path().join("speed.yaml");
     let out = tmp.path().join("speed");
-    std::fs::write(
-        &file,
+    let file = write(
+        tmp.path(),
+        "speed.yaml",
         "name: speed\nsimulation: {dt_s: 1.0e-5}\n\
          design:\n  full_factorial:\n    speed_rpm: {min: 1000, max: 2000, levels: 3}\n",
-    )
-    .unwrap();
-    ok(&sweep(&["run", s(&file), "--out", s(&out), "--quiet"]));
+    );
+    ok(&sweep_out("run", &file, &out, &["--quiet"]));
     ok(&sweep(&["plot", s(&out)]));
     assert_figures(
         &out.join("figures"),
         &["run-up", "main-effects-mesh_force_amp_n"],
     );
     // a factorial sweep is not a Saltelli design
-    let o = sweep(&["sensitivity", s(&out)]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("saltelli"));
+    assert_clear_error(&sweep(&["sensitivity", s(&out)]), &["saltelli"]);
 }
 
 #[test]
 fn optimisations_get_fitness_comparison_and_pareto_figures() {
     let tmp = tempfile::tempdir().unwrap();
     for (algo, extra) in [("paper", ""), ("nsga2", "")] {
-        let file = tmp.path().join(format!("{algo}.yaml"));
         let out = tmp.path().join(algo);
-        std::fs::write(
-            &file,
-            format!(
+        let file = write(
+            tmp.path(),
+            &format!("{algo}.yaml"),
+            &format!(
                 "algorithm: {algo}\npopulation: 4\ngenerations: 2\nseed: 5\n{extra}\
                  simulation: {{steady_tol: 1.0e-6}}\n"
             ),
-        )
-        .unwrap();
-        ok(&sweep(&["optimize", s(&file), "--out", s(&out), "--quiet"]));
+        );
+        ok(&sweep_out("optimize", &file, &out, &["--quiet"]));
         ok(&sweep(&["plot", s(&out)]));
         assert_figures(&out.join("figures"), &["fitness", "baseline-vs-optimum"]);
         if algo == "nsga2" {
@@ -268,14 +228,12 @@ fn optimisations_get_fitness_comparison_and_pareto_figures() {
     // The paper GA run again over the NSGA-II folder: no Pareto front, figure or report of
     // the NSGA-II run is left to pass for the new one.
     let out = tmp.path().join("nsga2");
-    ok(&sweep(&[
+    ok(&sweep_out(
         "optimize",
-        s(&tmp.path().join("paper.yaml")),
-        "--out",
-        s(&out),
-        "--force",
-        "--quiet",
-    ]));
+        &tmp.path().join("paper.yaml"),
+        &out,
+        &["--force", "--quiet"],
+    ));
     for gone in [
         "pareto.parquet",
         "report.html",
@@ -292,7 +250,7 @@ fn a_folder_that_is_no_result_is_a_clear_error() {
     std::fs::write(tmp.path().join("notes.txt"), "hello").unwrap();
     for cmd in ["plot", "report", "sensitivity"] {
         let o = sweep(&[cmd, s(tmp.path())]);
-        let err = String::from_utf8_lossy(&o.stderr);
+        let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{cmd}: {err}");
         assert!(!err.contains("panicked"), "{err}");
         assert!(err.contains("not a"), "{cmd}: {err}");
@@ -315,25 +273,11 @@ fn rows(dir: &Path, vars: &[&str], m: &str) -> Vec<(Vec<f64>, f64)> {
     parts.sort();
     let mut out = Vec::new();
     for p in parts {
-        let reader = ParquetRecordBatchReaderBuilder::try_new(File::open(&p).unwrap())
-            .unwrap()
-            .build()
-            .unwrap();
-        for b in reader {
-            let b = b.unwrap();
-            let col = |n: &str| {
-                b.column_by_name(n)
-                    .unwrap()
-                    .as_any()
-                    .downcast_ref::<Float64Array>()
-                    .unwrap()
-                    .clone()
-            };
-            let xs: Vec<Float64Array> = vars.iter().map(|v| col(v)).collect();
-            let y = col(m);
-            for r in 0..b.num_rows() {
-                out.push((xs.iter().map(|c| c.value(r)).collect(), y.value(r)));
-            }
+        let t = read_table(&p);
+        let xs: Vec<&arrow::array::Float64Array> = vars.iter().map(|v| f64_column(&t, v)).collect();
+        let y = f64_column(&t, m);
+        for r in 0..t.num_rows() {
+            out.push((xs.iter().map(|c| c.value(r)).collect(), y.value(r)));
         }
     }
     out
@@ -344,19 +288,18 @@ fn factorial_two_way_means_equal_a_direct_group_by() {
     // 3 × 2 × 2 levels over three parts of 5 points: the streaming aggregation of
     // `sweep plot` against means computed here from every row.
     let tmp = tempfile::tempdir().unwrap();
-    let file = tmp.path().join("f.yaml");
-    std::fs::write(
-        &file,
+    let file = write(
+        tmp.path(),
+        "f.yaml",
         "name: f\nseed: 1\nsimulation: {dt_s: 1.0e-5}\n\
          design:\n  full_factorial:\n    \
          flywheel_inertia_kgm2: {min: 0.1, max: 0.3, levels: 3}\n    \
          backlash_mm: {values: [0.1, 0.2]}\n    \
          shaft_damping_ratio: {min: 0.01, max: 0.05, levels: 2}\n\
          output: {part_points: 5}\n",
-    )
-    .unwrap();
+    );
     let out = tmp.path().join("f");
-    ok(&sweep(&["run", s(&file), "--out", s(&out), "--quiet"]));
+    ok(&sweep_out("run", &file, &out, &["--quiet"]));
     let vars = [
         "flywheel_inertia_kgm2",
         "backlash_mm",

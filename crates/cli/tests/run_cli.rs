@@ -1,43 +1,19 @@
 //! `sweep run` and `sweep plan` as a user runs them: the dataset written, its agreement with
 //! `sweep simulate`, determinism, shards, resume after a kill, and clear errors.
 
+mod common;
+
 use std::collections::BTreeMap;
-use std::fs::File;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 use arrow::array::{Array, Float64Array, StringArray, UInt64Array};
+use common::{
+    assert_clear_error, ok, read_json, read_table, s, stderr, sweep, sweep_command, sweep_out,
+    u64_column, unit, write,
+};
 use drivesweep_model::MEASURE_NAMES;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-
-fn sweep(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sweep"))
-        .args(args)
-        .output()
-        .expect("run sweep")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn ok(o: &Output) {
-    assert!(o.status.success(), "sweep failed: {}", stderr(o));
-}
-
-fn assert_clear_error(o: &Output, needles: &[&str]) {
-    let err = stderr(o);
-    assert_eq!(
-        o.status.code(),
-        Some(2),
-        "expected exit code 2, stderr: {err}"
-    );
-    assert!(!err.contains("panicked"), "panic: {err}");
-    for n in needles {
-        assert!(err.contains(n), "`{n}` missing from: {err}");
-    }
-}
 
 /// The issue's example on the periodic steady state (the default), the output folder left
 /// to `--out`.
@@ -50,12 +26,6 @@ design:
     flywheel_inertia_kgm2: {min: 0.1, max: 0.3, levels: 3}
     backlash_mm: {values: [0.1, 0.2]}
 ";
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
 
 /// Every row of a dataset folder, keyed by point_id: (column name → value as a string of
 /// bits, so comparisons are bitwise).
@@ -71,46 +41,37 @@ fn read_dataset(dir: &Path) -> (Rows, Vec<arrow::datatypes::FieldRef>) {
         .collect();
     parts.sort();
     for p in parts {
-        let reader = ParquetRecordBatchReaderBuilder::try_new(File::open(&p).unwrap())
-            .unwrap()
-            .build()
-            .unwrap();
-        for batch in reader {
-            let batch = batch.unwrap();
-            fields = batch.schema().fields().iter().cloned().collect();
-            let ids = batch
-                .column(0)
-                .as_any()
-                .downcast_ref::<UInt64Array>()
-                .expect("point_id is uint64");
-            for r in 0..batch.num_rows() {
-                let mut row = Vec::new();
-                for (c, f) in batch.schema().fields().iter().enumerate() {
-                    let col = batch.column(c);
-                    let v = if let Some(a) = col.as_any().downcast_ref::<Float64Array>() {
-                        if a.is_null(r) {
-                            "null".to_string()
-                        } else {
-                            format!("{:016x}", a.value(r).to_bits())
-                        }
-                    } else if let Some(a) = col.as_any().downcast_ref::<StringArray>() {
-                        a.value(r).to_string()
-                    } else if let Some(a) = col.as_any().downcast_ref::<UInt64Array>() {
-                        if a.is_null(r) {
-                            "null".to_string()
-                        } else {
-                            a.value(r).to_string()
-                        }
+        let batch = read_table(&p);
+        fields = batch.schema().fields().iter().cloned().collect();
+        assert_eq!(batch.schema_ref().field(0).name(), "point_id");
+        let ids = u64_column(&batch, "point_id");
+        for r in 0..batch.num_rows() {
+            let mut row = Vec::new();
+            for (c, f) in batch.schema().fields().iter().enumerate() {
+                let col = batch.column(c);
+                let v = if let Some(a) = col.as_any().downcast_ref::<Float64Array>() {
+                    if a.is_null(r) {
+                        "null".to_string()
                     } else {
-                        panic!("unexpected column type {:?}", f.data_type())
-                    };
-                    row.push((f.name().clone(), v));
-                }
-                assert!(
-                    rows.insert(ids.value(r), row).is_none(),
-                    "duplicate point_id"
-                );
+                        format!("{:016x}", a.value(r).to_bits())
+                    }
+                } else if let Some(a) = col.as_any().downcast_ref::<StringArray>() {
+                    a.value(r).to_string()
+                } else if let Some(a) = col.as_any().downcast_ref::<UInt64Array>() {
+                    if a.is_null(r) {
+                        "null".to_string()
+                    } else {
+                        a.value(r).to_string()
+                    }
+                } else {
+                    panic!("unexpected column type {:?}", f.data_type())
+                };
+                row.push((f.name().clone(), v));
             }
+            assert!(
+                rows.insert(ids.value(r), row).is_none(),
+                "duplicate point_id"
+            );
         }
     }
     (rows, fields)
@@ -133,10 +94,6 @@ fn u64_of(row: &[(String, String)], name: &str) -> u64 {
     raw_of(row, name).parse().unwrap()
 }
 
-fn summary_of(dir: &Path, name: &str) -> serde_json::Value {
-    serde_json::from_slice(&std::fs::read(dir.join(name)).unwrap()).unwrap()
-}
-
 /// The columns after the measures, with their Arrow types and units.
 const INFO_COLUMNS: [(&str, arrow::datatypes::DataType, &str); 4] = [
     ("steady_error", arrow::datatypes::DataType::Float64, "-"),
@@ -150,13 +107,7 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write(tmp.path(), "small.yaml", SMALL);
     let out = tmp.path().join("out");
-    ok(&sweep(&[
-        "run",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]));
+    ok(&sweep_out("run", &cfg, &out, &["--quiet"]));
     let (rows, fields) = read_dataset(&out);
     assert_eq!(rows.len(), 6);
     assert_eq!(
@@ -170,10 +121,10 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
     want.push("status");
     assert_eq!(names, want);
     // How each answer was reached: types and units in the field metadata.
-    for (name, data_type, unit) in INFO_COLUMNS {
+    for (name, data_type, u) in INFO_COLUMNS {
         let f = fields.iter().find(|f| f.name() == name).unwrap();
         assert_eq!(f.data_type(), &data_type, "{name}");
-        assert_eq!(f.metadata()["unit"], unit, "{name}");
+        assert_eq!(unit(f), Some(u), "{name}");
     }
     for row in rows.values() {
         assert_eq!(raw_of(row, "status"), "ok");
@@ -186,18 +137,14 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
     // Units on every float column.
     for f in &fields {
         if f.data_type() == &arrow::datatypes::DataType::Float64 {
-            assert!(
-                f.metadata().contains_key("unit"),
-                "{} has no unit",
-                f.name()
-            );
+            assert!(unit(f).is_some(), "{} has no unit", f.name());
         }
     }
-    assert_eq!(fields[1].metadata()["unit"], "kg·m²");
-    assert_eq!(fields[2].metadata()["unit"], "mm");
+    assert_eq!(unit(&fields[1]), Some("kg·m²"));
+    assert_eq!(unit(&fields[2]), Some("mm"));
     // Companion files.
     assert!(out.join("sweep.yaml").exists());
-    let summary = summary_of(&out, "summary.json");
+    let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["points"], 6);
     assert_eq!(summary["ok"], 6);
     assert_eq!(summary["mode"], "periodic_steady_state");
@@ -251,7 +198,7 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
         );
     }
     // File metadata: the resolved configuration, the engine version, the seed.
-    let f = File::open(out.join("part-00000-of-00001.parquet")).unwrap();
+    let f = std::fs::File::open(out.join("part-00000-of-00001.parquet")).unwrap();
     let b = ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
     let kv: BTreeMap<String, String> = b
         .metadata()
@@ -289,13 +236,7 @@ fn same_file_same_numbers_whatever_threads_and_shards() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write(tmp.path(), "mc.yaml", &mc(""));
     let run = |out: &Path, extra: &[&str]| {
-        let mut a = vec![
-            "run",
-            cfg.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ];
+        let mut a = vec!["run", s(&cfg), "--out", s(out), "--quiet"];
         a.extend(extra);
         ok(&sweep(&a));
     };
@@ -331,13 +272,7 @@ fn same_file_same_numbers_whatever_threads_and_shards() {
         &mc("").replace("seed: 11", "seed: 12"),
     );
     let other = tmp.path().join("other");
-    ok(&sweep(&[
-        "run",
-        cfg2.to_str().unwrap(),
-        "--out",
-        other.to_str().unwrap(),
-        "--quiet",
-    ]));
+    ok(&sweep_out("run", &cfg2, &other, &["--quiet"]));
     let (d, _) = read_dataset(&other);
     assert_ne!(a[&0], d[&0]);
 }
@@ -355,28 +290,24 @@ fn killed_run_resumes_to_the_uninterrupted_dataset() {
         .replace("samples: 40", "samples: 120");
     let cfg = write(tmp.path(), "mc.yaml", &text);
     let whole = tmp.path().join("whole");
-    ok(&sweep(&[
+    ok(&sweep_out(
         "run",
-        cfg.to_str().unwrap(),
+        &cfg,
+        &whole,
+        &["--quiet", "--threads", "1"],
+    ));
+    let killed = tmp.path().join("killed");
+    let mut child = sweep_command(&[
+        "run",
+        s(&cfg),
         "--out",
-        whole.to_str().unwrap(),
+        s(&killed),
         "--quiet",
         "--threads",
         "1",
-    ]));
-    let killed = tmp.path().join("killed");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sweep"))
-        .args([
-            "run",
-            cfg.to_str().unwrap(),
-            "--out",
-            killed.to_str().unwrap(),
-            "--quiet",
-            "--threads",
-            "1",
-        ])
-        .spawn()
-        .unwrap();
+    ])
+    .spawn()
+    .unwrap();
     // Wait for the first complete part, then SIGKILL.
     let first = killed.join("part-00000-of-00018.parquet");
     let t0 = Instant::now();
@@ -398,30 +329,17 @@ fn killed_run_resumes_to_the_uninterrupted_dataset() {
     );
     // Without --resume the folder is refused.
     assert_clear_error(
-        &sweep(&[
-            "run",
-            cfg.to_str().unwrap(),
-            "--out",
-            killed.to_str().unwrap(),
-            "--quiet",
-        ]),
+        &sweep_out("run", &cfg, &killed, &["--quiet"]),
         &["already exists", "--resume", "--overwrite"],
     );
-    ok(&sweep(&[
-        "run",
-        cfg.to_str().unwrap(),
-        "--out",
-        killed.to_str().unwrap(),
-        "--quiet",
-        "--resume",
-    ]));
+    ok(&sweep_out("run", &cfg, &killed, &["--quiet", "--resume"]));
     let (a, _) = read_dataset(&whole);
     let (b, _) = read_dataset(&killed);
     assert_eq!(a, b);
     // The resumed run's summary counts the kept parts' rows and steps as well.
     let (s1, s2) = (
-        summary_of(&whole, "summary.json"),
-        summary_of(&killed, "summary.json"),
+        read_json(&whole.join("summary.json")),
+        read_json(&killed.join("summary.json")),
     );
     assert_eq!(s1["status_counts"], s2["status_counts"]);
     for s in [&s1, &s2] {
@@ -439,14 +357,12 @@ fn killed_run_resumes_to_the_uninterrupted_dataset() {
         .to_string_lossy()
         .ends_with(".partial")));
     // --overwrite starts afresh.
-    ok(&sweep(&[
+    ok(&sweep_out(
         "run",
-        cfg.to_str().unwrap(),
-        "--out",
-        killed.to_str().unwrap(),
-        "--quiet",
-        "--overwrite",
-    ]));
+        &cfg,
+        &killed,
+        &["--quiet", "--overwrite"],
+    ));
     assert_eq!(read_dataset(&killed).0, a);
 }
 
@@ -464,22 +380,9 @@ design:
 ",
     );
     let out = tmp.path().join("out");
-    ok(&sweep(&[
-        "run",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]));
+    ok(&sweep_out("run", &cfg, &out, &["--quiet"]));
     let (rows, _) = read_dataset(&out);
-    let status = |i: u64| {
-        rows[&i]
-            .iter()
-            .find(|(n, _)| n == "status")
-            .unwrap()
-            .1
-            .clone()
-    };
+    let status = |i: u64| status_of(&rows[&i]);
     assert_eq!(status(0), "ok");
     assert_eq!(status(1), "diverged");
     assert_eq!(status(2), "ok");
@@ -487,7 +390,7 @@ design:
         .iter()
         .filter(|(n, _)| MEASURE_NAMES.contains(&n.as_str()))
         .all(|(_, v)| v == "null"));
-    let summary = summary_of(&out, "summary.json");
+    let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["diverged"], 1);
     assert_eq!(summary["status_counts"]["diverged"], 1);
     assert_eq!(summary["status_counts"]["ok"], 2);
@@ -526,11 +429,11 @@ fn bad_files_are_clear_errors_and_write_nothing() {
     ];
     for (what, text, needles) in cases {
         let cfg = write(tmp.path(), "bad.yaml", &text);
-        let o = sweep(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let o = sweep_out("run", &cfg, &out, &[]);
         assert_clear_error(&o, needles);
         assert!(!out.exists(), "{what}: output written");
         if what != "too large" {
-            assert_clear_error(&sweep(&["plan", cfg.to_str().unwrap()]), needles);
+            assert_clear_error(&sweep(&["plan", s(&cfg)]), needles);
         }
     }
 }
@@ -540,14 +443,7 @@ fn plan_prints_size_variables_estimate_and_writes_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write(tmp.path(), "small.yaml", SMALL);
     let out = tmp.path().join("out");
-    let o = sweep(&[
-        "plan",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    ok(&o);
-    let text = String::from_utf8_lossy(&o.stdout);
+    let text = ok(&sweep(&["plan", s(&cfg), "--out", s(&out)]));
     assert!(text.contains("points: 6"), "{text}");
     assert!(text.contains("flywheel_inertia_kgm2") && text.contains("backlash_mm"));
     assert!(text.contains("estimated run time"), "{text}");
@@ -559,14 +455,8 @@ fn a_run_that_replaces_or_extends_a_dataset_removes_its_figures_and_report() {
     let tmp = tempfile::tempdir().unwrap();
     let file = write(tmp.path(), "small.yaml", SMALL);
     let out = tmp.path().join("out");
-    let o = out.to_str().unwrap();
-    ok(&sweep(&[
-        "run",
-        file.to_str().unwrap(),
-        "--out",
-        o,
-        "--quiet",
-    ]));
+    let o = s(&out);
+    ok(&sweep(&["run", s(&file), "--out", o, "--quiet"]));
     // a file of the user's in figures/ stays, and so does the folder
     let derived = |name: &str| out.join(name).exists();
     for args in [
@@ -579,7 +469,7 @@ fn a_run_that_replaces_or_extends_a_dataset_removes_its_figures_and_report() {
         std::fs::write(out.join("sensitivity.parquet"), b"stale").unwrap();
         std::fs::write(out.join("figures/notes.txt"), b"mine").unwrap();
         assert!(derived("report.html") && derived("figures/scatter-matrix.png"));
-        let mut run = vec!["run", file.to_str().unwrap(), "--out", o, "--quiet"];
+        let mut run = vec!["run", s(&file), "--out", o, "--quiet"];
         run.extend(&args);
         ok(&sweep(&run));
         for gone in [
@@ -599,7 +489,7 @@ fn a_run_that_replaces_or_extends_a_dataset_removes_its_figures_and_report() {
     }
     // a refused run touches nothing
     ok(&sweep(&["report", o]));
-    let o2 = sweep(&["run", file.to_str().unwrap(), "--out", o, "--quiet"]);
+    let o2 = sweep(&["run", s(&file), "--out", o, "--quiet"]);
     assert_clear_error(&o2, &["--overwrite"]);
     assert!(derived("report.html") && derived("figures/scatter-matrix.png"));
 }
@@ -623,7 +513,7 @@ design:
 ",
     );
     let out = tmp.path().join("out");
-    let o = sweep(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = sweep_out("run", &cfg, &out, &[]);
     ok(&o);
     let err = stderr(&o);
     assert!(
@@ -644,7 +534,7 @@ design:
         assert_eq!(u64_of(row, "settle_periods"), 2);
         assert_eq!(u64_of(row, "set_steps"), 3 * 4000);
     }
-    let summary = summary_of(&out, "summary.json");
+    let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["not_settled"], 4);
     assert_eq!(
         summary["status_counts"],
@@ -671,13 +561,7 @@ design:
 ",
     );
     let out = tmp.path().join("out");
-    ok(&sweep(&[
-        "run",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]));
+    ok(&sweep_out("run", &cfg, &out, &["--quiet"]));
     let (rows, _) = read_dataset(&out);
     let unsettled: Vec<u64> = rows
         .iter()
@@ -693,7 +577,7 @@ design:
     for id in &unsettled {
         assert!(f64_of(&rows[id], "steady_error") > 1e-4);
     }
-    let summary = summary_of(&out, "summary.json");
+    let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["not_settled"], unsettled.len());
     assert_eq!(summary["ok"], settled);
     // the figures' aggregation takes the measures of ok rows only
@@ -711,10 +595,10 @@ design:
             s.point_id
         );
     }
-    let o = sweep(&["plot", out.to_str().unwrap()]);
+    let o = sweep(&["plot", s(&out)]);
     ok(&o);
     assert!(stderr(&o).contains("not_settled"), "{}", stderr(&o));
-    ok(&sweep(&["report", out.to_str().unwrap()]));
+    ok(&sweep(&["report", s(&out)]));
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(
         html.contains(&format!("{} of 6 points did not settle", unsettled.len())),
@@ -744,13 +628,7 @@ design:
 ",
     );
     let out = tmp.path().join("out");
-    ok(&sweep(&[
-        "run",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]));
+    ok(&sweep_out("run", &cfg, &out, &["--quiet"]));
     let (rows, _) = read_dataset(&out);
     assert_eq!(rows.len(), 4);
     for row in rows.values() {
@@ -761,7 +639,7 @@ design:
         // (settle_s + window_s)/dt_s
         assert_eq!(u64_of(row, "set_steps"), 2000);
     }
-    let summary = summary_of(&out, "summary.json");
+    let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["mode"], "fixed");
     assert_eq!(summary["steps_per_point"], 2000);
     assert_eq!(summary["mean_set_steps_per_point"], 2000.0);
@@ -769,9 +647,7 @@ design:
     let yaml = std::fs::read_to_string(out.join("sweep.yaml")).unwrap();
     assert!(yaml.contains("periodic_steady_state: false"), "{yaml}");
     // `sweep plan` describes the fixed mode as before
-    let o = sweep(&["plan", cfg.to_str().unwrap()]);
-    ok(&o);
-    let text = String::from_utf8_lossy(&o.stdout);
+    let text = ok(&sweep(&["plan", s(&cfg)]));
     assert!(
         text.contains("settle_s = 0.01 s, window_s = 0.01 s (2000 RK4 steps per point)"),
         "{text}"
@@ -790,9 +666,7 @@ fn plan_in_the_periodic_mode_describes_periods_and_an_estimate() {
             "{dt_s: 1.0e-5, settle_s: 0.02, window_s: 0.01}",
         ),
     );
-    let o = sweep(&["plan", cfg.to_str().unwrap()]);
-    ok(&o);
-    let text = String::from_utf8_lossy(&o.stdout);
+    let text = ok(&sweep(&["plan", s(&cfg)]));
     for needle in [
         "periodic steady state (T_p = 0.04 s at the base speed 1500 rpm",
         "4000 steps per period",
@@ -857,9 +731,9 @@ fn bad_periodic_settings_in_a_sweep_file_are_clear_errors_and_write_nothing() {
     ];
     for (text, needles) in cases {
         let cfg = write(tmp.path(), "bad.yaml", &text);
-        let o = sweep(&["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let o = sweep_out("run", &cfg, &out, &[]);
         assert_clear_error(&o, needles);
         assert!(!out.exists(), "output written for:\n{text}");
-        assert_clear_error(&sweep(&["plan", cfg.to_str().unwrap()]), needles);
+        assert_clear_error(&sweep(&["plan", s(&cfg)]), needles);
     }
 }
