@@ -1,4 +1,10 @@
 //! `sweep`: batch parameter sweeps of the drivesweep driveline vibration model.
+//!
+//! A thin front end: `main` parses the arguments (clap) and hands each subcommand to its file in
+//! `commands/` (one per subcommand), which turns its options into the engine's
+//! (`drivesweep-sweep`), calls the engine or the figures (`drivesweep-figures`), and prints
+//! the result; `progress.rs` shows long work on stderr. An error is printed with its chain and
+//! exits with code 2.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
