@@ -2,10 +2,10 @@
 
 use std::path::PathBuf;
 
-use drivesweep_model::{MEASURE_NAMES, MEASURE_UNITS};
 use drivesweep_sweep::analysis::sobol::{
-    saltelli_layout, sensitivity, MeasureSensitivity, SensitivityOptions, DEFAULT_RESAMPLES,
+    sensitivity, MeasureSensitivity, SensitivityOptions, DEFAULT_RESAMPLES,
 };
+use drivesweep_sweep::dataset::layout::measure_unit;
 
 /// Options of `sweep sensitivity` (the field docs are its `--help`).
 #[derive(Debug, Clone, clap::Args)]
@@ -33,10 +33,7 @@ fn print(results: &[MeasureSensitivity], vars: &[(String, String)], level: f64) 
         format!("ST [{:.0} % CI]", 100.0 * level)
     );
     for r in results {
-        let unit = MEASURE_UNITS[MEASURE_NAMES
-            .iter()
-            .position(|m| *m == r.measure)
-            .unwrap_or(0)];
+        let unit = measure_unit(&r.measure);
         match &r.indices {
             None => println!(
                 "{:<26} (constant or no complete block: no indices; {} blocks, {} dropped) [{unit}]",
@@ -70,10 +67,9 @@ pub fn run(args: &SensitivityArgs) -> anyhow::Result<()> {
         level: args.level,
         seed: args.seed,
     };
-    let results = sensitivity(&options)?;
-    let (_, vars) = saltelli_layout(&args.dir)?;
-    drivesweep_figures::sensitivity::chart(&args.dir, &results, &vars, args.level)?;
-    print(&results, &vars, args.level);
+    let s = sensitivity(&options)?;
+    drivesweep_figures::sensitivity::chart(&args.dir, &s.measures, &s.variables, args.level)?;
+    print(&s.measures, &s.variables, args.level);
     println!(
         "wrote {} and {}",
         args.dir.join("sensitivity.parquet").display(),

@@ -254,9 +254,18 @@ pub fn saltelli_layout(dir: &Path) -> anyhow::Result<(u64, Vec<(String, String)>
     Ok((n, vars))
 }
 
+/// The Sobol indices of a dataset: its variables and every measure's indices.
+#[derive(Debug, Clone)]
+pub struct Sensitivity {
+    /// The design's variables, (name, unit), in the order of each measure's indices.
+    pub variables: Vec<(String, String)>,
+    /// Per measure, in the order of [`MEASURE_NAMES`].
+    pub measures: Vec<MeasureSensitivity>,
+}
+
 /// Reads the dataset, estimates the indices of every measure, writes `sensitivity.parquet`;
-/// returns the results.
-pub fn sensitivity(args: &SensitivityOptions) -> anyhow::Result<Vec<MeasureSensitivity>> {
+/// returns the variables and the indices.
+pub fn sensitivity(args: &SensitivityOptions) -> anyhow::Result<Sensitivity> {
     let dir = &args.dir;
     if !dir.join("sweep.yaml").is_file() {
         bail!(
@@ -312,7 +321,10 @@ pub fn sensitivity(args: &SensitivityOptions) -> anyhow::Result<Vec<MeasureSensi
         })
         .collect();
     write_parquet(&dir.join("sensitivity.parquet"), &results, &vars, args)?;
-    Ok(results)
+    Ok(Sensitivity {
+        variables: vars,
+        measures: results,
+    })
 }
 
 /// Writes `sensitivity.parquet`: one row per (measure, variable).

@@ -203,8 +203,7 @@ mod tables;
 pub use crate::study::optimization_file::*;
 pub use plan::*;
 pub use problem::*;
-#[allow(unused_imports)]
-pub(crate) use tables::*;
+use tables::*;
 
 /// Options of an optimisation run.
 #[derive(Debug, Clone, Default)]

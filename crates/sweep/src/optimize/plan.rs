@@ -1,7 +1,6 @@
 //! The optimisation file resolved into a validated [`Plan`]: variables, objectives, operating
 //! points and the optimiser, every name and bound checked before any simulation.
 
-#[allow(unused_imports)]
 use super::*;
 
 /// A design variable: a real-valued model parameter and the interval searched.

@@ -1,7 +1,6 @@
 //! The driveline as an optimisation problem for `drivesweep-ga`: a generation of candidates
 //! simulated as one batch at every operating point, fitness from the objectives.
 
-#[allow(unused_imports)]
 use super::*;
 
 /// How a candidate's evaluation ended.

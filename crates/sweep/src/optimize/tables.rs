@@ -1,7 +1,6 @@
 //! The Parquet tables of an optimisation: `generations.parquet` and `pareto.parquet`, a unit on
 //! every column.
 
-#[allow(unused_imports)]
 use super::*;
 
 /// The values of one column.
