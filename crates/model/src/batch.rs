@@ -5,8 +5,10 @@
 //! the derived constants and the measure accumulators stored struct-of-arrays: one lane vector
 //! per quantity. The right-hand side, the RK4 step and the measures are the very functions the
 //! scalar reference runs ([`rhs`](crate::rhs), [`rk4_step`], [`MeasureAccumulator`]), instantiated for
-//! the crate-private lane type `F64x`. A lane whose state becomes non-finite is frozen and reported
-//! [`Status::Diverged`]; its neighbours are untouched.
+//! the crate-private lane type `F64x`, and so are the divergence test
+//! ([`state_is_sound`](crate::integrate::state_is_sound)) and the status rule
+//! ([`classify`](crate::measures::classify)). A lane whose state stops being sound is frozen
+//! and reported [`Status::Diverged`]; its neighbours are untouched.
 //!
 //! Every lane computes exactly what it would compute alone, so results are bitwise the same
 //! whatever the thread count, the chunk size or a set's position in its group.
@@ -15,9 +17,9 @@ use rayon::prelude::*;
 
 use crate::driveline::{initial_state, Derived, State, N_STATE};
 use crate::error::ModelError;
-use crate::integrate::{rk4_step, Driveline, OdeSystem, RunInfo};
+use crate::integrate::{rk4_step, state_is_sound, Driveline, OdeSystem, RunInfo};
 use crate::lanes::{F64x, Mask, SimdWidth};
-use crate::measures::{MeasureAccumulator, Measures, Status};
+use crate::measures::{classify, MeasureAccumulator, Measures, Status};
 use crate::params::Params;
 use crate::real::Real;
 use crate::steady::{Next, Period, SteadyOptions, SteadySolver};
@@ -25,7 +27,8 @@ use crate::steady::{Next, Period, SteadyOptions, SteadySolver};
 /// The outcome of one parameter set in a batch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SetOutcome {
-    /// `ok`, `not_settled` (periodic mode), or `diverged` when a state became non-finite.
+    /// `ok`, `not_settled` (periodic mode), `implausible`, or `diverged` when a state or a
+    /// measure became non-finite: the rule of [`classify`], as on the scalar path.
     pub status: Status,
     /// The section-10 measures; `None` when diverged.
     pub measures: Option<Measures>,
@@ -257,9 +260,10 @@ fn run_group<const N: usize>(sets: &[Derived<f64>], setting: &Setting, out: &mut
     let info = RunInfo::fixed(setting.dt_s, setting.settle_steps + setting.window_steps);
     for (l, o) in out.iter_mut().enumerate() {
         *o = if alive.lane(l) {
+            let (status, measures) = classify(&sets[l], Status::Ok, acc.finish_with(|v| v.lane(l)));
             SetOutcome {
-                status: Status::Ok,
-                measures: Some(acc.finish_with(|v| v.lane(l))),
+                status,
+                measures,
                 info,
             }
         } else {
@@ -297,13 +301,8 @@ fn integrate<T: Real>(
         if n >= setting.settle_steps {
             acc.add(t, &y_n, &k1, &aux, d.omega, d.half_backlash);
         }
-        // A sum of the new state and the derivative is finite exactly when every term is
-        // (short of an overflow of finite terms, itself a divergence).
-        let mut sum = T::splat(0.0);
-        for i in 0..N_STATE {
-            sum += y[i] + k1[i];
-        }
-        let finite = sum.is_finite();
+        // The divergence test of the scalar path, value by value.
+        let finite = state_is_sound(d, y, &k1);
         if !T::mask_all(T::mask_and(alive, finite)) {
             alive = T::mask_and(alive, finite);
             for i in 0..N_STATE {
@@ -458,11 +457,7 @@ fn periodic_queue<const N: usize>(
                 let aux = rk4_step(&sys, t, dt, &mut y, &mut k1);
                 acc.add(t, &y_n, &k1, &aux, d.omega, d.half_backlash);
                 kf += F64x::splat(1.0);
-                let mut sum = F64x::<N>::splat(0.0);
-                for i in 0..N_STATE {
-                    sum += y[i] + k1[i];
-                }
-                let finite = sum.is_finite();
+                let finite = state_is_sound(&d, &y, &k1);
                 if !F64x::<N>::mask_all(finite) {
                     finite_all = F64x::<N>::mask_and(finite_all, finite);
                     // a diverged lane stops where it is; it is reported below
@@ -526,9 +521,10 @@ fn periodic_queue<const N: usize>(
                         false
                     }
                     None => {
+                        let (status, measures) = classify(&sets[point], solver.status(), measures);
                         out[point] = SetOutcome {
-                            status: solver.status(),
-                            measures: Some(measures),
+                            status,
+                            measures,
                             info: solver.info(&periods[point], lane.cost),
                         };
                         true

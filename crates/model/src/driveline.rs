@@ -229,6 +229,9 @@ derived! {
         lambda_p,
         /// λG = λP·N2/N1 \[m\].
         lambda_g,
+        /// R1: pinion mean radius at the axis offset \[m\] (the length scale of the plausibility
+        /// rule, [`crate::measures::Plausibility`]).
+        r1,
         /// N1: mesh phase per pinion radian.
         n1,
         /// Mean mesh stiffness k_m [N/m].
@@ -469,6 +472,7 @@ impl Derived<f64> {
             nz: mesh.n[2],
             lambda_p: mesh.lambda_p,
             lambda_g: mesh.lambda_g,
+            r1: mesh.r1,
             n1: p.pinion_teeth,
             km,
             cm: 2.0 * p.mesh_damping_ratio * (km / (1.0 / mp + 1.0 / mg)).sqrt(),

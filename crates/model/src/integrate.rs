@@ -7,7 +7,7 @@
 
 use crate::driveline::{initial_state, rhs, Aux, Derived, State, N_STATE};
 use crate::error::ModelError;
-use crate::measures::{MeasureAccumulator, Measures, Status};
+use crate::measures::{classify, MeasureAccumulator, Measures, Status};
 use crate::params::Params;
 use crate::real::Real;
 use crate::steady::{Next, Period, SteadyOptions, SteadySolver};
@@ -72,10 +72,35 @@ pub fn rk4_step<T: Real, const N: usize, S: OdeSystem<T, N>>(
     aux
 }
 
+/// Largest |angle| \[rad\] a sound state may hold in θ1, θ3, θ5 and the mesh phase ψ = N1·θP,
+/// the arguments of the joints' and the mesh's `sin`/`cos`: below it the batch's kernels
+/// reduce their argument exactly and agree with libm to about an ulp (beyond 2²⁰·π/2 ≈ 1.6e6
+/// their error grows with |x|, and past 2⁵⁰ they return NaN where libm does not).
+pub const MAX_ANGLE_RAD: f64 = 1.0e6;
+
+/// Whether the state `y` and its derivative `dy` after a step are sound, lane by lane: every
+/// value finite, and θ1, θ3, θ5 and ψ = N1·θP within ±[`MAX_ANGLE_RAD`]. The one divergence
+/// test of the scalar and the batch paths, value by value (a sum of finite values may
+/// overflow, so no sums), so both stop a point at the same step.
+#[inline(always)]
+pub fn state_is_sound<T: Real>(d: &Derived<T>, y: &State<T>, dy: &State<T>) -> T::Mask {
+    use crate::driveline::idx::*;
+    let limit = T::splat(MAX_ANGLE_RAD);
+    let mut ok = (d.n1 * y[THETA_P]).abs().lt(limit);
+    for i in [THETA1, THETA3, THETA5] {
+        ok = T::mask_and(ok, y[i].abs().lt(limit));
+    }
+    for i in 0..N_STATE {
+        ok = T::mask_and(ok, T::mask_and(y[i].is_finite(), dy[i].is_finite()));
+    }
+    ok
+}
+
 /// What one scalar simulation returns.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome {
-    /// `ok`, `not_settled` (periodic mode), or `diverged` when a state became non-finite.
+    /// `ok`, `not_settled` (periodic mode), `implausible` ([`crate::measures::Plausibility`]),
+    /// or `diverged` when a state or a measure became non-finite ([`classify`]).
     pub status: Status,
     /// The section-10 measures; `None` when the run diverged.
     pub measures: Option<Measures>,
@@ -196,7 +221,7 @@ fn integrate_period(
             });
         }
         acc.add(t, &y_k, &k1, &aux, d.omega, d.half_backlash);
-        if !y.iter().chain(k1.iter()).all(|v| v.is_finite()) {
+        if !state_is_sound(d, y, &k1) {
             return false;
         }
     }
@@ -253,9 +278,10 @@ pub fn run_periodic(
         }
         period.unwind(&mut y);
     }
+    let (status, measures) = classify(d, solver.status(), acc.finish());
     Outcome {
-        status: solver.status(),
-        measures: Some(acc.finish()),
+        status,
+        measures,
         info: solver.info(period, steps),
         final_state: y,
     }
@@ -289,7 +315,7 @@ pub fn run_scalar(d: &Derived<f64>, p: &Params, mut observe: impl FnMut(&Sample<
         if n >= settle {
             acc.add(t, &y_n, &k1, &aux, d.omega, d.half_backlash);
         }
-        if !y.iter().chain(k1.iter()).all(|v| v.is_finite()) {
+        if !state_is_sound(d, &y, &k1) {
             return Outcome {
                 status: Status::Diverged,
                 measures: None,
@@ -298,9 +324,10 @@ pub fn run_scalar(d: &Derived<f64>, p: &Params, mut observe: impl FnMut(&Sample<
             };
         }
     }
+    let (status, measures) = classify(d, Status::Ok, acc.finish());
     Outcome {
-        status: Status::Ok,
-        measures: Some(acc.finish()),
+        status,
+        measures,
         info: RunInfo::fixed(dt, total),
         final_state: y,
     }

@@ -1,7 +1,7 @@
 //! The response measures of docs/model.md section 10, accumulated on the fly over the measurement
 //! window, written over [`Real`] so a lane vector of parameter sets accumulates in one pass.
 
-use crate::driveline::{idx, Aux, State, N_DOF};
+use crate::driveline::{idx, Aux, Derived, State, N_DOF};
 use crate::real::Real;
 
 /// Names of the response measures, in output order (every one but `status` is a float).
@@ -28,24 +28,114 @@ pub const MEASURE_UNITS: [&str; 12] = [
 /// Outcome of one simulation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
-    /// Every state stayed finite (and, in the periodic mode, the point settled).
+    /// Every state and every measure finite, the response within the plausibility limits
+    /// ([`Plausibility`]) and, in the periodic mode, the point settled.
     Ok,
     /// Periodic mode: no steady state within `max_settle_periods` (or a subharmonic or
     /// chaotic response); the measures are those of the last window.
     NotSettled,
-    /// A state became non-finite; the measures are not defined.
+    /// A state or a measure became non-finite, or a state left the range the model is
+    /// evaluated in ([`crate::integrate::state_is_sound`]); the measures are not defined.
     Diverged,
+    /// Every measure finite, but the response exceeds the model's own scales
+    /// ([`Plausibility`], docs/model.md §10b): the equations no longer describe a driveline.
+    /// The measures are still reported, as for `NotSettled`.
+    Implausible,
 }
 
 impl Status {
-    /// `"ok"`, `"not_settled"` or `"diverged"`, as written in output.
+    /// `"ok"`, `"not_settled"`, `"diverged"` or `"implausible"`, as written in output.
     pub fn as_str(self) -> &'static str {
         match self {
             Status::Ok => "ok",
             Status::NotSettled => "not_settled",
             Status::Diverged => "diverged",
+            Status::Implausible => "implausible",
         }
     }
+}
+
+/// Fraction of the pinion mean radius R1 that bounds every translation amplitude, the
+/// dynamic transmission error and the mesh deflection F_n/k_m (docs/model.md §10b) \[-\].
+pub const LENGTH_LIMIT_OF_R1: f64 = 0.1;
+
+/// Bound on the pinion's speed fluctuation (half peak-to-peak of θP') as a fraction of the
+/// commanded speed Ω: beyond it the pinion would turn backwards \[-\].
+pub const SPEED_FLUCT_LIMIT_OF_OMEGA: f64 = 1.0;
+
+/// Speed scale used instead of Ω below it (a driveline held at or near rest, fixed mode only)
+/// \[rad/s\]: 2π rad/s, 60 rpm.
+pub const SPEED_FLOOR_RAD_S: f64 = std::f64::consts::TAU;
+
+/// The physical-plausibility rule of docs/model.md §10b, against the model's own scales.
+///
+/// A response is implausible when any ratio of [`Plausibility::ratios`] exceeds 1:
+///
+/// - **length**: max(reducer_planar_m, gear_planar_m, dte_rms_m) against
+///   [`LENGTH_LIMIT_OF_R1`]·R1 (1.9 mm at the defaults; real designs reach about 1e-6 m);
+/// - **mesh deflection**: max(|mesh_force_mean_n|, mesh_force_amp_n)/k_m against the same
+///   length: teeth deflected that far along the line of action no longer mesh as Eq. 24–29
+///   assume;
+/// - **speed**: pinion_speed_fluct_rpm against [`SPEED_FLUCT_LIMIT_OF_OMEGA`]·Ω (Ω at least
+///   [`SPEED_FLOOR_RAD_S`]): the pinion must not turn backwards.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plausibility {
+    /// Largest plausible translation amplitude, DTE and mesh deflection \[m\].
+    pub length_m: f64,
+    /// Mean mesh stiffness k_m \[N/m\].
+    pub mesh_stiffness_n_per_m: f64,
+    /// Largest plausible pinion speed fluctuation \[rpm\].
+    pub speed_fluct_rpm: f64,
+}
+
+/// Names of the ratios of [`Plausibility::ratios`], in order.
+pub const PLAUSIBILITY_NAMES: [&str; 3] = ["length", "mesh_deflection", "speed"];
+
+impl Plausibility {
+    /// The limits of one parameter set.
+    pub fn of(d: &Derived<f64>) -> Self {
+        Self {
+            length_m: LENGTH_LIMIT_OF_R1 * d.r1,
+            mesh_stiffness_n_per_m: d.km,
+            speed_fluct_rpm: SPEED_FLUCT_LIMIT_OF_OMEGA * d.omega.max(SPEED_FLOOR_RAD_S) * 60.0
+                / std::f64::consts::TAU,
+        }
+    }
+
+    /// Each measured quantity over its limit, in the order of [`PLAUSIBILITY_NAMES`] \[-\];
+    /// the response is plausible when every ratio is at most 1.
+    pub fn ratios(&self, m: &Measures) -> [f64; 3] {
+        let length = m.reducer_planar_m.max(m.gear_planar_m).max(m.dte_rms_m);
+        let force = m.mesh_force_mean_n.abs().max(m.mesh_force_amp_n);
+        [
+            length / self.length_m,
+            force / self.mesh_stiffness_n_per_m / self.length_m,
+            m.pinion_speed_fluct_rpm / self.speed_fluct_rpm,
+        ]
+    }
+
+    /// Whether every ratio is at most 1.
+    pub fn holds(&self, m: &Measures) -> bool {
+        self.ratios(m).iter().all(|r| *r <= 1.0)
+    }
+}
+
+/// The status and measures a point reports, from the status its integration ended with and
+/// the measures of its window — the one rule of both the scalar and the batch paths:
+/// a non-finite measure makes the point `Diverged` (no measures); an `Ok` or `NotSettled`
+/// point whose measures break [`Plausibility`] becomes `Implausible` (measures kept).
+pub fn classify(
+    d: &Derived<f64>,
+    status: Status,
+    measures: Measures,
+) -> (Status, Option<Measures>) {
+    if status == Status::Diverged || !measures.to_array().iter().all(|v| v.is_finite()) {
+        return (Status::Diverged, None);
+    }
+    if !Plausibility::of(d).holds(&measures) {
+        return (Status::Implausible, Some(measures));
+    }
+    (status, Some(measures))
 }
 
 /// The section-10 response measures of one simulation.

@@ -44,7 +44,8 @@ pub struct Modes {
 }
 
 impl Modes {
-    /// The largest stable RK4 step 2.78/ω_max \[s\] and the index of the mode that sets it.
+    /// The largest stable RK4 step 2.78/ω_max \[s\] and the index of the mode that sets it
+    /// (finite and positive for every `Modes` that [`modes()`] returns).
     pub fn stability_bound_s(&self) -> (f64, usize) {
         let i = self.omega_rad_s.len() - 1;
         (RK4_STABILITY / self.omega_rad_s[i], i)
@@ -126,11 +127,34 @@ pub fn mass_and_stiffness(p: &Params) -> ([f64; N_DOF], [[f64; N_DOF]; N_DOF]) {
 }
 
 /// Natural frequencies of the generalised problem K·v = ω²·M·v for a positive diagonal M.
+///
+/// Refuses ([`ModelError::Modes`]) a problem whose scaled matrix M^{-1/2}·K·M^{-1/2} or whose
+/// eigenvalues or mode shapes are not all finite (an overflow), naming the degree of freedom
+/// of the first non-finite diagonal entry when there is one: no non-finite frequency or
+/// stability bound ever leaves this function.
 pub fn solve<const N: usize>(
     mass: &[f64; N],
     stiffness: &[[f64; N]; N],
 ) -> Result<(Vec<f64>, Vec<[f64; N]>), ModelError> {
+    let overflow = |what: String| {
+        ModelError::Modes(format!(
+            "the modal analysis overflowed ({what}): a stiffness, inertia or mass parameter is \
+             out of scale"
+        ))
+    };
     let inv_sqrt_m: [f64; N] = std::array::from_fn(|i| 1.0 / mass[i].sqrt());
+    for i in 0..N {
+        let scaled = |j: usize| stiffness[i][j] * inv_sqrt_m[i] * inv_sqrt_m[j];
+        if let Some(j) = (0..N).find(|&j| !scaled(j).is_finite()) {
+            return Err(overflow(format!(
+                "stiffness/mass entry ({}, {}) = {:e}{}",
+                i + 1,
+                j + 1,
+                scaled(j),
+                dof_label::<N>(i)
+            )));
+        }
+    }
     let a = faer::Mat::<f64>::from_fn(N, N, |i, j| {
         // symmetrise exactly: the two triangles are equal up to rounding
         0.5 * (stiffness[i][j] + stiffness[j][i]) * inv_sqrt_m[i] * inv_sqrt_m[j]
@@ -145,17 +169,39 @@ pub fn solve<const N: usize>(
     let mut omega = Vec::with_capacity(N);
     let mut shapes = Vec::with_capacity(N);
     for &m in &order {
+        let shape: [f64; N] = std::array::from_fn(|i| u[(i, m)] * inv_sqrt_m[i]);
+        if !s[m].is_finite() || !shape.iter().all(|v| v.is_finite()) {
+            return Err(overflow(format!("eigenvalue ω² = {:e}", s[m])));
+        }
         // ω² may come out a rounding error below zero for the rigid-body mode.
         omega.push(s[m].max(0.0).sqrt());
-        shapes.push(std::array::from_fn(|i| u[(i, m)] * inv_sqrt_m[i]));
+        shapes.push(shape);
     }
     Ok((omega, shapes))
 }
 
-/// The linearised modes of a parameter set.
+/// `" at θ1 (flywheel)"` for a degree of freedom of the driveline, nothing for other sizes.
+fn dof_label<const N: usize>(i: usize) -> String {
+    if N == N_DOF {
+        format!(" at {}", DOF_NAMES[i])
+    } else {
+        String::new()
+    }
+}
+
+/// The linearised modes of a parameter set; an error when the analysis overflows (a
+/// non-finite entry, eigenvalue, frequency or stability bound), see [`solve`].
 pub fn modes(p: &Params) -> Result<Modes, ModelError> {
     let (mass, k) = mass_and_stiffness(p);
     let (omega, shapes) = solve(&mass, &k)?;
+    let w_max = omega.last().copied().unwrap_or(0.0);
+    let bound = RK4_STABILITY / w_max;
+    if !(w_max.is_finite() && bound.is_finite() && bound > 0.0) {
+        return Err(ModelError::Modes(format!(
+            "the modal analysis overflowed (ω_max = {w_max:e} rad/s, RK4 stability bound \
+             {bound:e} s): a stiffness, inertia or mass parameter is out of scale"
+        )));
+    }
     Ok(Modes {
         frequencies_hz: omega.iter().map(|w| w / std::f64::consts::TAU).collect(),
         omega_rad_s: omega,

@@ -5,6 +5,9 @@
 //! unit, default, allowed range, source — and gets or sets it by name, so any quantity can be
 //! swept. Flags are stored as 0 or 1, tooth counts as whole numbers, and the one optional
 //! quantity (`shaft_damping_ratio`) as NaN when it is not given.
+//!
+//! Every range but a flag's is finite at both ends, wide around any real design, so that no
+//! product of the equations or of the modal analysis can overflow (docs/model.md §9).
 
 use crate::error::ModelError;
 
@@ -48,13 +51,40 @@ const fn lt(value: f64) -> Bound {
         inclusive: false,
     }
 }
+const fn le(value: f64) -> Bound {
+    Bound {
+        value,
+        inclusive: true,
+    }
+}
 const ANY_LO: Bound = gt(f64::NEG_INFINITY);
 const ANY_HI: Bound = lt(f64::INFINITY);
+/// Phases are angles: given within one turn either way, [−360, 360] °, so that the phase added
+/// to a shaft angle never leaves the range where the batch's `sin`/`cos` match libm.
+const PHASE_LO: Bound = ge(-360.0);
+const PHASE_HI: Bound = le(360.0);
+/// Shortest joint-to-support lever L1 = l1 − s or L2 = s of Eq. 7 \[mm\]: the support's bearing
+/// and the joint's cross are each wider than this, and the forces F = M/L stay finite.
+pub const MIN_LEVER_MM: f64 = 1.0;
 /// Upper limit of the period counts (so step counts cannot overflow).
 const MAX_PERIODS: Bound = Bound {
     value: 1.0e7,
     inclusive: true,
 };
+
+/// Most RK4 steps one point may cost \[-\]: the fixed mode's (settle_s + window_s)/dt_s, the
+/// periodic mode's steps per period × (max_settle_periods + window_periods + 1). Beyond it a
+/// point would run for days, and step counts near 2⁵³ no longer convert exactly between
+/// `f64` and `u64`.
+pub const MAX_STEPS_PER_POINT: f64 = 1.0e12;
+
+/// Largest mesh (or ripple) phase a fixed-mode run may reach at its nominal speed \[rad\]:
+/// half of [`crate::integrate::MAX_ANGLE_RAD`], so that only a state that runs away crosses
+/// that limit.
+pub const MAX_NOMINAL_PHASE_RAD: f64 = 0.5 * crate::integrate::MAX_ANGLE_RAD;
+
+/// Largest static twist |T|/k of a shaft under the mean torque \[rad\] (57°).
+pub const MAX_STATIC_TWIST_RAD: f64 = 1.0;
 
 /// Description of one named parameter.
 #[derive(Clone, Copy)]
@@ -216,207 +246,207 @@ pub const HARMONICS: usize = 4;
 params! {
     // --- Torsion: inertias -----------------------------------------------------------------
     /// Motor + flywheel inertia J_fw on node θ1 (design variable).
-    flywheel_inertia_kgm2: "kg·m²" = 0.2, Real, gt(0.0), ANY_HI, "paper Table 5", design 0.1 => 0.3;
+    flywheel_inertia_kgm2: "kg·m²" = 0.2, Real, ge(1e-6), le(1e4), "paper Table 5", design 0.1 => 0.3;
     /// J1: output yoke of joint 1 and front of the intermediate shaft (node θ2).
-    j1_kgm2: "kg·m²" = 0.00095, Real, gt(0.0), ANY_HI, "paper Table 1";
+    j1_kgm2: "kg·m²" = 0.00095, Real, ge(1e-6), le(1e4), "paper Table 1";
     /// J2: rear of the intermediate shaft, input yoke of joint 2 (node θ3).
-    j2_kgm2: "kg·m²" = 0.00211, Real, gt(0.0), ANY_HI, "paper Table 1";
+    j2_kgm2: "kg·m²" = 0.00211, Real, ge(1e-6), le(1e4), "paper Table 1";
     /// J3: output yoke of joint 2, front of the main shaft (node θ4).
-    j3_kgm2: "kg·m²" = 0.00238, Real, gt(0.0), ANY_HI, "paper Table 1";
+    j3_kgm2: "kg·m²" = 0.00238, Real, ge(1e-6), le(1e4), "paper Table 1";
     /// J4: rear of the main shaft, input yoke of joint 3 (node θ5).
-    j4_kgm2: "kg·m²" = 0.00198, Real, gt(0.0), ANY_HI, "paper Table 1";
+    j4_kgm2: "kg·m²" = 0.00198, Real, ge(1e-6), le(1e4), "paper Table 1";
     /// J5: output yoke of joint 3, front of the pinion shaft (node θ6).
-    j5_kgm2: "kg·m²" = 0.000955, Real, gt(0.0), ANY_HI, "paper Table 1";
+    j5_kgm2: "kg·m²" = 0.000955, Real, ge(1e-6), le(1e4), "paper Table 1";
     /// J6: hypoid pinion (node θP).
-    j6_kgm2: "kg·m²" = 0.0171, Real, gt(0.0), ANY_HI, "paper Table 1";
+    j6_kgm2: "kg·m²" = 0.0171, Real, ge(1e-6), le(1e4), "paper Table 1";
     /// J7: ring gear + differential carrier (node θG), ≈ mG·R2².
-    j7_kgm2: "kg·m²" = 0.032, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
+    j7_kgm2: "kg·m²" = 0.032, Real, ge(1e-6), le(1e4), "assumed (docs/model.md §9)";
     /// J8: left wheel + brake rotor (node θL).
-    j8_kgm2: "kg·m²" = 1.5, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
+    j8_kgm2: "kg·m²" = 1.5, Real, ge(1e-6), le(1e4), "assumed (docs/model.md §9)";
     /// J9: right wheel + brake rotor (node θR).
-    j9_kgm2: "kg·m²" = 1.5, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
+    j9_kgm2: "kg·m²" = 1.5, Real, ge(1e-6), le(1e4), "assumed (docs/model.md §9)";
     // --- Torsion: shafts -------------------------------------------------------------------
     /// k1: intermediate shaft torsional stiffness (ignored when `stiffness_from_geometry` = 1).
-    k1_nm_per_rad: "N·m/rad" = 51945.0, Real, gt(0.0), ANY_HI, "paper Table 1";
+    k1_nm_per_rad: "N·m/rad" = 51945.0, Real, ge(1e-3), le(1e10), "paper Table 1";
     /// k2: main shaft torsional stiffness (ignored when `stiffness_from_geometry` = 1).
-    k2_nm_per_rad: "N·m/rad" = 30031.0, Real, gt(0.0), ANY_HI, "paper Table 1";
+    k2_nm_per_rad: "N·m/rad" = 30031.0, Real, ge(1e-3), le(1e10), "paper Table 1";
     /// k3: pinion shaft torsional stiffness.
-    k3_nm_per_rad: "N·m/rad" = 651.12, Real, gt(0.0), ANY_HI, "paper Table 1";
+    k3_nm_per_rad: "N·m/rad" = 651.12, Real, ge(1e-3), le(1e10), "paper Table 1";
     /// k4: left half-shaft torsional stiffness.
-    k4_nm_per_rad: "N·m/rad" = 8000.0, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
+    k4_nm_per_rad: "N·m/rad" = 8000.0, Real, ge(1e-3), le(1e10), "assumed (docs/model.md §9)";
     /// k5: right half-shaft torsional stiffness.
-    k5_nm_per_rad: "N·m/rad" = 8000.0, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
+    k5_nm_per_rad: "N·m/rad" = 8000.0, Real, ge(1e-3), le(1e10), "assumed (docs/model.md §9)";
     /// c1: intermediate shaft damping (used when `shaft_damping_ratio` is absent).
-    c1_nms_per_rad: "N·m·s/rad" = 1.3, Real, ge(0.0), ANY_HI, "paper Table 1";
+    c1_nms_per_rad: "N·m·s/rad" = 1.3, Real, ge(0.0), le(1e8), "paper Table 1";
     /// c2: main shaft damping (used when `shaft_damping_ratio` is absent).
-    c2_nms_per_rad: "N·m·s/rad" = 1.3, Real, ge(0.0), ANY_HI, "paper Table 1";
+    c2_nms_per_rad: "N·m·s/rad" = 1.3, Real, ge(0.0), le(1e8), "paper Table 1";
     /// c3: pinion shaft damping (used when `shaft_damping_ratio` is absent).
-    c3_nms_per_rad: "N·m·s/rad" = 0.44, Real, ge(0.0), ANY_HI, "paper Table 1";
+    c3_nms_per_rad: "N·m·s/rad" = 0.44, Real, ge(0.0), le(1e8), "paper Table 1";
     /// c4: left half-shaft damping (used when `shaft_damping_ratio` is absent).
-    c4_nms_per_rad: "N·m·s/rad" = 10.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §3)";
+    c4_nms_per_rad: "N·m·s/rad" = 10.0, Real, ge(0.0), le(1e8), "assumed (docs/model.md §3)";
     /// c5: right half-shaft damping (used when `shaft_damping_ratio` is absent).
-    c5_nms_per_rad: "N·m·s/rad" = 10.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §3)";
+    c5_nms_per_rad: "N·m·s/rad" = 10.0, Real, ge(0.0), le(1e8), "assumed (docs/model.md §3)";
     /// Shaft damping ratio ς of Eq. 3; when given, c1…c5 all follow from it and the end inertias.
-    shaft_damping_ratio: "-" = f64::NAN, Optional, ge(0.0), ANY_HI, "paper Eq. 3 (absent: Table 1 c1–c3, assumed c4, c5)", design 0.005 => 0.075;
+    shaft_damping_ratio: "-" = f64::NAN, Optional, ge(0.0), le(10.0), "paper Eq. 3 (absent: Table 1 c1–c3, assumed c4, c5)", design 0.005 => 0.075;
     /// 1 = k1, k2 from Eq. 2 and the tube geometry below; 0 = Table 1's k1, k2.
-    stiffness_from_geometry: "-" = 0.0, Flag, ANY_LO, ANY_HI, "docs/model.md §3 option";
+        stiffness_from_geometry: "-" = 0.0, Flag, ANY_LO, ANY_HI, "docs/model.md §3 option";
     /// Propeller-shaft tube outer diameter D (Eq. 2).
-    tube_outer_diameter_mm: "mm" = 60.0, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §6)";
+    tube_outer_diameter_mm: "mm" = 60.0, Real, gt(0.0), le(1e3), "assumed (docs/model.md §6)";
     /// Propeller-shaft tube inner diameter d (Eq. 2), below D.
-    tube_inner_diameter_mm: "mm" = 54.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §6)";
+    tube_inner_diameter_mm: "mm" = 54.0, Real, ge(0.0), le(1e3), "assumed (docs/model.md §6)";
     /// Tube shear modulus G (Eq. 2).
-    shear_modulus_gpa: "GPa" = 80.0, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §6)";
+    shear_modulus_gpa: "GPa" = 80.0, Real, gt(0.0), le(1e3), "assumed (docs/model.md §6)";
     /// l1: intermediate shaft length, joint 1 to joint 2.
-    intermediate_shaft_length_mm: "mm" = 673.9, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §6)";
+    intermediate_shaft_length_mm: "mm" = 673.9, Real, ge(10.0), le(1e4), "assumed (docs/model.md §6)";
     /// l2: main shaft length, joint 2 to joint 3.
-    main_shaft_length_mm: "mm" = 1165.6, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §6)";
+    main_shaft_length_mm: "mm" = 1165.6, Real, ge(10.0), le(1e4), "assumed (docs/model.md §6)";
     // --- Cardan joints ---------------------------------------------------------------------
     /// α1: bend angle of joint 1.
-    alpha1_deg: "°" = 0.5, Real, ge(0.0), lt(30.0), "assumed, calibrated to Fig. 10 (docs/model.md §9)";
+        alpha1_deg: "°" = 0.5, Real, ge(0.0), lt(30.0), "assumed, calibrated to Fig. 10 (docs/model.md §9)";
     /// α2: bend angle of joint 2.
-    alpha2_deg: "°" = 0.1, Real, ge(0.0), lt(30.0), "assumed, calibrated to Fig. 10 (docs/model.md §9)";
+        alpha2_deg: "°" = 0.1, Real, ge(0.0), lt(30.0), "assumed, calibrated to Fig. 10 (docs/model.md §9)";
     /// α3: bend angle of joint 3.
-    alpha3_deg: "°" = 0.5, Real, ge(0.0), lt(30.0), "assumed, calibrated to Fig. 10 (docs/model.md §9)";
+        alpha3_deg: "°" = 0.5, Real, ge(0.0), lt(30.0), "assumed, calibrated to Fig. 10 (docs/model.md §9)";
     /// φ1: phase of joint 1 (its input yoke angle offset).
-    joint1_phase_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §2)";
+    joint1_phase_deg: "°" = 0.0, Real, PHASE_LO, PHASE_HI, "assumed (docs/model.md §2)";
     /// φ2: phase of joint 2.
-    joint2_phase_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §2)";
+    joint2_phase_deg: "°" = 0.0, Real, PHASE_LO, PHASE_HI, "assumed (docs/model.md §2)";
     /// φ3: phase of joint 3.
-    joint3_phase_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §2)";
+    joint3_phase_deg: "°" = 0.0, Real, PHASE_LO, PHASE_HI, "assumed (docs/model.md §2)";
     // --- Intermediate support --------------------------------------------------------------
     /// Support span s: distance from the support to joint 2 along the intermediate shaft, below l1.
-    support_span_mm: "mm" = 82.5, Real, gt(0.0), ANY_HI, "paper Table 5 (definition assumed, docs/model.md §6)", design 40.0 => 120.0;
+    support_span_mm: "mm" = 82.5, Real, ge(MIN_LEVER_MM), le(1e4), "paper Table 5 (definition assumed, docs/model.md §6)", design 40.0 => 120.0;
     /// Effective mass mm of the intermediate support.
-    support_mass_kg: "kg" = 2.5, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
+    support_mass_kg: "kg" = 2.5, Real, ge(1e-3), le(1e4), "assumed (docs/model.md §9)";
     /// cY: support damping, horizontal.
-    support_damping_y_ns_per_m: "N·s/m" = 30.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §9)";
+    support_damping_y_ns_per_m: "N·s/m" = 30.0, Real, ge(0.0), le(1e8), "assumed (docs/model.md §9)";
     /// cZ: support damping, vertical.
-    support_damping_z_ns_per_m: "N·s/m" = 30.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §9)";
+    support_damping_z_ns_per_m: "N·s/m" = 30.0, Real, ge(0.0), le(1e8), "assumed (docs/model.md §9)";
     /// kb: support bracket stiffness (in series with the bushing, Eq. 4).
-    bracket_stiffness_n_per_mm: "N/mm" = 475.0, Real, gt(0.0), ANY_HI, "paper Sec. 2.1.1";
+    bracket_stiffness_n_per_mm: "N/mm" = 475.0, Real, gt(0.0), le(1e9), "paper Sec. 2.1.1";
     /// ks: support rubber bushing stiffness (in series with the bracket, Eq. 4).
-    bushing_stiffness_n_per_mm: "N/mm" = 45.0, Real, gt(0.0), ANY_HI, "paper Sec. 2.1.1";
+    bushing_stiffness_n_per_mm: "N/mm" = 45.0, Real, gt(0.0), le(1e9), "paper Sec. 2.1.1";
     // --- Hypoid gear pair: geometry --------------------------------------------------------
     /// N1: pinion tooth count.
-    pinion_teeth: "-" = 10.0, Integer, ge(1.0), ANY_HI, "paper Table 2";
+    pinion_teeth: "-" = 10.0, Integer, ge(1.0), le(1000.0), "paper Table 2";
     /// N2: ring-gear tooth count.
-    gear_teeth: "-" = 41.0, Integer, ge(1.0), ANY_HI, "paper Table 2";
+    gear_teeth: "-" = 41.0, Integer, ge(1.0), le(1000.0), "paper Table 2";
     /// δ1: pinion pitch cone angle.
-    pinion_pitch_cone_deg: "°" = 12.75, Real, ge(0.0), lt(90.0), "paper Table 2";
+        pinion_pitch_cone_deg: "°" = 12.75, Real, ge(0.0), lt(90.0), "paper Table 2";
     /// αn: average pressure angle.
-    pressure_angle_deg: "°" = 21.25, Real, ge(0.0), lt(90.0), "paper Table 2";
+        pressure_angle_deg: "°" = 21.25, Real, ge(0.0), lt(90.0), "paper Table 2";
     /// β1_ref: pinion mean spiral angle at the reference offset.
-    pinion_spiral_ref_deg: "°" = 47.97, Real, ge(0.0), lt(90.0), "paper Table 2";
+        pinion_spiral_ref_deg: "°" = 47.97, Real, ge(0.0), lt(90.0), "paper Table 2";
     /// β2: ring-gear mean spiral angle, below β1_ref.
-    gear_spiral_deg: "°" = 28.27, Real, ge(0.0), lt(90.0), "paper Table 2";
+        gear_spiral_deg: "°" = 28.27, Real, ge(0.0), lt(90.0), "paper Table 2";
     /// R1_ref: pinion mean radius at the reference offset.
-    pinion_radius_ref_mm: "mm" = 18.8, Real, gt(0.0), ANY_HI, "paper Table 2";
+    pinion_radius_ref_mm: "mm" = 18.8, Real, ge(0.1), le(1e4), "paper Table 2";
     /// R2: ring-gear mean radius; recorded for reference only — the equations use λG = λP·N2/N1 (docs/model.md §5).
-    gear_radius_mm: "mm" = 71.7, Real, gt(0.0), ANY_HI, "paper Table 2";
+    gear_radius_mm: "mm" = 71.7, Real, gt(0.0), le(1e5), "paper Table 2";
     /// E_ref: the axis offset at which Table 2's spiral angles hold (calibrates R_ε).
-    offset_ref_mm: "mm" = 38.0, Real, gt(0.0), ANY_HI, "paper Table 5 (current design)";
+    offset_ref_mm: "mm" = 38.0, Real, gt(0.0), le(1e4), "paper Table 5 (current design)";
     /// E: hypoid axis offset (design variable); |E| below R_ε = E_ref/sin(β1_ref − β2).
-    axis_offset_mm: "mm" = 38.0, Real, ANY_LO, ANY_HI, "paper Table 5 (effect assumed, docs/model.md §5)", design 20.0 => 60.0;
+    axis_offset_mm: "mm" = 38.0, Real, gt(-1e4), lt(1e4), "paper Table 5 (effect assumed, docs/model.md §5)", design 20.0 => 60.0;
     // --- Hypoid gear pair: bodies and bearings ---------------------------------------------
     /// mP: pinion mass.
-    pinion_mass_kg: "kg" = 1.037, Real, gt(0.0), ANY_HI, "paper Table 3";
+    pinion_mass_kg: "kg" = 1.037, Real, ge(1e-3), le(1e4), "paper Table 3";
     /// mG: ring gear mass.
-    gear_mass_kg: "kg" = 6.162, Real, gt(0.0), ANY_HI, "paper Table 3";
+    gear_mass_kg: "kg" = 6.162, Real, ge(1e-3), le(1e4), "paper Table 3";
     /// kPX: pinion bearing stiffness, axial X.
-    pinion_bearing_kx_n_per_m: "N/m" = 8.6e8, Real, gt(0.0), ANY_HI, "paper Table 3";
+    pinion_bearing_kx_n_per_m: "N/m" = 8.6e8, Real, gt(0.0), le(1e13), "paper Table 3";
     /// kPY: pinion bearing stiffness, Y.
-    pinion_bearing_ky_n_per_m: "N/m" = 1.6e9, Real, gt(0.0), ANY_HI, "paper Table 3";
+    pinion_bearing_ky_n_per_m: "N/m" = 1.6e9, Real, gt(0.0), le(1e13), "paper Table 3";
     /// kPZ: pinion bearing stiffness, tangential Z.
-    pinion_bearing_kz_n_per_m: "N/m" = 1.6e9, Real, gt(0.0), ANY_HI, "paper Table 3";
+    pinion_bearing_kz_n_per_m: "N/m" = 1.6e9, Real, gt(0.0), le(1e13), "paper Table 3";
     /// kGX: gear bearing stiffness, X.
-    gear_bearing_kx_n_per_m: "N/m" = 2.8e9, Real, gt(0.0), ANY_HI, "paper Table 3";
+    gear_bearing_kx_n_per_m: "N/m" = 2.8e9, Real, gt(0.0), le(1e13), "paper Table 3";
     /// kGY: gear bearing stiffness, Y.
-    gear_bearing_ky_n_per_m: "N/m" = 6.9e8, Real, gt(0.0), ANY_HI, "paper Table 3";
+    gear_bearing_ky_n_per_m: "N/m" = 6.9e8, Real, gt(0.0), le(1e13), "paper Table 3";
     /// kGZ: gear bearing stiffness, Z.
-    gear_bearing_kz_n_per_m: "N/m" = 2.8e9, Real, gt(0.0), ANY_HI, "paper Table 3";
+    gear_bearing_kz_n_per_m: "N/m" = 2.8e9, Real, gt(0.0), le(1e13), "paper Table 3";
     /// cPX: pinion bearing damping, X.
-    pinion_bearing_cx_ns_per_m: "N·s/m" = 1050.0, Real, ge(0.0), ANY_HI, "paper Table 3";
+    pinion_bearing_cx_ns_per_m: "N·s/m" = 1050.0, Real, ge(0.0), le(1e8), "paper Table 3";
     /// cPY: pinion bearing damping, Y.
-    pinion_bearing_cy_ns_per_m: "N·s/m" = 1050.0, Real, ge(0.0), ANY_HI, "paper Table 3";
+    pinion_bearing_cy_ns_per_m: "N·s/m" = 1050.0, Real, ge(0.0), le(1e8), "paper Table 3";
     /// cPZ: pinion bearing damping, Z.
-    pinion_bearing_cz_ns_per_m: "N·s/m" = 1050.0, Real, ge(0.0), ANY_HI, "paper Table 3";
+    pinion_bearing_cz_ns_per_m: "N·s/m" = 1050.0, Real, ge(0.0), le(1e8), "paper Table 3";
     /// cGX: gear bearing damping, X.
-    gear_bearing_cx_ns_per_m: "N·s/m" = 1000.0, Real, ge(0.0), ANY_HI, "paper Table 3";
+    gear_bearing_cx_ns_per_m: "N·s/m" = 1000.0, Real, ge(0.0), le(1e8), "paper Table 3";
     /// cGY: gear bearing damping, Y.
-    gear_bearing_cy_ns_per_m: "N·s/m" = 1000.0, Real, ge(0.0), ANY_HI, "paper Table 3";
+    gear_bearing_cy_ns_per_m: "N·s/m" = 1000.0, Real, ge(0.0), le(1e8), "paper Table 3";
     /// cGZ: gear bearing damping, Z.
-    gear_bearing_cz_ns_per_m: "N·s/m" = 1000.0, Real, ge(0.0), ANY_HI, "paper Table 3";
+    gear_bearing_cz_ns_per_m: "N·s/m" = 1000.0, Real, ge(0.0), le(1e8), "paper Table 3";
     // --- Hypoid gear pair: mesh ------------------------------------------------------------
     /// k_m: mean mesh stiffness along the line of action.
-    mesh_stiffness_n_per_m: "N/m" = 2.0e8, Real, gt(0.0), ANY_HI, "assumed (docs/model.md §9)";
+    mesh_stiffness_n_per_m: "N/m" = 2.0e8, Real, gt(0.0), le(1e13), "assumed (docs/model.md §9)";
     /// a_1: relative mesh-stiffness ripple at the mesh order (Eq. 25); Σ|a_i| below 1.
-    mesh_ripple_amp_1: "-" = 0.10, Real, ge(0.0), lt(1.0), "assumed (docs/model.md §9)";
+        mesh_ripple_amp_1: "-" = 0.10, Real, ge(0.0), lt(1.0), "assumed (docs/model.md §9)";
     /// a_2: relative mesh-stiffness ripple at twice the mesh order.
-    mesh_ripple_amp_2: "-" = 0.0, Real, ge(0.0), lt(1.0), "assumed (docs/model.md §5)";
+        mesh_ripple_amp_2: "-" = 0.0, Real, ge(0.0), lt(1.0), "assumed (docs/model.md §5)";
     /// a_3: relative mesh-stiffness ripple at three times the mesh order.
-    mesh_ripple_amp_3: "-" = 0.0, Real, ge(0.0), lt(1.0), "assumed (docs/model.md §5)";
+        mesh_ripple_amp_3: "-" = 0.0, Real, ge(0.0), lt(1.0), "assumed (docs/model.md §5)";
     /// a_4: relative mesh-stiffness ripple at four times the mesh order.
-    mesh_ripple_amp_4: "-" = 0.0, Real, ge(0.0), lt(1.0), "assumed (docs/model.md §5)";
+        mesh_ripple_amp_4: "-" = 0.0, Real, ge(0.0), lt(1.0), "assumed (docs/model.md §5)";
     /// φ_k,1: phase of the first ripple harmonic.
-    mesh_ripple_phase_1_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
+    mesh_ripple_phase_1_deg: "°" = 0.0, Real, PHASE_LO, PHASE_HI, "assumed (docs/model.md §5)";
     /// φ_k,2: phase of the second ripple harmonic.
-    mesh_ripple_phase_2_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
+    mesh_ripple_phase_2_deg: "°" = 0.0, Real, PHASE_LO, PHASE_HI, "assumed (docs/model.md §5)";
     /// φ_k,3: phase of the third ripple harmonic.
-    mesh_ripple_phase_3_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
+    mesh_ripple_phase_3_deg: "°" = 0.0, Real, PHASE_LO, PHASE_HI, "assumed (docs/model.md §5)";
     /// φ_k,4: phase of the fourth ripple harmonic.
-    mesh_ripple_phase_4_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
+    mesh_ripple_phase_4_deg: "°" = 0.0, Real, PHASE_LO, PHASE_HI, "assumed (docs/model.md §5)";
     /// e_1: transmission-error amplitude at the mesh order (Eq. 29).
-    te_amp_1_um: "µm" = 5.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §9)";
+    te_amp_1_um: "µm" = 5.0, Real, ge(0.0), le(1e4), "assumed (docs/model.md §9)";
     /// e_2: transmission-error amplitude at twice the mesh order.
-    te_amp_2_um: "µm" = 0.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §5)";
+    te_amp_2_um: "µm" = 0.0, Real, ge(0.0), le(1e4), "assumed (docs/model.md §5)";
     /// e_3: transmission-error amplitude at three times the mesh order.
-    te_amp_3_um: "µm" = 0.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §5)";
+    te_amp_3_um: "µm" = 0.0, Real, ge(0.0), le(1e4), "assumed (docs/model.md §5)";
     /// e_4: transmission-error amplitude at four times the mesh order.
-    te_amp_4_um: "µm" = 0.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §5)";
+    te_amp_4_um: "µm" = 0.0, Real, ge(0.0), le(1e4), "assumed (docs/model.md §5)";
     /// φ_e,1: phase of the first transmission-error harmonic.
-    te_phase_1_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
+    te_phase_1_deg: "°" = 0.0, Real, PHASE_LO, PHASE_HI, "assumed (docs/model.md §5)";
     /// φ_e,2: phase of the second transmission-error harmonic.
-    te_phase_2_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
+    te_phase_2_deg: "°" = 0.0, Real, PHASE_LO, PHASE_HI, "assumed (docs/model.md §5)";
     /// φ_e,3: phase of the third transmission-error harmonic.
-    te_phase_3_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
+    te_phase_3_deg: "°" = 0.0, Real, PHASE_LO, PHASE_HI, "assumed (docs/model.md §5)";
     /// φ_e,4: phase of the fourth transmission-error harmonic.
-    te_phase_4_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §5)";
+    te_phase_4_deg: "°" = 0.0, Real, PHASE_LO, PHASE_HI, "assumed (docs/model.md §5)";
     /// ξ: mesh damping ratio (Eq. 26), on the mean mesh stiffness.
-    mesh_damping_ratio: "-" = 0.07, Real, ge(0.0), ANY_HI, "assumed, inside the paper's 0.03–0.17", design 0.03 => 0.17;
+    mesh_damping_ratio: "-" = 0.07, Real, ge(0.0), le(10.0), "assumed, inside the paper's 0.03–0.17", design 0.03 => 0.17;
     /// 1 = mesh damping acts always (paper); 0 = only while the teeth touch (|x_n| > b).
-    mesh_damping_in_backlash: "-" = 1.0, Flag, ANY_LO, ANY_HI, "paper Eq. 24 (option docs/model.md §5)";
+        mesh_damping_in_backlash: "-" = 1.0, Flag, ANY_LO, ANY_HI, "paper Eq. 24 (option docs/model.md §5)";
     /// Full backlash 2b (design variable).
-    backlash_mm: "mm" = 0.15, Real, ge(0.0), ANY_HI, "paper Table 5", design 0.1 => 0.2;
+    backlash_mm: "mm" = 0.15, Real, ge(0.0), le(10.0), "paper Table 5", design 0.1 => 0.2;
     // --- Operating point -------------------------------------------------------------------
     /// Ω: commanded motor speed.
-    speed_rpm: "rpm" = 1500.0, Real, ge(0.0), ANY_HI, "paper Sec. 3 (validation case)";
+    speed_rpm: "rpm" = 1500.0, Real, ge(0.0), le(1e5), "paper Sec. 3 (validation case)";
     /// T0: mean motor torque (the brakes take T0·i/2 each).
-    torque_nm: "N·m" = 50.0, Real, ANY_LO, ANY_HI, "paper Sec. 3 (validation case)";
+    torque_nm: "N·m" = 50.0, Real, ge(-1e6), le(1e6), "paper Sec. 3 (validation case)";
     /// Ta: amplitude of the fluctuating motor torque.
-    fluct_torque_nm: "N·m" = 5.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §4)";
+    fluct_torque_nm: "N·m" = 5.0, Real, ge(-1e6), le(1e6), "assumed (docs/model.md §4)";
     /// n_e: order of the fluctuating torque (per motor revolution).
-    fluct_order: "-" = 2.0, Real, ge(0.0), ANY_HI, "assumed: firing order of a four-cylinder engine";
+    fluct_order: "-" = 2.0, Real, ge(0.0), le(100.0), "assumed: firing order of a four-cylinder engine";
     /// φ_f: phase of the fluctuating torque.
-    fluct_phase_deg: "°" = 0.0, Real, ANY_LO, ANY_HI, "assumed (docs/model.md §4)";
+    fluct_phase_deg: "°" = 0.0, Real, PHASE_LO, PHASE_HI, "assumed (docs/model.md §4)";
     /// f_c: speed-governor bandwidth (0 removes the governor).
-    governor_bandwidth_hz: "Hz" = 2.0, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §4)";
+    governor_bandwidth_hz: "Hz" = 2.0, Real, ge(0.0), le(1e3), "assumed (docs/model.md §4)";
     /// ζ_c: speed-governor damping ratio.
-    governor_damping_ratio: "-" = 0.7, Real, ge(0.0), ANY_HI, "assumed (docs/model.md §4)";
+    governor_damping_ratio: "-" = 0.7, Real, ge(0.0), le(100.0), "assumed (docs/model.md §4)";
     // --- Simulation ------------------------------------------------------------------------
     /// RK4 time step; at most the stability bound 2.78/ω_max.
-    dt_s: "s" = 1.0e-5, Real, gt(0.0), ANY_HI, "docs/model.md §7";
+    dt_s: "s" = 1.0e-5, Real, gt(0.0), le(1.0), "docs/model.md §7";
     /// Fixed mode only: settling time before the measurement window; a whole multiple of dt_s (not used in the periodic mode).
-    settle_s: "s" = 1.0, Real, ge(0.0), ANY_HI, "docs/model.md §7 (fixed mode only)";
+    settle_s: "s" = 1.0, Real, ge(0.0), le(1e7), "docs/model.md §7 (fixed mode only)";
     /// Fixed mode only: measurement window; a whole multiple of dt_s (not used in the periodic mode).
-    window_s: "s" = 0.4, Real, gt(0.0), ANY_HI, "docs/model.md §7 (fixed mode only)";
+    window_s: "s" = 0.4, Real, gt(0.0), le(1e7), "docs/model.md §7 (fixed mode only)";
     /// 1 = measure on the periodic steady state (default); 0 = the fixed mode: settle_s, then window_s.
-    periodic_steady_state: "-" = 1.0, Flag, ANY_LO, ANY_HI, "docs/model.md §7b";
+        periodic_steady_state: "-" = 1.0, Flag, ANY_LO, ANY_HI, "docs/model.md §7b";
     /// Periodic mode: a point is settled when its steady_error (estimated largest relative error of the measures) is at most this.
-    steady_tol: "-" = 1.0e-6, Real, gt(0.0), lt(1.0), "docs/model.md §7b";
+        steady_tol: "-" = 1.0e-6, Real, gt(0.0), lt(1.0), "docs/model.md §7b";
     /// Periodic mode: periods allowed before the window; a point not settled by then is `not_settled`.
-    max_settle_periods: "-" = 2000.0, Integer, ge(1.0), MAX_PERIODS, "docs/model.md §7b";
+        max_settle_periods: "-" = 2000.0, Integer, ge(1.0), MAX_PERIODS, "docs/model.md §7b";
     /// Periodic mode: whole periods in the measurement window.
-    window_periods: "-" = 1.0, Integer, ge(1.0), MAX_PERIODS, "docs/model.md §7b";
+        window_periods: "-" = 1.0, Integer, ge(1.0), MAX_PERIODS, "docs/model.md §7b";
 }
 
 /// The description of the parameter called `name`, if the model has one.

@@ -174,6 +174,12 @@ pub fn expm(a: &Mat<f64>) -> Mat<f64> {
     let norm = (0..n)
         .map(|j| (0..n).map(|i| a[(i, j)].abs()).sum::<f64>())
         .fold(0.0, f64::max);
+    if !norm.is_finite() {
+        // no exponential to take (and the squaring count below would saturate): a NaN
+        // preconditioner makes the point diverge, identically on every path
+        return Mat::<f64>::from_fn(n, n, |_, _| f64::NAN);
+    }
+    // at most log2(f64::MAX/0.125) ≈ 1027 squarings
     let s = if norm > 0.125 {
         (norm / 0.125).log2().ceil() as i32
     } else {

@@ -5,16 +5,22 @@
 //! `params` ← `driveline` ← `modes`, `steady` ← `validate`.
 
 use crate::error::ModelError;
-use crate::params::{Params, PARAMS};
+use crate::params::{
+    Params, MAX_NOMINAL_PHASE_RAD, MAX_STATIC_TWIST_RAD, MAX_STEPS_PER_POINT, MIN_LEVER_MM, PARAMS,
+};
 
 impl Params {
     /// Checks every parameter's own range, then the checks that involve several of them:
-    /// support span below l1, |E| below R_ε, β2 below β1_ref, d below D, Σ|a_i| below 1,
-    /// in the periodic mode a common period (speed above 0, a ripple order with n_e·q whole
-    /// for q ≤ 4), in the fixed mode settle and window whole multiples of dt, and dt within
-    /// the RK4 stability bound.
+    /// support span at least [`MIN_LEVER_MM`] from both joints of the intermediate shaft,
+    /// |E| below R_ε, β2 below β1_ref, d below D, Σ|a_i| below 1, static shaft twists at most
+    /// [`MAX_STATIC_TWIST_RAD`], in the periodic mode a common period (speed above 0, a ripple
+    /// order with n_e·q whole for q ≤ 4) and at most [`MAX_STEPS_PER_POINT`] steps, in the
+    /// fixed mode settle and window whole multiples of dt, at most [`MAX_STEPS_PER_POINT`]
+    /// steps and a final mesh phase at most [`MAX_NOMINAL_PHASE_RAD`], then a finite modal
+    /// analysis and dt within its RK4 stability bound.
     pub fn validate(&self) -> Result<(), ModelError> {
         self.validate_without_stability()?;
+        // an overflowed analysis (a non-finite frequency or bound) is an error of `modes`
         let modes = crate::modes::modes(self)?;
         let (bound_s, index) = modes.stability_bound_s();
         if self.dt_s > bound_s {
@@ -39,12 +45,15 @@ impl Params {
             value,
             allowed,
         };
-        if self.support_span_mm >= self.intermediate_shaft_length_mm {
+        if self.support_span_mm > self.intermediate_shaft_length_mm - MIN_LEVER_MM {
             return Err(invalid(
                 "support_span_mm",
                 self.support_span_mm,
                 format!(
-                    "(0, {}) mm: below the intermediate shaft length `intermediate_shaft_length_mm`",
+                    "[{MIN_LEVER_MM}, {}] mm: at least {MIN_LEVER_MM} mm from joint 2 and from \
+                     joint 1 along the intermediate shaft `intermediate_shaft_length_mm` = {} mm \
+                     (the levers L1 = l1 − s and L2 = s of Eq. 7)",
+                    self.intermediate_shaft_length_mm - MIN_LEVER_MM,
                     self.intermediate_shaft_length_mm
                 ),
             ));
@@ -93,13 +102,53 @@ impl Params {
                 format!("amplitudes with Σ a_i < 1 so the mesh stiffness stays positive (Σ a_i = {ripple})"),
             ));
         }
+        self.check_static_twist()?;
         if self.periodic_steady_state != 0.0 {
             // the periodic mode needs a common period; settle_s and window_s are not used
-            crate::steady::Period::of(self)?;
+            let period = crate::steady::Period::of(self)?;
+            let periods = self.max_settle_periods + self.window_periods + 1.0;
+            let steps = period.steps as f64 * periods;
+            if steps > MAX_STEPS_PER_POINT {
+                let allowed =
+                    (MAX_STEPS_PER_POINT / period.steps as f64).floor() - self.window_periods - 1.0;
+                if allowed < 1.0 {
+                    return Err(invalid(
+                        "speed_rpm",
+                        self.speed_rpm,
+                        format!(
+                            "a speed whose period T_p = {:e} s spans fewer steps of dt_s = {:e} s \
+                             ({} now) than {MAX_STEPS_PER_POINT:e}/(window_periods + 2) RK4 steps",
+                            period.period_s, self.dt_s, period.steps
+                        ),
+                    ));
+                }
+                return Err(invalid(
+                    "max_settle_periods",
+                    self.max_settle_periods,
+                    format!(
+                        "at most {allowed} here: {} steps per period (T_p = {:e} s at dt_s = {:e} s) \
+                         times (max_settle_periods + window_periods + 1) must not exceed \
+                         {MAX_STEPS_PER_POINT:e} RK4 steps per point",
+                        period.steps, period.period_s, self.dt_s
+                    ),
+                ));
+            }
             return Ok(());
         }
         for (name, value) in [("settle_s", self.settle_s), ("window_s", self.window_s)] {
             let n = value / self.dt_s;
+            if n > MAX_STEPS_PER_POINT {
+                return Err(invalid(
+                    name,
+                    value,
+                    format!(
+                        "at most {:e} s: {MAX_STEPS_PER_POINT:e} steps of dt_s = {:e} s \
+                         ({name}/dt_s = {n:e})",
+                        MAX_STEPS_PER_POINT * self.dt_s,
+                        self.dt_s
+                    ),
+                ));
+            }
             if (n - n.round()).abs() > 1e-6 * n.max(1.0) {
                 return Err(invalid(
                     name,
@@ -109,6 +158,79 @@ impl Params {
                         self.dt_s
                     ),
                 ));
+            }
+        }
+        let total = (self.settle_s + self.window_s) / self.dt_s;
+        if total > MAX_STEPS_PER_POINT {
+            return Err(invalid(
+                "settle_s",
+                self.settle_s,
+                format!(
+                    "settle_s + window_s at most {:e} s: {MAX_STEPS_PER_POINT:e} RK4 steps of \
+                     dt_s = {:e} s per point",
+                    MAX_STEPS_PER_POINT * self.dt_s,
+                    self.dt_s
+                ),
+            ));
+        }
+        // The fixed mode's angles grow as Ω·t: the fastest phase the run evaluates sin/cos of
+        // (the mesh phase N1·Ω·t, the motor ripple n_e·Ω·t) must stay well inside the range
+        // where the batch's kernels match libm (MAX_ANGLE_RAD).
+        let rate = self.pinion_teeth.max(self.fluct_order).max(1.0)
+            * self.speed_rpm
+            * std::f64::consts::TAU
+            / 60.0;
+        let end_s = self.settle_s + self.window_s;
+        if rate * end_s > MAX_NOMINAL_PHASE_RAD {
+            return Err(invalid(
+                "settle_s",
+                self.settle_s,
+                format!(
+                    "settle_s + window_s at most {:e} s at {} rpm: the mesh phase N1·Ω·t (or the \
+                     ripple phase n_e·Ω·t) must stay below {MAX_NOMINAL_PHASE_RAD:e} rad",
+                    MAX_NOMINAL_PHASE_RAD / rate,
+                    self.speed_rpm
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Refuses a shaft that the mean torque would twist by more than [`MAX_STATIC_TWIST_RAD`]:
+    /// |T0|/k1, |T0|/k2, |T0|/k3 and |T_b|/k4, |T_b|/k5 (T_b = T0·i/2), the preloads of the
+    /// initial condition (docs/model.md §7).
+    fn check_static_twist(&self) -> Result<(), ModelError> {
+        let d = crate::driveline::Derived::new(self);
+        let t0 = self.torque_nm.abs();
+        let tb = d.brake_torque.abs();
+        let shafts = [
+            ("k1_nm_per_rad", d.k1, t0),
+            ("k2_nm_per_rad", d.k2, t0),
+            ("k3_nm_per_rad", d.k3, t0),
+            ("k4_nm_per_rad", d.k4, tb),
+            ("k5_nm_per_rad", d.k5, tb),
+        ];
+        for (name, k, torque) in shafts {
+            if torque / k > MAX_STATIC_TWIST_RAD {
+                let from_geometry = self.stiffness_from_geometry != 0.0
+                    && matches!(name, "k1_nm_per_rad" | "k2_nm_per_rad");
+                return Err(ModelError::InvalidParameter {
+                    name: name.to_string(),
+                    value: k,
+                    allowed: format!(
+                        "≥ {:e} N·m/rad at torque_nm = {} N·m{}: a static twist |T|/k of at \
+                         most {MAX_STATIC_TWIST_RAD} rad (it would be {:e} rad; a steel shaft \
+                         yields long before)",
+                        torque / MAX_STATIC_TWIST_RAD,
+                        self.torque_nm,
+                        if from_geometry {
+                            " (k from the tube geometry, Eq. 2)"
+                        } else {
+                            ""
+                        },
+                        torque / k
+                    ),
+                });
             }
         }
         Ok(())

@@ -1,8 +1,9 @@
 //! The batch path against the scalar reference, and its determinism.
 
-use drivesweep_model::batch::{simulate_batch, BatchOptions};
+use drivesweep_model::batch::{simulate_batch, simulate_validated, validate_batch, BatchOptions};
+use drivesweep_model::integrate::run_scalar;
 use drivesweep_model::lanes::SimdWidth;
-use drivesweep_model::{simulate, Params, Status};
+use drivesweep_model::{simulate, Derived, Params, Status};
 
 /// SplitMix64: a small, well-known generator, so the random sets are the same on every run.
 struct SplitMix(u64);
@@ -157,11 +158,14 @@ fn results_are_bitwise_identical_whatever_threads_chunks_and_width() {
 
 #[test]
 fn a_diverged_set_is_reported_and_the_batch_goes_on() {
-    // A set whose support is so light that its mode is beyond the step's stability is refused
-    // by validation; so build divergence from a legitimately huge excitation instead.
+    // Validation refuses every set that could diverge (a light support beyond the step's
+    // stability, a 1e300 N·m excitation beyond fluct_torque_nm's range), so build divergence
+    // from a huge excitation past validation, as `simulate_validated` allows.
     let mut sets = random_sets(9, 5);
+    let setting = validate_batch(&sets).unwrap();
     sets[4].fluct_torque_nm = 1e300;
-    let out = simulate_batch(&sets, &BatchOptions::default()).unwrap();
+    assert!(sets[4].validate().is_err());
+    let out = simulate_validated(&sets, &setting, &BatchOptions::default());
     assert_eq!(out[4].status, Status::Diverged);
     assert!(out[4].measures.is_none());
     for (i, o) in out.iter().enumerate() {
@@ -177,7 +181,8 @@ fn a_diverged_set_is_reported_and_the_batch_goes_on() {
             }
         }
     }
-    assert_eq!(simulate(&sets[4]).unwrap().status, Status::Diverged);
+    let d = Derived::new(&sets[4]);
+    assert_eq!(run_scalar(&d, &sets[4], |_| {}).status, Status::Diverged);
 }
 
 /// Sets for the periodic mode: random speeds (so different periods and steps in one group),
@@ -334,8 +339,9 @@ fn a_lane_is_refilled_as_soon_as_its_point_is_done() {
 #[test]
 fn a_diverging_point_in_a_periodic_batch_is_reported_and_its_lane_reused() {
     let mut sets = periodic_sets(12, 5, 1.0);
-    sets[3].fluct_torque_nm = 1e300;
-    let out = simulate_batch(&sets, &BatchOptions::default()).unwrap();
+    let setting = validate_batch(&sets).unwrap();
+    sets[3].fluct_torque_nm = 1e300; // beyond its range: past validation on purpose
+    let out = simulate_validated(&sets, &setting, &BatchOptions::default());
     assert_eq!(out[3].status, Status::Diverged);
     assert!(out[3].measures.is_none());
     for (i, o) in out.iter().enumerate() {

@@ -11,17 +11,20 @@ use serde_json::{json, Map, Value};
 use crate::dataset::write::F64TableWriter;
 
 /// The measures of an outcome as one JSON object: the section-10 names, numbers (null when
-/// diverged); how the answer was reached: `steady_error` \[-\] (null in the fixed mode or when
-/// not finite: JSON has no infinity), `settle_periods` (null in the fixed mode), `dt_used_s`
-/// \[s\], `set_steps` (RK4 steps); and `status` (`ok`, `not_settled`, `diverged`).
+/// diverged; the model guarantees every other status carries finite measures, so a number is
+/// never an infinity JSON cannot hold); how the answer was reached: `steady_error` \[-\] (null
+/// in the fixed mode or when not finite: JSON has no infinity), `settle_periods` (null in the
+/// fixed mode), `dt_used_s` \[s\], `set_steps` (RK4 steps); and `status` (`ok`, `not_settled`,
+/// `implausible`, `diverged`: the scalar path's [`Status`](drivesweep_model::Status), decided by
+/// the same rule as the batch's, `drivesweep_model::measures::classify`).
 pub fn measures_json(outcome: &Outcome) -> Value {
     let mut m = Map::new();
     let values = outcome.measures.map(|m| m.to_array());
     for (i, name) in MEASURE_NAMES.iter().enumerate() {
-        m.insert(
-            name.to_string(),
-            values.map_or(Value::Null, |v| json!(v[i])),
-        );
+        // a non-finite number would serialise as null silently: write null only for a
+        // missing measure, and never a non-finite one (the model turns those into `diverged`)
+        let value = values.map(|v| v[i]).filter(|v| v.is_finite());
+        m.insert(name.to_string(), value.map_or(Value::Null, |v| json!(v)));
     }
     let info = &outcome.info;
     m.insert(

@@ -100,10 +100,15 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
         }
     }
     let f = r.failures;
-    if f.not_settled + f.diverged + f.invalid > 0 {
+    if f.not_settled + f.diverged + f.implausible + f.invalid > 0 {
+        let implausible = if f.implausible > 0 {
+            format!(", {} implausible", f.implausible)
+        } else {
+            String::new()
+        };
         writeln!(
             stdout,
-            "  failed candidates (fitness +inf, listed in best.json): {} not settled, {} diverged, {} invalid",
+            "  failed candidates (fitness +inf, listed in best.json): {} not settled, {} diverged, {} invalid{implausible}",
             f.not_settled,
             f.diverged,
             f.invalid

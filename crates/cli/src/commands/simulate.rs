@@ -102,6 +102,14 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
     writeln!(out, "  {:<26} {:>14.6e} s", "dt_used_s", info.dt_used_s)?;
     writeln!(out, "  {:<26} {:>14}", "set_steps", info.set_steps)?;
     writeln!(out, "  {:<26} {:>14}", "status", outcome.status.as_str())?;
+    if outcome.status == Status::Implausible {
+        writeln!(
+            out,
+            "warning: the response exceeds the model's physical scales (a displacement, the mesh \
+             deflection or the speed fluctuation beyond the limits of docs/model.md §10b): the \
+             equations no longer describe this driveline, so the measures are not to be trusted"
+        )?;
+    }
     if outcome.status == Status::NotSettled {
         writeln!(
             out,

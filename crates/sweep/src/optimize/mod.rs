@@ -221,6 +221,8 @@ pub struct FailureCounts {
     pub not_settled: usize,
     /// Candidates with a point whose integration diverged.
     pub diverged: usize,
+    /// Candidates with a point whose response is implausible (and none diverged).
+    pub implausible: usize,
     /// Candidates the model's validation refused.
     pub invalid: usize,
 }
@@ -713,6 +715,7 @@ pub fn optimize(
     let failures = FailureCounts {
         not_settled: failed_of(CandidateStatus::NotSettled),
         diverged: failed_of(CandidateStatus::Diverged),
+        implausible: failed_of(CandidateStatus::Implausible),
         invalid: failed_of(CandidateStatus::Invalid),
     };
     let files = [

@@ -13,17 +13,22 @@ pub enum CandidateStatus {
     NotSettled,
     /// Diverged (or gave a non-finite measure) at some operating point.
     Diverged,
+    /// Finite measures beyond the model's physical scales at some operating point (and
+    /// diverged at none); failed like a diverged candidate, so the search never optimises
+    /// towards a response the model does not describe.
+    Implausible,
     /// Its parameter set failed validation (e.g. dt above the RK4 bound) and was not simulated.
     Invalid,
 }
 
 impl CandidateStatus {
-    /// `"ok"`, `"not_settled"`, `"diverged"` or `"invalid"`.
+    /// `"ok"`, `"not_settled"`, `"diverged"`, `"implausible"` or `"invalid"`.
     pub fn as_str(self) -> &'static str {
         match self {
             CandidateStatus::Ok => "ok",
             CandidateStatus::NotSettled => "not_settled",
             CandidateStatus::Diverged => "diverged",
+            CandidateStatus::Implausible => "implausible",
             CandidateStatus::Invalid => "invalid",
         }
     }
@@ -86,6 +91,14 @@ pub(super) fn failure_message(sims: &[SetOutcome], base: &Params) -> Option<Stri
         problems.push(format!(
             "diverged at operating point {}",
             diverged.join(", ")
+        ));
+    }
+    let implausible = at(Status::Implausible);
+    if !implausible.is_empty() {
+        problems.push(format!(
+            "implausible (a response beyond the model's physical scales: displacement, mesh \
+             deflection or speed fluctuation) at operating point {}",
+            implausible.join(", ")
         ));
     }
     let unsettled = at(Status::NotSettled);
@@ -246,10 +259,13 @@ impl<'a> DrivelineProblem<'a> {
             message: Some(message),
         };
         if let Some(message) = message {
-            // diverged anywhere is the worse failure; else not settled somewhere
-            let status = if outcomes.iter().any(|(s, _)| *s == Some(Status::NotSettled))
-                && !outcomes.iter().any(|(s, _)| *s == Some(Status::Diverged))
-            {
+            // diverged anywhere is the worst failure, then implausible, then not settled
+            let any = |st: Status| outcomes.iter().any(|(s, _)| *s == Some(st));
+            let status = if any(Status::Diverged) {
+                CandidateStatus::Diverged
+            } else if any(Status::Implausible) {
+                CandidateStatus::Implausible
+            } else if any(Status::NotSettled) {
                 CandidateStatus::NotSettled
             } else {
                 CandidateStatus::Diverged
