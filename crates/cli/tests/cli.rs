@@ -189,7 +189,7 @@ fn value_out_of_range_names_the_parameter_and_range() {
         .status
         .success());
     let o = sweep(&["simulate", "--set", "torque_nm=abc"]);
-    assert_clear_error(&o, &["torque_nm", "not a number"]);
+    assert_clear_error(&o, &["torque_nm", "not a finite number"]);
 }
 
 #[test]

@@ -3,6 +3,13 @@
 
 use super::*;
 
+use crate::study::names::check_folder_name;
+use crate::study::{check_text, kind_hint, read_text, unclosed_flow, FileKind};
+
+/// The most candidates a run may evaluate, population × generations (10⁷): every generation
+/// is kept in memory for `generations.parquet` (about 200 bytes a candidate, so 2 GB).
+pub const MAX_CANDIDATES: u64 = 10_000_000;
+
 /// A design variable: a real-valued model parameter and the interval searched.
 #[derive(Debug, Clone, Copy)]
 pub struct Variable {
@@ -117,11 +124,78 @@ impl Problem for ConfigProbe {
     }
 }
 
+/// Every number of the file is finite: `Err` names the first that is not (its key, what is
+/// allowed, its line and column), before any of them reaches arithmetic.
+fn check_numbers(raw: &RawConfig, text: &str) -> Result<(), String> {
+    /// A number of the file: its key, where it is written (line, column), its value.
+    type Number = (String, Option<(usize, usize)>, f64);
+    let ops = raw.operators.clone().unwrap_or_default();
+    let mut numbers: Vec<Number> = Vec::new();
+    let top = [
+        ("stall_tolerance", raw.stall_tolerance),
+        ("convergence_tolerance", raw.convergence_tolerance),
+    ];
+    for (key, v) in top {
+        if let Some(v) = v {
+            numbers.push((key.to_string(), locate_key(text, key), v));
+        }
+    }
+    let operators = [
+        ("crossover_eta", ops.crossover_eta),
+        ("crossover_probability", ops.crossover_probability),
+        ("mutation_eta", ops.mutation_eta),
+        ("mutation_probability", ops.mutation_probability.flatten()),
+    ];
+    for (key, v) in operators {
+        if let Some(v) = v {
+            numbers.push((
+                format!("operators.{key}"),
+                locate_in(text, "operators", key),
+                v,
+            ));
+        }
+    }
+    for (key, v) in raw.simulation.clone().unwrap_or_default().given() {
+        numbers.push((
+            format!("simulation.{key}"),
+            locate_in(text, "simulation", key),
+            v,
+        ));
+    }
+    for (n, bounds) in raw.variables.iter().flat_map(|v| v.0.iter()) {
+        for v in bounds.iter().flatten() {
+            let name = n.0.name;
+            numbers.push((
+                format!("variables.{name}"),
+                locate_in(text, "variables", name),
+                *v,
+            ));
+        }
+    }
+    for (m, w) in raw.objectives.iter().flat_map(|o| o.0.iter()) {
+        if let Some(w) = w {
+            let name = m.to_string();
+            numbers.push((
+                format!("objectives.{name}"),
+                locate_in(text, "objectives", &name),
+                *w,
+            ));
+        }
+    }
+    match numbers.into_iter().find(|n| !n.2.is_finite()) {
+        Some((field, location, v)) => Err(at(
+            format!("{field}: {v} is not allowed (allowed: a finite number)"),
+            location,
+        )),
+        None => Ok(()),
+    }
+}
+
 impl Plan {
-    /// Reads and resolves a configuration file.
+    /// Reads and resolves a configuration file (at most [`crate::study::MAX_FILE_BYTES`]).
     pub fn read(path: &Path) -> Result<Self, OptimizeError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| OptimizeError::Read {
+        let text = read_text(path).map_err(|source| OptimizeError::Read {
             path: name.clone(),
             source,
         })?;
@@ -135,12 +209,21 @@ impl Plan {
     /// Parses and resolves a configuration from YAML text; `path` names it in errors and
     /// `default_name` is the run name when the file gives none.
     pub fn parse(text: &str, path: &str, default_name: &str) -> Result<Self, OptimizeError> {
+        let fail = |message: String| OptimizeError::Config {
+            path: path.to_string(),
+            message,
+        };
+        check_text(text).map_err(fail)?;
         let raw: RawConfig = if is_blank_yaml(text) {
             RawConfig::default()
         } else {
-            serde_norway::from_str(text).map_err(|e| OptimizeError::Config {
-                path: path.to_string(),
-                message: with_location(text, &suggest_known(&e.to_string())),
+            serde_norway::from_str(text).map_err(|e| {
+                let message = unclosed_flow(text)
+                    .unwrap_or_else(|| with_location(text, &suggest_known(&e.to_string())));
+                fail(match kind_hint(text, FileKind::Optimization) {
+                    Some(hint) => format!("{message}; {hint}"),
+                    None => message,
+                })
             })?
         };
         Self::resolve(raw, text, path, default_name)
@@ -160,19 +243,15 @@ impl Plan {
 
         // Name.
         let name = raw.name.clone().unwrap_or_else(|| default_name.to_string());
-        let name_ok = !name.is_empty()
-            && !name.starts_with('.')
-            && name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
-        if !name_ok {
-            return Err(fail(at(
-                format!(
-                    "name: `{name}` is not a folder name (letters, digits, `-`, `_`, `.`; not starting with `.`)"
-                ),
-                locate_key(text, "name"),
-            )));
+        if let Err(m) = check_folder_name(&name) {
+            let m = if raw.name.is_none() {
+                format!("{m}; the default is the file's name: give `name:`")
+            } else {
+                m
+            };
+            return Err(fail(at(m, locate_key(text, "name"))));
         }
+        check_numbers(&raw, text).map_err(&fail)?;
 
         // Base and simulation.
         let mut base = Params::default();
@@ -383,7 +462,7 @@ impl Plan {
                 let mutated_default = ((population as f64 * d.mutated_count as f64
                     / d.population as f64)
                     .round() as usize)
-                    .min(population.saturating_sub(elite_count + 2));
+                    .min(population.saturating_sub(elite_count.saturating_add(2)));
                 Optimiser::Paper(PaperGa {
                     population,
                     max_generations: raw.generations.unwrap_or(d.max_generations),
@@ -474,9 +553,53 @@ impl Plan {
             base_overrides,
             operating_points,
         };
+        plan.check_sizes(text).map_err(&fail)?;
         plan.check_optimiser(text).map_err(&fail)?;
         plan.check_designs(text, op_section).map_err(&fail)?;
         Ok(plan)
+    }
+
+    /// The sizes of the run, from the settings alone, before the probe of
+    /// [`Plan::check_optimiser`] allocates anything proportional to them: population ×
+    /// generations at most [`MAX_CANDIDATES`] (checked arithmetic), the elite and mutated
+    /// counts at most the population.
+    fn check_sizes(&self, text: &str) -> Result<(), String> {
+        let (population, generations) = match &self.optimiser {
+            Optimiser::Paper(ga) => (ga.population, ga.max_generations),
+            Optimiser::Nsga2(ga) => (ga.population, ga.max_generations),
+        };
+        let candidates = (population as u64).checked_mul(generations as u64);
+        if candidates.is_none_or(|c| c > MAX_CANDIDATES) {
+            let (key, value) = if population >= generations {
+                ("population", population)
+            } else {
+                ("generations", generations)
+            };
+            return Err(at(
+                format!(
+                    "{key}: {value} is not allowed: population × generations ({population} × \
+                     {generations}) must be at most {MAX_CANDIDATES} candidates (each generation \
+                     is kept in memory for generations.parquet)"
+                ),
+                locate_key(text, key),
+            ));
+        }
+        if let Optimiser::Paper(ga) = &self.optimiser {
+            for (key, value) in [
+                ("elite_count", ga.elite_count),
+                ("mutated_count", ga.mutated_count),
+            ] {
+                if value > population {
+                    return Err(at(
+                        format!(
+                            "operators.{key}: {value} is not allowed (allowed: 0 to the population, {population})"
+                        ),
+                        locate_in(text, "operators", key),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Checks the optimiser's settings by running it on a probe that stops at the first
@@ -743,5 +866,107 @@ impl Plan {
             ),
         );
         Value::Object(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Plan, String> {
+        Plan::parse(text, "g.yaml", "g").map_err(|e| e.to_string())
+    }
+
+    const HEAD: &str = "name: g\nalgorithm: paper\nseed: 1\n";
+
+    #[test]
+    fn population_times_generations_is_bounded_before_anything_is_allocated() {
+        // Regression: a huge population or generation count reached the GA's allocations.
+        for (key, v) in [
+            ("population", "1000000000000"),
+            ("generations", "1000000000000"),
+            ("population", "18446744073709551615"),
+        ] {
+            let e = parse(&format!("{HEAD}{key}: {v}\n")).unwrap_err();
+            assert!(
+                e.contains(&format!("{key}: {v} is not allowed"))
+                    && e.contains("at most 10000000")
+                    && e.contains("line 4"),
+                "{e}"
+            );
+        }
+        let e = parse(&format!(
+            "{HEAD}population: 10\noperators: {{elite_count: 18446744073709551615}}\n"
+        ))
+        .unwrap_err();
+        assert!(
+            e.contains("operators.elite_count") && e.contains("line 5"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_name_is_one_plain_folder_name() {
+        for bad in ["\"/\"", "\"../../x\"", "..", "\"\""] {
+            let e = parse(&format!("name: {bad}\n")).unwrap_err();
+            assert!(
+                e.contains("not a folder name") && e.contains("line 1"),
+                "{bad}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn non_finite_numbers_are_refused_naming_the_key() {
+        let e = parse(&format!("{HEAD}stall_tolerance: .inf\n")).unwrap_err();
+        assert!(
+            e.contains("stall_tolerance: inf") && e.contains("line 4"),
+            "{e}"
+        );
+        let e = parse(&format!(
+            "{HEAD}operators:\n  crossover_probability: .nan\n"
+        ))
+        .unwrap_err();
+        assert!(
+            e.contains("operators.crossover_probability: NaN") && e.contains("line 5"),
+            "{e}"
+        );
+        let e = parse(&format!("{HEAD}variables:\n  backlash_mm: [.inf, 0.2]\n")).unwrap_err();
+        assert!(
+            e.contains("variables.backlash_mm: inf") && e.contains("line 5"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn empty_names_are_refused_without_hanging() {
+        let e = parse(&format!("{HEAD}variables:\n  \"\": [0.1, 0.2]\n")).unwrap_err();
+        assert!(
+            e.contains("unknown parameter ``") && e.contains("line 5"),
+            "{e}"
+        );
+        let e = parse(&format!("{HEAD}objectives:\n  \"\": 1\n")).unwrap_err();
+        assert!(e.contains("unknown objective measure ``"), "{e}");
+    }
+
+    #[test]
+    fn syntax_errors_and_files_of_another_kind_are_named() {
+        let e = parse(&format!("{HEAD}operators: {{elite_count: 1\n")).unwrap_err();
+        assert!(
+            e.contains("`{` opened at line 4 column 12 is never closed"),
+            "{e}"
+        );
+        let e = parse(&format!("{HEAD}extra: {}\n", "{".repeat(50_000))).unwrap_err();
+        assert!(e.contains("deeper than 64") && e.contains("line 4"), "{e}");
+        let e = parse("name: s\ndesign:\n  sobol: {samples: 8}\n").unwrap_err();
+        assert!(
+            e.contains("sweep file") && e.contains("sweep run FILE"),
+            "{e}"
+        );
+        let e = parse("torque_nm: 50\nspeed_rpm: 1500\n").unwrap_err();
+        assert!(
+            e.contains("case file") && e.contains("sweep simulate FILE"),
+            "{e}"
+        );
     }
 }

@@ -3,29 +3,41 @@
 //! seed; point `i` takes stratum `perm[i]` of each variable, jittered within it by the
 //! stream of (seed, i).
 
+use std::sync::{Arc, OnceLock};
+
 use rand::RngExt;
 
 use crate::study::sweep_file::{RandomDesign, Range};
 
-use super::{interval, no_vars, point_rng, unit, Generator, Resolved, Variable};
+use super::{interval, no_vars, point_rng, unit, Generator, Resolved, Variable, MAX_DESIGN_BYTES};
 
-/// The Latin-hypercube design's generator, variables, size and ranges (the strata
-/// permutations drawn with the sweep's `seed`).
-pub(super) fn resolve(lhs: &RandomDesign<Range>, seed: u64) -> Result<Resolved, String> {
+/// The strata permutations, one per variable, drawn on first use: resolving a plan (and
+/// refusing it for its size) never allocates them.
+pub(super) type Strata = Arc<OnceLock<Vec<Vec<u32>>>>;
+
+/// The Latin-hypercube design's generator, variables, size and ranges. Its memory, the
+/// strata permutations (4 bytes × samples × variables), is checked against
+/// [`MAX_DESIGN_BYTES`] here, from the sizes alone; the permutations are drawn with the
+/// sweep's `seed` on first use ([`strata`]).
+pub(super) fn resolve(lhs: &RandomDesign<Range>) -> Result<Resolved, String> {
     if lhs.variables.0.is_empty() {
         return Err(no_vars("latin_hypercube.variables"));
     }
     let n = lhs.samples;
-    if n == 0 || n > u32::MAX as u64 {
+    let d = lhs.variables.0.len() as u64;
+    let cap = (MAX_DESIGN_BYTES / 4 / d).min(u32::MAX as u64);
+    if n == 0 || n > cap {
         return Err(format!(
-            "design.latin_hypercube.samples: {n} not allowed (1 to {})",
-            u32::MAX
+            "design.latin_hypercube.samples: {n} not allowed (allowed: 1 to {cap} with {d} \
+             variable{}: the strata permutations take 4 bytes × samples × variables, at most \
+             {} GiB, even with --force)",
+            if d == 1 { "" } else { "s" },
+            MAX_DESIGN_BYTES >> 30
         ));
     }
     let mut variables = Vec::new();
     let mut ranges = Vec::new();
-    let mut perms = Vec::new();
-    for (k, (name, r)) in lhs.variables.0.iter().enumerate() {
+    for (name, r) in &lhs.variables.0 {
         interval("latin_hypercube variable", name, r.min, r.max)?;
         variables.push(Variable {
             name: name.clone(),
@@ -35,22 +47,36 @@ pub(super) fn resolve(lhs: &RandomDesign<Range>, seed: u64) -> Result<Resolved, 
             law: "Latin hypercube strata".into(),
         });
         ranges.push((r.min, r.max));
-        // Fisher–Yates with the sweep's seed, one stream per variable.
-        let mut rng = point_rng(seed, k as u64, 0x1A75);
-        let mut p: Vec<u32> = (0..n as u32).collect();
-        for i in (1..p.len()).rev() {
-            let j = rng.random_range(0..=i);
-            p.swap(i, j);
-        }
-        perms.push(p);
     }
     Ok((
         "latin_hypercube",
-        Generator::Lhs { perms, n },
+        Generator::Lhs {
+            perms: Strata::default(),
+            n,
+        },
         variables,
         n,
         ranges,
     ))
+}
+
+/// The strata permutations of `d` variables over `n` strata (Fisher–Yates with the sweep's
+/// seed, one stream per variable), drawn once.
+pub(super) fn strata(perms: &Strata, n: u64, d: usize, seed: u64) -> &[Vec<u32>] {
+    perms.get_or_init(|| {
+        (0..d)
+            .map(|k| {
+                let mut rng = point_rng(seed, k as u64, 0x1A75);
+                // n ≤ u32::MAX, checked in `resolve`
+                let mut p: Vec<u32> = (0..n as u32).collect();
+                for i in (1..p.len()).rev() {
+                    let j = rng.random_range(0..=i);
+                    p.swap(i, j);
+                }
+                p
+            })
+            .collect()
+    })
 }
 
 /// The values at point `i` of `n`: stratum `perms[k][i]` of each variable's range, jittered
@@ -91,5 +117,46 @@ mod tests {
             strata.sort();
             assert_eq!(strata, (0..50).collect::<Vec<_>>());
         }
+    }
+
+    #[test]
+    fn sample_counts_beyond_memory_are_refused_before_allocating() {
+        // Regression: `samples: 4000000000` allocated 16 GB of permutations.
+        let e = plan(&format!(
+            "{HEAD}design:\n  latin_hypercube:\n    samples: 4000000000\n    variables:\n      backlash_mm: {{min: 0.1, max: 0.2}}\n"
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("latin_hypercube.samples: 4000000000") && e.contains("1 to 1073741824"),
+            "{e}"
+        );
+        // Within memory but over the point limit: sized, refused unforced, nothing drawn.
+        let p = plan(&format!(
+            "{HEAD}limits: {{max_points: 1000}}\ndesign:\n  latin_hypercube:\n    samples: 200000000\n    variables:\n      backlash_mm: {{min: 0.1, max: 0.2}}\n"
+        ))
+        .unwrap();
+        assert!(p
+            .check_size(false)
+            .unwrap_err()
+            .contains("200000000 points"));
+        let super::super::Generator::Lhs { perms, .. } = &p.generator else {
+            panic!("lhs")
+        };
+        assert!(perms.get().is_none());
+    }
+
+    #[test]
+    fn whole_number_parameters_are_refused_naming_the_designs_that_take_them() {
+        // Regression: `pinion_teeth: {min: 9, max: 11}` panicked in plan.
+        let e = plan(&format!(
+            "{HEAD}design:\n  latin_hypercube:\n    samples: 10\n    variables:\n      pinion_teeth: {{min: 9, max: 11}}\n"
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("pinion_teeth") && e.contains("whole") && e.contains("full_factorial"),
+            "{e}"
+        );
     }
 }

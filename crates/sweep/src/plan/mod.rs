@@ -13,7 +13,7 @@
 //! - `latin_hypercube.rs`: Latin hypercube, shuffled strata jittered per point;
 //! - `sobol.rs`: the Sobol sequence (and Saltelli's arrangement), direct from the index.
 
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 
 use drivesweep_model::params::{self, Kind};
 use drivesweep_model::{Params, Period};
@@ -21,6 +21,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 
+use crate::study::names::{at, locate_in, locate_key};
 use crate::study::sweep_file::{Design, Distribution, SweepFile, SIMULATION_KEYS};
 
 mod factorial;
@@ -30,6 +31,18 @@ mod sobol;
 
 /// Points per part file unless the file says otherwise.
 pub const DEFAULT_PART_POINTS: u64 = 100_000;
+
+/// The largest design, refused above even with `--force` (10¹²): every point is a row of the
+/// dataset (at least 100 bytes, so 100 TB), and point counts this large are typing mistakes.
+pub const ABSOLUTE_MAX_POINTS: u64 = 1_000_000_000_000;
+
+/// The most memory a design may hold \[bytes\] (4 GiB, refused above even with `--force`):
+/// the Latin hypercube's strata permutations, 4 bytes × samples × variables.
+pub const MAX_DESIGN_BYTES: u64 = 4 << 30;
+
+/// The most RK4 steps one point may take (2⁵³, so step counts stay exact in `u64` sums and in
+/// `f64`).
+pub const MAX_STEPS_PER_POINT: u64 = 1 << 53;
 
 /// Periods a point is expected to take in the periodic mode, settling included, with a
 /// one-period window: the quasi-Newton search of the model settles a typical point in about
@@ -66,11 +79,15 @@ pub struct Variable {
 #[derive(Debug, Clone)]
 enum Generator {
     /// Mixed radix over each variable's level list; the last variable varies fastest.
-    Factorial(Vec<Vec<f64>>),
+    Factorial(Vec<factorial::LevelList>),
     /// Per-point ChaCha8 stream seeded from (seed, point index).
     MonteCarlo(Vec<Distribution>),
-    /// Per-variable permutations of the strata, and per-point jitter from (seed, index).
-    Lhs { perms: Vec<Vec<u32>>, n: u64 },
+    /// Per-variable permutations of the strata (drawn on first use), and per-point jitter
+    /// from (seed, index).
+    Lhs {
+        perms: latin_hypercube::Strata,
+        n: u64,
+    },
     /// Sobol points (index + 1, skipping the origin), optionally in Saltelli's arrangement.
     Sobol {
         directions: Vec<[u32; 32]>,
@@ -107,6 +124,10 @@ pub struct Plan {
     generator: Generator,
     /// Ranges (lo, hi) of the Sobol / Latin-hypercube variables.
     ranges: Vec<(f64, f64)>,
+    /// The checks whose cost grows with the number of points (the scan of a Monte Carlo
+    /// design's draws, a factorial's `fluct_order` levels) are left to [`Plan::check_size`]:
+    /// the design has more than `max_points` points.
+    deferred: bool,
 }
 
 /// splitmix64: the per-point seeds of the random designs.
@@ -180,6 +201,12 @@ impl Plan {
 
         let (design_kind, generator, variables, points, ranges) =
             Self::design(file).map_err(err)?;
+        if points > ABSOLUTE_MAX_POINTS {
+            return Err(err(format!(
+                "design.{design_kind}: {points} points, more than the {ABSOLUTE_MAX_POINTS} a sweep \
+                 may have even with --force (allowed: 1 to {ABSOLUTE_MAX_POINTS} points)"
+            )));
+        }
         for v in &variables {
             if SIMULATION_KEYS.contains(&v.name.as_str()) {
                 return Err(err(format!(
@@ -190,7 +217,20 @@ impl Plan {
                 )));
             }
             let spec = params::lookup(&v.name).map_err(|e| err(e.to_string()))?;
-            if spec.kind == Kind::Flag || spec.kind == Kind::Integer {
+            let whole = spec.kind == Kind::Flag || spec.kind == Kind::Integer;
+            if whole && design_kind != "full_factorial" {
+                return Err(err(at(
+                    format!(
+                        "design variable `{}` takes whole values ({}), but a {design_kind} design \
+                         draws continuous values; vary it in a full_factorial design \
+                         (`values: [...]`, or `{{min, max, levels}}` with whole levels)",
+                        v.name,
+                        spec.allowed()
+                    ),
+                    locate_in(&file.text, "design", &v.name),
+                )));
+            }
+            if whole {
                 for x in [v.min, v.max] {
                     if x.fract() != 0.0 {
                         return Err(err(format!(
@@ -212,24 +252,35 @@ impl Plan {
                 })?;
             }
         }
-        if base.periodic_steady_state != 0.0 {
-            check_periods(&base, &variables, &generator).map_err(err)?;
-        }
         let max_points = file
             .limits
             .max_points
             .unwrap_or(crate::study::sweep_file::DEFAULT_MAX_POINTS);
         let part_points = file.output.part_points.unwrap_or(DEFAULT_PART_POINTS);
         if part_points == 0 {
-            return Err(err(
+            return Err(err(at(
                 "output.part_points: must be at least 1 (allowed: 1 or more)".into(),
-            ));
+                locate_in(&file.text, "output", "part_points"),
+            )));
         }
         let output_dir = match (out, &file.output.dir) {
-            (Some(o), _) => o.to_path_buf(),
-            (None, Some(d)) => PathBuf::from(d),
+            (Some(o), _) => {
+                check_output_dir(o).map_err(|m| err(format!("--out {}: {m}", o.display())))?;
+                o.to_path_buf()
+            }
+            (None, Some(d)) => {
+                let dir = PathBuf::from(d);
+                check_output_dir(&dir).map_err(|m| {
+                    err(at(
+                        format!("output.dir: `{d}`: {m}"),
+                        locate_in(&file.text, "output", "dir"),
+                    ))
+                })?;
+                dir
+            }
             (None, None) => PathBuf::from("results").join(&file.name),
         };
+        check_steps(&base, &file.text).map_err(err)?;
         let mut plan = Plan {
             name: file.name.clone(),
             seed: file.seed,
@@ -244,8 +295,19 @@ impl Plan {
             unused_keys,
             generator,
             ranges,
+            deferred: points > max_points,
         };
-        plan.check_extremes().map_err(err)?;
+        if plan.deferred {
+            // Only what does not grow with the points: the corners at the finite ends.
+            plan.check_extremes(&plan.finite_ranges()).map_err(err)?;
+        } else {
+            let ranges = plan.check_proportional().map_err(err)?;
+            for (v, (lo, hi)) in plan.variables.iter_mut().zip(ranges.iter().copied()) {
+                v.min = lo;
+                v.max = hi;
+            }
+            plan.check_extremes(&ranges).map_err(err)?;
+        }
         plan.resolved = plan.resolved_json(file, max_points);
         Ok(plan)
     }
@@ -255,21 +317,28 @@ impl Plan {
         match &file.design {
             Design::FullFactorial(vars) => factorial::resolve(vars),
             Design::MonteCarlo(mc) => monte_carlo::resolve(mc),
-            Design::LatinHypercube(lhs) => latin_hypercube::resolve(lhs, file.seed),
+            Design::LatinHypercube(lhs) => latin_hypercube::resolve(lhs),
             Design::Sobol(s) => sobol::resolve(s),
         }
     }
 
     /// The refusal limit: `Err` with the size when the design has more than
-    /// [`Plan::max_points`] points and `force` is not set.
+    /// [`Plan::max_points`] points and `force` is not set. A forced design over the limit is
+    /// then given the checks whose cost grows with its size (scanning a Monte Carlo design's
+    /// draws, a factorial's `fluct_order` levels), which [`Plan::resolve`] left for here so
+    /// that refusing a design never costs more than its sizes.
     pub fn check_size(&self, force: bool) -> Result<(), String> {
         let max_points = self.max_points;
         if self.points > max_points && !force {
             return Err(format!(
                 "the design has {} points, more than the limit of {} (limits.max_points); \
-                 raise the limit or pass --force",
+                 raise the limit or pass --force (at most {ABSOLUTE_MAX_POINTS} even forced)",
                 self.points, max_points
             ));
+        }
+        if self.deferred {
+            let ranges = self.check_proportional()?;
+            self.check_extremes(&ranges)?;
         }
         Ok(())
     }
@@ -281,6 +350,7 @@ impl Plan {
             Generator::Factorial(levels) => factorial::point(levels, i),
             Generator::MonteCarlo(laws) => monte_carlo::point(laws, self.seed, i),
             Generator::Lhs { perms, n } => {
+                let perms = latin_hypercube::strata(perms, *n, self.variables.len(), self.seed);
                 latin_hypercube::point(perms, *n, &self.ranges, self.seed, i)
             }
             Generator::Sobol {
@@ -290,11 +360,17 @@ impl Plan {
         }
     }
 
-    /// The parameter set of point `i`.
+    /// The parameter set of point `i`. A value the parameter does not allow (which a checked
+    /// plan does not produce) is set as it is, so that the model's validation of the set
+    /// refuses it (status `invalid`) instead of a panic here.
     pub fn params_at(&self, i: u64) -> Params {
         let mut p = self.base;
         for (v, x) in self.variables.iter().zip(self.point(i)) {
-            p.set(&v.name, x).expect("variable names checked");
+            if p.set(&v.name, x).is_err() {
+                if let Some(spec) = params::spec(&v.name) {
+                    (spec.set)(&mut p, x);
+                }
+            }
         }
         p
     }
@@ -304,16 +380,21 @@ impl Plan {
         self.points.div_ceil(self.part_points)
     }
 
-    /// Point range `[start, end)` of part `k`.
+    /// Point range `[start, end)` of part `k` (empty beyond the last part).
     pub fn part_range(&self, k: u64) -> (u64, u64) {
-        let start = k * self.part_points;
-        (start, (start + self.part_points).min(self.points))
+        let start = k.saturating_mul(self.part_points).min(self.points);
+        (
+            start,
+            start.saturating_add(self.part_points).min(self.points),
+        )
     }
 
     /// Parts `[first, end)` of shard `i` of `n` (contiguous, as even as possible).
     pub fn shard_parts(&self, i: u64, n: u64) -> (u64, u64) {
-        let parts = self.parts();
-        (i * parts / n, (i + 1) * parts / n)
+        let parts = u128::from(self.parts());
+        let (i, n) = (u128::from(i), u128::from(n.max(1)));
+        let at = |k: u128| u64::try_from(k * parts / n).unwrap_or(u64::MAX);
+        (at(i), at(i + 1))
     }
 
     /// File name of part `k`: `part-00000-of-00012.parquet`.
@@ -344,22 +425,43 @@ impl Plan {
     /// RK4 steps per point: exact in the fixed mode, (settle + window)/dt; in the periodic
     /// mode an estimate at the base speed, ([`EXPECTED_SETTLE_PERIODS`] (at most
     /// `max_settle_periods`) + `window_periods`) periods of ceil(T_p/dt) steps.
+    /// [`Plan::resolve`] refuses a setting whose count does not fit [`MAX_STEPS_PER_POINT`],
+    /// so this never overflows.
     pub fn steps_per_point(&self) -> u64 {
         match self.base_period() {
             Some(period) => {
                 let settle = EXPECTED_SETTLE_PERIODS.min(self.base.max_settle_periods as u64);
-                (settle + self.base.window_periods as u64) * period.steps
+                settle
+                    .saturating_add(self.base.window_periods as u64)
+                    .saturating_mul(period.steps)
             }
             None if self.periodic() => 0,
-            None => self.base.settle_steps() + self.base.window_steps(),
+            None => fixed_steps(&self.base).map_or(u64::MAX, |(s, w)| s + w),
         }
     }
 
-    /// Checks the model's validation (ranges, geometry, RK4 stability) at every corner of the
-    /// variables' ranges (at each variable's extremes with the others at their base value
-    /// when there are more than 10 variables). Monte Carlo variables of unbounded laws are
-    /// checked at the extremes of the points actually drawn.
-    fn check_extremes(&mut self) -> Result<(), String> {
+    /// The ranges of the variables with each infinite end (an unbounded Monte Carlo law
+    /// before its draws are scanned) replaced by the base value.
+    fn finite_ranges(&self) -> Vec<(f64, f64)> {
+        self.variables
+            .iter()
+            .map(|v| {
+                let base = self.base.get(&v.name).unwrap_or(f64::NAN);
+                let pick = |x: f64| if x.is_finite() { x } else { base };
+                (pick(v.min), pick(v.max))
+            })
+            .collect()
+    }
+
+    /// The checks whose cost grows with the size of the design: every `fluct_order` level of a
+    /// factorial in the periodic mode, and the scan of a Monte Carlo design's draws (each
+    /// variable's drawn extremes checked against the parameter). Returns the variables' ranges,
+    /// the drawn extremes standing for the infinite ends of unbounded laws.
+    fn check_proportional(&self) -> Result<Vec<(f64, f64)>, String> {
+        if self.periodic() {
+            check_periods(&self.base, &self.variables, &self.generator)?;
+        }
+        let mut ranges: Vec<(f64, f64)> = self.variables.iter().map(|v| (v.min, v.max)).collect();
         if matches!(self.generator, Generator::MonteCarlo(_)) {
             // Scan the points drawn (cheap next to simulating them) for each variable's
             // extremes, so the corner check covers what the run will meet.
@@ -372,19 +474,24 @@ impl Plan {
                     hi[k] = hi[k].max(x);
                 }
             }
-            for (k, v) in self.variables.iter_mut().enumerate() {
+            for (k, v) in self.variables.iter().enumerate() {
                 if !v.min.is_finite() || !v.max.is_finite() {
-                    v.min = lo[k];
-                    v.max = hi[k];
+                    ranges[k] = (lo[k], hi[k]);
                 }
                 for x in [lo[k], hi[k]] {
                     params::lookup(&v.name)
-                        .expect("known")
-                        .check(x)
+                        .and_then(|spec| spec.check(x))
                         .map_err(|e| format!("design variable `{}` draws {x}: {e}", v.name))?;
                 }
             }
         }
+        Ok(ranges)
+    }
+
+    /// Checks the model's validation (ranges, geometry, RK4 stability) at every corner of the
+    /// variables' `ranges` (at each variable's extremes with the others at their base value
+    /// when there are more than 10 variables).
+    fn check_extremes(&self, ranges: &[(f64, f64)]) -> Result<(), String> {
         let d = self.variables.len();
         let corners: Vec<Vec<f64>> = if d <= 10 {
             (0..1u32 << d)
@@ -392,9 +499,9 @@ impl Plan {
                     (0..d)
                         .map(|k| {
                             if mask >> k & 1 == 1 {
-                                self.variables[k].max
+                                ranges[k].1
                             } else {
-                                self.variables[k].min
+                                ranges[k].0
                             }
                         })
                         .collect()
@@ -404,11 +511,11 @@ impl Plan {
             let basev: Vec<f64> = self
                 .variables
                 .iter()
-                .map(|v| self.base.get(&v.name).expect("known"))
+                .map(|v| self.base.get(&v.name).unwrap_or(f64::NAN))
                 .collect();
             let mut c = Vec::new();
-            for k in 0..d {
-                for x in [self.variables[k].min, self.variables[k].max] {
+            for (k, &(lo, hi)) in ranges.iter().enumerate().take(d) {
+                for x in [lo, hi] {
                     let mut p = basev.clone();
                     p[k] = x;
                     c.push(p);
@@ -418,10 +525,12 @@ impl Plan {
         };
         for corner in corners {
             let mut p = self.base;
-            for (v, x) in self.variables.iter().zip(&corner) {
-                p.set(&v.name, *x).expect("known");
-            }
-            if let Err(e) = p.validate() {
+            let set = self
+                .variables
+                .iter()
+                .zip(&corner)
+                .try_for_each(|(v, x)| p.set(&v.name, *x));
+            if let Err(e) = set.and_then(|()| p.validate()) {
                 let at: Vec<String> = self
                     .variables
                     .iter()
@@ -493,12 +602,104 @@ fn check_periods(
                 .to_string(),
         );
     };
-    for &x in &levels[k] {
+    for x in (0..levels[k].len()).map(|j| levels[k].get(j)) {
         let mut p = *base;
         p.fluct_order = x;
         Period::of(&p).map_err(|e| format!("design variable `fluct_order` reaches {x}: {e}"))?;
     }
     Ok(())
+}
+
+/// An output folder may be anywhere, but not the filesystem root, not an empty path, and not
+/// an existing file or anything else that is not a folder.
+fn check_output_dir(dir: &Path) -> Result<(), String> {
+    let allowed = "allowed: a folder path other than the filesystem root";
+    if dir.as_os_str().is_empty() {
+        return Err(format!("the output folder is empty ({allowed})"));
+    }
+    let lexically_root = dir.has_root()
+        && dir.components().all(|c| {
+            matches!(
+                c,
+                Component::RootDir | Component::Prefix(_) | Component::CurDir
+            )
+        });
+    let resolves_to_root = std::fs::canonicalize(dir).is_ok_and(|c| c.parent().is_none());
+    if lexically_root || resolves_to_root {
+        return Err(format!(
+            "the filesystem root cannot be an output folder ({allowed})"
+        ));
+    }
+    if dir.exists() && !dir.is_dir() {
+        return Err(format!("exists and is not a folder ({allowed})"));
+    }
+    Ok(())
+}
+
+/// Settling and window steps of the fixed mode, `None` when they do not fit
+/// [`MAX_STEPS_PER_POINT`] together (the model's counts, computed with checked conversion).
+fn fixed_steps(p: &Params) -> Option<(u64, u64)> {
+    let count = |t: f64| {
+        let n = (t / p.dt_s).round();
+        (n.is_finite() && n >= 0.0 && n <= MAX_STEPS_PER_POINT as f64).then_some(n as u64)
+    };
+    let (s, w) = (count(p.settle_s)?, count(p.window_s)?);
+    (s.checked_add(w)? <= MAX_STEPS_PER_POINT).then_some((s, w))
+}
+
+/// The RK4 steps a point may take must fit [`MAX_STEPS_PER_POINT`]: in the fixed mode
+/// (settle_s + window_s) / dt_s, in the periodic mode (max_settle_periods + window_periods)
+/// periods of the base speed. `text` (the sweep file) locates the key.
+fn check_steps(base: &Params, text: &str) -> Result<(), String> {
+    let max = MAX_STEPS_PER_POINT;
+    if base.periodic_steady_state == 0.0 {
+        if fixed_steps(base).is_some() {
+            return Ok(());
+        }
+        let key = if base.settle_s >= base.window_s {
+            "settle_s"
+        } else {
+            "window_s"
+        };
+        let value = if key == "settle_s" {
+            base.settle_s
+        } else {
+            base.window_s
+        };
+        return Err(at(
+            format!(
+                "simulation.{key}: {value} s is {:e} RK4 steps at dt_s = {:e} s, more than the \
+                 {max} (2^53) a point may take (allowed: settle_s + window_s ≤ {:e} s at this dt_s)",
+                (value / base.dt_s).round(),
+                base.dt_s,
+                max as f64 * base.dt_s
+            ),
+            locate_in(text, "simulation", key).or_else(|| locate_key(text, key)),
+        ));
+    }
+    let Ok(period) = Period::of(base) else {
+        // the period's own error is reported by the checks of the designs' points
+        return Ok(());
+    };
+    let periods = base.max_settle_periods + base.window_periods;
+    let steps = periods * period.steps as f64;
+    if steps.is_finite() && steps <= max as f64 {
+        return Ok(());
+    }
+    let key = if base.max_settle_periods >= base.window_periods {
+        "max_settle_periods"
+    } else {
+        "window_periods"
+    };
+    Err(at(
+        format!(
+            "simulation.{key}: {periods} periods of {} RK4 steps is more than the {max} (2^53) a \
+             point may take (allowed: max_settle_periods + window_periods ≤ {} at this dt_s and speed)",
+            period.steps,
+            max / period.steps.max(1)
+        ),
+        locate_in(text, "simulation", key).or_else(|| locate_key(text, key)),
+    ))
 }
 
 #[cfg(test)]
@@ -567,5 +768,119 @@ mod tests {
             all.extend(a..b);
         }
         assert_eq!(all, vec![0, 1, 2]);
+    }
+
+    #[test]
+    fn monte_carlo_sizes_are_refused_before_drawing() {
+        // Regression: `samples: 1000000000000` hung `plan` scanning its draws.
+        let mc = |samples: u64| {
+            format!(
+                "{HEAD}design:\n  monte_carlo:\n    samples: {samples}\n    variables:\n      mesh_damping_ratio: {{normal: {{mean: 0.1, sd: 0.02}}}}\n"
+            )
+        };
+        let start = std::time::Instant::now();
+        let e = plan(&mc(2_000_000_000_000)).unwrap_err().to_string();
+        assert!(
+            e.contains("2000000000000 points") && e.contains("1 to 1000000000000 points"),
+            "{e}"
+        );
+        let p = plan(&mc(1_000_000_000_000)).unwrap();
+        assert!(p
+            .check_size(false)
+            .unwrap_err()
+            .contains("limits.max_points"));
+        assert!(start.elapsed().as_secs_f64() < 2.0);
+        // Within the limit the draws are scanned as before.
+        let p = plan(&mc(1000)).unwrap();
+        assert!(p.variables[0].min.is_finite() && p.check_size(false).is_ok());
+        // A forced design over the limit gets the scan in `check_size`.
+        let mut text = mc(1000);
+        text.push_str("limits: {max_points: 10}\n");
+        let p = plan(&text).unwrap();
+        assert!(p.deferred && p.check_size(true).is_ok());
+        let bad = text.replace("mean: 0.1, sd: 0.02", "mean: 0.01, sd: 0.02");
+        let p = plan(&bad).unwrap();
+        assert!(p.check_size(true).unwrap_err().contains("draws"));
+        assert!(plan(&bad.replace("limits: {max_points: 10}\n", "")).is_err());
+    }
+
+    #[test]
+    fn whole_number_monte_carlo_variables_are_refused() {
+        let e = plan(&format!(
+            "{HEAD}design:\n  monte_carlo:\n    samples: 10\n    variables:\n      pinion_teeth: {{uniform: {{min: 9, max: 11}}}}\n"
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("pinion_teeth") && e.contains("full_factorial") && e.contains("line 8"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn step_counts_that_do_not_fit_are_refused() {
+        // Regression: `settle_s: 1.0e30` was shown as "99 RK4 steps" (the model's own range
+        // check now refuses it first; the plan's check stands on its own).
+        let text = "name: t\nsimulation: {dt_s: 1.0e-5, settle_s: 1.0e30}\n";
+        let mut p = Params {
+            periodic_steady_state: 0.0,
+            ..Params::default()
+        };
+        p.settle_s = 1.0e30;
+        let e = check_steps(&p, text).unwrap_err();
+        assert!(
+            e.contains("simulation.settle_s") && e.contains("2^53") && e.contains("line 2"),
+            "{e}"
+        );
+        assert_eq!(fixed_steps(&p), None);
+        p.settle_s = 0.01;
+        assert!(check_steps(&p, text).is_ok());
+        assert_eq!(fixed_steps(&p).map(|(s, _)| s), Some(1000));
+    }
+
+    #[test]
+    fn the_output_folder_is_never_the_root_or_a_file() {
+        let text = |dir: &str| {
+            format!(
+                "{HEAD}output: {{dir: \"{dir}\"}}\ndesign:\n  full_factorial:\n    backlash_mm: {{values: [0.1]}}\n"
+            )
+        };
+        for root in ["/", "//", "/.", "/tmp/.."] {
+            let e = plan(&text(root)).unwrap_err().to_string();
+            assert!(
+                e.contains("output.dir") && e.contains("filesystem root") && e.contains("line 4"),
+                "{root}: {e}"
+            );
+        }
+        let e = plan(&text("")).unwrap_err().to_string();
+        assert!(e.contains("output.dir") && e.contains("empty"), "{e}");
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("a-file");
+        std::fs::write(&file, "x").unwrap();
+        let e = plan(&text(file.to_str().unwrap())).unwrap_err().to_string();
+        assert!(e.contains("not a folder"), "{e}");
+        let f = SweepFile::parse(&text("results/x"), "t.yaml").unwrap();
+        let e = Plan::resolve(&f, "t.yaml", Some(Path::new("/")))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--out /") && e.contains("filesystem root"),
+            "{e}"
+        );
+        assert!(plan(&text(dir.path().to_str().unwrap())).is_ok());
+    }
+
+    #[test]
+    fn part_ranges_and_shards_never_overflow() {
+        let mut p = plan(&format!(
+            "{HEAD}design:\n  full_factorial:\n    backlash_mm: {{min: 0.1, max: 0.2, levels: 10}}\n"
+        ))
+        .unwrap();
+        p.part_points = u64::MAX;
+        assert_eq!(p.parts(), 1);
+        assert_eq!(p.part_range(0), (0, 10));
+        assert_eq!(p.part_range(3), (10, 10));
+        p.part_points = 1;
+        assert_eq!(p.shard_parts(9, 10), (9, 10));
     }
 }

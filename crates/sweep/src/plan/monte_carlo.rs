@@ -91,8 +91,10 @@ fn support(name: &str, d: &Distribution) -> Result<(f64, f64, String), String> {
                     l.mu, l.sigma
                 ));
             }
+            // an untruncated lower end is unbounded, like a normal's: every draw is above 0,
+            // and the drawn extremes are what the model's ranges are checked on
             let (lo, hi) = (
-                l.min.unwrap_or(f64::MIN_POSITIVE),
+                l.min.unwrap_or(f64::NEG_INFINITY),
                 l.max.unwrap_or(f64::INFINITY),
             );
             truncation_ok(
@@ -105,7 +107,12 @@ fn support(name: &str, d: &Distribution) -> Result<(f64, f64, String), String> {
             Ok((
                 lo,
                 hi,
-                format!("lognormal(mu {}, sigma {}) on [{lo}, {hi}]", l.mu, l.sigma),
+                format!(
+                    "lognormal(mu {}, sigma {}) on [{}, {hi}]",
+                    l.mu,
+                    l.sigma,
+                    l.min.unwrap_or(0.0)
+                ),
             ))
         }
         Distribution::Triangular(t) => {

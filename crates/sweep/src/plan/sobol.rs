@@ -40,7 +40,13 @@ pub(super) fn resolve(s: &SobolDesign) -> Result<Resolved, String> {
         ranges.push((r.min, r.max));
     }
     let points = if s.saltelli {
-        s.samples * (d as u64 + 2)
+        // checked: N < 2^31 and d is at most the table's dimensions, but say so if not
+        s.samples.checked_mul(d as u64 + 2).ok_or_else(|| {
+            format!(
+                "design.sobol: samples × (variables + 2) overflows 2^64 (allowed: at most {} points)",
+                super::ABSOLUTE_MAX_POINTS
+            )
+        })?
     } else {
         s.samples
     };
@@ -218,5 +224,28 @@ mod tests {
             assert_eq!(ab0, vec![b[0], a[1]]);
             assert_eq!(ab1, vec![a[0], b[1]]);
         }
+    }
+
+    #[test]
+    fn whole_number_parameters_are_refused_naming_the_designs_that_take_them() {
+        // Regression: an integer Sobol variable panicked in plan.
+        let e = plan(&format!(
+            "{HEAD}design:\n  sobol:\n    samples: 8\n    variables:\n      pinion_teeth: {{min: 9, max: 11}}\n"
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("design variable `pinion_teeth`") && e.contains("full_factorial"),
+            "{e}"
+        );
+        let e = plan(&format!(
+            "{HEAD}design:\n  sobol:\n    samples: 2147483648\n    variables:\n      backlash_mm: {{min: 0.1, max: 0.2}}\n"
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("design.sobol.samples: 2147483648 not allowed"),
+            "{e}"
+        );
     }
 }

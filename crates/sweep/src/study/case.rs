@@ -23,6 +23,7 @@ use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::Deserialize;
 
 use crate::study::names::with_location;
+use crate::study::{check_text, kind_hint, read_text, unclosed_flow, FileKind};
 
 /// What can be wrong with a case.
 #[derive(Debug, thiserror::Error)]
@@ -60,8 +61,12 @@ pub struct CaseFile {
     pub values: Vec<(String, f64)>,
 }
 
-/// One parameter value as written: a number, a boolean (flags) or null (optional absent).
-struct Value(f64);
+/// One parameter value as written: a number, a boolean (flags) or null (optional absent,
+/// NaN). A written `.nan` is kept apart from null, so it is refused rather than read as absent.
+enum Value {
+    Number(f64),
+    Null,
+}
 
 impl<'de> Deserialize<'de> for Value {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
@@ -72,22 +77,22 @@ impl<'de> Deserialize<'de> for Value {
                 f.write_str("a number, true/false, or null")
             }
             fn visit_f64<E: de::Error>(self, v: f64) -> Result<Value, E> {
-                Ok(Value(v))
+                Ok(Value::Number(v))
             }
             fn visit_i64<E: de::Error>(self, v: i64) -> Result<Value, E> {
-                Ok(Value(v as f64))
+                Ok(Value::Number(v as f64))
             }
             fn visit_u64<E: de::Error>(self, v: u64) -> Result<Value, E> {
-                Ok(Value(v as f64))
+                Ok(Value::Number(v as f64))
             }
             fn visit_bool<E: de::Error>(self, v: bool) -> Result<Value, E> {
-                Ok(Value(f64::from(u8::from(v))))
+                Ok(Value::Number(f64::from(u8::from(v))))
             }
             fn visit_unit<E: de::Error>(self) -> Result<Value, E> {
-                Ok(Value(f64::NAN))
+                Ok(Value::Null)
             }
             fn visit_none<E: de::Error>(self) -> Result<Value, E> {
-                Ok(Value(f64::NAN))
+                Ok(Value::Null)
             }
         }
         d.deserialize_any(V)
@@ -129,7 +134,17 @@ impl<'de> Deserialize<'de> for CaseFile {
                     if values.iter().any(|(n, _)| *n == name) {
                         return Err(de::Error::custom(format!("parameter `{name}` given twice")));
                     }
-                    let Value(v) = map.next_value()?;
+                    let v = match map.next_value()? {
+                        Value::Null => f64::NAN,
+                        Value::Number(v) if !v.is_finite() => {
+                            let allowed =
+                                params::spec(&name).map_or(String::new(), |s| s.allowed());
+                            return Err(de::Error::custom(format!(
+                                "parameter `{name}`: {v} is not allowed: a finite number ({allowed})"
+                            )));
+                        }
+                        Value::Number(v) => v,
+                    };
                     let v = check_named(&name, v)?;
                     values.push((name, v));
                 }
@@ -143,16 +158,25 @@ impl<'de> Deserialize<'de> for CaseFile {
 impl CaseFile {
     /// Parses a case from YAML text; `path` names it in errors.
     pub fn parse(text: &str, path: &str) -> Result<Self, CaseError> {
-        serde_norway::from_str(text).map_err(|e| CaseError::Parse {
+        let fail = |message: String| CaseError::Parse {
             path: path.to_string(),
-            message: with_location(text, &e.to_string()),
+            message,
+        };
+        check_text(text).map_err(fail)?;
+        serde_norway::from_str(text).map_err(|e| {
+            let message =
+                unclosed_flow(text).unwrap_or_else(|| with_location(text, &e.to_string()));
+            fail(match kind_hint(text, FileKind::Case) {
+                Some(hint) => format!("{message}; {hint}"),
+                None => message,
+            })
         })
     }
 
     /// Reads and parses a case file.
     pub fn read(path: &Path) -> Result<Self, CaseError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| CaseError::Read {
+        let text = read_text(path).map_err(|source| CaseError::Read {
             path: name.clone(),
             source,
         })?;
@@ -176,12 +200,15 @@ pub fn parse_set(arg: &str) -> Result<(String, f64), CaseError> {
         _ if value.eq_ignore_ascii_case("true") => 1.0,
         _ if value.eq_ignore_ascii_case("false") => 0.0,
         "none" | "null" if spec.kind == Kind::Optional => f64::NAN,
-        _ => value.parse::<f64>().map_err(|_| {
-            err(format!(
-                "`{value}` is not a number (parameter `{name}`: allowed {})",
-                spec.allowed()
-            ))
-        })?,
+        _ => match value.parse::<f64>() {
+            Ok(v) if v.is_finite() => v,
+            _ => {
+                return Err(err(format!(
+                    "`{value}` is not a finite number (parameter `{name}`: allowed {})",
+                    spec.allowed()
+                )))
+            }
+        },
     };
     spec.check(v).map_err(|e| err(e.to_string()))?;
     Ok((name.to_string(), v))
@@ -191,13 +218,20 @@ pub fn parse_set(arg: &str) -> Result<(String, f64), CaseError> {
 pub fn resolve(file: Option<&Path>, sets: &[String]) -> Result<Params, CaseError> {
     let mut p = Params::default();
     if let Some(path) = file {
+        let shown = path.display().to_string();
         for (name, v) in CaseFile::read(path)?.values {
-            p.set(&name, v).expect("checked while parsing");
+            p.set(&name, v).map_err(|e| CaseError::Parse {
+                path: shown.clone(),
+                message: e.to_string(),
+            })?;
         }
     }
     for arg in sets {
         let (name, v) = parse_set(arg)?;
-        p.set(&name, v).expect("checked while parsing");
+        p.set(&name, v).map_err(|e| CaseError::Set {
+            arg: arg.clone(),
+            message: e.to_string(),
+        })?;
     }
     Ok(p)
 }
@@ -251,5 +285,49 @@ mod tests {
             .contains("torque_nm"));
         assert!(parse_set("backlash_mm=-1").is_err());
         assert!(parse_set("backlash_mm=abc").is_err());
+        for bad in ["torque_nm=inf", "torque_nm=NaN", "shaft_damping_ratio=nan"] {
+            assert!(parse_set(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn an_empty_name_is_an_unknown_name_with_its_location() {
+        // Regression: locating the empty name spun forever.
+        let e = CaseFile::parse("torque_nm: 80\n\"\": 50\n", "t.yaml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("unknown parameter ``") && e.contains("line 2"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn non_finite_numbers_are_refused_naming_the_key() {
+        for v in [".inf", "-.inf", ".nan", ".NaN"] {
+            let e = CaseFile::parse(&format!("torque_nm: 80\nbacklash_mm: {v}\n"), "t.yaml")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("`backlash_mm`") && e.contains("finite") && e.contains("line 2"),
+                "{v}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_sweep_or_optimisation_file_is_named_for_what_it_is() {
+        let e = CaseFile::parse("name: g\nalgorithm: paper\n", "g.yaml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("sweep optimize FILE"), "{e}");
+        let e = CaseFile::parse("name: s\ndesign: {sobol: {}}\n", "s.yaml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("sweep run FILE"), "{e}");
+        let e = CaseFile::parse("torque_nm: {a: 1\n", "t.yaml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("never closed") && e.contains("line 1"), "{e}");
     }
 }

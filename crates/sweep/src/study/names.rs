@@ -26,8 +26,16 @@ pub fn with_location(text: &str, message: &str) -> String {
     }
 }
 
-/// Line and column (1-based) of the first place `key` is written as a mapping key.
+/// Line and column (1-based) of the first place `key` is written as a mapping key. An empty
+/// key is found where it is written quoted (`"": 1` or `'': 1`). Each search step moves past
+/// the text it looked at, so locating always ends.
 pub fn locate_key(text: &str, key: &str) -> Option<(usize, usize)> {
+    if key.is_empty() {
+        return ["\"\"", "''"]
+            .into_iter()
+            .filter_map(|quoted| locate_quoted_empty(text, quoted))
+            .min();
+    }
     for (i, line) in text.lines().enumerate() {
         let mut from = 0;
         while let Some(pos) = line[from..].find(key) {
@@ -42,10 +50,51 @@ pub fn locate_key(text: &str, key: &str) -> Option<(usize, usize)> {
             if starts_token && after.starts_with(':') {
                 return Some((i + 1, start + 1));
             }
+            // `key` is not empty: the search moves forward
             from = start + key.len();
         }
     }
     None
+}
+
+/// Line and column of an empty key written as `quoted` (`""` or `''`) followed by `:`.
+fn locate_quoted_empty(text: &str, quoted: &str) -> Option<(usize, usize)> {
+    for (i, line) in text.lines().enumerate() {
+        let mut from = 0;
+        while let Some(pos) = line[from..].find(quoted) {
+            let start = from + pos;
+            let before = line[..start].chars().next_back();
+            let starts_token = before.is_none_or(|c| c.is_whitespace() || "{,-".contains(c));
+            if starts_token && line[start + quoted.len()..].trim_start().starts_with(':') {
+                return Some((i + 1, start + 1));
+            }
+            from = start + quoted.len();
+        }
+    }
+    None
+}
+
+/// Longest run or sweep name, in characters.
+pub const MAX_NAME_CHARS: usize = 100;
+
+/// Checks that `name` (the `name` key of a study file) is one plain folder name, the run's
+/// folder under `results/`: 1 to [`MAX_NAME_CHARS`] letters, digits, `-`, `_` or `.`, not
+/// starting with `.` (so never `.`, `..`, a hidden folder, a path with `/` or `\`, or NUL).
+pub fn check_folder_name(name: &str) -> Result<(), String> {
+    let ok = !name.is_empty()
+        && name.chars().count() <= MAX_NAME_CHARS
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_alphanumeric() || "-_.".contains(c));
+    if ok {
+        return Ok(());
+    }
+    let shown: String = name.chars().take(MAX_NAME_CHARS).collect();
+    Err(format!(
+        "name: `{}` is not a folder name (allowed: 1 to {MAX_NAME_CHARS} letters, digits, `-`, `_`, `.`; not starting with `.`)",
+        shown.escape_debug()
+    ))
 }
 
 /// Line and column of `key` written as a mapping key at or after the top-level `section` key.
@@ -99,5 +148,36 @@ mod tests {
             with_location(text, "unknown field `dt_s`"),
             "unknown field `dt_s` (at line 5 column 3)"
         );
+    }
+
+    #[test]
+    fn an_empty_key_is_located_without_looping() {
+        // Regression: `find("")` matched at every place without advancing.
+        let text = "name: x\nbase: {\"\": 50}\n";
+        assert_eq!(locate_key(text, ""), Some((2, 8)));
+        assert_eq!(locate_key("torque_nm: 1\n''  : 2\n", ""), Some((2, 1)));
+        assert_eq!(locate_key("torque_nm: 1\n", ""), None);
+        assert_eq!(
+            with_location(text, "unknown parameter ``"),
+            "unknown parameter `` (at line 2 column 8)"
+        );
+        assert_eq!(locate_in(text, "base", ""), Some((2, 8)));
+    }
+
+    #[test]
+    fn a_name_is_one_plain_folder_name() {
+        for good in ["small", "paper-ga", "run_2.v1", "名前"] {
+            assert!(check_folder_name(good).is_ok(), "{good}");
+        }
+        let long = "x".repeat(MAX_NAME_CHARS + 1);
+        for bad in [
+            "", "/", "../../x", "..", ".", ".hidden", "a/b", "a\\b", "a\0b", "a b", &long,
+        ] {
+            let e = check_folder_name(bad).unwrap_err();
+            assert!(
+                e.contains("name:") && e.contains("allowed: 1 to 100"),
+                "{bad}: {e}"
+            );
+        }
     }
 }

@@ -24,7 +24,8 @@ use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
 use crate::study::case::CaseFile;
-use crate::study::names::{closest, locate_key, with_location};
+use crate::study::names::{at, check_folder_name, closest, locate_in, locate_key, with_location};
+use crate::study::{check_text, kind_hint, read_text, unclosed_flow, FileKind};
 
 /// Default refusal limit on the number of points of a design.
 pub const DEFAULT_MAX_POINTS: u64 = 100_000_000;
@@ -53,6 +54,10 @@ pub struct SweepFile {
     /// Size limits.
     #[serde(default)]
     pub limits: Limits,
+    /// The file's text as parsed (empty when built otherwise), to locate keys in the errors of
+    /// later stages.
+    #[serde(skip)]
+    pub text: String,
 }
 
 /// The simulation setting of a sweep, shared by every point (none of it can be a design
@@ -367,22 +372,133 @@ pub struct ConfigError {
 }
 
 impl SweepFile {
-    /// Parses a sweep file from YAML text; `path` names it in errors.
+    /// Parses a sweep file from YAML text; `path` names it in errors. The text is checked
+    /// first (size and nesting, [`crate::study::check_text`]); after parsing, the name must be
+    /// one plain folder name and every number finite.
     pub fn parse(text: &str, path: &str) -> Result<Self, ConfigError> {
-        serde_norway::from_str(text).map_err(|e| ConfigError {
+        let fail = |message: String| ConfigError {
             path: path.to_string(),
-            message: explain(text, &e.to_string()),
-        })
+            message,
+        };
+        check_text(text).map_err(fail)?;
+        let mut file: SweepFile = serde_norway::from_str(text).map_err(|e| {
+            let message = unclosed_flow(text).unwrap_or_else(|| explain(text, &e.to_string()));
+            fail(match kind_hint(text, FileKind::Sweep) {
+                Some(hint) => format!("{message}; {hint}"),
+                None => message,
+            })
+        })?;
+        check_folder_name(&file.name).map_err(|m| fail(at(m, locate_key(text, "name"))))?;
+        file.check_numbers(text).map_err(fail)?;
+        file.text = text.to_string();
+        Ok(file)
     }
 
-    /// Reads and parses a sweep file.
+    /// Reads and parses a sweep file (at most [`crate::study::MAX_FILE_BYTES`]).
     pub fn read(path: &Path) -> Result<Self, ConfigError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+        let text = read_text(path).map_err(|e| ConfigError {
             path: name.clone(),
             message: format!("cannot read: {e}"),
         })?;
         Self::parse(&text, &name)
+    }
+
+    /// Every number of the file is finite: `Err` names the first that is not (its key, what
+    /// is allowed, its line and column), before any of them reaches arithmetic.
+    fn check_numbers(&self, text: &str) -> Result<(), String> {
+        // (path of the key, section to locate it in, key, value, what the key allows)
+        let mut numbers: Vec<(String, String, &'static str, f64, String)> = Vec::new();
+        let allowed = |name: &str| {
+            drivesweep_model::params::spec(name).map_or(String::new(), |s| {
+                format!("; `{name}` allows {}", s.allowed())
+            })
+        };
+        for (key, v) in self.simulation.given() {
+            numbers.push((
+                format!("simulation.{key}"),
+                "simulation".into(),
+                key,
+                v,
+                allowed(key),
+            ));
+        }
+        let mut var = |design: &str, name: &str, key: &'static str, v: f64, of_param: bool| {
+            numbers.push((
+                format!("design.{design}.{name}.{key}"),
+                name.to_string(),
+                key,
+                v,
+                if of_param {
+                    allowed(name)
+                } else {
+                    String::new()
+                },
+            ));
+        };
+        match &self.design {
+            Design::FullFactorial(vars) => {
+                for (name, l) in &vars.0 {
+                    for (key, v) in [("min", l.min), ("max", l.max)] {
+                        if let Some(v) = v {
+                            var("full_factorial", name, key, v, true);
+                        }
+                    }
+                    for &v in l.values.iter().flatten() {
+                        var("full_factorial", name, "values", v, true);
+                    }
+                }
+            }
+            Design::LatinHypercube(RandomDesign { variables, .. })
+            | Design::Sobol(SobolDesign { variables, .. }) => {
+                let design = match self.design {
+                    Design::Sobol(_) => "sobol",
+                    _ => "latin_hypercube",
+                };
+                for (name, r) in &variables.0 {
+                    var(design, name, "min", r.min, true);
+                    var(design, name, "max", r.max, true);
+                }
+            }
+            Design::MonteCarlo(mc) => {
+                for (name, d) in &mc.variables.0 {
+                    let given: Vec<(&'static str, Option<f64>, bool)> = match *d {
+                        Distribution::Uniform(r) => {
+                            vec![("min", Some(r.min), true), ("max", Some(r.max), true)]
+                        }
+                        Distribution::Normal(n) | Distribution::TruncatedNormal(n) => vec![
+                            ("mean", Some(n.mean), true),
+                            ("sd", Some(n.sd), false),
+                            ("min", n.min, true),
+                            ("max", n.max, true),
+                        ],
+                        Distribution::Lognormal(l) => vec![
+                            ("mu", Some(l.mu), false),
+                            ("sigma", Some(l.sigma), false),
+                            ("min", l.min, true),
+                            ("max", l.max, true),
+                        ],
+                        Distribution::Triangular(t) => vec![
+                            ("min", Some(t.min), true),
+                            ("mode", Some(t.mode), true),
+                            ("max", Some(t.max), true),
+                        ],
+                    };
+                    for (key, v, of_param) in given {
+                        if let Some(v) = v {
+                            var("monte_carlo.variables", name, key, v, of_param);
+                        }
+                    }
+                }
+            }
+        }
+        match numbers.into_iter().find(|n| !n.3.is_finite()) {
+            Some((field, section, key, v, allowed)) => Err(at(
+                format!("{field}: {v} is not allowed (allowed: a finite number{allowed})"),
+                locate_in(text, &section, key),
+            )),
+            None => Ok(()),
+        }
     }
 }
 
@@ -501,5 +617,101 @@ output: {dir: results/small}
         let text = SMALL.replace("backlash_mm: {values", "backlash: {values");
         let e = SweepFile::parse(&text, "s.yaml").unwrap_err().to_string();
         assert!(e.contains("backlash_mm") && e.contains("line 8"), "{e}");
+    }
+
+    #[test]
+    fn an_empty_variable_or_base_name_is_an_unknown_name_not_a_hang() {
+        // Regression: `base: {"": 50}` spun forever locating the empty name.
+        let text = SMALL.replace("base: {torque_nm: 50,", "base: {\"\": 50,");
+        let e = SweepFile::parse(&text, "s.yaml").unwrap_err().to_string();
+        assert!(
+            e.contains("unknown parameter ``") && e.contains("line 3"),
+            "{e}"
+        );
+        let text = SMALL.replace("backlash_mm: {values", "\"\": {values");
+        let e = SweepFile::parse(&text, "s.yaml").unwrap_err().to_string();
+        assert!(
+            e.contains("unknown parameter ``") && e.contains("line 8"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn non_finite_numbers_are_refused_with_key_range_and_location() {
+        // Regression: `{min: .inf, max: .inf, levels: 1}` reached an `expect` in plan.
+        let text = SMALL.replace(
+            "backlash_mm: {values: [0.1, 0.2]}",
+            "backlash_mm: {min: .inf, max: .inf, levels: 1}",
+        );
+        let e = SweepFile::parse(&text, "s.yaml").unwrap_err().to_string();
+        assert!(
+            e.contains("design.full_factorial.backlash_mm.min: inf")
+                && e.contains("finite")
+                && e.contains("`backlash_mm` allows")
+                && e.contains("line 8"),
+            "{e}"
+        );
+        let text = SMALL.replace("[0.1, 0.2]", "[0.1, .nan]");
+        let e = SweepFile::parse(&text, "s.yaml").unwrap_err().to_string();
+        assert!(
+            e.contains("backlash_mm.values: NaN") && e.contains("line 8"),
+            "{e}"
+        );
+        let text = SMALL.replace("dt_s: 1.0e-5", "dt_s: .inf");
+        let e = SweepFile::parse(&text, "s.yaml").unwrap_err().to_string();
+        assert!(
+            e.contains("simulation.dt_s: inf") && e.contains("line 4"),
+            "{e}"
+        );
+        let mc = "name: m\ndesign:\n  monte_carlo:\n    samples: 4\n    variables:\n      torque_nm: {normal: {mean: 50, sd: .inf}}\n";
+        let e = SweepFile::parse(mc, "m.yaml").unwrap_err().to_string();
+        assert!(
+            e.contains("torque_nm.sd: inf") && e.contains("line 6"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_name_is_one_plain_folder_name() {
+        // Regression: `name: "/"` made the output folder `/`, `../../x` escaped `results/`.
+        for bad in ["\"/\"", "\"../../x\"", "..", "\"a/b\"", "\"\""] {
+            let text = SMALL.replace("name: small", &format!("name: {bad}"));
+            let e = SweepFile::parse(&text, "s.yaml").unwrap_err().to_string();
+            assert!(
+                e.contains("not a folder name") && e.contains("line 1"),
+                "{bad}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn an_unclosed_brace_is_reported_as_such() {
+        let text = format!("{SMALL}limits: {{max_points: 1000\n");
+        let e = SweepFile::parse(&text, "s.yaml").unwrap_err().to_string();
+        assert!(
+            e.contains("`{` opened at line 10 column 9 is never closed"),
+            "{e}"
+        );
+        let text = format!("{SMALL}extra: {}\n", "[".repeat(100_000));
+        let e = SweepFile::parse(&text, "s.yaml").unwrap_err().to_string();
+        assert!(e.contains("deeper than 64") && e.contains("line 10"), "{e}");
+    }
+
+    #[test]
+    fn an_optimisation_or_case_file_is_named_for_what_it_is() {
+        let e = SweepFile::parse("name: g\nalgorithm: paper\npopulation: 4\n", "g.yaml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("optimisation file") && e.contains("sweep optimize FILE"),
+            "{e}"
+        );
+        let e = SweepFile::parse("torque_nm: 50\nspeed_rpm: 1500\n", "c.yaml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("case file") && e.contains("sweep simulate FILE"),
+            "{e}"
+        );
     }
 }
