@@ -14,4 +14,5 @@ design:
       backlash_mm: {uniform: {min: 0.1, max: 0.2}}
       shaft_damping_ratio: {uniform: {min: 0.005, max: 0.075}}
       mesh_damping_ratio: {uniform: {min: 0.03, max: 0.17}}
-output: {dir: results/monte-carlo}
+# 16 part files of 625 points: up to 16 Slurm array tasks (README: sweep slurm … --shards 16)
+output: {dir: results/monte-carlo, part_points: 625}

@@ -5,10 +5,19 @@
 //! (`drivesweep-sweep`), calls the engine or the figures (`drivesweep-figures`), and prints
 //! the result; `progress.rs` shows long work on stderr. An error is printed with its chain and
 //! exits with code 2.
+//!
+//! Standard output is written through a locked handle with `writeln!` and its errors are
+//! propagated, never `println!` (which panics on a write error: Rust ignores SIGPIPE, so a
+//! closed pipe is an `EPIPE` error). Every command does its work (files written, jobs
+//! submitted) before it prints, so a reader that stops early (`sweep params | head`) can only
+//! cut the printout: a broken pipe anywhere in the error chain ends the program quietly with
+//! code 0; any other write error (a full disk) is an error like any other.
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use clap::builder::RangedU64ValueParser;
 use clap::{Parser, Subcommand};
 
 mod commands;
@@ -60,7 +69,7 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Worker threads for the estimate (default: every core).
-        #[arg(long)]
+        #[arg(long, value_parser = threads_parser())]
         threads: Option<usize>,
     },
     /// Optimise design variables with a genetic algorithm (the paper's GA or NSGA-II).
@@ -93,6 +102,23 @@ enum Command {
     },
 }
 
+/// Most worker threads a `--threads` option accepts.
+pub(crate) const MAX_THREADS: u64 = 4096;
+
+/// The value parser of every `--threads` option: 1 to [`MAX_THREADS`] (0 would leave a
+/// command with no worker, or rayon's "every core" in disguise).
+pub(crate) fn threads_parser() -> RangedU64ValueParser<usize> {
+    RangedU64ValueParser::<usize>::new().range(1..=MAX_THREADS)
+}
+
+/// Whether `e` is, or was caused by, a write to a closed pipe.
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -112,10 +138,20 @@ fn main() -> ExitCode {
         Command::Optimize(args) => commands::optimize::optimize(&args),
         Command::Bench(args) => commands::bench::bench(&args),
     };
+    // what is still buffered reaches stdout (or fails) here, not unseen at exit
+    let result = result.and_then(|()| {
+        std::io::stdout()
+            .lock()
+            .flush()
+            .map_err(anyhow::Error::from)
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        // the reader stopped early: the work is done, only the printout was cut
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // (a closed stderr must not turn the error into a panic)
+            let _ = writeln!(std::io::stderr(), "error: {e:#}");
             ExitCode::from(2)
         }
     }

@@ -38,12 +38,25 @@ pub fn bench_params(steps: u64) -> Params {
     p
 }
 
-/// Runs the batch path on `sets` sets and the scalar path on a subset, on `threads` threads.
+/// Most parameter sets a benchmark runs (the sets are held in memory at once).
+pub const MAX_SETS: usize = 1 << 20;
+
+/// Most RK4 steps per set a benchmark runs.
+pub const MAX_STEPS: u64 = 100_000_000;
+
+/// Runs the batch path on `sets` sets (1 to [`MAX_SETS`]) of `steps` steps (1 to
+/// [`MAX_STEPS`]) and the scalar path on a subset, on `threads` threads (at least 1).
 pub fn measure(sets: usize, steps: u64, threads: usize) -> anyhow::Result<BenchFigures> {
     anyhow::ensure!(
-        sets >= 1 && steps >= 1,
-        "--sets and --steps must be at least 1"
+        (1..=MAX_SETS).contains(&sets),
+        "--sets {sets}: must be 1 to {MAX_SETS}"
     );
+    anyhow::ensure!(
+        (1..=MAX_STEPS).contains(&steps),
+        "--steps {steps}: must be 1 to {MAX_STEPS}"
+    );
+    // 0 would be rayon's "every core" while the figures said 0 threads, and no scalar set
+    anyhow::ensure!(threads >= 1, "--threads {threads}: must be at least 1");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;

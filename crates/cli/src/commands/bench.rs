@@ -9,15 +9,15 @@ use serde_json::json;
 /// Options of `sweep bench` (the field docs are its `--help`).
 #[derive(Debug, Clone, clap::Args)]
 pub struct BenchArgs {
-    /// Parameter sets on the batch path.
+    /// Parameter sets on the batch path (1 to 1048576).
     #[arg(long, default_value_t = 4096)]
     pub sets: usize,
-    /// RK4 steps per set.
+    /// RK4 steps per set (1 to 100000000).
     // (all inside the measurement window: every measure accumulates)
     #[arg(long, default_value_t = 2000)]
     pub steps: u64,
     /// Worker threads (default: every core).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::threads_parser())]
     pub threads: Option<usize>,
     /// Print one JSON object.
     #[arg(long)]

@@ -1,5 +1,6 @@
 //! `sweep plan`: a sweep file checked and its run estimated; nothing written.
 
+use std::io::Write;
 use std::path::Path;
 
 use drivesweep_model::lanes::SimdWidth;
@@ -11,23 +12,28 @@ use drivesweep_sweep::run::{self, estimate_seconds, load_plan, INFO_COLUMNS};
 pub fn plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::Result<()> {
     let plan = load_plan(path, out)?;
     let threads = threads.unwrap_or_else(run::default_threads);
-    println!("sweep `{}`: {} design", plan.name, plan.design_kind);
-    println!("points: {}", plan.points);
+    let mut stdout = std::io::stdout().lock();
+    writeln!(stdout, "sweep `{}`: {} design", plan.name, plan.design_kind)?;
+    writeln!(stdout, "points: {}", plan.points)?;
     if let Err(e) = plan.check_size(false) {
-        println!("size: {e}");
+        writeln!(stdout, "size: {e}")?;
     }
-    println!("variables:");
+    writeln!(stdout, "variables:")?;
     for v in &plan.variables {
-        println!(
+        writeln!(
+            stdout,
             "  {:<28} [{}, {}] {}  ({})",
             v.name, v.min, v.max, v.unit, v.law
-        );
+        )?;
     }
     let steps = plan.steps_per_point();
+    // the calibration (about 0.1 s) before the lines that quote it
+    let estimate = estimate_seconds(&plan, threads)?;
     match plan.base_period() {
         Some(period) => {
             let b = &plan.base;
-            println!(
+            writeln!(
+                stdout,
                 "simulation: periodic steady state (T_p = {} s at the base speed {} rpm, \
                  {} shaft revolution(s); dt {:e} s, {} steps per period); steady_tol = {:e}, \
                  at most {} settling periods, a window of {} period(s)",
@@ -39,47 +45,55 @@ pub fn plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::
                 b.steady_tol,
                 b.max_settle_periods,
                 b.window_periods
-            );
-            println!(
-                "  expected cost: about {} periods, {steps} RK4 steps per point at the base speed \
-                 (an estimate: the real number depends on the damping)",
-                steps / period.steps
-            );
+            )?;
+            writeln!(
+                stdout,
+                "  cost: {:.0} RK4 steps per point on average (about {:.1} periods at the base \
+                 speed), counted on {} points spread over the design (an estimate: the real \
+                 number depends on each point's damping and speed)",
+                estimate.steps_per_point,
+                estimate.steps_per_point / period.steps as f64,
+                estimate.sampled_points
+            )?;
             if !plan.unused_keys.is_empty() {
-                println!(
+                writeln!(
+                    stdout,
                     "  {} not used in the periodic mode (`periodic_steady_state: false` selects \
                      the fixed mode)",
                     plan.unused_keys.join(" and ")
-                );
+                )?;
             }
         }
-        None => println!(
+        None => writeln!(
+            stdout,
             "simulation: dt_s = {:e} s, settle_s = {} s, window_s = {} s ({} RK4 steps per point)",
             plan.base.dt_s, plan.base.settle_s, plan.base.window_s, steps
-        ),
+        )?,
     }
-    let (secs, rate) = estimate_seconds(&plan, threads)?;
-    println!(
-        "estimated run time: {}{} on {threads} threads ({:.3e} set-steps/s measured on this plan's first points, {})",
-        human_duration(secs),
+    writeln!(
+        stdout,
+        "estimated run time: {}{} on {threads} threads ({:.3e} set-steps/s measured on this \
+         plan's points, {})",
+        human_duration(estimate.seconds),
         if plan.periodic() {
-            " (from the expected periods per point)"
+            " (from the steps per point counted above)"
         } else {
             ""
         },
-        rate,
+        estimate.set_steps_per_s,
         SimdWidth::detect().name()
-    );
+    )?;
     // Per row: point_id, the variables, the measures and the four columns of how the answer
     // was reached as 8-byte values, the status string.
     let row_bytes = 8 * (1 + plan.variables.len() + MEASURE_NAMES.len() + INFO_COLUMNS.len()) + 4;
-    println!(
+    writeln!(
+        stdout,
         "output: {} ({} part files of up to {} points, about {:.1} MB)",
         plan.output_dir.display(),
         plan.parts(),
         plan.part_points,
         plan.points as f64 * row_bytes as f64 / 1e6
-    );
+    )?;
     Ok(())
 }
 

@@ -1,5 +1,6 @@
 //! `sweep sensitivity`: Sobol indices of a Saltelli sweep dataset, written, drawn and printed.
 
+use std::io::Write;
 use std::path::PathBuf;
 
 use drivesweep_sweep::analysis::sobol::{
@@ -12,11 +13,11 @@ use drivesweep_sweep::dataset::layout::measure_unit;
 pub struct SensitivityArgs {
     /// Dataset folder of a `sobol` sweep run with `saltelli: true`.
     pub dir: PathBuf,
-    /// Bootstrap resamples.
+    /// Bootstrap resamples (100 to 1000000).
     #[arg(long, default_value_t = DEFAULT_RESAMPLES)]
     pub resamples: usize,
-    /// Confidence level of the intervals.
-    #[arg(long, default_value_t = 0.95)]
+    /// Confidence level of the intervals, in the open interval (0, 1).
+    #[arg(long, default_value_t = 0.95, allow_negative_numbers = true)]
     pub level: f64,
     /// Seed of the bootstrap.
     #[arg(long, default_value_t = 0)]
@@ -24,39 +25,49 @@ pub struct SensitivityArgs {
 }
 
 /// Prints the table of indices.
-fn print(results: &[MeasureSensitivity], vars: &[(String, String)], level: f64) {
-    println!(
+fn print(
+    out: &mut impl Write,
+    results: &[MeasureSensitivity],
+    vars: &[(String, String)],
+    level: f64,
+) -> std::io::Result<()> {
+    writeln!(
+        out,
         "{:<26} {:<24} {:>24} {:>24}",
         "measure",
         "variable",
         format!("S1 [{:.0} % CI]", 100.0 * level),
         format!("ST [{:.0} % CI]", 100.0 * level)
-    );
+    )?;
     for r in results {
         let unit = measure_unit(&r.measure);
         match &r.indices {
-            None => println!(
+            None => writeln!(
+                out,
                 "{:<26} (constant or no complete block: no indices; {} blocks, {} dropped) [{unit}]",
                 r.measure, r.blocks, r.dropped
-            ),
+            )?,
             Some(ix) => {
                 for (x, (v, _)) in ix.iter().zip(vars) {
-                    println!(
+                    writeln!(
+                        out,
                         "{:<26} {:<24} {:>7.3} [{:>6.3}, {:>6.3}] {:>7.3} [{:>6.3}, {:>6.3}]",
                         r.measure, v, x.value.s1, x.lo.s1, x.hi.s1, x.value.st, x.lo.st, x.hi.st
-                    );
+                    )?;
                 }
                 if r.dropped > 0 {
-                    println!(
+                    writeln!(
+                        out,
                         "{:<26} {} of {} blocks dropped (a diverged, not settled or missing point)",
                         r.measure,
                         r.dropped,
                         r.dropped + r.blocks
-                    );
+                    )?;
                 }
             }
         }
     }
+    Ok(())
 }
 
 /// `sweep sensitivity`: estimate, write, print.
@@ -69,11 +80,13 @@ pub fn run(args: &SensitivityArgs) -> anyhow::Result<()> {
     };
     let s = sensitivity(&options)?;
     drivesweep_figures::sensitivity::chart(&args.dir, &s.measures, &s.variables, args.level)?;
-    print(&s.measures, &s.variables, args.level);
-    println!(
+    let mut out = std::io::stdout().lock();
+    print(&mut out, &s.measures, &s.variables, args.level)?;
+    writeln!(
+        out,
         "wrote {} and {}",
         args.dir.join("sensitivity.parquet").display(),
         args.dir.join("sensitivity.png").display()
-    );
+    )?;
     Ok(())
 }

@@ -18,7 +18,9 @@
 //! The confidence intervals are percentile bootstrap intervals over the blocks (resampled with
 //! replacement, seeded, [`DEFAULT_RESAMPLES`] resamples, 95 % by default). [`sobol_indices`]
 //! is the pure estimator; [`sensitivity`] reads a dataset and writes `DIR/sensitivity.parquet`
-//! (the bar chart is drawn by the figures crate).
+//! (the bar chart is drawn by the figures crate). The bootstrap's options are checked before
+//! anything is read ([`SensitivityOptions::validate`]): a level in (0, 1) and
+//! [`MIN_RESAMPLES`]–[`MAX_RESAMPLES`] resamples, else a [`SensitivityError`].
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -37,6 +39,52 @@ use crate::dataset::read::{self as read, f64_col, get, u64_col};
 
 /// Bootstrap resamples unless told otherwise.
 pub const DEFAULT_RESAMPLES: usize = 1000;
+
+/// Fewest bootstrap resamples accepted: below this the percentile bounds rest on a handful
+/// of values (at 95 %, 100 resamples leave 2.5 on each side of the interval).
+pub const MIN_RESAMPLES: usize = 100;
+
+/// Most bootstrap resamples accepted: each measure keeps 2·d values per resample (16 bytes
+/// per variable), so a million resamples of six variables is about 100 MB per measure.
+pub const MAX_RESAMPLES: usize = 1_000_000;
+
+/// A Sobol-index estimate asked with an option outside its allowed range (found before any
+/// file is read).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SensitivityError {
+    /// An option's value is outside what it allows.
+    #[error("sensitivity option `{name}` (--{name}) = {value}: allowed {allowed}")]
+    InvalidOption {
+        /// The option's name.
+        name: &'static str,
+        /// The value given, as written.
+        value: String,
+        /// What it allows, in words.
+        allowed: String,
+    },
+}
+
+/// Checks the bootstrap's options: `level` in the open interval (0, 1) (NaN refused),
+/// `resamples` within [`MIN_RESAMPLES`]–[`MAX_RESAMPLES`].
+pub fn check_bootstrap(resamples: usize, level: f64) -> Result<(), SensitivityError> {
+    if !(level > 0.0 && level < 1.0) {
+        return Err(SensitivityError::InvalidOption {
+            name: "level",
+            value: format!("{level}"),
+            allowed: "a confidence level in the open interval (0, 1), e.g. 0.95".to_string(),
+        });
+    }
+    if !(MIN_RESAMPLES..=MAX_RESAMPLES).contains(&resamples) {
+        return Err(SensitivityError::InvalidOption {
+            name: "resamples",
+            value: resamples.to_string(),
+            allowed: format!(
+                "{MIN_RESAMPLES} to {MAX_RESAMPLES} bootstrap resamples (default {DEFAULT_RESAMPLES})"
+            ),
+        });
+    }
+    Ok(())
+}
 
 /// First-order and total index of one variable (point estimates).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,12 +160,12 @@ fn indices_over(fa: &[f64], fb: &[f64], fab: &[Vec<f64>], rows: &[usize]) -> Opt
     )
 }
 
-/// Percentile `q` (0–1) of sorted values (linear interpolation).
+/// Percentile `q` (0–1, clamped) of sorted values (linear interpolation).
 fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
+    if sorted.is_empty() || q.is_nan() {
         return f64::NAN;
     }
-    let x = q * (sorted.len() - 1) as f64;
+    let x = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
     let (i, f) = (x.floor() as usize, x - x.floor());
     if i + 1 < sorted.len() {
         sorted[i] * (1.0 - f) + sorted[i + 1] * f
@@ -126,8 +174,10 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
     }
 }
 
-/// Indices with percentile bootstrap intervals at `level` (e.g. 0.95) from `resamples`
-/// resamples of the rows, drawn from a ChaCha8 stream seeded by `seed`.
+/// Indices with percentile bootstrap intervals at `level` (in (0, 1), e.g. 0.95) from
+/// `resamples` resamples of the rows ([`MIN_RESAMPLES`]–[`MAX_RESAMPLES`]), drawn from a
+/// ChaCha8 stream seeded by `seed`. `Ok(None)` when the measure has no indices (see
+/// [`sobol_indices`]); an error when an option is outside its range ([`check_bootstrap`]).
 pub fn sobol_indices_ci(
     fa: &[f64],
     fb: &[f64],
@@ -135,8 +185,11 @@ pub fn sobol_indices_ci(
     resamples: usize,
     level: f64,
     seed: u64,
-) -> Option<Vec<IndicesCi>> {
-    let value = sobol_indices(fa, fb, fab)?;
+) -> Result<Option<Vec<IndicesCi>>, SensitivityError> {
+    check_bootstrap(resamples, level)?;
+    let Some(value) = sobol_indices(fa, fb, fab) else {
+        return Ok(None);
+    };
     let n = fa.len();
     let d = fab.len();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -155,7 +208,7 @@ pub fn sobol_indices_ci(
         }
     }
     let a = (1.0 - level) / 2.0;
-    Some(
+    Ok(Some(
         (0..d)
             .map(|i| {
                 s1s[i].sort_by(f64::total_cmp);
@@ -173,7 +226,7 @@ pub fn sobol_indices_ci(
                 }
             })
             .collect(),
-    )
+    ))
 }
 
 /// Splits the values of one measure over the N·(d+2) points of a Saltelli design into
@@ -208,12 +261,19 @@ pub fn saltelli_blocks(
 pub struct SensitivityOptions {
     /// Dataset folder of a `sobol` sweep run with `saltelli: true`.
     pub dir: PathBuf,
-    /// Bootstrap resamples.
+    /// Bootstrap resamples, [`MIN_RESAMPLES`]–[`MAX_RESAMPLES`].
     pub resamples: usize,
-    /// Confidence level of the intervals, in (0, 1).
+    /// Confidence level of the intervals, in the open interval (0, 1).
     pub level: f64,
     /// Seed of the bootstrap.
     pub seed: u64,
+}
+
+impl SensitivityOptions {
+    /// Checks every numeric option against its allowed range ([`check_bootstrap`]).
+    pub fn validate(&self) -> Result<(), SensitivityError> {
+        check_bootstrap(self.resamples, self.level)
+    }
 }
 
 /// The Saltelli layout of a dataset from its `sweep.yaml`: (N, variable names and units).
@@ -266,6 +326,7 @@ pub struct Sensitivity {
 /// Reads the dataset, estimates the indices of every measure, writes `sensitivity.parquet`;
 /// returns the variables and the indices.
 pub fn sensitivity(args: &SensitivityOptions) -> anyhow::Result<Sensitivity> {
+    args.validate()?;
     let dir = &args.dir;
     if !dir.join("sweep.yaml").is_file() {
         bail!(
@@ -309,17 +370,17 @@ pub fn sensitivity(args: &SensitivityOptions) -> anyhow::Result<Sensitivity> {
     let results: Vec<MeasureSensitivity> = values
         .par_iter()
         .enumerate()
-        .map(|(m, v)| {
+        .map(|(m, v)| -> Result<MeasureSensitivity, SensitivityError> {
             let (fa, fb, fab, dropped) = saltelli_blocks(v, n as usize, d);
             let seed = args.seed ^ (m as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-            MeasureSensitivity {
+            Ok(MeasureSensitivity {
                 measure: MEASURE_NAMES[m].to_string(),
                 blocks: fa.len(),
                 dropped,
-                indices: sobol_indices_ci(&fa, &fb, &fab, args.resamples, args.level, seed),
-            }
+                indices: sobol_indices_ci(&fa, &fb, &fab, args.resamples, args.level, seed)?,
+            })
         })
-        .collect();
+        .collect::<Result<_, _>>()?;
     write_parquet(&dir.join("sensitivity.parquet"), &results, &vars, args)?;
     Ok(Sensitivity {
         variables: vars,
@@ -438,7 +499,9 @@ mod tests {
                 }
             }
         }
-        let ix = sobol_indices_ci(&fa, &fb, &fab, 200, 0.95, 1).unwrap();
+        let ix = sobol_indices_ci(&fa, &fb, &fab, 200, 0.95, 1)
+            .unwrap()
+            .unwrap();
         let s1 = [0.3139, 0.4424, 0.0];
         let st = [0.5576, 0.4424, 0.2437];
         for i in 0..d {
@@ -488,8 +551,44 @@ mod tests {
         let fa: Vec<f64> = (0..50).map(|i| (i as f64).sin()).collect();
         let fb: Vec<f64> = (0..50).map(|i| (i as f64 * 1.7).cos()).collect();
         let fab = vec![fa.iter().map(|x| x * 0.5).collect::<Vec<_>>()];
-        let a = sobol_indices_ci(&fa, &fb, &fab, 100, 0.95, 3);
-        let b = sobol_indices_ci(&fa, &fb, &fab, 100, 0.95, 3);
+        let a = sobol_indices_ci(&fa, &fb, &fab, 100, 0.95, 3).unwrap();
+        let b = sobol_indices_ci(&fa, &fb, &fab, 100, 0.95, 3).unwrap();
+        assert!(a.is_some());
         assert_eq!(a, b);
+    }
+
+    /// `--level 1.5` panicked (index out of bounds in the percentile), `--level NaN` and
+    /// `--resamples 0` gave NaN intervals: every option outside its range is refused, by name.
+    #[test]
+    fn bootstrap_options_outside_their_range_are_refused_by_name() {
+        let fa: Vec<f64> = (0..50).map(|i| (i as f64).sin()).collect();
+        let fb: Vec<f64> = (0..50).map(|i| (i as f64 * 1.7).cos()).collect();
+        let fab = vec![fa.iter().map(|x| x * 0.5).collect::<Vec<_>>()];
+        for level in [1.5, 1.0, 0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let e = sobol_indices_ci(&fa, &fb, &fab, 200, level, 3).unwrap_err();
+            assert!(e.to_string().contains("`level`"), "{e}");
+            assert!(e.to_string().contains("(0, 1)"), "{e}");
+        }
+        for resamples in [0, 1, MIN_RESAMPLES - 1, MAX_RESAMPLES + 1] {
+            let e = sobol_indices_ci(&fa, &fb, &fab, resamples, 0.95, 3).unwrap_err();
+            assert!(e.to_string().contains("`resamples`"), "{e}");
+        }
+        for (resamples, level) in [(MIN_RESAMPLES, 0.5), (MIN_RESAMPLES, 0.999), (1000, 1e-9)] {
+            let ix = sobol_indices_ci(&fa, &fb, &fab, resamples, level, 3)
+                .unwrap()
+                .unwrap();
+            assert!(ix
+                .iter()
+                .all(|x| x.lo.s1.is_finite() && x.hi.st.is_finite()));
+        }
+        // the library refuses them too, before reading anything
+        let opts = SensitivityOptions {
+            dir: PathBuf::from("/nonexistent"),
+            resamples: 1000,
+            level: 1.5,
+            seed: 0,
+        };
+        let e = sensitivity(&opts).unwrap_err();
+        assert!(e.to_string().contains("`level`"), "{e}");
     }
 }

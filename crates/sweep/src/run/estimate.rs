@@ -1,52 +1,171 @@
-//! `sweep plan`'s time estimate: a calibration on the plan's own first points.
+//! `sweep plan`'s time estimate: a calibration on points spread over the plan's own design.
+//!
+//! The run time is points × (build + RK4 steps per point / rate). Each factor is measured on
+//! this machine, on the plan's own points (evenly spaced over the design, not its first ones,
+//! which in a factorial all share one corner):
+//!
+//! - steps per point: exact in the fixed mode; in the periodic mode the points' own cost,
+//!   counted (not timed) on a sample run in the periodic mode with the settling capped at
+//!   [`CALIBRATION_SETTLE_PERIODS`] periods (a point still unsettled there is charged all of
+//!   `max_settle_periods`, as the run will). A point's period follows its own speed, and its
+//!   settling its damping: the expected cost at the base speed (`Plan::steps_per_point`,
+//!   seven settling periods) was up to 1.6 times the real one, and more in speed sweeps;
+//! - the rate: raw RK4 set-steps per second on the batch path in the fixed mode, timed after
+//!   the sample run above has warmed the threads, on enough sets to fill every thread.
+//!
+//! The calibration costs about 0.1 s on two cores for a typical plan, at most about 1 s.
 
 use std::time::Instant;
 
 use drivesweep_model::batch::{simulate_validated, BatchOptions, Setting};
-use drivesweep_model::Params;
+use drivesweep_model::{Params, Period, Status};
 use rayon::prelude::*;
 
 use crate::plan::Plan;
 
-/// Calibrates on the plan's own first points: the time to build and validate them, and to
-/// integrate them for a short run (fixed mode, raw RK4 steps); scaled to the whole design by
-/// [`Plan::steps_per_point`] (in the periodic mode an expected number of periods). Returns
-/// (seconds, set-steps/s).
-pub fn estimate_seconds(plan: &Plan, threads: usize) -> anyhow::Result<(f64, f64)> {
-    const STEPS: u64 = 2000;
+/// Settling periods the periodic calibration allows a point (a point settles in 4–7).
+pub const CALIBRATION_SETTLE_PERIODS: u32 = 24;
+
+/// Points of the periodic calibration per thread.
+const PERIODIC_POINTS_PER_THREAD: u64 = 16;
+
+/// Sets of the rate calibration per thread (a whole number of rayon chunks of 64).
+const RATE_SETS_PER_THREAD: u64 = 64;
+
+/// Raw RK4 steps of each set of the rate calibration.
+const RATE_STEPS: u64 = 4000;
+
+/// `sweep plan`'s estimate of a run and how it was reached.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Wall time of the whole run on the calibration's threads [s].
+    pub seconds: f64,
+    /// Raw RK4 throughput measured on the batch path [set-steps/s].
+    pub set_steps_per_s: f64,
+    /// Expected RK4 steps per point (fixed mode: exact).
+    pub steps_per_point: f64,
+    /// Points of the design the steps were counted on (0 in the fixed mode).
+    pub sampled_points: u64,
+}
+
+/// `n` point indices evenly spread over `0..points` (all of them when `n ≥ points`).
+fn spread(points: u64, n: u64) -> Vec<u64> {
+    let n = n.min(points);
+    (0..n)
+        .map(|k| (u128::from(k) * u128::from(points) / u128::from(n)) as u64)
+        .collect()
+}
+
+/// Calibrates on the plan's own points and scales to the whole design (see the module
+/// documentation). `threads` must be at least 1.
+pub fn estimate_seconds(plan: &Plan, threads: usize) -> anyhow::Result<Estimate> {
+    anyhow::ensure!(threads >= 1, "--threads {threads}: must be at least 1");
+    anyhow::ensure!(plan.points >= 1, "the design has no points");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
-    let n = plan.points.min(64 * threads as u64);
+    let t = threads as u64;
+    let ids = spread(plan.points, RATE_SETS_PER_THREAD * t);
     pool.install(|| {
         let t0 = Instant::now();
-        let sets: Vec<Params> = (0..n)
-            .into_par_iter()
-            .map(|i| plan.params_at(i))
+        let sets: Vec<Params> = ids
+            .par_iter()
+            .map(|&i| plan.params_at(i))
             .filter(|p| p.validate().is_ok())
             .collect();
-        let t_build = t0.elapsed().as_secs_f64();
+        let build_per_point = t0.elapsed().as_secs_f64() / ids.len() as f64;
         anyhow::ensure!(
             !sets.is_empty(),
-            "none of the first {n} points passes the model's validation"
+            "none of the {} points sampled over the design passes the model's validation",
+            ids.len()
         );
-        // the raw RK4 rate: fixed mode, every step in the window
-        let mut short = sets.clone();
-        for p in &mut short {
+        let (steps_per_point, sampled_points) = if plan.periodic() {
+            let sample: Vec<Params> = spread(sets.len() as u64, PERIODIC_POINTS_PER_THREAD * t)
+                .into_iter()
+                .map(|k| sets[k as usize])
+                .collect();
+            (periodic_steps(plan, &sample, threads), sample.len() as u64)
+        } else {
+            (plan.steps_per_point() as f64, 0)
+        };
+        let rate = raw_rate(&sets);
+        let per_point = build_per_point + steps_per_point / rate;
+        Ok(Estimate {
+            seconds: per_point * plan.points as f64,
+            set_steps_per_s: rate,
+            steps_per_point,
+            sampled_points,
+        })
+    })
+}
+
+/// Mean RK4 steps per point of `sample` in the periodic mode, settling capped at
+/// [`CALIBRATION_SETTLE_PERIODS`]; a point unsettled at the cap is charged the periods it
+/// would still take up to `max_settle_periods`.
+fn periodic_steps(plan: &Plan, sample: &[Params], threads: usize) -> f64 {
+    let max_settle = plan.base.max_settle_periods;
+    let cap = (CALIBRATION_SETTLE_PERIODS as f64).min(max_settle);
+    let capped: Vec<Params> = sample
+        .iter()
+        .map(|p| {
+            let mut p = *p;
+            p.max_settle_periods = cap;
+            p
+        })
+        .collect();
+    let mut base = plan.base;
+    base.max_settle_periods = cap;
+    // one rayon task per thread, so the sample runs on every thread
+    let options = BatchOptions {
+        chunk_sets: sample.len().div_ceil(threads).max(1),
+        ..BatchOptions::default()
+    };
+    let outcomes = simulate_validated(&capped, &Setting::of(&base), &options);
+    let total: f64 = outcomes
+        .iter()
+        .zip(sample)
+        .map(|(o, p)| {
+            let mut steps = o.info.set_steps as f64;
+            if o.status == Status::NotSettled && cap < max_settle {
+                let per_period = Period::of(p).map_or(0, |x| x.steps) as f64;
+                steps += (max_settle - cap) * per_period;
+            }
+            steps
+        })
+        .sum();
+    total / sample.len() as f64
+}
+
+/// Raw RK4 set-steps per second of the batch path on `sets` (fixed mode, every step in the
+/// window), on the current rayon pool.
+fn raw_rate(sets: &[Params]) -> f64 {
+    let short: Vec<Params> = sets
+        .iter()
+        .map(|p| {
+            let mut p = *p;
             p.periodic_steady_state = 0.0;
             p.settle_s = 0.0;
-            p.window_s = STEPS as f64 * p.dt_s;
-        }
-        let setting = Setting::of(&short[0]);
-        let t1 = Instant::now();
-        std::hint::black_box(simulate_validated(
-            &short,
-            &setting,
-            &BatchOptions::default(),
-        ));
-        let t_sim = t1.elapsed().as_secs_f64();
-        let rate = short.len() as f64 * STEPS as f64 / t_sim.max(1e-9);
-        let per_point = t_build / n as f64 + plan.steps_per_point() as f64 / rate;
-        Ok((per_point * plan.points as f64, rate))
-    })
+            p.window_s = RATE_STEPS as f64 * p.dt_s;
+            p
+        })
+        .collect();
+    let setting = Setting::of(&short[0]);
+    let t = Instant::now();
+    let out = simulate_validated(&short, &setting, &BatchOptions::default());
+    let seconds = t.elapsed().as_secs_f64();
+    let steps: u64 = out.iter().map(|o| o.info.set_steps).sum();
+    std::hint::black_box(out);
+    steps as f64 / seconds.max(1e-9)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spread_covers_the_design_evenly() {
+        assert_eq!(spread(10, 5), vec![0, 2, 4, 6, 8]);
+        assert_eq!(spread(3, 8), vec![0, 1, 2]);
+        assert_eq!(spread(u64::MAX, 2), vec![0, u64::MAX / 2]);
+    }
 }

@@ -18,9 +18,10 @@ use crate::run::load_plan;
 pub struct SlurmOptions {
     /// Array tasks (shards), at least 1.
     pub shards: u64,
-    /// Slurm partition.
+    /// Slurm partition: letters, digits, `_`, `-`, `.` (a comma-separated list allowed).
     pub partition: Option<String>,
-    /// Time limit per task, in Slurm's format (e.g. 02:00:00).
+    /// Time limit per task, in Slurm's format: MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM or
+    /// D-HH:MM:SS (e.g. 02:00:00).
     pub time: Option<String>,
     /// CPUs per task (and threads per shard), at least 1.
     pub cpus_per_task: u32,
@@ -33,24 +34,95 @@ fn quote(s: &str) -> String {
     format!("'{}'", s.replace('\'', r"'\''"))
 }
 
+/// Whether `t` is a Slurm time limit: `MM`, `MM:SS`, `HH:MM:SS`, `D-HH`, `D-HH:MM` or
+/// `D-HH:MM:SS`, every field digits, and not zero; or `UNLIMITED` / `infinite` (Slurm's
+/// words for no limit).
+fn is_slurm_time(t: &str) -> bool {
+    if t == "UNLIMITED" || t == "infinite" {
+        return true;
+    }
+    let digits = |f: &str| !f.is_empty() && f.len() <= 6 && f.bytes().all(|b| b.is_ascii_digit());
+    let (days, rest) = match t.split_once('-') {
+        Some((d, r)) => (Some(d), r),
+        None => (None, t),
+    };
+    let fields: Vec<&str> = rest.split(':').collect();
+    let shape_ok = match days {
+        None => (1..=3).contains(&fields.len()),
+        Some(d) => digits(d) && (1..=3).contains(&fields.len()),
+    };
+    let nonzero = t.bytes().any(|b| (b'1'..=b'9').contains(&b));
+    shape_ok && fields.iter().all(|f| digits(f)) && nonzero
+}
+
+/// Whether `p` is a Slurm partition name or comma-separated list of names (nothing that
+/// could end the `#SBATCH` line or start another).
+fn is_partition(p: &str) -> bool {
+    p.split(',').all(|name| {
+        !name.is_empty()
+            && name
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'-' | b'.'))
+    })
+}
+
+/// Checks the options against what each allows, before anything is read or written: at
+/// least one shard and one CPU per task, a partition name, a Slurm time limit.
+fn check_options(opts: &SlurmOptions) -> anyhow::Result<()> {
+    anyhow::ensure!(opts.shards >= 1, "--shards 0: must be at least 1");
+    anyhow::ensure!(
+        opts.cpus_per_task >= 1,
+        "--cpus-per-task 0: must be at least 1"
+    );
+    if let Some(p) = &opts.partition {
+        anyhow::ensure!(
+            is_partition(p),
+            "--partition {p:?}: a Slurm partition name is letters, digits, `_`, `-` and `.` \
+             (several separated by commas)"
+        );
+    }
+    if let Some(t) = &opts.time {
+        anyhow::ensure!(
+            is_slurm_time(t),
+            "--time {t:?}: a Slurm time limit is MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM or \
+             D-HH:MM:SS (e.g. 02:00:00), or UNLIMITED"
+        );
+    }
+    Ok(())
+}
+
 /// Writes `<output>/sweep.sbatch` (and `<output>/sweep-input.yaml`, the sweep file it runs).
 /// Returns the script's path.
 pub fn slurm(grid: &Path, opts: &SlurmOptions) -> anyhow::Result<PathBuf> {
-    anyhow::ensure!(opts.shards >= 1, "--shards must be at least 1");
-    anyhow::ensure!(
-        opts.cpus_per_task >= 1,
-        "--cpus-per-task must be at least 1"
-    );
+    check_options(opts)?;
     let plan = load_plan(grid, opts.out.as_deref())?;
     plan.check_size(false).map_err(|e| anyhow::anyhow!(e))?;
-    anyhow::ensure!(
-        opts.shards <= plan.parts(),
-        "--shards {}: the sweep has only {} part files of up to {} points (output.part_points); \
-         lower --shards or output.part_points so every task has a part to write",
-        opts.shards,
-        plan.parts(),
-        plan.part_points
-    );
+    let parts = plan.parts();
+    if opts.shards > parts {
+        let files = if parts == 1 {
+            "part file"
+        } else {
+            "part files"
+        };
+        let more = if plan.points >= opts.shards {
+            format!(
+                ", or set `output: {{part_points: {}}}` (or fewer) in the sweep file for at least \
+                 {} parts",
+                plan.points / opts.shards,
+                opts.shards
+            )
+        } else {
+            format!(" (the design has only {} points)", plan.points)
+        };
+        anyhow::bail!(
+            "--shards {}: {} has {parts} {files} of up to {} points (output.part_points; {} \
+             points), and every task needs a part to write: use --shards {parts} or fewer{more}",
+            opts.shards,
+            grid.display(),
+            plan.part_points,
+            plan.points
+        );
+    }
     let out = std::path::absolute(&plan.output_dir)
         .with_context(|| format!("cannot resolve {}", plan.output_dir.display()))?;
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
@@ -118,6 +190,44 @@ pub fn submit(script: &Path) -> anyhow::Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn slurm_time_limits_in_slurms_formats_only() {
+        for t in [
+            "30",
+            "30:00",
+            "02:00:00",
+            "1-00",
+            "1-12:30",
+            "2-00:00:00",
+            "120",
+            "UNLIMITED",
+        ] {
+            assert!(is_slurm_time(t), "{t}");
+        }
+        for t in [
+            "",
+            "0",
+            "00:00:00",
+            "2h",
+            "1:2:3:4",
+            "-1",
+            "1-",
+            "02:00:00\n#SBATCH x",
+            "1:",
+        ] {
+            assert!(!is_slurm_time(t), "{t:?}");
+        }
+    }
+
+    #[test]
+    fn partitions_cannot_break_the_sbatch_line() {
+        assert!(is_partition("compute"));
+        assert!(is_partition("gpu-a100,cpu_long.q"));
+        for p in ["", "a b", "a\n#SBATCH --x", "a,,b", "a;rm"] {
+            assert!(!is_partition(p), "{p:?}");
+        }
+    }
 
     #[test]
     fn quoting_survives_spaces_and_quotes() {
