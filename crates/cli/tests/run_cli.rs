@@ -150,7 +150,7 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
     assert_eq!(summary["mode"], "periodic_steady_state");
     assert_eq!(
         summary["status_counts"],
-        serde_json::json!({"ok": 6, "not_settled": 0, "diverged": 0, "invalid": 0})
+        serde_json::json!({"ok": 6, "not_settled": 0, "implausible": 0, "diverged": 0, "invalid": 0})
     );
     // the cost from the points' own set_steps
     let steps: Vec<u64> = rows.values().map(|r| u64_of(r, "set_steps")).collect();
@@ -367,32 +367,42 @@ fn killed_run_resumes_to_the_uninterrupted_dataset() {
 }
 
 #[test]
-fn a_diverging_point_is_a_row_with_null_measures_and_the_sweep_goes_on() {
+fn an_implausible_point_is_a_row_with_its_measures_and_the_sweep_goes_on() {
+    // The model's ranges now refuse the inputs that used to diverge (a torque ripple of
+    // 1e300 N·m); the largest ripple allowed, 1e6 N·m, drives the mesh far past its own
+    // deflection scale: a finite answer the model does not describe. (A diverged row, with
+    // null measures, is covered on the batch path by the model's own tests.)
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write(
         tmp.path(),
-        "div.yaml",
-        "name: div
+        "imp.yaml",
+        "name: imp
 simulation: {dt_s: 1.0e-5}
 design:
   full_factorial:
-    fluct_torque_nm: {values: [0.0, 1.0e300, 10.0]}
+    fluct_torque_nm: {values: [0.0, 1.0e6, 10.0]}
 ",
     );
     let out = tmp.path().join("out");
-    ok(&sweep_out("run", &cfg, &out, &["--quiet"]));
+    let o = sweep_out("run", &cfg, &out, &[]);
+    ok(&o);
+    let err = stderr(&o);
+    assert!(
+        err.contains("1 of 3 points reached responses beyond the model's physical scales")
+            && err.contains("1 implausible"),
+        "{err}"
+    );
     let (rows, _) = read_dataset(&out);
     let status = |i: u64| status_of(&rows[&i]);
     assert_eq!(status(0), "ok");
-    assert_eq!(status(1), "diverged");
+    assert_eq!(status(1), "implausible");
     assert_eq!(status(2), "ok");
-    assert!(rows[&1]
-        .iter()
-        .filter(|(n, _)| MEASURE_NAMES.contains(&n.as_str()))
-        .all(|(_, v)| v == "null"));
+    for m in MEASURE_NAMES {
+        assert!(f64_of(&rows[&1], m).is_finite(), "{m}");
+    }
     let summary = read_json(&out.join("summary.json"));
-    assert_eq!(summary["diverged"], 1);
-    assert_eq!(summary["status_counts"]["diverged"], 1);
+    assert_eq!(summary["implausible"], 1);
+    assert_eq!(summary["status_counts"]["implausible"], 1);
     assert_eq!(summary["status_counts"]["ok"], 2);
 }
 
@@ -538,7 +548,7 @@ design:
     assert_eq!(summary["not_settled"], 4);
     assert_eq!(
         summary["status_counts"],
-        serde_json::json!({"ok": 0, "not_settled": 4, "diverged": 0, "invalid": 0})
+        serde_json::json!({"ok": 0, "not_settled": 4, "implausible": 0, "diverged": 0, "invalid": 0})
     );
     assert_eq!(summary["mean_set_steps_per_point"], 12_000.0);
     assert_eq!(summary["max_set_steps_per_point"], 12_000);
@@ -670,7 +680,7 @@ fn plan_in_the_periodic_mode_describes_periods_and_an_estimate() {
     for needle in [
         "periodic steady state (T_p = 0.04 s at the base speed 1500 rpm",
         "4000 steps per period",
-        "about 8 periods, 32000 RK4 steps per point",
+        "RK4 steps per point on average",
         "an estimate",
         "settle_s and window_s not used in the periodic mode",
         "estimated run time",

@@ -1,8 +1,10 @@
 //! `sweep run`: every point of a sweep file's design, streamed to a Parquet dataset.
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
-use drivesweep_sweep::run::{self, RunOptions, Summary};
+use drivesweep_sweep::run::{self, Interrupted, RunOptions, Summary};
 
 use crate::progress::Terminal;
 
@@ -28,7 +30,7 @@ pub struct RunArgs {
     #[arg(long, short)]
     pub quiet: bool,
     /// Worker threads (default: every core).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::threads_parser())]
     pub threads: Option<usize>,
 }
 
@@ -44,7 +46,28 @@ pub fn parse_shard(s: &str) -> Result<(u64, u64), String> {
     Ok((i, n))
 }
 
-/// `sweep run`: runs the sweep, then prints its counts on stderr (unless quiet).
+/// Exit code of a run stopped by SIGINT or SIGTERM (128 + SIGINT, the shell's convention).
+const INTERRUPTED_EXIT: i32 = 130;
+
+/// A flag set by the first SIGINT or SIGTERM (Slurm sends SIGTERM before it kills a job);
+/// a second signal ends the process at once.
+fn stop_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let installed = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(INTERRUPTED_EXIT);
+        }
+        eprintln!("stopping at the end of the current chunk (signal again to stop now)");
+    });
+    if let Err(e) = installed {
+        eprintln!("warning: cannot handle SIGINT and SIGTERM ({e}); a signal ends the run at once");
+    }
+    stop
+}
+
+/// `sweep run`: runs the sweep, then prints its counts on stderr (unless quiet). A run
+/// stopped by SIGINT or SIGTERM removes the part it was writing, says so and exits with 130.
 pub fn run(sweep: &std::path::Path, args: &RunArgs) -> anyhow::Result<()> {
     let options = RunOptions {
         out: args.out.clone(),
@@ -53,12 +76,22 @@ pub fn run(sweep: &std::path::Path, args: &RunArgs) -> anyhow::Result<()> {
         overwrite: args.overwrite,
         force: args.force,
         threads: args.threads,
+        stop: Some(stop_flag()),
     };
-    let s: Summary = run::run(sweep, &options, &mut Terminal::new(args.quiet))?;
+    let s: Summary = match run::run(sweep, &options, &mut Terminal::new(args.quiet)) {
+        Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
+            eprintln!("{e}");
+            std::process::exit(INTERRUPTED_EXIT);
+        }
+        r => r?,
+    };
     if !args.quiet {
         let mut counts = format!("{} ok", s.ok);
         if s.not_settled > 0 {
             counts.push_str(&format!(", {} not settled", s.not_settled));
+        }
+        if s.implausible > 0 {
+            counts.push_str(&format!(", {} implausible", s.implausible));
         }
         counts.push_str(&format!(", {} diverged", s.diverged));
         if s.invalid > 0 {

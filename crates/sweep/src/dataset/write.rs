@@ -16,13 +16,78 @@ use parquet::basic::Compression;
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 
-/// Writes `bytes` to `path` through a temporary name in the same folder.
+/// Writes `bytes` to `path` through a temporary name in the same folder, flushed to disk
+/// before it is renamed (and the folder after), so `path` holds either its old content or
+/// all of the new. On failure the temporary file is removed and the error names it.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(format!(".tmp{}", std::process::id()));
     let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot rename to {}", path.display()))
+    let written = (|| {
+        let mut f = File::create(&tmp)?;
+        std::io::Write::write_all(&mut f, bytes)?;
+        f.sync_all()
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(anyhow::anyhow!(
+            "cannot write {} ({} bytes): {e}{}",
+            tmp.display(),
+            bytes.len(),
+            if is_out_of_space(&e) {
+                format!(
+                    "; free at least {} on that filesystem",
+                    human_bytes(bytes.len() as u64)
+                )
+            } else {
+                String::new()
+            }
+        ));
+    }
+    if let Err(e) = std::fs::rename(&tmp, path) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(anyhow::anyhow!(
+            "cannot rename {} to {}: {e}",
+            tmp.display(),
+            path.display()
+        ));
+    }
+    sync_parent(path)
+}
+
+/// Flushes to disk the folder entry of `path` (so a rename into that folder survives a crash).
+pub fn sync_parent(path: &Path) -> anyhow::Result<()> {
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    File::open(parent)
+        .and_then(|d| d.sync_all())
+        .with_context(|| format!("cannot flush the folder {} to disk", parent.display()))
+}
+
+/// Whether an I/O error says the filesystem is full (or a file-size limit is reached).
+pub fn is_out_of_space(e: &std::io::Error) -> bool {
+    matches!(
+        e.kind(),
+        std::io::ErrorKind::StorageFull
+            | std::io::ErrorKind::QuotaExceeded
+            | std::io::ErrorKind::FileTooLarge
+    )
+}
+
+/// `bytes` as a short human figure: `812 B`, `3.4 kB`, `27.1 MB`, `1.2 GB` (powers of 1000).
+pub fn human_bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b < 1e3 {
+        format!("{bytes} B")
+    } else if b < 1e6 {
+        format!("{:.1} kB", b / 1e3)
+    } else if b < 1e9 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.1} GB", b / 1e9)
+    }
 }
 
 /// Rows buffered before a row group is written.

@@ -4,14 +4,19 @@
 //! The dataset is `part-NNNNN-of-MMMMM.parquet` files of [`Plan::part_points`] points each
 //! (columns: [`part_columns`]), `sweep.yaml` (the resolved configuration) and `summary.json`
 //! (counts per status, the RK4 steps the points cost, throughput). A part is written to
-//! `<name>.partial` and renamed when complete, so a file under a final name is always whole;
-//! `--resume` keeps the complete parts and redoes the rest. `--shard I/N` runs the I-th of N
+//! `<name>.partial`, flushed to disk, recorded (size and hash, see [`record`]) and renamed
+//! when complete, so a file under a final name is always whole; `--resume` keeps the parts
+//! that still match their records and redoes the rest. The folder is locked while a run
+//! writes it ([`lock`]). A run asked to stop (`RunOptions::stop`, set on SIGINT or SIGTERM by
+//! the CLI) stops at the next chunk, removes the part it was writing and returns
+//! [`Interrupted`]. `--shard I/N` runs the I-th of N
 //! contiguous slices of the parts: the parts are the same files whoever writes them, so the
 //! union of all shards is the unsharded run, row for row.
 
 use std::collections::HashMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -26,15 +31,19 @@ use parquet::arrow::ArrowWriter;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::dataset::write::write_atomically;
+use crate::dataset::write::{human_bytes, is_out_of_space, sync_parent, write_atomically};
 use crate::plan::Plan;
 use crate::progress::Progress;
 use crate::study::sweep_file::SweepFile;
 
 mod estimate;
+pub mod lock;
+pub mod record;
 pub mod slurm;
 
-pub use estimate::estimate_seconds;
+pub use estimate::{estimate_seconds, Estimate};
+use lock::FolderLock;
+use record::{HashingFile, PartRecord};
 
 /// Points handed to the batch integrator at a time (then written as one row batch).
 pub const CHUNK_POINTS: u64 = 2048;
@@ -54,7 +63,15 @@ pub struct RunOptions {
     pub force: bool,
     /// Worker threads (default: every core).
     pub threads: Option<usize>,
+    /// Set to stop the run at the next chunk (the CLI sets it on SIGINT and SIGTERM).
+    pub stop: Option<Arc<AtomicBool>>,
 }
+
+/// The error of a run stopped by [`RunOptions::stop`]: the parts completed before it are
+/// kept, the one being written was removed, and `--resume` continues.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("interrupted; `--resume` continues")]
+pub struct Interrupted;
 
 /// Reads, resolves and validates a sweep file.
 pub fn load_plan(path: &Path, out: Option<&Path>) -> anyhow::Result<Plan> {
@@ -81,6 +98,9 @@ pub struct Summary {
     /// Points with status `not_settled` (periodic mode: no steady state within
     /// `max_settle_periods`; their measures are written).
     pub not_settled: u64,
+    /// Points with status `implausible` (finite measures beyond the model's physical scales;
+    /// their measures are written).
+    pub implausible: u64,
     /// Points with status `diverged`.
     pub diverged: u64,
     /// Points the model's validation refused (status `invalid`; none for a checked plan).
@@ -110,6 +130,7 @@ pub struct Summary {
 struct Counts {
     ok: u64,
     not_settled: u64,
+    implausible: u64,
     diverged: u64,
     invalid: u64,
     /// Rows with a `set_steps` value, their sum and largest value.
@@ -119,14 +140,11 @@ struct Counts {
 }
 
 impl Counts {
-    fn rows(&self) -> u64 {
-        self.ok + self.not_settled + self.diverged + self.invalid
-    }
-
     fn add_status(&mut self, status: &str) {
         match status {
             "ok" => self.ok += 1,
             "not_settled" => self.not_settled += 1,
+            "implausible" => self.implausible += 1,
             "diverged" => self.diverged += 1,
             _ => self.invalid += 1,
         }
@@ -141,6 +159,7 @@ impl Counts {
     fn merge(&mut self, o: &Counts) {
         self.ok += o.ok;
         self.not_settled += o.not_settled;
+        self.implausible += o.implausible;
         self.diverged += o.diverged;
         self.invalid += o.invalid;
         self.stepped += o.stepped;
@@ -185,47 +204,66 @@ fn dataset_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// Prepares the output folder: creates it, or checks an existing one may be used.
+/// What identifies a sweep: its resolved configuration without the output folder, so a
+/// folder typed another way (`./x`, an absolute path) or moved elsewhere is the same sweep.
+fn identity(resolved: &Value) -> Value {
+    let mut v = resolved.clone();
+    if let Some(output) = v.get_mut("output").and_then(Value::as_object_mut) {
+        output.remove("dir");
+    }
+    v
+}
+
+/// The identity of the sweep whose `sweep.yaml` is `text` (`None`: not a readable one).
+fn identity_of_yaml(text: &str) -> Option<Value> {
+    serde_norway::from_str::<Value>(text)
+        .ok()
+        .map(|v| identity(&v))
+}
+
+/// Prepares the output folder (which exists and is locked by this run): checks it may be
+/// used, then writes `sweep.yaml`.
 fn prepare_dir(plan: &Plan, opts: &RunOptions, yaml: &str) -> anyhow::Result<()> {
     let dir = &plan.output_dir;
-    if dir.exists() {
-        anyhow::ensure!(
-            dir.is_dir(),
-            "output {} exists and is not a folder",
-            dir.display()
-        );
-        let existing = dataset_files(dir)?;
-        let nonempty = std::fs::read_dir(dir)?.next().is_some();
-        if opts.overwrite {
-            for f in existing {
-                std::fs::remove_file(&f)
-                    .with_context(|| format!("cannot remove {}", f.display()))?;
-            }
-        } else if nonempty {
-            let sweep_yaml = dir.join("sweep.yaml");
-            let same = std::fs::read_to_string(&sweep_yaml).ok().as_deref() == Some(yaml);
-            if !(opts.resume || opts.shard.is_some()) {
-                bail!(
-                    "output folder {} already exists; pass --resume to complete that run, or --overwrite to replace it",
-                    dir.display()
-                );
-            }
-            if !same && sweep_yaml.exists() {
+    let existing = dataset_files(dir)?;
+    // the engine's own bookkeeping does not make a folder hold something
+    let nonempty = std::fs::read_dir(dir)?
+        .flatten()
+        .any(|e| e.file_name() != record::STATE_DIR);
+    if opts.overwrite {
+        for f in existing {
+            std::fs::remove_file(&f).with_context(|| format!("cannot remove {}", f.display()))?;
+        }
+        let records = record::records_dir(dir);
+        if records.exists() {
+            std::fs::remove_dir_all(&records)
+                .with_context(|| format!("cannot remove {}", records.display()))?;
+        }
+    } else if nonempty {
+        let sweep_yaml = dir.join("sweep.yaml");
+        if !(opts.resume || opts.shard.is_some()) {
+            bail!(
+                "output folder {} already exists; pass --resume to complete that run, or --overwrite to replace it",
+                dir.display()
+            );
+        }
+        if sweep_yaml.exists() {
+            let text = std::fs::read_to_string(&sweep_yaml)
+                .with_context(|| format!("cannot read {}", sweep_yaml.display()))?;
+            if identity_of_yaml(&text) != Some(identity(&plan.resolved)) {
                 bail!(
                     "output folder {} holds a different sweep (its sweep.yaml differs from this one's resolved configuration); \
                      choose another --out, or pass --overwrite to replace it",
                     dir.display()
                 );
             }
-            if !sweep_yaml.exists() && !existing.is_empty() {
-                bail!(
-                    "output folder {} holds dataset files without a sweep.yaml; pass --overwrite to replace them",
-                    dir.display()
-                );
-            }
+        } else if !existing.is_empty() {
+            bail!(
+                "output folder {} holds dataset files without a sweep.yaml; pass --overwrite to replace them",
+                dir.display()
+            );
         }
     }
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     // figures, Sobol indices and a report of the dataset this run replaces or extends
     crate::dataset::layout::remove_derived_outputs(dir)?;
     write_atomically(&dir.join("sweep.yaml"), yaml.as_bytes())
@@ -239,11 +277,33 @@ pub fn run_plan(
 ) -> anyhow::Result<Summary> {
     let start = Instant::now();
     let yaml = resolved_yaml(plan)?;
-    prepare_dir(plan, opts, &yaml)?;
     let (first, end) = match opts.shard {
-        Some((i, n)) => plan.shard_parts(i, n),
+        Some((i, n)) => {
+            anyhow::ensure!(
+                n <= plan.parts(),
+                "--shard {i}/{n}: this sweep has {parts} part{} ({} points, output.part_points = \
+                 {}), so at most {parts} shard{}; lower output.part_points for more",
+                if parts == 1 { "" } else { "s" },
+                plan.points,
+                plan.part_points,
+                if parts == 1 { "" } else { "s" },
+                parts = plan.parts(),
+            );
+            plan.shard_parts(i, n)
+        }
         None => (0, plan.parts()),
     };
+    let dir = &plan.output_dir;
+    if dir.exists() {
+        anyhow::ensure!(
+            dir.is_dir(),
+            "output {} exists and is not a folder",
+            dir.display()
+        );
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let _lock = FolderLock::acquire(dir, opts.shard)?;
+    prepare_dir(plan, opts, &yaml)?;
     let points: u64 = (first..end)
         .map(|k| {
             let (a, b) = plan.part_range(k);
@@ -261,6 +321,7 @@ pub fn run_plan(
         points,
         ok: 0,
         not_settled: 0,
+        implausible: 0,
         diverged: 0,
         invalid: 0,
         parts_written: 0,
@@ -272,31 +333,46 @@ pub fn run_plan(
         mean_set_steps_per_point: None,
         max_set_steps_per_point: None,
     };
+    let stopped = || {
+        opts.stop
+            .as_ref()
+            .is_some_and(|s| s.load(Ordering::Relaxed))
+    };
     // every row of this run's parts, kept ones included
     let mut all = Counts::default();
     progress.start(points);
     let mut simulated = 0u64;
+    // size of the last part written, for the space a part needs
+    let mut part_bytes: Option<u64> = None;
     for k in first..end {
-        let path = plan.output_dir.join(plan.part_name(k));
+        if stopped() {
+            return Err(Interrupted.into());
+        }
+        let name = plan.part_name(k);
+        let path = dir.join(&name);
         let (a, b) = plan.part_range(k);
         if opts.resume && path.exists() {
-            let counts = count_rows(&path)
-                .with_context(|| format!("cannot read the kept part {}", path.display()))?;
-            anyhow::ensure!(
-                counts.rows() == b - a,
-                "kept part {} has {} rows, expected {}; remove it and resume",
-                path.display(),
-                counts.rows(),
-                b - a
-            );
-            all.merge(&counts);
-            summary.parts_kept += 1;
-            progress.advance(b - a);
-            continue;
+            match check_kept(dir, &name, &path, [a, b]) {
+                Ok(counts) => {
+                    all.merge(&counts);
+                    summary.parts_kept += 1;
+                    progress.advance(b - a);
+                    continue;
+                }
+                Err(why) => progress.warning(&format!(
+                    "part {} is not kept: {why}; it is written again",
+                    path.display()
+                )),
+            }
         }
-        let mut w = PartWriter::create(&path, plan, &yaml)?;
+        let mut w = PartWriter::create(&path, plan, &yaml, [a, b], part_bytes)?;
         let mut i = a;
         while i < b {
+            if stopped() {
+                // dropping the writer removes its partial file
+                drop(w);
+                return Err(Interrupted.into());
+            }
             let j = (i + CHUNK_POINTS).min(b);
             let rows = simulate_points(plan, i, j);
             for r in &rows {
@@ -314,12 +390,13 @@ pub fn run_plan(
             simulated += j - i;
             i = j;
         }
-        w.finish()?;
+        part_bytes = Some(w.finish()?);
         summary.parts_written += 1;
     }
     progress.finish();
     summary.ok = all.ok;
     summary.not_settled = all.not_settled;
+    summary.implausible = all.implausible;
     summary.diverged = all.diverged;
     summary.invalid = all.invalid;
     summary.wall_time_s = start.elapsed().as_secs_f64();
@@ -341,6 +418,13 @@ pub fn run_plan(
         progress.warning(&format!(
             "{} points were refused by the model's validation (status `invalid`)",
             summary.invalid
+        ));
+    }
+    if summary.implausible > 0 {
+        progress.warning(&format!(
+            "{} of {} points reached responses beyond the model's physical scales (status \
+             `implausible`); their measures are written but left out of figures and Sobol indices",
+            summary.implausible, summary.points
         ));
     }
     if summary.not_settled > 0 {
@@ -369,11 +453,13 @@ fn summary_json(plan: &Plan, s: &Summary, opts: &RunOptions, (first, end): (u64,
         "points": s.points,
         "ok": s.ok,
         "not_settled": s.not_settled,
+        "implausible": s.implausible,
         "diverged": s.diverged,
         "invalid": s.invalid,
         "status_counts": {
             "ok": s.ok,
             "not_settled": s.not_settled,
+            "implausible": s.implausible,
             "diverged": s.diverged,
             "invalid": s.invalid,
         },
@@ -444,7 +530,7 @@ pub const INFO_COLUMNS: [(&str, &str); 4] = [
 ];
 
 /// Column names and units of a part file: `point_id`, the variables, the 12 measures,
-/// [`INFO_COLUMNS`], `status` (`ok`, `not_settled`, `diverged`, `invalid`).
+/// [`INFO_COLUMNS`], `status` (`ok`, `not_settled`, `implausible`, `diverged`, `invalid`).
 pub fn part_columns(plan: &Plan) -> Vec<(String, String)> {
     let mut cols = vec![("point_id".to_string(), "-".to_string())];
     for v in &plan.variables {
@@ -462,14 +548,24 @@ pub fn part_columns(plan: &Plan) -> Vec<(String, String)> {
 
 /// A part file being written (under `<name>.partial` until [`PartWriter::finish`]).
 struct PartWriter {
-    writer: Option<ArrowWriter<File>>,
+    writer: Option<ArrowWriter<HashingFile>>,
     schema: Arc<Schema>,
     partial: PathBuf,
     path: PathBuf,
+    points: [u64; 2],
+    /// The size of a part of this sweep already written \[bytes\], if any (for the space a
+    /// part needs when the disk is full).
+    known_bytes: Option<u64>,
 }
 
 impl PartWriter {
-    fn create(path: &Path, plan: &Plan, yaml: &str) -> anyhow::Result<Self> {
+    fn create(
+        path: &Path,
+        plan: &Plan,
+        yaml: &str,
+        points: [u64; 2],
+        known_bytes: Option<u64>,
+    ) -> anyhow::Result<Self> {
         let unit = |u: &str| HashMap::from([("unit".to_string(), u.to_string())]);
         let mut fields = vec![Field::new("point_id", DataType::UInt64, false)];
         for v in &plan.variables {
@@ -504,13 +600,57 @@ impl PartWriter {
             .with_context(|| format!("cannot create {}", partial.display()))?;
         // Row groups of one chunk: the writer holds at most one chunk's rows in memory.
         let props = crate::dataset::write::writer_properties(&meta, Some(CHUNK_POINTS as usize));
-        let writer = ArrowWriter::try_new(file, schema.clone(), Some(props))?;
-        Ok(Self {
-            writer: Some(writer),
-            schema,
+        let mut w = Self {
+            writer: None,
+            schema: schema.clone(),
             partial,
             path: path.to_path_buf(),
-        })
+            points,
+            known_bytes,
+        };
+        let writer = ArrowWriter::try_new(HashingFile::new(file), schema, Some(props))
+            .map_err(|e| w.failed(e))?;
+        w.writer = Some(writer);
+        Ok(w)
+    }
+
+    /// The error of a failed write: removes the partial file, and names it, with the space a
+    /// part needs when the filesystem is full.
+    fn failed(&mut self, e: impl Into<anyhow::Error>) -> anyhow::Error {
+        self.writer = None;
+        let _ = std::fs::remove_file(&self.partial);
+        let e: anyhow::Error = e.into();
+        let full = e.chain().any(|c| {
+            c.downcast_ref::<std::io::Error>()
+                .is_some_and(is_out_of_space)
+                || c.to_string().contains("No space left on device")
+                || c.to_string().contains("File too large")
+        });
+        let space = if full {
+            // the part's columns as float64, when no part has been written yet
+            let rows = self.points[1] - self.points[0];
+            let cols = self.schema.fields().len() as u64;
+            let need = self.known_bytes.unwrap_or(rows * cols * 8);
+            format!(
+                "; the filesystem is full: a part of this sweep needs about {} free, then \
+                 `--resume` continues",
+                human_bytes(need)
+            )
+        } else {
+            String::new()
+        };
+        // the chain without a cause that repeats the message above it
+        let mut why: Vec<String> = Vec::new();
+        for c in e.chain().map(|c| c.to_string()) {
+            if !why.last().is_some_and(|w| w.contains(&c)) {
+                why.push(c);
+            }
+        }
+        anyhow::anyhow!(
+            "cannot write the part {} (removed): {}{space}",
+            self.partial.display(),
+            why.join(": ")
+        )
     }
 
     fn push(&mut self, rows: &[Row]) -> anyhow::Result<()> {
@@ -555,20 +695,45 @@ impl PartWriter {
         arrays.push(Arc::new(set_steps.finish()));
         arrays.push(Arc::new(status.finish()));
         let batch = RecordBatch::try_new(self.schema.clone(), arrays)?;
-        self.writer.as_mut().expect("open writer").write(&batch)?;
-        Ok(())
+        let written = match self.writer.as_mut() {
+            Some(w) => w.write(&batch),
+            None => return Err(anyhow::anyhow!("{} is closed", self.partial.display())),
+        };
+        written.map_err(|e| self.failed(e))
     }
 
-    fn finish(mut self) -> anyhow::Result<()> {
-        let writer = self.writer.take().expect("open writer");
-        writer.close()?;
-        std::fs::rename(&self.partial, &self.path).with_context(|| {
-            format!(
-                "cannot rename {} to {}",
-                self.partial.display(),
-                self.path.display()
-            )
-        })
+    /// Closes the part, flushes it to disk, records it ([`PartRecord`]) and renames it to its
+    /// final name (then flushes the folder); returns its size \[bytes\].
+    fn finish(mut self) -> anyhow::Result<u64> {
+        let Some(writer) = self.writer.take() else {
+            return Err(anyhow::anyhow!("{} is closed", self.partial.display()));
+        };
+        let (bytes, xxh64) = match writer.into_inner() {
+            Ok(file) => file.sync_and_finish().map_err(|e| self.failed(e))?,
+            Err(e) => return Err(self.failed(e)),
+        };
+        let dir = self.path.parent().unwrap_or(Path::new("."));
+        let record = PartRecord {
+            part: self
+                .path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            points: self.points,
+            rows: self.points[1] - self.points[0],
+            bytes,
+            xxh64,
+        };
+        if let Err(e) = record.write(dir) {
+            return Err(self.failed(e));
+        }
+        if let Err(e) = std::fs::rename(&self.partial, &self.path) {
+            let e =
+                anyhow::anyhow!(e).context(format!("cannot rename it to {}", self.path.display()));
+            return Err(self.failed(e));
+        }
+        sync_parent(&self.path)?;
+        Ok(bytes)
     }
 }
 
@@ -580,37 +745,69 @@ impl Drop for PartWriter {
     }
 }
 
-/// The counts per status and the `set_steps` of a complete part file (read from its `status`
-/// and `set_steps` columns).
-fn count_rows(path: &Path) -> anyhow::Result<Counts> {
+/// Whether the part `name` at `path` of the points `[a, b)` may be kept: its bytes match
+/// its completion record and its `point_id` column is exactly `a, a+1, …, b−1`. Its counts
+/// per status and `set_steps`, or why it is not kept.
+fn check_kept(dir: &Path, name: &str, path: &Path, points: [u64; 2]) -> Result<Counts, String> {
+    let record = PartRecord::read(dir, name).map_err(|e| format!("{e:#}"))?;
+    if let Some(why) = record::damage(path, record.as_ref(), points) {
+        return Err(why);
+    }
+    count_rows(path, points).map_err(|e| format!("{e:#}"))
+}
+
+/// The counts per status and the `set_steps` of a part file of the points `[a, b)` (read from
+/// its `point_id`, `status` and `set_steps` columns); an error unless `point_id` is exactly
+/// `a, a+1, …, b−1`.
+fn count_rows(path: &Path, [a, b]: [u64; 2]) -> anyhow::Result<Counts> {
     use arrow::array::{Array, StringArray, UInt64Array};
     use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
     use parquet::arrow::ProjectionMask;
     let builder = ParquetRecordBatchReaderBuilder::try_new(File::open(path)?)?;
     let schema = builder.schema().clone();
-    let status_idx = schema.index_of("status").context("no status column")?;
-    let steps_idx = schema
-        .index_of("set_steps")
-        .context("no set_steps column")?;
-    let mask = ProjectionMask::roots(builder.parquet_schema(), [status_idx, steps_idx]);
+    let idx = |name: &str| {
+        schema
+            .index_of(name)
+            .with_context(|| format!("no {name} column"))
+    };
+    let roots = [idx("point_id")?, idx("status")?, idx("set_steps")?];
+    let mask = ProjectionMask::roots(builder.parquet_schema(), roots);
     let reader = builder.with_projection(mask).build()?;
     let mut c = Counts::default();
+    let mut next = a;
     for batch in reader {
         let batch = batch?;
-        let s = batch
-            .column_by_name("status")
-            .and_then(|a| a.as_any().downcast_ref::<StringArray>())
+        let column = |name: &str| {
+            batch
+                .column_by_name(name)
+                .with_context(|| format!("no {name}"))
+        };
+        let ids = column("point_id")?
+            .as_any()
+            .downcast_ref::<UInt64Array>()
+            .context("point_id is not a uint64 column")?;
+        let s = column("status")?
+            .as_any()
+            .downcast_ref::<StringArray>()
             .context("status is not a string column")?;
-        let steps = batch
-            .column_by_name("set_steps")
-            .and_then(|a| a.as_any().downcast_ref::<UInt64Array>())
+        let steps = column("set_steps")?
+            .as_any()
+            .downcast_ref::<UInt64Array>()
             .context("set_steps is not a uint64 column")?;
         for i in 0..s.len() {
+            anyhow::ensure!(
+                ids.value(i) == next && next < b,
+                "row {} holds point {}, expected {next} (points {a}..{b})",
+                next - a,
+                ids.value(i)
+            );
+            next += 1;
             c.add_status(s.value(i));
             if !steps.is_null(i) {
                 c.add_steps(steps.value(i));
             }
         }
     }
+    anyhow::ensure!(next == b, "it holds {} rows, expected {}", next - a, b - a);
     Ok(c)
 }
