@@ -279,15 +279,15 @@ pub fn run_plan(
     let yaml = resolved_yaml(plan)?;
     let (first, end) = match opts.shard {
         Some((i, n)) => {
+            let parts = plan.parts();
             anyhow::ensure!(
-                n <= plan.parts(),
+                n <= parts,
                 "--shard {i}/{n}: this sweep has {parts} part{} ({} points, output.part_points = \
                  {}), so at most {parts} shard{}; lower output.part_points for more",
                 if parts == 1 { "" } else { "s" },
                 plan.points,
                 plan.part_points,
                 if parts == 1 { "" } else { "s" },
-                parts = plan.parts(),
             );
             plan.shard_parts(i, n)
         }
