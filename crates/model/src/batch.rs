@@ -6,8 +6,8 @@
 //! per quantity. The right-hand side, the RK4 step and the measures are the very functions the
 //! scalar reference runs ([`rhs`](crate::rhs), [`rk4_step`], [`MeasureAccumulator`]), instantiated for
 //! the crate-private lane type `F64x`, and so are the divergence test
-//! ([`state_is_sound`](crate::integrate::state_is_sound)) and the status rule
-//! ([`classify`](crate::measures::classify)). A lane whose state stops being sound is frozen
+//! ([`state_is_sound`]) and the status rule
+//! ([`classify`]). A lane whose state stops being sound is frozen
 //! and reported [`Status::Diverged`]; its neighbours are untouched.
 //!
 //! Every lane computes exactly what it would compute alone, so results are bitwise the same

@@ -38,7 +38,7 @@ const RATE_STEPS: u64 = 4000;
 /// `sweep plan`'s estimate of a run and how it was reached.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {
-    /// Wall time of the whole run on the calibration's threads [s].
+    /// Wall time of the whole run on the calibration's threads \[s\].
     pub seconds: f64,
     /// Raw RK4 throughput measured on the batch path [set-steps/s].
     pub set_steps_per_s: f64,
