@@ -17,16 +17,6 @@ fn example(name: &str) -> PathBuf {
         .join(name)
 }
 
-const SMALL: &str = "name: small
-seed: 7
-base: {torque_nm: 50, speed_rpm: 1500}
-simulation: {dt_s: 1.0e-5}
-design:
-  full_factorial:
-    flywheel_inertia_kgm2: {min: 0.1, max: 0.3, levels: 3}
-    backlash_mm: {values: [0.1, 0.2]}
-";
-
 /// A small Sobol/Saltelli dataset (two variables, 16 blocks).
 fn saltelli_dataset(tmp: &Path) -> PathBuf {
     let out = tmp.join("sobol");

@@ -10,22 +10,10 @@ use std::time::{Duration, Instant};
 use arrow::array::{Array, Float64Array, StringArray, UInt64Array};
 use common::{
     assert_clear_error, ok, read_json, read_table, s, stderr, sweep, sweep_command, sweep_out,
-    u64_column, unit, write,
+    u64_column, unit, write, SMALL,
 };
 use drivesweep_model::MEASURE_NAMES;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-
-/// The issue's example on the periodic steady state (the default), the output folder left
-/// to `--out`.
-const SMALL: &str = "name: small
-seed: 7
-base: {torque_nm: 50, speed_rpm: 1500}
-simulation: {dt_s: 1.0e-5}
-design:
-  full_factorial:
-    flywheel_inertia_kgm2: {min: 0.1, max: 0.3, levels: 3}
-    backlash_mm: {values: [0.1, 0.2]}
-";
 
 /// Every row of a dataset folder, keyed by point_id: (column name → value as a string of
 /// bits, so comparisons are bitwise).

@@ -73,6 +73,18 @@ pub fn assert_clear_error(o: &Output, needles: &[&str]) {
     }
 }
 
+/// A six-point full factorial (flywheel inertia × backlash) on the periodic steady state: the
+/// small sweep most CLI tests run.
+pub const SMALL: &str = "name: small
+seed: 7
+base: {torque_nm: 50, speed_rpm: 1500}
+simulation: {dt_s: 1.0e-5}
+design:
+  full_factorial:
+    flywheel_inertia_kgm2: {min: 0.1, max: 0.3, levels: 3}
+    backlash_mm: {values: [0.1, 0.2]}
+";
+
 /// Writes `text` to `dir/name` and returns that path.
 pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
