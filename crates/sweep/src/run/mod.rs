@@ -21,13 +21,12 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use arrow::array::{ArrayRef, Float64Builder, StringBuilder, UInt64Builder};
+use arrow::array::{ArrayRef, Float64Builder, UInt64Builder};
 use arrow::datatypes::{DataType, Field, Schema};
 use arrow::record_batch::RecordBatch;
 use drivesweep_model::batch::{simulate_validated, BatchOptions, SetOutcome, Setting};
 use drivesweep_model::joints::{joint_check, JOINT_MEASURE_NAMES, JOINT_MEASURE_UNITS};
 use drivesweep_model::lanes::SimdWidth;
-use drivesweep_model::orders::SIGNALS;
 use drivesweep_model::{Params, MEASURE_NAMES, MEASURE_UNITS};
 use parquet::arrow::ArrowWriter;
 use rayon::prelude::*;
@@ -42,6 +41,7 @@ mod estimate;
 pub mod lock;
 pub mod record;
 pub mod slurm;
+pub mod table;
 
 pub use estimate::{estimate_seconds, Estimate};
 use lock::FolderLock;
@@ -586,35 +586,12 @@ impl PartWriter {
         points: [u64; 2],
         known_bytes: Option<u64>,
     ) -> anyhow::Result<Self> {
-        let unit = |u: &str| HashMap::from([("unit".to_string(), u.to_string())]);
+        let unit = table::unit_metadata;
         let mut fields = vec![Field::new("point_id", DataType::UInt64, false)];
         for v in &plan.variables {
             fields.push(Field::new(&v.name, DataType::Float64, false).with_metadata(unit(v.unit)));
         }
-        for (n, u) in MEASURE_NAMES.iter().zip(MEASURE_UNITS) {
-            fields.push(Field::new(*n, DataType::Float64, true).with_metadata(unit(u)));
-        }
-        let values = plan.order_values();
-        for (n, u, s, j) in plan.orders.columns() {
-            let mut meta = unit(u);
-            meta.insert("signal".into(), SIGNALS[s].name.into());
-            meta.insert("order".into(), plan.orders.orders()[j].text());
-            if let Some(v) = values[j] {
-                meta.insert("order_value".into(), format!("{v}"));
-            }
-            fields.push(Field::new(n, DataType::Float64, true).with_metadata(meta));
-        }
-        for (n, u) in JOINT_MEASURE_NAMES.iter().zip(JOINT_MEASURE_UNITS) {
-            fields.push(Field::new(*n, DataType::Float64, true).with_metadata(unit(u)));
-        }
-        for (n, u) in INFO_COLUMNS {
-            let data_type = match n {
-                "settle_periods" | "set_steps" => DataType::UInt64,
-                _ => DataType::Float64,
-            };
-            fields.push(Field::new(n, data_type, true).with_metadata(unit(u)));
-        }
-        fields.push(Field::new("status", DataType::Utf8, false));
+        fields.extend(table::outcome_fields(&plan.orders, &plan.order_values()));
         let meta = [
             ("drivesweep.config".to_string(), yaml.to_string()),
             (
@@ -693,57 +670,16 @@ impl PartWriter {
         let nv = rows.first().map_or(0, |r| r.values.len());
         let mut vars: Vec<Float64Builder> =
             (0..nv).map(|_| Float64Builder::with_capacity(n)).collect();
-        let mut meas: Vec<Float64Builder> = (0..MEASURE_NAMES.len())
-            .map(|_| Float64Builder::with_capacity(n))
-            .collect();
-        let n_orders = self.order_columns;
-        let mut orders: Vec<Float64Builder> = (0..n_orders)
-            .map(|_| Float64Builder::with_capacity(n))
-            .collect();
-        let mut joints: Vec<Float64Builder> = (0..JOINT_MEASURE_NAMES.len())
-            .map(|_| Float64Builder::with_capacity(n))
-            .collect();
-        let mut steady_error = Float64Builder::with_capacity(n);
-        let mut settle_periods = UInt64Builder::with_capacity(n);
-        let mut dt_used = Float64Builder::with_capacity(n);
-        let mut set_steps = UInt64Builder::with_capacity(n);
-        let mut status = StringBuilder::with_capacity(n, n * 8);
         for r in rows {
             id.append_value(r.id);
             for (b, v) in vars.iter_mut().zip(&r.values) {
                 b.append_value(*v);
             }
-            let m = r.outcome.and_then(|o| o.measures).map(|m| m.to_array());
-            for (k, b) in meas.iter_mut().enumerate() {
-                b.append_option(m.map(|m| m[k]));
-            }
-            let o = r.outcome.and_then(|o| o.orders).map(|o| o.values());
-            for (k, b) in orders.iter_mut().enumerate() {
-                b.append_option(o.as_ref().map(|o| o[k]));
-            }
-            for (k, b) in joints.iter_mut().enumerate() {
-                b.append_option(r.joints.map(|j| j[k]));
-            }
-            let info = r.outcome.map(|o| o.info);
-            steady_error.append_option(info.and_then(|i| i.steady_error));
-            settle_periods.append_option(info.and_then(|i| i.settle_periods).map(u64::from));
-            dt_used.append_option(info.map(|i| i.dt_used_s));
-            set_steps.append_option(info.map(|i| i.set_steps));
-            status.append_value(match r.outcome {
-                Some(o) => o.status.as_str(),
-                None => "invalid",
-            });
         }
         let mut arrays: Vec<ArrayRef> = vec![Arc::new(id.finish())];
         arrays.extend(vars.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
-        arrays.extend(meas.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
-        arrays.extend(orders.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
-        arrays.extend(joints.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
-        arrays.push(Arc::new(steady_error.finish()));
-        arrays.push(Arc::new(settle_periods.finish()));
-        arrays.push(Arc::new(dt_used.finish()));
-        arrays.push(Arc::new(set_steps.finish()));
-        arrays.push(Arc::new(status.finish()));
+        let outcomes: Vec<_> = rows.iter().map(|r| (r.outcome, r.joints)).collect();
+        arrays.extend(table::outcome_arrays(&outcomes, self.order_columns));
         let batch = RecordBatch::try_new(self.schema.clone(), arrays)?;
         let written = match self.writer.as_mut() {
             Some(w) => w.write(&batch),
