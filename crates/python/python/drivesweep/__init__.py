@@ -1,0 +1,207 @@
+"""drivesweep: the coupled vibration of an automobile driveline from Python.
+
+The engine of the ``sweep`` program (a Rust library) in a notebook: one case on the scalar
+reference, thousands of parameter sets on the SIMD batch integrator, sweep files run into
+Parquet datasets, datasets read back as polars LazyFrames. Every function takes the code
+path of the matching ``sweep`` subcommand, so the numbers are those of ``sweep ... --json``
+and an error is a ``ValueError`` with the message ``sweep`` prints after ``error:``.
+
+Parameters are named by their canonical names (``params()``, ``sweep params``), each in the
+unit its suffix names (``_mm``, ``_deg``, ``_rpm``, ``_kgm2``, ...; SI otherwise). Tables
+(``simulate_batch``) leave Rust through the Arrow PyCapsule interface
+(``__arrow_c_stream__``): ``polars.DataFrame(t)``, ``pyarrow.table(t)``,
+``pandas.DataFrame.from_arrow(t)`` (pandas 3) and DuckDB read them without a copy.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from . import _drivesweep
+from ._drivesweep import __version__
+
+__all__ = [
+    "__version__",
+    "params",
+    "simulate",
+    "modes",
+    "simulate_batch",
+    "plan",
+    "run",
+    "load",
+    "bench",
+]
+
+
+def _set_args(values: Mapping[str, Any]) -> list[str]:
+    """Keyword arguments as the ``--set NAME=VALUE`` arguments of ``sweep``: flags as
+    true/false, ``None`` as ``none`` (an optional parameter left absent), numbers in the
+    shortest text that reads back as the same float."""
+    out = []
+    for name, v in values.items():
+        if v is None:
+            text = "none"
+        elif isinstance(v, (bool, np.bool_)):
+            text = "true" if v else "false"
+        elif isinstance(v, (int, np.integer)):
+            text = str(int(v))
+        elif isinstance(v, (float, np.floating)):
+            text = repr(float(v))
+        else:
+            text = str(v)
+        out.append(f"{name}={text}")
+    return out
+
+
+def _path(p: str | os.PathLike[str] | None) -> str | None:
+    return None if p is None else os.fspath(p)
+
+
+def params() -> list[dict[str, Any]]:
+    """Every parameter of the model, as ``sweep params --json``: ``name``, ``unit``,
+    ``default`` (None for an optional one absent by default), ``allowed`` (the range in
+    words), ``design_range`` ([lo, hi] of the paper's Table 5, or None), ``source``,
+    ``description``, and ``kind`` (``real``, ``integer``, ``flag``, ``optional``)."""
+    return json.loads(_drivesweep.params_json())
+
+
+def simulate(
+    case: str | os.PathLike[str] | None = None,
+    *,
+    orders: list[str | float] | None = None,
+    **params: Any,
+) -> dict[str, Any]:
+    """One simulation on the scalar reference integrator: the defaults, then the case file
+    ``case`` (a YAML mapping of parameter names to values), then ``params`` (canonical names:
+    ``simulate(speed_rpm=3000, backlash_mm=0.2)``).
+
+    Returns the object ``sweep simulate --json`` prints: the 12 measures (None when
+    diverged), ``steady_error``, ``settle_periods``, ``dt_used_s`` [s], ``set_steps``,
+    ``status`` (``ok``, ``not_settled``, ``implausible``, ``diverged``), ``orders`` and
+    ``order_phases_deg`` (order-amplitude columns ``<signal>_o<order>_<unit>``), the
+    joint-angle rule's excitations [rad/s²] and ``joint_rule_ok``; and ``units``
+    (measure → unit). ``orders`` overrides the shaft orders measured (``["2", "mesh"]``).
+    Raises ValueError for an unknown name (with the closest names), a value out of range,
+    or a step above the RK4 stability bound."""
+    o = None if orders is None else [str(x) for x in orders]
+    return json.loads(_drivesweep.simulate_json(_set_args(params), _path(case), o))
+
+
+def modes(case: str | os.PathLike[str] | None = None, **params: Any) -> dict[str, Any]:
+    """The linearised natural frequencies of a case, as ``sweep modes --json``:
+    ``frequencies_hz`` [Hz], ``modes`` (index, frequency_hz, omega_rad_per_s,
+    dominant_dofs), ``stability_bound_s`` (the RK4 bound 2.78/ω_max [s]), ``stiffest_mode``,
+    ``dt_s`` and ``dt_stable``."""
+    return json.loads(_drivesweep.modes_json(_set_args(params), _path(case)))
+
+
+def _columns(designs: Any) -> tuple[list[str], list[np.ndarray]]:
+    """The named float64 columns of a polars or pandas DataFrame, a mapping of name to
+    array, or any Arrow table (``__arrow_c_stream__``); booleans become 1.0/0.0, nulls NaN."""
+    module = type(designs).__module__.split(".")[0]
+    if module == "pandas":
+        names = [str(c) for c in designs.columns]
+        cols = [designs[c].to_numpy(dtype=np.float64, na_value=np.nan) for c in designs.columns]
+    elif isinstance(designs, Mapping):
+        names = [str(k) for k in designs]
+        cols = [np.array(v, dtype=np.float64) for v in designs.values()]
+    else:
+        import polars as pl
+
+        df = designs if isinstance(designs, pl.DataFrame) else pl.DataFrame(designs)
+        names = list(df.columns)
+        cols = [
+            df.get_column(c).cast(pl.Float64).to_numpy().astype(np.float64, copy=False)
+            for c in df.columns
+        ]
+    for n, c in zip(names, cols):
+        if c.ndim != 1:
+            raise ValueError(f"column `{n}`: expected one value per row, got shape {c.shape}")
+    return names, [np.ascontiguousarray(c) for c in cols]
+
+
+def simulate_batch(
+    designs: Any,
+    *,
+    orders: list[str | float] | None = None,
+    threads: int | None = None,
+) -> Any:
+    """Simulates one parameter set per row of ``designs`` on the SIMD batch integrator, on
+    every core (or ``threads``), with the GIL released.
+
+    ``designs``: a polars or pandas DataFrame, a mapping of column name to array, or an Arrow
+    table; its columns are canonical parameter names, each row the defaults overridden by
+    the row's values (flags 0/1 or booleans, NaN/null for an optional parameter left absent).
+    Every row must share one simulation setting (dt_s, periodic_steady_state, steady_tol,
+    ...), as the points of a sweep do.
+
+    Returns an Arrow table (read it with ``polars.DataFrame(t)``, ``pyarrow.table(t)``,
+    ``pandas.DataFrame.from_arrow(t)``, DuckDB): the input columns, the 12 measures, the order
+    amplitudes, the joint-angle rule's excitations, ``steady_error``, ``settle_periods``,
+    ``dt_used_s``, ``set_steps`` and ``status``: the columns of a ``sweep run`` dataset (without
+    ``point_id``), each float column's unit in its field metadata (``unit``). Raises
+    ValueError naming the column or the row of a bad value."""
+    names, cols = _columns(designs)
+    o = None if orders is None else [str(x) for x in orders]
+    return _drivesweep.simulate_batch(names, cols, o, threads)
+
+
+def plan(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+    """A sweep file read, resolved and validated as ``sweep plan`` does (nothing is run):
+    ``name``, ``design``, ``points``, ``size_error`` (why the size is refused without
+    ``force``, or None), ``variables`` (name, unit, min, max, law), ``mode``, ``period``,
+    ``steps_per_point`` (fixed mode), ``output_dir``, ``parts``, ``part_points`` and
+    ``resolved`` (the configuration ``sweep.yaml`` holds)."""
+    return json.loads(_drivesweep.plan_json(os.fspath(path), _path(out)))
+
+
+def run(
+    path: str | os.PathLike[str],
+    out: str | os.PathLike[str] | None = None,
+    *,
+    resume: bool = False,
+    overwrite: bool = False,
+    force: bool = False,
+    threads: int | None = None,
+) -> dict[str, Any]:
+    """Runs a sweep file as ``sweep run`` does (the GIL released), into ``out`` (default the
+    file's ``output.dir``). Returns ``dir`` (the output folder) and ``summary`` (its
+    ``summary.json``); the run's warnings (points not settled, implausible) are issued as
+    Python warnings. Load the dataset with ``load(result["dir"])``."""
+    r = json.loads(
+        _drivesweep.run_json(os.fspath(path), _path(out), resume, overwrite, force, threads)
+    )
+    for w in r.pop("warnings"):
+        warnings.warn(w, stacklevel=2)
+    r.pop("notes")
+    return r
+
+
+def load(dir: str | os.PathLike[str]) -> Any:
+    """The points of a result folder (a ``sweep run`` dataset, or an optimisation's evaluated
+    designs) as a polars LazyFrame: ``polars.scan_parquet(DIR/points/*.parquet)``."""
+    import polars as pl
+
+    points = os.path.join(os.fspath(dir), "points")
+    if not os.path.isdir(points):
+        raise ValueError(
+            f"{os.fspath(dir)} is not a drivesweep result folder: it has no points/ folder "
+            "(made by `sweep run` or `sweep optimize`)"
+        )
+    if not any(n.endswith(".parquet") for n in os.listdir(points)):
+        raise ValueError(f"{points} holds no Parquet file")
+    return pl.scan_parquet(os.path.join(points, "*.parquet"))
+
+
+def bench(sets: int = 4096, steps: int = 2000, threads: int | None = None) -> dict[str, Any]:
+    """``sweep bench --json``'s figures, measured in this process: the batch integrator's
+    and the scalar reference's throughput [set-steps/s] on the default model in the fixed
+    mode, ``steps`` RK4 steps per set."""
+    return json.loads(_drivesweep.bench_json(sets, steps, threads))
+

@@ -1,0 +1,409 @@
+//! `drivesweep._drivesweep`: the private extension module under the Python package
+//! `drivesweep` (crates/python/python/drivesweep, which holds the public API, its docs and its
+//! type stubs).
+//!
+//! Every function is a thin layer over the engine library, on the code paths the `sweep`
+//! program takes, so a notebook gets the numbers and the messages of the command line:
+//! parameters resolve through [`case::resolve_with_orders`] (the `--set NAME=VALUE` strings
+//! the package builds from keyword arguments), one case through the scalar reference and
+//! [`measures_json`], a batch through [`simulate_validated`] as `sweep run` does, sweeps
+//! through [`drivesweep_sweep::run::run`]. Results cross as JSON text (read by `json.loads`:
+//! the numbers of `sweep … --json`, bit for bit) or, for tables, as an Arrow table that
+//! leaves Rust through the Arrow PyCapsule interface. An error is a `ValueError` carrying the
+//! message the program prints after `error: ` (the error chain, `{:#}`). The long calls
+//! (batches, sweeps, the benchmark) release the GIL.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use arrow::array::{ArrayRef, Float64Array, RecordBatch};
+use arrow::datatypes::{DataType, Field, Schema};
+use drivesweep_model::batch::{simulate_validated, validate_batch, BatchOptions};
+use drivesweep_model::integrate::simulate_with;
+use drivesweep_model::joints::joint_check;
+use drivesweep_model::params::{self, Kind};
+use drivesweep_model::{modes, OrderList, Params, MEASURE_NAMES, MEASURE_UNITS, PARAMS};
+use drivesweep_sweep::progress::Progress;
+use drivesweep_sweep::run::table::{outcome_arrays, outcome_fields, unit_metadata};
+use drivesweep_sweep::run::{self, RunOptions};
+use drivesweep_sweep::simulate::measures_json;
+use drivesweep_sweep::study::case;
+use numpy::PyReadonlyArray1;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3_arrow::PyTable;
+use serde_json::{json, Value};
+
+/// An engine error as Python's `ValueError`, with the text `sweep` prints after `error: `.
+fn value_error(e: anyhow::Error) -> PyErr {
+    PyValueError::new_err(format!("{e:#}"))
+}
+
+/// JSON text, or the error as a `ValueError`.
+fn to_text(v: &Value) -> PyResult<String> {
+    serde_json::to_string(v).map_err(|e| value_error(e.into()))
+}
+
+/// The parameter set of an optional case file and `NAME=VALUE` overrides, with the orders of
+/// the file or of `orders` (the CLI's `--orders`).
+fn resolve(
+    case_file: Option<&Path>,
+    sets: &[String],
+    orders: Option<Vec<String>>,
+) -> anyhow::Result<(Params, OrderList)> {
+    let (p, mut list) = case::resolve_with_orders(case_file, sets)?;
+    if let Some(texts) = orders {
+        list = OrderList::parse(&texts).map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
+    }
+    Ok((p, list))
+}
+
+/// Every parameter as the JSON list of `sweep params --json` (name, unit, default, allowed,
+/// design_range, source, description), each with its kind (`real`, `integer`, `flag`,
+/// `optional`).
+#[pyfunction]
+fn params_json() -> PyResult<String> {
+    let list: Vec<Value> = PARAMS
+        .iter()
+        .map(|s| {
+            json!({
+                "name": s.name,
+                "unit": s.unit,
+                "default": if s.default.is_nan() { Value::Null } else { json!(s.default) },
+                "allowed": s.allowed(),
+                "design_range": s.design_range.map(|(a, b)| json!([a, b])),
+                "source": s.source,
+                "description": s.doc.trim(),
+                "kind": match s.kind {
+                    Kind::Real => "real",
+                    Kind::Integer => "integer",
+                    Kind::Flag => "flag",
+                    Kind::Optional => "optional",
+                },
+            })
+        })
+        .collect();
+    to_text(&Value::Array(list))
+}
+
+/// One case on the scalar reference, as `sweep simulate [CASE] --set … [--orders …] --json`
+/// prints it, plus `units` (measure name → unit).
+#[pyfunction]
+#[pyo3(signature = (sets, case_file=None, orders=None))]
+fn simulate_json(
+    py: Python<'_>,
+    sets: Vec<String>,
+    case_file: Option<PathBuf>,
+    orders: Option<Vec<String>>,
+) -> PyResult<String> {
+    let j = py
+        .detach(|| -> anyhow::Result<Value> {
+            let (p, orders) = resolve(case_file.as_deref(), &sets, orders)?;
+            p.validate()?;
+            let outcome = simulate_with(&p, &orders, None)?;
+            let mut j = measures_json(&p, &outcome, &orders);
+            let units: serde_json::Map<String, Value> = MEASURE_NAMES
+                .iter()
+                .zip(MEASURE_UNITS)
+                .map(|(n, u)| (n.to_string(), json!(u)))
+                .collect();
+            if let Value::Object(m) = &mut j {
+                m.insert("units".into(), Value::Object(units));
+            }
+            Ok(j)
+        })
+        .map_err(value_error)?;
+    to_text(&j)
+}
+
+/// The linearised modes of a case, as `sweep modes [CASE] --set … --json` prints them.
+#[pyfunction]
+#[pyo3(signature = (sets, case_file=None))]
+fn modes_json(sets: Vec<String>, case_file: Option<PathBuf>) -> PyResult<String> {
+    let j = (|| -> anyhow::Result<Value> {
+        let p = case::resolve(case_file.as_deref(), &sets)?;
+        p.validate_without_stability()?;
+        let m = modes::modes(&p)?;
+        let (bound, stiffest) = m.stability_bound_s();
+        let list: Vec<Value> = (0..m.frequencies_hz.len())
+            .map(|i| {
+                json!({
+                    "index": i + 1,
+                    "frequency_hz": m.frequencies_hz[i],
+                    "omega_rad_per_s": m.omega_rad_s[i],
+                    "dominant_dofs": m.describe(i),
+                })
+            })
+            .collect();
+        Ok(json!({
+            "frequencies_hz": m.frequencies_hz,
+            "modes": list,
+            "stability_bound_s": bound,
+            "stiffest_mode": stiffest + 1,
+            "dt_s": p.dt_s,
+            "dt_stable": p.dt_s <= bound,
+        }))
+    })()
+    .map_err(value_error)?;
+    to_text(&j)
+}
+
+/// The parameter sets of a batch: the defaults, each row overridden by the named columns.
+/// Errors name the column (an unknown name with the closest known ones) or the row and the
+/// parameter (a value out of its range, a null where none is allowed).
+fn batch_sets(names: &[String], columns: &[&[f64]]) -> anyhow::Result<Vec<Params>> {
+    anyhow::ensure!(
+        names.len() == columns.len(),
+        "{} names for {} columns",
+        names.len(),
+        columns.len()
+    );
+    let rows = columns.first().map_or(0, |c| c.len());
+    let mut specs = Vec::with_capacity(names.len());
+    for (k, (name, col)) in names.iter().zip(columns).enumerate() {
+        let spec = params::lookup(name).map_err(|e| anyhow::anyhow!("column `{name}`: {e}"))?;
+        anyhow::ensure!(
+            !names[..k].contains(name),
+            "column `{name}` given twice"
+        );
+        anyhow::ensure!(
+            col.len() == rows,
+            "column `{name}` has {} rows, column `{}` {rows}",
+            col.len(),
+            names[0]
+        );
+        specs.push(spec);
+    }
+    let mut sets = vec![Params::default(); rows];
+    for (spec, col) in specs.iter().zip(columns) {
+        for (i, (p, &v)) in sets.iter_mut().zip(col.iter()).enumerate() {
+            if v.is_nan() && spec.kind != Kind::Optional {
+                anyhow::bail!(
+                    "row {i}: parameter `{}` cannot be null: allowed {}",
+                    spec.name,
+                    spec.allowed()
+                );
+            }
+            spec.check(v)
+                .map_err(|e| anyhow::anyhow!("row {i}: {e}"))?;
+            (spec.set)(p, v);
+        }
+    }
+    Ok(sets)
+}
+
+/// The batch's table: the input columns, then [`outcome_fields`] (measures, orders, joints,
+/// info, status), every float column with its unit.
+fn batch_table(
+    names: &[String],
+    columns: &[&[f64]],
+    orders: Option<Vec<String>>,
+    threads: Option<usize>,
+) -> anyhow::Result<RecordBatch> {
+    let sets = batch_sets(names, columns)?;
+    let orders = match orders {
+        Some(texts) => OrderList::parse(&texts).map_err(|e| anyhow::anyhow!("orders: {e}"))?,
+        None => OrderList::default(),
+    };
+    let simulate = || -> anyhow::Result<Vec<_>> {
+        let setting = validate_batch(&sets).map_err(|(i, e)| anyhow::anyhow!("row {i}: {e}"))?;
+        let options = BatchOptions {
+            orders,
+            ..BatchOptions::default()
+        };
+        Ok(simulate_validated(&sets, &setting, &options))
+    };
+    let outcomes = match threads {
+        Some(n) => {
+            anyhow::ensure!(n >= 1, "threads must be at least 1");
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()?
+                .install(simulate)?
+        }
+        None => simulate()?,
+    };
+    // an order's value in the metadata when every row has the same one (as in a dataset)
+    let order_values: Vec<Option<f64>> = orders
+        .orders()
+        .iter()
+        .map(|o| {
+            let mut values = sets.iter().map(|p| o.value_of(p.fluct_order, p.pinion_teeth));
+            let first = values.next()?;
+            values.all(|v| v == first).then_some(first)
+        })
+        .collect();
+    let mut fields: Vec<Field> = names
+        .iter()
+        .map(|n| {
+            let unit = params::spec(n).map_or("-", |s| s.unit);
+            Field::new(n, DataType::Float64, false).with_metadata(unit_metadata(unit))
+        })
+        .collect();
+    fields.extend(outcome_fields(&orders, &order_values));
+    let rows: Vec<_> = outcomes
+        .into_iter()
+        .zip(&sets)
+        .map(|(o, p)| (Some(o), Some(joint_check(p).measures())))
+        .collect();
+    let mut arrays: Vec<ArrayRef> = columns
+        .iter()
+        .map(|c| Arc::new(Float64Array::from(c.to_vec())) as ArrayRef)
+        .collect();
+    arrays.extend(outcome_arrays(&rows, orders.columns().len()));
+    let schema = Schema::new(fields).with_metadata(
+        [(
+            "drivesweep.engine_version".to_string(),
+            drivesweep_model::VERSION.to_string(),
+        )]
+        .into_iter()
+        .collect::<std::collections::HashMap<String, String>>(),
+    );
+    Ok(RecordBatch::try_new(Arc::new(schema), arrays)?)
+}
+
+/// Simulates one parameter set per row on the batch integrator (the GIL released) and
+/// returns the Arrow table of [`batch_table`].
+#[pyfunction]
+#[pyo3(signature = (names, columns, orders=None, threads=None))]
+fn simulate_batch(
+    py: Python<'_>,
+    names: Vec<String>,
+    columns: Vec<PyReadonlyArray1<'_, f64>>,
+    orders: Option<Vec<String>>,
+    threads: Option<usize>,
+) -> PyResult<PyTable> {
+    let views: Vec<_> = columns
+        .iter()
+        .map(|c| c.as_slice().map_err(|e| PyValueError::new_err(e.to_string())))
+        .collect::<PyResult<_>>()?;
+    let batch = py
+        .detach(|| batch_table(&names, &views, orders, threads))
+        .map_err(value_error)?;
+    let schema = batch.schema();
+    PyTable::try_new(vec![batch], schema)
+}
+
+/// A sweep file's plan, as `sweep plan` reads it (without the timing estimate).
+#[pyfunction]
+#[pyo3(signature = (path, out=None))]
+fn plan_json(path: PathBuf, out: Option<PathBuf>) -> PyResult<String> {
+    let plan = run::load_plan(&path, out.as_deref()).map_err(value_error)?;
+    let variables: Vec<Value> = plan
+        .variables
+        .iter()
+        .map(|v| json!({"name": v.name, "unit": v.unit, "min": v.min, "max": v.max, "law": v.law}))
+        .collect();
+    let period = plan.base_period().map(|p| {
+        json!({"period_s": p.period_s, "dt_s": p.dt_s, "steps": p.steps, "revolutions": p.revolutions})
+    });
+    let j = json!({
+        "name": plan.name,
+        "design": plan.design_kind,
+        "points": plan.points,
+        "size_error": plan.check_size(false).err(),
+        "variables": variables,
+        "mode": if plan.periodic() { "periodic_steady_state" } else { "fixed" },
+        "period": period,
+        "steps_per_point": if plan.periodic() { Value::Null } else { json!(plan.steps_per_point()) },
+        "output_dir": plan.output_dir.display().to_string(),
+        "parts": plan.parts(),
+        "part_points": plan.part_points,
+        "resolved": plan.resolved,
+    });
+    to_text(&j)
+}
+
+/// The notes and warnings of a run, for the Python side to show.
+#[derive(Default)]
+struct Collect {
+    notes: Vec<String>,
+    warnings: Vec<String>,
+}
+
+impl Progress for Collect {
+    fn note(&mut self, text: &str) {
+        self.notes.push(text.to_string());
+    }
+    fn warning(&mut self, text: &str) {
+        self.warnings.push(text.to_string());
+    }
+}
+
+/// Runs a sweep file as `sweep run` does (the GIL released); returns its output folder, the
+/// folder's `summary.json`, and the run's notes and warnings.
+#[pyfunction]
+#[pyo3(signature = (path, out=None, resume=false, overwrite=false, force=false, threads=None))]
+fn run_json(
+    py: Python<'_>,
+    path: PathBuf,
+    out: Option<PathBuf>,
+    resume: bool,
+    overwrite: bool,
+    force: bool,
+    threads: Option<usize>,
+) -> PyResult<String> {
+    let j = py
+        .detach(|| -> anyhow::Result<Value> {
+            anyhow::ensure!(
+                !(resume && overwrite),
+                "resume and overwrite cannot be used together"
+            );
+            let dir = run::load_plan(&path, out.as_deref())?.output_dir;
+            let opts = RunOptions {
+                out,
+                shard: None,
+                resume,
+                overwrite,
+                force,
+                threads,
+                stop: None,
+            };
+            let mut progress = Collect::default();
+            run::run(&path, &opts, &mut progress)?;
+            let summary = drivesweep_sweep::dataset::read::read_json(&dir.join("summary.json"))?;
+            Ok(json!({
+                "dir": dir.display().to_string(),
+                "summary": summary,
+                "notes": progress.notes,
+                "warnings": progress.warnings,
+            }))
+        })
+        .map_err(value_error)?;
+    to_text(&j)
+}
+
+/// `sweep bench`'s figures (the GIL released), as `sweep bench --json` prints them.
+#[pyfunction]
+#[pyo3(signature = (sets=4096, steps=2000, threads=None))]
+fn bench_json(py: Python<'_>, sets: usize, steps: u64, threads: Option<usize>) -> PyResult<String> {
+    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let f = py
+        .detach(|| drivesweep_sweep::bench::measure(sets, steps, threads))
+        .map_err(value_error)?;
+    to_text(&json!({
+        "simd_width": f.simd_width,
+        "simd": drivesweep_model::lanes::SimdWidth::detect().name(),
+        "threads": f.threads,
+        "sets": f.sets,
+        "steps": f.steps,
+        "batch_set_steps_per_s": f.batch_set_steps_per_s,
+        "scalar_set_steps_per_s": f.scalar_set_steps_per_s,
+        "scalar_sets": f.scalar_sets,
+        "speedup": f.batch_set_steps_per_s / f.scalar_set_steps_per_s,
+    }))
+}
+
+/// The extension module `drivesweep._drivesweep`.
+#[pymodule]
+fn _drivesweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", drivesweep_model::VERSION)?;
+    m.add_function(wrap_pyfunction!(params_json, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_json, m)?)?;
+    m.add_function(wrap_pyfunction!(modes_json, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(plan_json, m)?)?;
+    m.add_function(wrap_pyfunction!(run_json, m)?)?;
+    m.add_function(wrap_pyfunction!(bench_json, m)?)?;
+    Ok(())
+}

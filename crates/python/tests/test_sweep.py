@@ -1,0 +1,93 @@
+"""plan(), run() and load() against `sweep plan` and `sweep run`, and simulate_batch() against
+the rows of a dataset of the same points."""
+
+import re
+
+import polars as pl
+import pytest
+
+import drivesweep
+from conftest import ROOT
+
+SMALL = ROOT / "sweeps" / "small.yaml"
+SPEED = ROOT / "sweeps" / "speed-sweep.yaml"
+
+
+def test_plan_matches_sweep_plan(sweep, tmp_path):
+    for path in (SMALL, SPEED, ROOT / "sweeps" / "sobol-sensitivity.yaml"):
+        p = drivesweep.plan(path, out=tmp_path / "x")
+        text = sweep("plan", path, "--out", tmp_path / "x", "--threads", "1").stdout
+        assert f"points: {p['points']}\n" in text
+        assert text.startswith(f"sweep `{p['name']}`: {p['design']} design\n")
+        listed = re.findall(r"^  (\S+)\s+\[(\S+), (\S+)\] (\S+)\s+\(", text, re.M)
+        assert [(v["name"], v["unit"]) for v in p["variables"]] == [(n, u) for n, _, _, u in listed]
+        for v, (_, lo, hi, _) in zip(p["variables"], listed):
+            assert (v["min"], v["max"]) == (float(lo), float(hi))
+        assert f"{p['parts']} part files of up to {p['part_points']} points" in text
+        assert p["output_dir"] == str(tmp_path / "x")
+    assert drivesweep.plan(SMALL)["points"] == 6
+
+
+def test_plan_errors_are_the_programs(cli_error, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(SMALL.read_text().replace("backlash_mm:", "backlash:"))
+    with pytest.raises(ValueError) as e:
+        drivesweep.plan(bad)
+    assert str(e.value) == cli_error("plan", bad)
+    assert "backlash_mm" in str(e.value)
+    with pytest.raises(ValueError) as e:
+        drivesweep.plan(tmp_path / "missing.yaml")
+    assert str(e.value) == cli_error("plan", tmp_path / "missing.yaml")
+
+
+@pytest.fixture(scope="module")
+def runs(sweep, tmp_path_factory):
+    """The speed sweep (71 points) run by the package and by the program."""
+    base = tmp_path_factory.mktemp("runs")
+    ours = drivesweep.run(SPEED, out=base / "py", threads=2)
+    sweep("run", SPEED, "--out", base / "cli", "--quiet", "--threads", "2")
+    return ours, base
+
+
+def test_run_writes_the_programs_dataset(runs):
+    ours, base = runs
+    assert ours["dir"] == str(base / "py")
+    s = ours["summary"]
+    assert s["points"] == 71 and s["ok"] + s["not_settled"] + s["implausible"] + s["diverged"] == 71
+    a = drivesweep.load(base / "py").sort("point_id").collect()
+    b = drivesweep.load(base / "cli").sort("point_id").collect()
+    assert a.height == 71 and a.equals(b)
+    assert isinstance(drivesweep.load(base / "py"), pl.LazyFrame)
+
+
+def test_run_refuses_an_existing_folder_as_the_program_does(runs, cli_error):
+    _, base = runs
+    with pytest.raises(ValueError) as e:
+        drivesweep.run(SPEED, out=base / "py")
+    assert str(e.value) == cli_error("run", SPEED, "--out", base / "py", "--quiet")
+    assert drivesweep.run(SPEED, out=base / "py", resume=True)["summary"]["parts_kept"] >= 1
+
+
+def test_simulate_batch_equals_the_dataset_rows(runs):
+    _, base = runs
+    data = drivesweep.load(base / "cli").sort("point_id").collect()
+    p = drivesweep.plan(SPEED)
+    # the points of the sweep: its base and simulation values, then each row's variables
+    fixed = {**p["resolved"]["base"]}
+    sim = p["resolved"]["simulation"]
+    fixed["dt_s"] = sim["dt_s"]
+    fixed["periodic_steady_state"] = 1.0 if sim["periodic_steady_state"] else 0.0
+    for k in ("steady_tol", "max_settle_periods", "window_periods", "settle_s", "window_s"):
+        if k in sim:
+            fixed[k] = sim[k]
+    names = [v["name"] for v in p["variables"]]
+    designs = {k: [float(v)] * data.height for k, v in fixed.items() if k not in names}
+    for n in names:
+        designs[n] = data[n].to_list()
+    got = pl.DataFrame(drivesweep.simulate_batch(designs)).drop(
+        [k for k in designs if k not in names]
+    )
+    want = data.drop("point_id")
+    assert got.columns == want.columns
+    # the same points through the same batch integrator: bit for bit
+    assert got.equals(want)
