@@ -3,8 +3,9 @@
 
     python3 tests/check_dataset.py DATASET_DIR SWEEP_BIN
 
-- `polars.scan_parquet("DIR/part-*.parquet")` and `pyarrow.dataset` both read it (the folder
-  may also hold sensitivity.parquet of `sweep sensitivity`, a different table);
+- `polars.scan_parquet("DIR/points/*.parquet")` and `pyarrow.dataset` both read it (the parts
+  lie alone in `DIR/points`; sensitivity.parquet of `sweep sensitivity`, a different table,
+  lies beside it; tests/check_readers.py runs every reader's one-liner);
 - columns: point_id (uint64), the varied parameters, every section-10 measure (float64), the
   order amplitudes of the sweep's `orders` (float64, `unit`, `signal`, `order` in their
   metadata), the joint-angle rule's two excitations, how each answer was reached (steady_error, settle_periods, dt_used_s, set_steps), status
@@ -39,10 +40,10 @@ def main(d: str, sweep: str) -> None:
     resolved = yaml.safe_load((d / "sweep.yaml").read_text())
     variables = [v["name"] for v in resolved["variables"]]
 
-    lf = pl.scan_parquet(str(d / "part-*.parquet"))
+    lf = pl.scan_parquet(str(d / "points" / "*.parquet"))
     df = lf.collect()
     assert df.height == summary["points"] == resolved["points"], (df.height, summary)
-    schema = ds.dataset(sorted(str(p) for p in d.glob("part-*.parquet")), format="parquet").schema
+    schema = ds.dataset(sorted(str(p) for p in (d / "points").glob("part-*.parquet")), format="parquet").schema
     orders = [f.name for f in schema if f.metadata and b"signal" in f.metadata]
     assert len(orders) == 7 * len(resolved["orders"]), (orders, resolved["orders"])
     want = ["point_id", *variables, *MEASURES, *orders, *JOINTS]
@@ -54,7 +55,7 @@ def main(d: str, sweep: str) -> None:
         assert df.schema[c] == pl.Float64, (c, df.schema[c])
     assert sorted(df["point_id"].to_list()) == list(range(df.height))
 
-    parts = sorted(str(p) for p in d.glob("part-*.parquet"))
+    parts = sorted(str(p) for p in (d / "points").glob("part-*.parquet"))
     dataset = ds.dataset(parts, format="parquet")
     table = dataset.to_table()
     assert table.num_rows == df.height

@@ -17,6 +17,9 @@ line runnable are explicit below and printed with each command:
   a command that reads `results/NAME` reads what the README's earlier command wrote there;
 - result folders a command reads that no earlier README line writes are made first by the
   SETUP commands (printed as such).
+- every ```python block runs as a whole script after the command lines (with this Python,
+  `sys.executable`), its `results/NAME` folders resolved as above: the README's "Loading the
+  results" and the Python package's examples (so .ci/run calls this after installing them).
 
 Every other line of a shell block must be listed in SKIPPED with its reason, or this script
 fails: nothing is skipped silently. `sweep slurm` never calls sbatch without `--submit`
@@ -254,7 +257,7 @@ def main():
         unknown = []
         for lang, n, body in blocks:
             if lang not in ("sh", "bash", "shell", "console"):
-                if lang not in ("yaml",):
+                if lang not in ("yaml", "python"):
                     print(f"note: README.md:{n}: a ```{lang} block, not command lines")
                 continue
             for where, cmd in shell_lines(n, body):
@@ -274,6 +277,16 @@ def main():
                 print(f"-- README.md:{where}: {cmd}\n   skipped: {SKIPPED_INLINE[cmd]}")
                 continue
             runner.command(where, cmd, files)
+        # ```python blocks, as whole scripts, on the result folders the commands above wrote
+        for lang, n, body in blocks:
+            if lang != "python":
+                continue
+            script = "\n".join(body) + "\n"
+            for readme_dir in sorted(set(re.findall(r"results/[A-Za-z0-9_.-]+", script))):
+                script = script.replace(readme_dir, runner.result(readme_dir))
+            path = Path(tmp) / f"readme-{n}.py"
+            path.write_text(script)
+            runner.execute(f"README.md:{n}: the ```python block", [sys.executable, path])
         for u in unknown:
             runner.failures.append(f"{u}: neither run nor in SKIPPED (say why)")
         total = time.monotonic() - start

@@ -10,15 +10,17 @@ import pyarrow.dataset as ds
 
 
 def load(d):
-    t = ds.dataset(d, format="parquet", exclude_invalid_files=True).to_table()
+    t = ds.dataset(Path(d) / "points", format="parquet").to_table()
     return t.sort_by("point_id")
 
 
 sharded, whole = sys.argv[1], sys.argv[2]
 a, b = load(sharded), load(whole)
-parts_a = sorted(p.name for p in Path(sharded).glob("part-*.parquet"))
-parts_b = sorted(p.name for p in Path(whole).glob("part-*.parquet"))
+parts_a = sorted(p.name for p in (Path(sharded) / "points").glob("part-*.parquet"))
+parts_b = sorted(p.name for p in (Path(whole) / "points").glob("part-*.parquet"))
 assert parts_a == parts_b, (parts_a, parts_b)
+# the last shard to finish marks the whole dataset complete
+assert (Path(sharded) / "points" / "_SUCCESS").is_file(), "no points/_SUCCESS after every shard"
 assert a.schema.names == b.schema.names, (a.schema.names, b.schema.names)
 assert a.num_rows == b.num_rows, (a.num_rows, b.num_rows)
 for name in a.schema.names:

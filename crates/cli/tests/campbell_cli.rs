@@ -230,7 +230,8 @@ fn hand_made_dataset(dir: &Path) {
         Arc::new(StringArray::from(status)),
     ];
     let batch = RecordBatch::try_new(schema.clone(), cols).unwrap();
-    let f = File::create(dir.join("part-00000.parquet")).unwrap();
+    std::fs::create_dir_all(dir.join("points")).unwrap();
+    let f = File::create(dir.join("points/part-00000.parquet")).unwrap();
     let mut w = ArrowWriter::try_new(f, schema, None).unwrap();
     w.write(&batch).unwrap();
     w.close().unwrap();

@@ -45,9 +45,13 @@ design:
     .to_string()
 }
 
-/// The part files of a dataset folder, sorted.
+/// The part files of a dataset folder (in its `points/`), sorted.
 fn parts(dir: &Path) -> Vec<PathBuf> {
-    let mut p: Vec<PathBuf> = std::fs::read_dir(dir)
+    let points = dir.join("points");
+    if !points.exists() {
+        return Vec::new();
+    }
+    let mut p: Vec<PathBuf> = std::fs::read_dir(points)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
@@ -119,7 +123,7 @@ fn resume_redoes_every_damaged_part_and_gives_the_uninterrupted_dataset() {
     assert_eq!(names.len(), 10);
     let damaged = tmp.path().join("damaged");
     copy_dir(&whole, &damaged);
-    let part = |k: usize| damaged.join(&names[k]);
+    let part = |k: usize| damaged.join("points").join(&names[k]);
     // 0: truncated to half its length
     let bytes = std::fs::read(part(0)).unwrap();
     std::fs::write(part(0), &bytes[..bytes.len() / 2]).unwrap();
@@ -236,7 +240,7 @@ fn start_slow(cfg: &Path, out: &Path) -> Child {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let first = out.join("part-00000-of-00018.parquet");
+    let first = out.join("points/part-00000-of-00018.parquet");
     let t0 = Instant::now();
     while !first.exists() && t0.elapsed() < Duration::from_secs(120) {
         std::thread::sleep(Duration::from_millis(5));

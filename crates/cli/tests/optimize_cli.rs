@@ -37,8 +37,14 @@ fn small_paper_run_writes_generations_and_best_and_is_deterministic() {
         "--quiet prints no progress"
     );
 
-    // generations.parquet: population × generations rows.
-    let t = read_table(&dir.path().join("a/generations.parquet"));
+    // points/generations.parquet, alone in its folder: population × generations rows.
+    let t = read_table(&dir.path().join("a/points/generations.parquet"));
+    assert_eq!(
+        std::fs::read_dir(dir.path().join("a/points"))
+            .unwrap()
+            .count(),
+        1
+    );
     assert_eq!(t.num_rows(), 8 * 3);
     let generation = u64_column(&t, "generation");
     assert_eq!(generation.value(0), 0);
@@ -129,7 +135,7 @@ fn nsga2_writes_the_pareto_front_over_two_operating_points() {
     ok(&o);
     assert!(stderr(&o).contains("generation    2"), "{}", stderr(&o));
 
-    let t = read_table(&dir.path().join("n/generations.parquet"));
+    let t = read_table(&dir.path().join("n/points/generations.parquet"));
     assert_eq!(t.num_rows(), 8 * 3);
     for name in [
         "reducer_torsion_deg_op0",
@@ -266,4 +272,43 @@ fn an_objective_that_is_zero_at_the_baseline_is_a_clear_error() {
     let out = dir.path().join("z");
     let o = optimize(dir.path(), "zero.yaml", &text, "z", &[]);
     assert_config_error(&o, &out, &["backside_contact_frac", "normalise"]);
+}
+
+/// An optimisation folder of the flat layout (drivesweep 0.1: `generations.parquet` beside
+/// `best.json`) is refused by `plot` and `report` with how to convert it; `--force` replaces
+/// it with the new layout and removes the flat table.
+#[test]
+fn a_flat_optimisation_folder_is_refused_with_how_to_convert_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!("algorithm: paper\npopulation: 6\ngenerations: 2\nseed: 3\n{SHORT}");
+    ok(&optimize(dir.path(), "o.yaml", &text, "o", &["--quiet"]));
+    let out = dir.path().join("o");
+    std::fs::rename(
+        out.join("points/generations.parquet"),
+        out.join("generations.parquet"),
+    )
+    .unwrap();
+    std::fs::remove_dir(out.join("points")).unwrap();
+    for cmd in ["plot", "report"] {
+        assert_clear_error(
+            &sweep(&[cmd, s(&out)]),
+            &[
+                "flat layout",
+                "mkdir",
+                "mv",
+                "generations.parquet",
+                "points",
+            ],
+        );
+    }
+    ok(&optimize(
+        dir.path(),
+        "o.yaml",
+        &text,
+        "o",
+        &["--quiet", "--force"],
+    ));
+    assert!(!out.join("generations.parquet").exists());
+    assert!(out.join("points/generations.parquet").is_file());
+    ok(&sweep(&["plot", s(&out)]));
 }

@@ -345,7 +345,7 @@ fn a_folder_that_is_no_result_is_a_clear_error() {
 
 /// Every row of a dataset's parts: (variables' values, measure `m`), read directly.
 fn rows(dir: &Path, vars: &[&str], m: &str) -> Vec<(Vec<f64>, f64)> {
-    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir)
+    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir.join("points"))
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| {

@@ -22,7 +22,7 @@ type Rows = BTreeMap<u64, Vec<(String, String)>>;
 fn read_dataset(dir: &Path) -> (Rows, Vec<arrow::datatypes::FieldRef>) {
     let mut rows = Rows::new();
     let mut fields = Vec::new();
-    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir)
+    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir.join("points"))
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
@@ -204,7 +204,7 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
         );
     }
     // File metadata: the resolved configuration, the engine version, the seed.
-    let f = std::fs::File::open(out.join("part-00000-of-00001.parquet")).unwrap();
+    let f = std::fs::File::open(out.join("points/part-00000-of-00001.parquet")).unwrap();
     let b = ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
     let kv: BTreeMap<String, String> = b
         .metadata()
@@ -258,13 +258,20 @@ fn same_file_same_numbers_whatever_threads_and_shards() {
     // same part files.
     let sharded = tmp.path().join("sharded");
     for i in 0..3 {
+        // `_SUCCESS` appears with the last part, not before
+        assert!(
+            !sharded.join("points/_SUCCESS").exists(),
+            "before shard {i}"
+        );
         run(&sharded, &["--shard", &format!("{i}/3"), "--resume"]);
     }
+    let success = sharded.join("points/_SUCCESS");
+    assert_eq!(std::fs::read(&success).unwrap(), b"", "_SUCCESS is empty");
     let (c, _) = read_dataset(&sharded);
     assert_eq!(a, c, "shards differ from the unsharded run");
     for k in 0..6 {
         let name = format!("part-{k:05}-of-00006.parquet");
-        assert!(sharded.join(&name).exists(), "{name}");
+        assert!(sharded.join("points").join(&name).exists(), "{name}");
     }
     for i in 0..3 {
         assert!(sharded
@@ -315,18 +322,24 @@ fn killed_run_resumes_to_the_uninterrupted_dataset() {
     .spawn()
     .unwrap();
     // Wait for the first complete part, then SIGKILL.
-    let first = killed.join("part-00000-of-00018.parquet");
+    let first = killed.join("points/part-00000-of-00018.parquet");
     let t0 = Instant::now();
     while !first.exists() && t0.elapsed() < Duration::from_secs(60) {
         std::thread::sleep(Duration::from_millis(5));
     }
     child.kill().unwrap();
     let status = child.wait().unwrap();
-    let complete: Vec<_> = std::fs::read_dir(&killed)
+    let in_points: Vec<_> = std::fs::read_dir(killed.join("points"))
         .unwrap()
         .map(|e| e.unwrap().file_name().into_string().unwrap())
-        .filter(|n| n.ends_with(".parquet"))
         .collect();
+    // the points folder only ever holds whole parts: the one being written lay beside it
+    let complete: Vec<_> = in_points
+        .iter()
+        .filter(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+        .collect();
+    assert_eq!(complete.len(), in_points.len(), "{in_points:?}");
+    assert!(!killed.join("points/_SUCCESS").exists());
     eprintln!("killed ({status:?}) with {} complete parts", complete.len());
     assert!(!complete.is_empty());
     assert!(
@@ -501,7 +514,7 @@ fn a_run_that_replaces_or_extends_a_dataset_removes_its_figures_and_report() {
             derived("figures/notes.txt"),
             "{args:?}: a user's file was removed"
         );
-        assert!(derived("part-00000-of-00001.parquet"));
+        assert!(derived("points/part-00000-of-00001.parquet"));
     }
     // a refused run touches nothing
     ok(&sweep(&["report", o]));
@@ -752,4 +765,61 @@ fn bad_periodic_settings_in_a_sweep_file_are_clear_errors_and_write_nothing() {
         assert!(!out.exists(), "output written for:\n{text}");
         assert_clear_error(&sweep(&["plan", s(&cfg)]), needles);
     }
+}
+
+/// A dataset folder of the flat layout (drivesweep 0.1: the parts beside `sweep.yaml`) is
+/// refused by every command that reads or extends it, with the commands that convert it;
+/// after them the folder is whole again.
+#[test]
+fn a_flat_layout_folder_is_refused_with_how_to_convert_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = write(tmp.path(), "mc.yaml", &mc(""));
+    let out = tmp.path().join("flat");
+    ok(&sweep_out("run", &file, &out, &["--quiet"]));
+    let (before, _) = read_dataset(&out);
+    // the 0.1 layout: the parts moved up beside sweep.yaml
+    let parts: Vec<PathBuf> = std::fs::read_dir(out.join("points"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    for p in &parts {
+        let name = p.file_name().unwrap();
+        if name != "_SUCCESS" {
+            std::fs::rename(p, out.join(name)).unwrap();
+        }
+    }
+    std::fs::remove_dir_all(out.join("points")).unwrap();
+    let o = s(&out);
+    let convert = ["flat layout", "mkdir", "points", "mv", "part-*.parquet"];
+    for args in [
+        vec!["plot", o],
+        vec!["report", o],
+        vec!["sensitivity", o],
+        vec!["campbell", "--with", o, "--out", s(&tmp.path().join("c"))],
+        vec!["run", s(&file), "--out", o, "--resume", "--quiet"],
+    ] {
+        assert_clear_error(&sweep(&args), &convert);
+    }
+    // nothing was written or moved by the refused commands
+    assert!(!out.join("points").exists() && !out.join("figures").exists());
+    // the conversion the message gives, done by hand
+    std::fs::create_dir(out.join("points")).unwrap();
+    for e in std::fs::read_dir(&out).unwrap() {
+        let p = e.unwrap().path();
+        let n = p.file_name().unwrap().to_string_lossy().into_owned();
+        if n.starts_with("part-") && n.ends_with(".parquet") {
+            std::fs::rename(&p, out.join("points").join(&n)).unwrap();
+        }
+    }
+    let (after, _) = read_dataset(&out);
+    assert_eq!(before, after);
+    ok(&sweep(&[
+        "run",
+        s(&file),
+        "--out",
+        o,
+        "--resume",
+        "--quiet",
+    ]));
+    ok(&sweep(&["plot", o]));
 }

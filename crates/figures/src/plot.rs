@@ -1,8 +1,9 @@
 //! Figures of a result folder, as PNG and SVG in `DIR/figures/`.
 //!
 //! [`plot`] detects what the folder holds — a `sweep simulate --out` folder
-//! (`timeseries.parquet` + `measures.json`), a sweep dataset (`sweep.yaml` + `part-*.parquet`),
-//! or an optimisation (`generations.parquet` + `best.json`) — see [`ResultKind`].
+//! (`timeseries.parquet` + `measures.json`), a sweep dataset (`sweep.yaml` +
+//! `points/part-*.parquet`), or an optimisation (`best.json` + `points/generations.parquet`) —
+//! see [`ResultKind`].
 //! Every figure is drawn once per backend through the [`crate::figure!`] macro, so the PNG and the
 //! SVG cannot drift apart. Large datasets are read in record batches and aggregated; nothing
 //! is loaded whole.
@@ -14,7 +15,7 @@ use drivesweep_sweep::analysis::main_effects::{
     aggregate_sweep, check_measure, MainEffect, SweepAggregate, BINS,
 };
 use drivesweep_sweep::analysis::spectrum::amplitude_spectrum;
-use drivesweep_sweep::dataset::layout::{detect, label, ResultKind};
+use drivesweep_sweep::dataset::layout::{detect, label, points_dir, ResultKind, GENERATIONS_FILE};
 use drivesweep_sweep::dataset::read::{
     fitness_history, objective_rows, read_json, read_timeseries, timeseries_params,
 };
@@ -653,7 +654,7 @@ fn scatter_matrix(
 fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>> {
     let best = read_json(&dir.join("best.json"))?;
     let algorithm = best["algorithm"].as_str().unwrap_or("?").to_string();
-    let hist = fitness_history(&dir.join("generations.parquet"))?;
+    let hist = fitness_history(&points_dir(dir).join(GENERATIONS_FILE))?;
     let mut out = Vec::new();
     out.extend(figure!(figures, "fitness", SIZE, |root| {
         let finite = |v: f64| v.is_finite();
@@ -780,7 +781,7 @@ fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>>
     let pareto = dir.join("pareto.parquet");
     if pareto.is_file() {
         let (obj, front) = objective_rows(&pareto)?;
-        let (_, all) = objective_rows(&dir.join("generations.parquet"))?;
+        let (_, all) = objective_rows(&points_dir(dir).join(GENERATIONS_FILE))?;
         let pairs: Vec<(usize, usize)> = (0..obj.len())
             .flat_map(|a| (a + 1..obj.len()).map(move |b| (a, b)))
             .collect();

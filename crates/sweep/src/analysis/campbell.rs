@@ -295,7 +295,7 @@ pub fn attach_response(
     let parts = part_files(dir)?;
     if parts.is_empty() {
         bail!(
-            "{}: no part-*.parquet files (a dataset written by `sweep run`)",
+            "{}: no points/part-*.parquet files (a dataset written by `sweep run`)",
             dir.display()
         );
     }

@@ -335,13 +335,14 @@ pub fn sensitivity(args: &SensitivityOptions) -> anyhow::Result<Sensitivity> {
             dir.display()
         );
     }
+    crate::dataset::layout::refuse_flat_layout(dir)?;
     let (n, vars) = saltelli_layout(dir)?;
     let d = vars.len();
     let stride = d as u64 + 2;
     let total = n * stride;
     let parts = read::part_files(dir)?;
     if parts.is_empty() {
-        bail!("{}: no part-*.parquet files", dir.display());
+        bail!("{}: no points/part-*.parquet files", dir.display());
     }
     // values[m][point]: NaN until read (a missing point drops its block like a diverged one).
     let mut values = vec![vec![f64::NAN; total as usize]; MEASURE_NAMES.len()];

@@ -12,10 +12,20 @@ use serde_json::Value;
 /// Rows per record batch when streaming a dataset.
 pub const BATCH_ROWS: usize = 65_536;
 
-/// The complete part files of a sweep dataset, sorted by name.
+/// The complete part files of the sweep dataset in `dir` (`dir/points/part-*.parquet`, see
+/// [`layout`](super::layout)), sorted by name; none when `dir/points` does not exist. An
+/// error for a folder of the flat layout, saying how to convert it.
 pub fn part_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("cannot read {}", dir.display()))?
+    super::layout::refuse_flat_layout(dir)?;
+    let points = super::layout::points_dir(dir);
+    if !points.is_dir() {
+        if !dir.is_dir() {
+            anyhow::bail!("{} is not a folder", dir.display());
+        }
+        return Ok(Vec::new());
+    }
+    let mut parts: Vec<PathBuf> = std::fs::read_dir(&points)
+        .with_context(|| format!("cannot read {}", points.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             p.file_name()

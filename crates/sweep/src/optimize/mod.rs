@@ -85,7 +85,9 @@
 //! left alone). The directory is created only when the run has finished; every file is written
 //! under a temporary name (`*.partial`) and renamed when complete.
 //!
-//! - `generations.parquet`: one row per member of every generation's population, so
+//! - `points/generations.parquet` (the folder layout of
+//!   [`dataset::layout`](crate::dataset::layout): the table alone in `points/`, written as
+//!   `generations.parquet.partial` beside it): one row per member of every generation's population, so
 //!   population × generations rows (the paper GA's elites appear in every generation they
 //!   survive; NSGA-II's rows are the survivors of each selection). Columns: `generation`,
 //!   `candidate` (index in the population), one column per variable (its unit in the field
@@ -95,7 +97,8 @@
 //!   for NSGA-II `rank` and `crowding`, `status` (`ok`, `not_settled`, `diverged`, `invalid`)
 //!   and `origin`
 //!   (paper: `initial`, `elite`, `crossover`, `mutated`; NSGA-II: `initial`, `survivor`,
-//!   `offspring`). File metadata: `drivesweep.version`, `drivesweep.algorithm`,
+//!   `offspring`). File metadata: `drivesweep.version` and `drivesweep.engine_version` (the
+//!   same), `drivesweep.algorithm`,
 //!   `drivesweep.config` (the resolved configuration as JSON).
 //! - `pareto.parquet` (NSGA-II): the final Pareto front, `point` then the same columns.
 //! - `best.json`: `baseline` and `best`, each with `variables`, `fitness`, `objectives` (J),
@@ -135,6 +138,7 @@ use drivesweep_model::{Measures, ModelError, Params, Status, MEASURE_NAMES, MEAS
 use parquet::arrow::ArrowWriter;
 use serde_json::{json, Map, Value};
 
+use crate::dataset::layout::{points_dir, staging_path, GENERATIONS_FILE};
 use crate::progress::Progress;
 use crate::study::names::{at, locate_in, locate_key, with_location};
 // the simulation parameters shared by every set of a batch: set under `simulation`, never
@@ -252,7 +256,8 @@ pub struct Optimization {
     pub best: Option<(Vec<f64>, Evaluation)>,
     /// Failed candidates by status.
     pub failures: FailureCounts,
-    /// The files written (`generations.parquet`, `pareto.parquet` for NSGA-II, `best.json`).
+    /// The files written (`points/generations.parquet`, `pareto.parquet` for NSGA-II,
+    /// `best.json`).
     pub files: Vec<PathBuf>,
 }
 
@@ -580,6 +585,10 @@ pub fn optimize(
             env!("CARGO_PKG_VERSION").to_string(),
         ),
         (
+            "drivesweep.engine_version".to_string(),
+            env!("CARGO_PKG_VERSION").to_string(),
+        ),
+        (
             "drivesweep.algorithm".to_string(),
             plan.optimiser.algorithm().as_str().to_string(),
         ),
@@ -599,8 +608,12 @@ pub fn optimize(
             origin: m.origin,
         });
     }
+    let points = points_dir(&out);
+    std::fs::create_dir_all(&points)
+        .with_context(|| format!("cannot create {}", points.display()))?;
     write_table(
-        &out.join("generations.parquet"),
+        &points.join(GENERATIONS_FILE),
+        &staging_path(&out, GENERATIONS_FILE),
         candidate_columns(&plan, &rows, &["generation", "candidate"]),
         &metadata,
     )?;
@@ -620,6 +633,7 @@ pub fn optimize(
             }
             write_table(
                 &pareto_path,
+                &crate::dataset::write::partial_path(&pareto_path),
                 candidate_columns(&plan, &rows, &["point"]),
                 &metadata,
             )?;
@@ -628,8 +642,14 @@ pub fn optimize(
             .with_context(|| format!("cannot remove stale {}", pareto_path.display()))?,
         None => {}
     }
-    // figures and a report of the run these files replace
+    // figures and a report of the run these files replace, and the table of an earlier run
+    // of the flat layout (drivesweep 0.1), which `--force` replaces too
     crate::dataset::layout::remove_derived_outputs(&out)?;
+    let flat = out.join(GENERATIONS_FILE);
+    if flat.is_file() {
+        std::fs::remove_file(&flat)
+            .with_context(|| format!("cannot remove stale {}", flat.display()))?;
+    }
 
     let converged_at = summary.best.as_ref().and_then(|(_, best)| {
         converged_generation(
@@ -719,7 +739,7 @@ pub fn optimize(
         invalid: failed_of(CandidateStatus::Invalid),
     };
     let files = [
-        Some("generations.parquet"),
+        Some("points/generations.parquet"),
         summary.pareto.as_ref().map(|_| "pareto.parquet"),
         Some("best.json"),
     ]

@@ -21,9 +21,10 @@ pub(crate) struct Column {
 }
 
 /// Writes `columns` as one Parquet file, each column's unit in its Arrow field metadata, through
-/// `<path>.partial` renamed when complete.
+/// `partial` (a temporary name on the same filesystem) renamed to `path` when complete.
 pub(crate) fn write_table(
     path: &Path,
+    partial: &Path,
     columns: Vec<Column>,
     metadata: &[(String, String)],
 ) -> anyhow::Result<()> {
@@ -50,9 +51,8 @@ pub(crate) fn write_table(
         ),
     );
     let batch = RecordBatch::try_new(schema.clone(), arrays)?;
-    let partial = crate::dataset::write::partial_path(path);
     let file =
-        File::create(&partial).with_context(|| format!("cannot create {}", partial.display()))?;
+        File::create(partial).with_context(|| format!("cannot create {}", partial.display()))?;
     let props = crate::dataset::write::writer_properties(metadata, None);
     let written = (|| -> anyhow::Result<()> {
         let mut writer = ArrowWriter::try_new(file, schema, Some(props))?;
@@ -61,10 +61,10 @@ pub(crate) fn write_table(
         Ok(())
     })();
     if let Err(e) = written {
-        let _ = std::fs::remove_file(&partial);
+        let _ = std::fs::remove_file(partial);
         return Err(e.context(format!("cannot write {}", partial.display())));
     }
-    std::fs::rename(&partial, path)
+    std::fs::rename(partial, path)
         .with_context(|| format!("cannot rename {} to {}", partial.display(), path.display()))?;
     Ok(())
 }

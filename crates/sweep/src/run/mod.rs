@@ -1,11 +1,15 @@
 //! `sweep run` and `sweep plan`: a resolved plan's points through the batch integrator, in
 //! chunks across rayon threads, streamed to a Parquet dataset directory.
 //!
-//! The dataset is `part-NNNNN-of-MMMMM.parquet` files of [`Plan::part_points`] points each
-//! (columns: [`part_columns`]), `sweep.yaml` (the resolved configuration) and `summary.json`
+//! The dataset is `points/part-NNNNN-of-MMMMM.parquet` files of [`Plan::part_points`] points
+//! each (columns: [`part_columns`]; the folder layout is that of
+//! [`dataset::layout`](crate::dataset::layout)), with an empty `points/_SUCCESS` once every part
+//! is there, and beside `points/`: `sweep.yaml` (the resolved configuration) and `summary.json`
 //! (counts per status, the RK4 steps the points cost, throughput). A part is written to
-//! `<name>.partial`, flushed to disk, recorded (size and hash, see [`record`]) and renamed
-//! when complete, so a file under a final name is always whole; `--resume` keeps the parts
+//! `<name>.partial` beside `points/`, flushed to disk, recorded (size and hash, see [`record`])
+//! and renamed into `points/` when complete, so a file there is always whole; every part
+//! carries the resolved configuration and the engine version in its key-value metadata, so a
+//! part copied alone still says what it is. `--resume` keeps the parts
 //! that still match their records and redoes the rest. The folder is locked while a run
 //! writes it ([`lock`]). A run asked to stop (`RunOptions::stop`, set on SIGINT or SIGTERM by
 //! the CLI) stops at the next chunk, removes the part it was writing and returns
@@ -33,6 +37,7 @@ use parquet::arrow::ArrowWriter;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
+use crate::dataset::layout::{points_dir, staging_path, SUCCESS_FILE};
 use crate::dataset::write::{human_bytes, is_out_of_space, sync_parent, write_atomically};
 use crate::plan::Plan;
 use crate::progress::Progress;
@@ -188,18 +193,30 @@ pub fn run(path: &Path, opts: &RunOptions, progress: &mut dyn Progress) -> anyho
     pool.install(|| run_plan(&plan, opts, progress))
 }
 
-/// Output files of an earlier run in `dir`: part files, partial files, sweep.yaml, summaries.
+/// Output files of an earlier run in `dir`: partial files, sweep.yaml, summaries, and in
+/// `dir/points` the part files and `_SUCCESS`.
 fn dataset_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for e in std::fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))? {
         let p = e?.path();
         let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        if (name.starts_with("part-")
-            && (name.ends_with(".parquet") || name.ends_with(".parquet.partial")))
+        if (name.starts_with("part-") && name.ends_with(".parquet.partial"))
             || name == "sweep.yaml"
             || (name.starts_with("summary") && name.ends_with(".json"))
         {
             out.push(p);
+        }
+    }
+    let points = points_dir(dir);
+    if points.is_dir() {
+        let listing = std::fs::read_dir(&points)
+            .with_context(|| format!("cannot list {}", points.display()))?;
+        for e in listing {
+            let p = e?.path();
+            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            if (name.starts_with("part-") && name.ends_with(".parquet")) || name == SUCCESS_FILE {
+                out.push(p);
+            }
         }
     }
     out.sort();
@@ -227,6 +244,7 @@ fn identity_of_yaml(text: &str) -> Option<Value> {
 /// used, then writes `sweep.yaml`.
 fn prepare_dir(plan: &Plan, opts: &RunOptions, yaml: &str) -> anyhow::Result<()> {
     let dir = &plan.output_dir;
+    crate::dataset::layout::refuse_flat_layout(dir)?;
     let existing = dataset_files(dir)?;
     // the engine's own bookkeeping does not make a folder hold something
     let nonempty = std::fs::read_dir(dir)?
@@ -268,7 +286,25 @@ fn prepare_dir(plan: &Plan, opts: &RunOptions, yaml: &str) -> anyhow::Result<()>
     }
     // figures, Sobol indices and a report of the dataset this run replaces or extends
     crate::dataset::layout::remove_derived_outputs(dir)?;
+    // the dataset is incomplete until this run has written its parts
+    let success = points_dir(dir).join(SUCCESS_FILE);
+    match std::fs::remove_file(&success) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(anyhow::anyhow!("cannot remove {}: {e}", success.display()));
+        }
+        _ => {}
+    }
     write_atomically(&dir.join("sweep.yaml"), yaml.as_bytes())
+}
+
+/// Writes the empty `points/_SUCCESS` when every part of the plan is in `dir/points` (after
+/// the last shard, or an unsharded run).
+fn mark_complete(plan: &Plan, dir: &Path) -> anyhow::Result<()> {
+    let points = points_dir(dir);
+    if (0..plan.parts()).all(|k| points.join(plan.part_name(k)).is_file()) {
+        write_atomically(&points.join(SUCCESS_FILE), b"")?;
+    }
+    Ok(())
 }
 
 /// Runs a plan on the current rayon pool.
@@ -306,6 +342,9 @@ pub fn run_plan(
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let _lock = FolderLock::acquire(dir, opts.shard)?;
     prepare_dir(plan, opts, &yaml)?;
+    let points_folder = points_dir(dir);
+    std::fs::create_dir_all(&points_folder)
+        .with_context(|| format!("cannot create {}", points_folder.display()))?;
     let points: u64 = (first..end)
         .map(|k| {
             let (a, b) = plan.part_range(k);
@@ -351,7 +390,7 @@ pub fn run_plan(
             return Err(Interrupted.into());
         }
         let name = plan.part_name(k);
-        let path = dir.join(&name);
+        let path = points_folder.join(&name);
         let (a, b) = plan.part_range(k);
         if opts.resume && path.exists() {
             match check_kept(dir, &name, &path, [a, b]) {
@@ -367,7 +406,7 @@ pub fn run_plan(
                 )),
             }
         }
-        let mut w = PartWriter::create(&path, plan, &yaml, [a, b], part_bytes)?;
+        let mut w = PartWriter::create(dir, &name, plan, &yaml, [a, b], part_bytes)?;
         let mut i = a;
         while i < b {
             if stopped() {
@@ -395,6 +434,7 @@ pub fn run_plan(
         part_bytes = Some(w.finish()?);
         summary.parts_written += 1;
     }
+    mark_complete(plan, dir)?;
     progress.finish();
     summary.ok = all.ok;
     summary.not_settled = all.not_settled;
@@ -564,12 +604,15 @@ pub fn part_columns(plan: &Plan) -> Vec<(String, String)> {
     cols
 }
 
-/// A part file being written (under `<name>.partial` until [`PartWriter::finish`]).
+/// A part file being written (under `DIR/<name>.partial` until [`PartWriter::finish`] renames
+/// it to `DIR/points/<name>`).
 struct PartWriter {
     writer: Option<ArrowWriter<HashingFile>>,
     schema: Arc<Schema>,
     partial: PathBuf,
     path: PathBuf,
+    /// The result folder (`DIR`), where the completion records live.
+    dir: PathBuf,
     points: [u64; 2],
     /// The size of a part of this sweep already written \[bytes\], if any (for the space a
     /// part needs when the disk is full).
@@ -580,7 +623,8 @@ struct PartWriter {
 
 impl PartWriter {
     fn create(
-        path: &Path,
+        dir: &Path,
+        name: &str,
         plan: &Plan,
         yaml: &str,
         points: [u64; 2],
@@ -628,7 +672,8 @@ impl PartWriter {
             Schema::new(fields)
                 .with_metadata(meta.iter().cloned().collect::<HashMap<String, String>>()),
         );
-        let partial = crate::dataset::write::partial_path(path);
+        let partial = staging_path(dir, name);
+        let path = points_dir(dir).join(name);
         let file = File::create(&partial)
             .with_context(|| format!("cannot create {}", partial.display()))?;
         // Row groups of one chunk: the writer holds at most one chunk's rows in memory.
@@ -637,7 +682,8 @@ impl PartWriter {
             writer: None,
             schema: schema.clone(),
             partial,
-            path: path.to_path_buf(),
+            path,
+            dir: dir.to_path_buf(),
             points,
             known_bytes,
             order_columns: plan.orders.columns().len(),
@@ -762,7 +808,7 @@ impl PartWriter {
             Ok(file) => file.sync_and_finish().map_err(|e| self.failed(e))?,
             Err(e) => return Err(self.failed(e)),
         };
-        let dir = self.path.parent().unwrap_or(Path::new("."));
+        let dir = self.dir.as_path();
         let record = PartRecord {
             part: self
                 .path
