@@ -802,6 +802,22 @@ fn a_flat_layout_folder_is_refused_with_how_to_convert_it() {
     }
     // nothing was written or moved by the refused commands
     assert!(!out.join("points").exists() && !out.join("figures").exists());
+    // `--overwrite` replaces a flat folder as it replaces any: no flat part is left behind
+    let copy = tmp.path().join("flat-copy");
+    std::fs::create_dir(&copy).unwrap();
+    for e in std::fs::read_dir(&out).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_file() {
+            std::fs::copy(&p, copy.join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    ok(&sweep_out("run", &file, &copy, &["--overwrite", "--quiet"]));
+    assert_eq!(read_dataset(&copy).0, before);
+    assert!(std::fs::read_dir(&copy).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .ends_with(".parquet")));
     // the conversion the message gives, done by hand
     std::fs::create_dir(out.join("points")).unwrap();
     for e in std::fs::read_dir(&out).unwrap() {

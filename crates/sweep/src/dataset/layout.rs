@@ -57,12 +57,17 @@ pub fn refuse_flat_layout(dir: &Path) -> anyhow::Result<()> {
     let d = dir.display();
     if flat_parts {
         bail!(
-            "{d} holds its part files beside sweep.yaml, the flat layout of drivesweep 0.1;              this version reads the parts from {d}/points/. Convert the folder with              `mkdir {d}/points && mv {d}/part-*.parquet {d}/points/` (then `sweep plot`,              `sweep sensitivity` and `sweep report` write their outputs again)"
+            "{d} holds its part files beside sweep.yaml, the flat layout of drivesweep 0.1; \
+             this version reads the parts from {d}/points/. Convert the folder with \
+             `mkdir {d}/points && mv {d}/part-*.parquet {d}/points/` (then `sweep plot`, \
+             `sweep sensitivity` and `sweep report` write their outputs again)"
         );
     }
     if dir.join(GENERATIONS_FILE).is_file() {
         bail!(
-            "{d} holds generations.parquet beside best.json, the flat layout of drivesweep              0.1; this version reads it from {d}/points/. Convert the folder with              `mkdir {d}/points && mv {d}/generations.parquet {d}/points/`"
+            "{d} holds generations.parquet beside best.json, the flat layout of drivesweep \
+             0.1; this version reads it from {d}/points/. Convert the folder with \
+             `mkdir {d}/points && mv {d}/generations.parquet {d}/points/`"
         );
     }
     Ok(())

@@ -200,7 +200,9 @@ fn dataset_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     for e in std::fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))? {
         let p = e?.path();
         let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        if (name.starts_with("part-") && name.ends_with(".parquet.partial"))
+        // (a part beside sweep.yaml is one of the flat layout of drivesweep 0.1)
+        if (name.starts_with("part-")
+            && (name.ends_with(".parquet.partial") || name.ends_with(".parquet")))
             || name == "sweep.yaml"
             || (name.starts_with("summary") && name.ends_with(".json"))
         {
@@ -244,7 +246,9 @@ fn identity_of_yaml(text: &str) -> Option<Value> {
 /// used, then writes `sweep.yaml`.
 fn prepare_dir(plan: &Plan, opts: &RunOptions, yaml: &str) -> anyhow::Result<()> {
     let dir = &plan.output_dir;
-    crate::dataset::layout::refuse_flat_layout(dir)?;
+    if !opts.overwrite {
+        crate::dataset::layout::refuse_flat_layout(dir)?;
+    }
     let existing = dataset_files(dir)?;
     // the engine's own bookkeeping does not make a folder hold something
     let nonempty = std::fs::read_dir(dir)?
