@@ -4,8 +4,7 @@ use std::io::Write;
 use std::path::Path;
 
 use drivesweep_model::lanes::SimdWidth;
-use drivesweep_model::MEASURE_NAMES;
-use drivesweep_sweep::run::{self, estimate_seconds, load_plan, INFO_COLUMNS};
+use drivesweep_sweep::run::{self, estimate_seconds, load_plan};
 
 /// `sweep plan`: validates, prints the size, the variables, an estimated run time from a
 /// short calibration run on this machine, and the expected output size. Writes nothing.
@@ -83,14 +82,18 @@ pub fn plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::
         estimate.set_steps_per_s,
         SimdWidth::detect().name()
     )?;
-    // Per row: point_id, the variables, the measures and the four columns of how the answer
-    // was reached as 8-byte values, the status string.
-    let row_bytes = 8 * (1 + plan.variables.len() + MEASURE_NAMES.len() + INFO_COLUMNS.len()) + 4;
+    // Per row: every numeric column of a part (point_id, the variables, the measures, the
+    // order amplitudes, the joint-angle rule's excitations, how the answer was reached) as an
+    // 8-byte value, and the status string.
+    let numeric = run::part_columns(&plan).len() - 1;
+    let row_bytes = 8 * numeric + 4;
+    let parts = plan.parts();
     writeln!(
         stdout,
-        "output: {} ({} part files of up to {} points, about {:.1} MB)",
+        "output: {} (the rows in {}: {parts} part file{} of up to {} points, at most about {:.1} MB)",
         plan.output_dir.display(),
-        plan.parts(),
+        drivesweep_sweep::dataset::layout::points_dir(&plan.output_dir).display(),
+        if parts == 1 { "" } else { "s" },
         plan.part_points,
         plan.points as f64 * row_bytes as f64 / 1e6
     )?;
