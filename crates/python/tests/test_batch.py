@@ -123,7 +123,7 @@ def test_consumers_read_the_table_through_the_capsule(table):
     ref = pl.DataFrame(table)
     assert hasattr(table, "__arrow_c_stream__")
     assert pa.table(table).num_rows == 6
-    assert pl.from_arrow(table).equals(ref)
+    assert pl.DataFrame(pa.table(table)).equals(ref)
     if hasattr(pd.DataFrame, "from_arrow"):  # pandas 3
         p = pd.DataFrame.from_arrow(table)
     else:
@@ -131,11 +131,12 @@ def test_consumers_read_the_table_through_the_capsule(table):
     assert list(p["reducer_torsion_deg"]) == ref["reducer_torsion_deg"].to_list()
     con = duckdb.connect()
     con.register("t", pa.RecordBatchReader.from_stream(table))
-    got = con.execute("select speed_rpm, reducer_torsion_deg from t order by speed_rpm").fetchall()
+    got = con.execute("select speed_rpm, reducer_torsion_deg from t order by speed_rpm, reducer_torsion_deg").fetchall()
     want = sorted(zip(ref["speed_rpm"], ref["reducer_torsion_deg"]))
     assert got == want
     # DuckDB's replacement scan takes the object itself (any __arrow_c_stream__)
-    assert duckdb.sql("select count(*) from table").fetchone()[0] == 6
+    batch_table = table
+    assert duckdb.sql("select count(*) from batch_table").fetchall() == [(6,)]
 
 
 def test_bad_columns_and_values_raise_value_error(cli_error):

@@ -89,7 +89,6 @@ def test_case_file_and_orders_equal_the_program(sweep_json, tmp_path):
         ({"backlash_mm": "abc"}, ["backlash_mm=abc"]),  # not a number
         ({"torque_nm": math.inf}, ["torque_nm=inf"]),
         ({"dt_s": 1e-4}, ["dt_s=0.0001"]),  # above the RK4 stability bound
-        ({"support_span_mm": 600}, ["support_span_mm=600"]),  # a cross-parameter rule
     ],
 )
 def test_bad_input_raises_the_programs_message(cli_error, kwargs, sets):

@@ -23,7 +23,8 @@ def test_plan_matches_sweep_plan(sweep, tmp_path):
         assert [(v["name"], v["unit"]) for v in p["variables"]] == [(n, u) for n, _, _, u in listed]
         for v, (_, lo, hi, _) in zip(p["variables"], listed):
             assert (v["min"], v["max"]) == (float(lo), float(hi))
-        assert f"{p['parts']} part files of up to {p['part_points']} points" in text
+        part = "part file" if p["parts"] == 1 else "part files"
+        assert f"{p['parts']} {part} of up to {p['part_points']} points" in text
         assert p["output_dir"] == str(tmp_path / "x")
     assert drivesweep.plan(SMALL)["points"] == 6
 
