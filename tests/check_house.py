@@ -4,8 +4,9 @@
    `cargo test --workspace` must resolve every crate they share with the same features, or the
    test command compiles a second copy (arrow, parquet, faer, plotters: minutes on 2 cores).
 2. Dependencies point one way: the model never depends on the engine, the GA or the figures;
-   the GA never on the model; the engine library never on clap, indicatif or plotters (those
-   belong to the front ends and the figures)."""
+   the GA never on the model; the engine library never on clap, indicatif, plotters or pyo3
+   (those belong to the front ends and the figures); no library on a front end (the `sweep`
+   program, the Python package), and the Python package never on the CLI or the figures."""
 import subprocess
 import sys
 
@@ -32,11 +33,15 @@ run = features(["-p", "drivesweep", "-e", "normal,build"])
 test = features(["--workspace", "-e", "normal,build,dev"])
 bad = [f"{k}: {sorted(run[k])} (run) vs {sorted(test[k])} (test)"
        for k in sorted(run) if k in test and run[k] != test[k]]
+FRONT_ENDS = ["drivesweep", "drivesweep-python"]
 FORBIDDEN = {
-    "drivesweep-model": ["drivesweep-sweep", "drivesweep-ga", "drivesweep-figures", "drivesweep"],
-    "drivesweep-ga": ["drivesweep-model"],
-    "drivesweep-sweep": ["clap", "indicatif", "plotters", "drivesweep-figures", "drivesweep"],
-    "drivesweep-figures": ["clap", "indicatif", "drivesweep"],
+    "drivesweep-model": ["drivesweep-sweep", "drivesweep-ga", "drivesweep-figures", *FRONT_ENDS],
+    "drivesweep-ga": ["drivesweep-model", *FRONT_ENDS],
+    "drivesweep-sweep": ["clap", "indicatif", "plotters", "drivesweep-figures", "pyo3",
+                         *FRONT_ENDS],
+    "drivesweep-figures": ["clap", "indicatif", "pyo3", *FRONT_ENDS],
+    # the Python package is a front end on the engine: no CLI, no terminal, no drawing
+    "drivesweep-python": ["clap", "indicatif", "plotters", "drivesweep-figures", "drivesweep"],
 }
 layering = []
 for crate, banned in FORBIDDEN.items():
@@ -46,7 +51,7 @@ if layering:
     print("dependencies that point the wrong way:")
     print("\n".join(layering))
     sys.exit(1)
-print("layering: model and ga stand alone, the engine has no CLI and no drawing")
+print("layering: model and ga stand alone, the engine has no CLI, no drawing and no Python")
 if bad:
     print("crates built twice (features differ between the README's two commands):")
     print("\n".join(bad))
