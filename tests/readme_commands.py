@@ -40,6 +40,11 @@ README = ROOT / "README.md"
 
 # Lines of shell blocks (after joining continuations, comments stripped) that are not run.
 SKIPPED = {
+    "python3 -m pip install ./crates/python": (
+        ".ci/run installs the Python package with it before this script (its ```python "
+        "block imports it)"
+    ),
+    "python3 -m drivesweep.bench": ".ci/run runs it after the package's tests",
     "cargo test --workspace --release": ".ci/run runs it just before this script",
     "cargo bench -p drivesweep-model --features bench-kernels": (
         "criterion's full measurement takes many minutes; .ci/run builds the benches "
