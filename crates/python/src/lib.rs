@@ -162,10 +162,7 @@ fn batch_sets(names: &[String], columns: &[&[f64]]) -> anyhow::Result<Vec<Params
     let mut specs = Vec::with_capacity(names.len());
     for (k, (name, col)) in names.iter().zip(columns).enumerate() {
         let spec = params::lookup(name).map_err(|e| anyhow::anyhow!("column `{name}`: {e}"))?;
-        anyhow::ensure!(
-            !names[..k].contains(name),
-            "column `{name}` given twice"
-        );
+        anyhow::ensure!(!names[..k].contains(name), "column `{name}` given twice");
         anyhow::ensure!(
             col.len() == rows,
             "column `{name}` has {} rows, column `{}` {rows}",
@@ -184,8 +181,7 @@ fn batch_sets(names: &[String], columns: &[&[f64]]) -> anyhow::Result<Vec<Params
                     spec.allowed()
                 );
             }
-            spec.check(v)
-                .map_err(|e| anyhow::anyhow!("row {i}: {e}"))?;
+            spec.check(v).map_err(|e| anyhow::anyhow!("row {i}: {e}"))?;
             (spec.set)(p, v);
         }
     }
@@ -228,7 +224,9 @@ fn batch_table(
         .orders()
         .iter()
         .map(|o| {
-            let mut values = sets.iter().map(|p| o.value_of(p.fluct_order, p.pinion_teeth));
+            let mut values = sets
+                .iter()
+                .map(|p| o.value_of(p.fluct_order, p.pinion_teeth));
             let first = values.next()?;
             values.all(|v| v == first).then_some(first)
         })
@@ -275,7 +273,10 @@ fn simulate_batch(
 ) -> PyResult<PyTable> {
     let views: Vec<_> = columns
         .iter()
-        .map(|c| c.as_slice().map_err(|e| PyValueError::new_err(e.to_string())))
+        .map(|c| {
+            c.as_slice()
+                .map_err(|e| PyValueError::new_err(e.to_string()))
+        })
         .collect::<PyResult<_>>()?;
     let batch = py
         .detach(|| batch_table(&names, &views, orders, threads))
@@ -377,7 +378,8 @@ fn run_json(
 #[pyfunction]
 #[pyo3(signature = (sets=4096, steps=2000, threads=None))]
 fn bench_json(py: Python<'_>, sets: usize, steps: u64, threads: Option<usize>) -> PyResult<String> {
-    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let threads =
+        threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let f = py
         .detach(|| drivesweep_sweep::bench::measure(sets, steps, threads))
         .map_err(value_error)?;
