@@ -41,11 +41,11 @@ def test_pymoo_nsga2_reaches_sweep_optimizes_hypervolume(sweep, tmp_path):
     ex = example()
     front, evaluations = ex.run(pop_size=40, generations=30, seed=1)
     best = json.loads((out / "best.json").read_text())
-    # the same budget: 30 generations of 40
-    assert evaluations == 40 * 30
+    # the same budget: 30 generations of 40, as many as the engine evaluated
+    assert evaluations == 40 * 30 == best["evaluations"]
     # one reference for both: 1 % beyond the worst value either front reaches
     ref = tuple(1.01 * max(ours[:, k].max(), front[:, k].max()) for k in range(2))
     hv_engine = ex.hypervolume(ours, ref)
     hv_pymoo = ex.hypervolume(front, ref)
-    print(f"hypervolume: sweep optimize {hv_engine:.6g}, pymoo {hv_pymoo:.6g}, ref {ref}; {best.get('evaluations')}")
+    print(f"hypervolume: sweep optimize {hv_engine:.6g}, pymoo {hv_pymoo:.6g}, ref {ref}")
     assert hv_pymoo >= 0.98 * hv_engine, (hv_pymoo, hv_engine)
