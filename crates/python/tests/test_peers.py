@@ -43,6 +43,10 @@ def test_pymoo_nsga2_reaches_sweep_optimizes_hypervolume(sweep, tmp_path):
     best = json.loads((out / "best.json").read_text())
     # the same budget: 30 generations of 40, as many as the engine evaluated
     assert evaluations == 40 * 30 == best["evaluations"]
+    # load() reads an optimisation folder's evaluated designs (DIR/points/generations.parquet)
+    import drivesweep
+
+    assert drivesweep.load(out).select(pl.len()).collect().item() == best["evaluations"]
     # one reference for both: 1 % beyond the worst value either front reaches
     ref = tuple(1.01 * max(ours[:, k].max(), front[:, k].max()) for k in range(2))
     hv_engine = ex.hypervolume(ours, ref)

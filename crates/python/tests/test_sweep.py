@@ -92,3 +92,11 @@ def test_simulate_batch_equals_the_dataset_rows(runs):
     assert got.columns == want.columns
     # the same points through the same batch integrator: bit for bit
     assert got.equals(want)
+
+
+def test_load_names_a_folder_that_is_no_result(tmp_path):
+    with pytest.raises(ValueError, match="no points/ folder"):
+        drivesweep.load(tmp_path)
+    (tmp_path / "points").mkdir()
+    with pytest.raises(ValueError, match="no Parquet file"):
+        drivesweep.load(tmp_path)
