@@ -35,8 +35,11 @@ def main() -> None:
         "dt_s": np.full(a.sets, dt),
     }
     engine, ours = [], []
+    simd = ""
     for _ in range(a.repeat):
-        engine.append(drivesweep.bench(a.sets, a.steps, a.threads)["batch_set_steps_per_s"])
+        f = drivesweep.bench(a.sets, a.steps, a.threads)
+        engine.append(f["batch_set_steps_per_s"])
+        simd = f"SIMD {f['simd']} ({f['simd_width']} lanes), {f['threads']} threads"
         t0 = time.perf_counter()
         t = drivesweep.simulate_batch(designs, threads=a.threads)
         s = time.perf_counter() - t0
@@ -49,13 +52,14 @@ def main() -> None:
         "sweep_bench_set_steps_per_s": e,
         "simulate_batch_set_steps_per_s": o,
         "ratio": o / e,
+        "simd": simd,
         "all_sweep_bench": engine,
         "all_simulate_batch": ours,
     }
     if a.json:
         print(json.dumps(r))
         return
-    print(f"{a.sets} sets x {a.steps} steps, best of {a.repeat}:")
+    print(f"{a.sets} sets x {a.steps} steps, {simd}, best of {a.repeat}:")
     print(f"  sweep bench (batch path)  {e:14.0f} set-steps/s")
     print(f"  simulate_batch            {o:14.0f} set-steps/s")
     print(f"  ratio                     {o / e:14.3f}")
