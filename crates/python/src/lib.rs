@@ -14,7 +14,9 @@
 //! (batches, sweeps, the benchmark) release the GIL.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::time::Duration;
 
 use arrow::array::{ArrayRef, Float64Array, RecordBatch};
 use arrow::datatypes::{DataType, Field, Schema};
@@ -29,7 +31,7 @@ use drivesweep_sweep::run::{self, RunOptions};
 use drivesweep_sweep::simulate::measures_json;
 use drivesweep_sweep::study::case;
 use numpy::PyReadonlyArray1;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3_arrow::PyTable;
 use serde_json::{json, Value};
@@ -331,7 +333,10 @@ impl Progress for Collect {
     }
 }
 
-/// Runs a sweep file as `sweep run` does (the GIL released); returns its output folder, the
+/// Runs a sweep file as `sweep run` does, on a thread of its own while this one waits with the
+/// GIL released, looking for signals every 50 ms: Ctrl-C (a `KeyboardInterrupt`) stops the
+/// run at its next chunk as SIGINT stops `sweep run` (the complete parts are kept, `resume`
+/// continues) and is raised once the run has stopped. Returns the output folder, the
 /// folder's `summary.json`, and the run's notes and warnings.
 #[pyfunction]
 #[pyo3(signature = (path, out=None, resume=false, overwrite=false, force=false, threads=None))]
@@ -344,33 +349,56 @@ fn run_json(
     force: bool,
     threads: Option<usize>,
 ) -> PyResult<String> {
-    let j = py
-        .detach(|| -> anyhow::Result<Value> {
-            anyhow::ensure!(
-                !(resume && overwrite),
-                "resume and overwrite cannot be used together"
-            );
-            let dir = run::load_plan(&path, out.as_deref())?.output_dir;
-            let opts = RunOptions {
-                out,
-                shard: None,
-                resume,
-                overwrite,
-                force,
-                threads,
-                stop: None,
-            };
-            let mut progress = Collect::default();
-            run::run(&path, &opts, &mut progress)?;
-            let summary = drivesweep_sweep::dataset::read::read_json(&dir.join("summary.json"))?;
-            Ok(json!({
-                "dir": dir.display().to_string(),
-                "summary": summary,
-                "notes": progress.notes,
-                "warnings": progress.warnings,
-            }))
-        })
-        .map_err(value_error)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let work = move || -> anyhow::Result<Value> {
+        anyhow::ensure!(
+            !(resume && overwrite),
+            "resume and overwrite cannot be used together"
+        );
+        let dir = run::load_plan(&path, out.as_deref())?.output_dir;
+        let opts = RunOptions {
+            out,
+            shard: None,
+            resume,
+            overwrite,
+            force,
+            threads,
+            stop: Some(flag),
+        };
+        let mut progress = Collect::default();
+        run::run(&path, &opts, &mut progress)?;
+        let summary = drivesweep_sweep::dataset::read::read_json(&dir.join("summary.json"))?;
+        Ok(json!({
+            "dir": dir.display().to_string(),
+            "summary": summary,
+            "notes": progress.notes,
+            "warnings": progress.warnings,
+        }))
+    };
+    let handle = std::thread::spawn(work);
+    let mut interrupt = None;
+    while !handle.is_finished() {
+        if interrupt.is_none() {
+            if let Err(e) = py.check_signals() {
+                stop.store(true, Ordering::Relaxed);
+                interrupt = Some(e);
+            }
+        }
+        py.detach(|| std::thread::sleep(Duration::from_millis(50)));
+    }
+    let result = py.detach(|| handle.join());
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    let j = match result {
+        Ok(r) => r.map_err(value_error)?,
+        Err(_) => {
+            return Err(PyRuntimeError::new_err(
+                "the sweep run failed inside the engine",
+            ))
+        }
+    };
     to_text(&j)
 }
 

@@ -100,3 +100,26 @@ def test_load_names_a_folder_that_is_no_result(tmp_path):
     (tmp_path / "points").mkdir()
     with pytest.raises(ValueError, match="no Parquet file"):
         drivesweep.load(tmp_path)
+
+
+def test_ctrl_c_stops_a_run_that_resume_continues(tmp_path):
+    import os
+    import signal
+    import threading
+    import time
+
+    mc = ROOT / "sweeps" / "monte-carlo.yaml"  # 10,000 points in 16 parts
+    out = tmp_path / "mc"
+    timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))
+    t0 = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        drivesweep.run(mc, out=out)
+    timer.join()
+    stopped = time.perf_counter() - t0
+    parts = sorted((out / "points").glob("part-*.parquet"))
+    assert not list((out / "points").glob("*.partial")), "the part being written is removed"
+    assert 0 < len(parts) < 16, (len(parts), stopped)
+    r = drivesweep.run(mc, out=out, resume=True)
+    assert r["summary"]["parts_kept"] == len(parts)
+    assert drivesweep.load(out).select(pl.len()).collect().item() == 10_000
