@@ -173,7 +173,9 @@ def run(
     """Runs a sweep file as ``sweep run`` does (the GIL released), into ``out`` (default the
     file's ``output.dir``). Returns ``dir`` (the output folder) and ``summary`` (its
     ``summary.json``); the run's warnings (points not settled, implausible) are issued as
-    Python warnings. Load the dataset with ``load(result["dir"])``."""
+    Python warnings. Ctrl-C stops the run at its next chunk, as SIGINT stops ``sweep run``
+    (the complete parts are kept; ``resume=True`` continues), and raises KeyboardInterrupt.
+    Load the dataset with ``load(result["dir"])``."""
     r = json.loads(
         _drivesweep.run_json(os.fspath(path), _path(out), resume, overwrite, force, threads)
     )
