@@ -1,0 +1,33 @@
+"""The package with the Python stack's optimiser: pymoo's NSGA-II on `simulate_batch` against
+`sweep optimize` (the SALib comparison of Sobol indices is tests/check_salib.py, on the
+dataset `sweep run` writes)."""
+
+import importlib.util
+
+import yaml
+
+from conftest import ROOT, sweep_bin
+
+
+def example(name: str):
+    """The module `examples/<name>.py`, imported as it is."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "examples" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_pymoo_nsga2_on_simulate_batch_reaches_sweep_optimizes_hypervolume():
+    """Same problem (sweeps/nsga2-tradeoff.yaml: 4 variables, 2 relative objectives), same
+    budget (population 40, 30 generations = 1,200 evaluations): pymoo's front and the engine's
+    NSGA-II front have hypervolumes within 2 % of each other against one reference point.
+    Measured: pymoo +0.25 % (seed 1), +0.28 % to +0.58 % over seeds 2–5."""
+    tradeoff = example("pymoo_tradeoff")
+    spec = yaml.safe_load(tradeoff.SWEEP_FILE.read_text())
+    mine, evaluations = tradeoff.pymoo_front(spec, seed=1)
+    assert evaluations == spec["population"] * spec["generations"]
+    theirs = tradeoff.sweep_front(spec, str(sweep_bin()))
+    assert len(theirs) > 1 and len(mine) > 1, "a trade-off has more than one optimum"
+    hv_pymoo, hv_sweep = tradeoff.hypervolumes(mine, theirs)
+    assert hv_sweep > 0
+    assert abs(hv_pymoo / hv_sweep - 1) <= 0.02, (hv_pymoo, hv_sweep)
