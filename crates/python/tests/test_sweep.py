@@ -123,3 +123,18 @@ def test_ctrl_c_stops_a_run_that_resume_continues(tmp_path):
     r = drivesweep.run(mc, out=out, resume=True)
     assert r["summary"]["parts_kept"] == len(parts)
     assert drivesweep.load(out).select(pl.len()).collect().item() == 10_000
+
+
+def test_load_reads_an_optimisation_folder(sweep, tmp_path):
+    # a small NSGA-II run of the trade-off file: its evaluated designs in DIR/points
+    f = tmp_path / "opt.yaml"
+    text = (ROOT / "sweeps" / "nsga2-tradeoff.yaml").read_text()
+    f.write_text(text.replace("population: 40", "population: 8").replace(
+        "generations: 30", "generations: 2"))
+    sweep("optimize", f, "--out", tmp_path / "opt", "--quiet")
+    import json
+
+    best = json.loads((tmp_path / "opt" / "best.json").read_text())
+    df = drivesweep.load(tmp_path / "opt").collect()
+    assert df.height == best["evaluations"] == 16
+    assert {"generation", "flywheel_inertia_kgm2", "reducer_planar_m"} <= set(df.columns)
