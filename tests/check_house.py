@@ -33,6 +33,11 @@ run = features(["-p", "drivesweep", "-e", "normal,build"])
 test = features(["--workspace", "-e", "normal,build,dev"])
 bad = [f"{k}: {sorted(run[k])} (run) vs {sorted(test[k])} (test)"
        for k in sorted(run) if k in test and run[k] != test[k]]
+# `pip install ./crates/python` builds the extension alone (cargo build -p drivesweep-python)
+# after the two commands: the same features, or it compiles arrow, faer and the engine again
+python = features(["-p", "drivesweep-python", "-e", "normal,build"])
+bad += [f"{k}: {sorted(python[k])} (pip install ./crates/python) vs {sorted(test[k])} (test)"
+        for k in sorted(python) if k in test and python[k] != test[k]]
 FRONT_ENDS = ["drivesweep", "drivesweep-python"]
 FORBIDDEN = {
     "drivesweep-model": ["drivesweep-sweep", "drivesweep-ga", "drivesweep-figures", *FRONT_ENDS],
@@ -53,7 +58,8 @@ if layering:
     sys.exit(1)
 print("layering: model and ga stand alone, the engine has no CLI, no drawing and no Python")
 if bad:
-    print("crates built twice (features differ between the README's two commands):")
+    print("crates built twice (features differ between the README's two commands, or the "
+          "Python package's install):")
     print("\n".join(bad))
     sys.exit(1)
-print(f"{len(run)} crates of `cargo run -p drivesweep`: the same features in `cargo test --workspace`")
+print(f"{len(run)} crates of `cargo run -p drivesweep`: the same features in `cargo test --workspace` and `pip install ./crates/python`")

@@ -424,6 +424,14 @@ fn bench_json(py: Python<'_>, sets: usize, steps: u64, threads: Option<usize>) -
     }))
 }
 
+/// Checks that `dir` is not a result folder of the flat layout of drivesweep 0.1 (its rows
+/// beside `sweep.yaml` or `best.json` rather than in `points/`): a `ValueError` with the
+/// message `sweep plot` gives, the commands that convert it included.
+#[pyfunction]
+fn check_layout(dir: PathBuf) -> PyResult<()> {
+    drivesweep_sweep::dataset::layout::refuse_flat_layout(&dir).map_err(value_error)
+}
+
 /// The extension module `drivesweep._drivesweep`.
 #[pymodule]
 fn _drivesweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -435,5 +443,6 @@ fn _drivesweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan_json, m)?)?;
     m.add_function(wrap_pyfunction!(run_json, m)?)?;
     m.add_function(wrap_pyfunction!(bench_json, m)?)?;
+    m.add_function(wrap_pyfunction!(check_layout, m)?)?;
     Ok(())
 }

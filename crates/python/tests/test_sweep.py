@@ -102,6 +102,21 @@ def test_load_names_a_folder_that_is_no_result(tmp_path):
         drivesweep.load(tmp_path)
 
 
+def test_load_refuses_a_flat_layout_folder_with_the_programs_message(sweep, tmp_path):
+    """A folder of drivesweep 0.1 (the parts beside sweep.yaml): the message of `sweep plot`,
+    the conversion commands included."""
+    out = tmp_path / "flat"
+    sweep("run", ROOT / "sweeps" / "small.yaml", "--out", out, "--quiet")
+    for p in (out / "points").iterdir():
+        p.rename(out / p.name)
+    (out / "points").rmdir()
+    cli = sweep("plot", out, check=False).stderr.strip().removeprefix("error: ")
+    assert "mkdir" in cli and "flat layout" in cli, cli
+    with pytest.raises(ValueError) as e:
+        drivesweep.load(out)
+    assert str(e.value) == cli
+
+
 def test_ctrl_c_stops_a_run_that_resume_continues(tmp_path):
     import os
     import signal

@@ -187,9 +187,11 @@ def run(
 
 def load(dir: str | os.PathLike[str]) -> Any:
     """The points of a result folder (a ``sweep run`` dataset, or an optimisation's evaluated
-    designs) as a polars LazyFrame: ``polars.scan_parquet(DIR/points/*.parquet)``."""
+    designs) as a polars LazyFrame: ``polars.scan_parquet(DIR/points/*.parquet)``. A folder
+    of the flat layout of drivesweep 0.1 raises ValueError with the commands that convert it."""
     import polars as pl
 
+    _drivesweep.check_layout(os.fspath(dir))
     points = os.path.join(os.fspath(dir), "points")
     if not os.path.isdir(points):
         raise ValueError(
