@@ -28,7 +28,7 @@ use drivesweep_model::{modes, OrderList, Params, MEASURE_NAMES, MEASURE_UNITS, P
 use drivesweep_sweep::progress::Progress;
 use drivesweep_sweep::run::table::{outcome_arrays, outcome_fields, unit_metadata};
 use drivesweep_sweep::run::{self, RunOptions};
-use drivesweep_sweep::simulate::measures_json;
+use drivesweep_sweep::simulate::{self as engine, measures_json, param_spec_json};
 use drivesweep_sweep::study::case;
 use numpy::PyReadonlyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -68,21 +68,14 @@ fn params_json() -> PyResult<String> {
     let list: Vec<Value> = PARAMS
         .iter()
         .map(|s| {
-            json!({
-                "name": s.name,
-                "unit": s.unit,
-                "default": if s.default.is_nan() { Value::Null } else { json!(s.default) },
-                "allowed": s.allowed(),
-                "design_range": s.design_range.map(|(a, b)| json!([a, b])),
-                "source": s.source,
-                "description": s.doc.trim(),
-                "kind": match s.kind {
-                    Kind::Real => "real",
-                    Kind::Integer => "integer",
-                    Kind::Flag => "flag",
-                    Kind::Optional => "optional",
-                },
-            })
+            let mut j = param_spec_json(s);
+            j["kind"] = json!(match s.kind {
+                Kind::Real => "real",
+                Kind::Integer => "integer",
+                Kind::Flag => "flag",
+                Kind::Optional => "optional",
+            });
+            j
         })
         .collect();
     to_text(&Value::Array(list))
@@ -125,26 +118,7 @@ fn modes_json(sets: Vec<String>, case_file: Option<PathBuf>) -> PyResult<String>
     let j = (|| -> anyhow::Result<Value> {
         let p = case::resolve(case_file.as_deref(), &sets)?;
         p.validate_without_stability()?;
-        let m = modes::modes(&p)?;
-        let (bound, stiffest) = m.stability_bound_s();
-        let list: Vec<Value> = (0..m.frequencies_hz.len())
-            .map(|i| {
-                json!({
-                    "index": i + 1,
-                    "frequency_hz": m.frequencies_hz[i],
-                    "omega_rad_per_s": m.omega_rad_s[i],
-                    "dominant_dofs": m.describe(i),
-                })
-            })
-            .collect();
-        Ok(json!({
-            "frequencies_hz": m.frequencies_hz,
-            "modes": list,
-            "stability_bound_s": bound,
-            "stiffest_mode": stiffest + 1,
-            "dt_s": p.dt_s,
-            "dt_stable": p.dt_s <= bound,
-        }))
+        Ok(engine::modes_json(&p, &modes::modes(&p)?))
     })()
     .map_err(value_error)?;
     to_text(&j)
@@ -411,17 +385,7 @@ fn bench_json(py: Python<'_>, sets: usize, steps: u64, threads: Option<usize>) -
     let f = py
         .detach(|| drivesweep_sweep::bench::measure(sets, steps, threads))
         .map_err(value_error)?;
-    to_text(&json!({
-        "simd_width": f.simd_width,
-        "simd": drivesweep_model::lanes::SimdWidth::detect().name(),
-        "threads": f.threads,
-        "sets": f.sets,
-        "steps": f.steps,
-        "batch_set_steps_per_s": f.batch_set_steps_per_s,
-        "scalar_set_steps_per_s": f.scalar_set_steps_per_s,
-        "scalar_sets": f.scalar_sets,
-        "speedup": f.batch_set_steps_per_s / f.scalar_set_steps_per_s,
-    }))
+    to_text(&f.to_json())
 }
 
 /// Checks that `dir` is not a result folder of the flat layout of drivesweep 0.1 (its rows

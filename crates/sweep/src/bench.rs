@@ -28,6 +28,24 @@ pub struct BenchFigures {
     pub scalar_sets: usize,
 }
 
+impl BenchFigures {
+    /// The figures as `sweep bench --json` prints them (rates in set-steps/s; `speedup` is
+    /// batch over scalar).
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "simd_width": self.simd_width,
+            "simd": SimdWidth::detect().name(),
+            "threads": self.threads,
+            "sets": self.sets,
+            "steps": self.steps,
+            "batch_set_steps_per_s": self.batch_set_steps_per_s,
+            "scalar_set_steps_per_s": self.scalar_set_steps_per_s,
+            "scalar_sets": self.scalar_sets,
+            "speedup": self.batch_set_steps_per_s / self.scalar_set_steps_per_s,
+        })
+    }
+}
+
 /// The benchmark's parameter set: the default model in the fixed mode (raw RK4 throughput,
 /// no steady-state search), `steps` steps, all measured.
 pub fn bench_params(steps: u64) -> Params {

@@ -153,3 +153,44 @@ pub fn params_json(p: &Params) -> Value {
     }
     Value::Object(m)
 }
+
+/// One parameter of the registry as `sweep params --json` lists it: `name`, `unit`,
+/// `default` (null for an optional one absent by default), `allowed` (the range in words),
+/// `design_range` (\[lo, hi\] of the paper's Table 5, or null), `source`, `description`.
+pub fn param_spec_json(s: &drivesweep_model::params::ParamSpec) -> Value {
+    json!({
+        "name": s.name,
+        "unit": s.unit,
+        "default": if s.default.is_nan() { Value::Null } else { json!(s.default) },
+        "allowed": s.allowed(),
+        "design_range": s.design_range.map(|(a, b)| json!([a, b])),
+        "source": s.source,
+        "description": s.doc.trim(),
+    })
+}
+
+/// The linearised modes `m` of the case `p` as `sweep modes --json` prints them:
+/// `frequencies_hz` \[Hz\], `modes` (index, frequency_hz, omega_rad_per_s, dominant_dofs),
+/// `stability_bound_s` (the RK4 bound 2.78/ω_max \[s\]), `stiffest_mode`, `dt_s` \[s\] and
+/// `dt_stable`.
+pub fn modes_json(p: &Params, m: &drivesweep_model::modes::Modes) -> Value {
+    let (bound, stiffest) = m.stability_bound_s();
+    let list: Vec<Value> = (0..m.frequencies_hz.len())
+        .map(|i| {
+            json!({
+                "index": i + 1,
+                "frequency_hz": m.frequencies_hz[i],
+                "omega_rad_per_s": m.omega_rad_s[i],
+                "dominant_dofs": m.describe(i),
+            })
+        })
+        .collect();
+    json!({
+        "frequencies_hz": m.frequencies_hz,
+        "modes": list,
+        "stability_bound_s": bound,
+        "stiffest_mode": stiffest + 1,
+        "dt_s": p.dt_s,
+        "dt_stable": p.dt_s <= bound,
+    })
+}

@@ -4,7 +4,6 @@ use std::io::Write;
 
 use drivesweep_model::lanes::SimdWidth;
 use drivesweep_sweep::bench;
-use serde_json::json;
 
 /// Options of `sweep bench` (the field docs are its `--help`).
 #[derive(Debug, Clone, clap::Args)]
@@ -32,17 +31,7 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
     let f = bench::measure(args.sets, args.steps, threads)?;
     let mut out = std::io::stdout().lock();
     if args.json {
-        let j = json!({
-            "simd_width": f.simd_width,
-            "simd": SimdWidth::detect().name(),
-            "threads": f.threads,
-            "sets": f.sets,
-            "steps": f.steps,
-            "batch_set_steps_per_s": f.batch_set_steps_per_s,
-            "scalar_set_steps_per_s": f.scalar_set_steps_per_s,
-            "scalar_sets": f.scalar_sets,
-            "speedup": f.batch_set_steps_per_s / f.scalar_set_steps_per_s,
-        });
+        let j = f.to_json();
         writeln!(out, "{}", serde_json::to_string(&j)?)?;
     } else {
         writeln!(

@@ -4,8 +4,8 @@ use std::io::Write;
 use std::path::Path;
 
 use drivesweep_model::modes::{self, Modes};
+use drivesweep_sweep::simulate::modes_json;
 use drivesweep_sweep::study::case;
-use serde_json::{json, Value};
 
 /// `sweep modes`: linearised natural frequencies and the RK4 stability bound.
 pub fn modes(case: Option<&Path>, sets: &[String], as_json: bool) -> anyhow::Result<()> {
@@ -15,24 +15,7 @@ pub fn modes(case: Option<&Path>, sets: &[String], as_json: bool) -> anyhow::Res
     let (bound, stiffest) = m.stability_bound_s();
     let mut out = std::io::stdout().lock();
     if as_json {
-        let list: Vec<Value> = (0..m.frequencies_hz.len())
-            .map(|i| {
-                json!({
-                    "index": i + 1,
-                    "frequency_hz": m.frequencies_hz[i],
-                    "omega_rad_per_s": m.omega_rad_s[i],
-                    "dominant_dofs": m.describe(i),
-                })
-            })
-            .collect();
-        let j = json!({
-            "frequencies_hz": m.frequencies_hz,
-            "modes": list,
-            "stability_bound_s": bound,
-            "stiffest_mode": stiffest + 1,
-            "dt_s": p.dt_s,
-            "dt_stable": p.dt_s <= bound,
-        });
+        let j = modes_json(&p, &m);
         writeln!(out, "{}", serde_json::to_string(&j)?)?;
         return Ok(());
     }

@@ -4,7 +4,8 @@ use std::io::Write;
 
 use drivesweep_model::params::Kind;
 use drivesweep_model::PARAMS;
-use serde_json::{json, Value};
+use drivesweep_sweep::simulate::param_spec_json;
+use serde_json::Value;
 
 /// `sweep params`: every parameter with its unit, default, allowed range and source.
 pub fn params(as_json: bool) -> anyhow::Result<()> {
@@ -15,20 +16,7 @@ pub fn params(as_json: bool) -> anyhow::Result<()> {
         _ => format!("{v}"),
     };
     if as_json {
-        let list: Vec<Value> = PARAMS
-            .iter()
-            .map(|s| {
-                json!({
-                    "name": s.name,
-                    "unit": s.unit,
-                    "default": if s.default.is_nan() { Value::Null } else { json!(s.default) },
-                    "allowed": s.allowed(),
-                    "design_range": s.design_range.map(|(a, b)| json!([a, b])),
-                    "source": s.source,
-                    "description": s.doc.trim(),
-                })
-            })
-            .collect();
+        let list: Vec<Value> = PARAMS.iter().map(param_spec_json).collect();
         writeln!(out, "{}", serde_json::to_string_pretty(&list)?)?;
         return Ok(());
     }
