@@ -46,9 +46,9 @@ SKIPPED = {
     ),
     "python3 -m drivesweep.bench": ".ci/run runs it after the package's tests",
     "cargo test --workspace --release": ".ci/run runs it just before this script",
-    "cargo bench -p drivesweep-model --features bench-kernels": (
-        "criterion's full measurement takes many minutes; .ci/run builds the benches "
-        "(--no-run) and tests their entry points"
+    "cargo bench -p drivesweep-model": (
+        "criterion's full measurement takes minutes; the README's test command runs every "
+        "benchmark once (criterion's test mode)"
     ),
 }
 

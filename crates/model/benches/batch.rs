@@ -2,19 +2,20 @@
 //!
 //! - `rhs/*`: the right-hand side alone, [`BENCH_SETS`] sets × [`RHS_EVALS`] evaluations per
 //!   iteration, throughput in set-evaluations: `reference_f64` is `rhs::<f64>` (the scalar
-//!   reference), `scalar`, `avx2`, `avx512` the batch path's lane vectors of 1, 4 and 8 lanes
-//!   (through `bench_support::rhs_lane_evals`; a width the CPU lacks is skipped).
+//!   reference), `scalar`, `avx2`, `avx2x8`, `avx512` the batch path's lane vectors of 1, 4,
+//!   8 (two AVX2 halves) and 8 lanes (through `bench_support::rhs_lane_evals`; the widths this
+//!   CPU runs).
 //! - `simulate/*`: a whole simulation (integration and measures) of 1, 64, 1,024 and 16,384
 //!   sets on 1 and 2 rayon threads, at the width `SimdWidth::detect()` picks (lower it with
-//!   `DRIVESWEEP_SIMD=avx2|scalar`), [`SIM_STEPS`] RK4 steps per set, all in the measurement
+//!   `DRIVESWEEP_SIMD=avx2|avx2x8|scalar`), [`SIM_STEPS`] RK4 steps per set, all in the measurement
 //!   window; throughput in set-steps. `scalar_reference/1` is `run_scalar` on one set.
 //!
 //! - `steady/*`: the periodic steady state, search and window: one default point on the
 //!   scalar path, 64 points across the main job's damping corners on the batch path (2
 //!   threads); throughput in points.
 //!
-//! Run: `cargo bench -p drivesweep-model --features bench-kernels --bench batch` (a filter after `--` picks a subset,
-//! e.g. `-- rhs/`).
+//! Run: `cargo bench -p drivesweep-model --bench batch` (a filter after `--` picks a subset,
+//! e.g. `-- rhs/`). `cargo test` runs it in criterion's test mode: every benchmark once.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -57,11 +58,9 @@ fn bench_sets() -> Vec<Params> {
 
 /// The widths this CPU can run, narrowest first.
 fn widths() -> Vec<SimdWidth> {
-    let hw = SimdWidth::detect_hardware();
-    [SimdWidth::Scalar, SimdWidth::Avx2, SimdWidth::Avx512]
-        .into_iter()
-        .filter(|&w| w <= hw)
-        .collect()
+    let widths = SimdWidth::all_here();
+    eprintln!("rhs benchmarks: {}", SimdWidth::report(&widths));
+    widths
 }
 
 fn rhs_evaluations(c: &mut Criterion) {

@@ -1,7 +1,8 @@
 //! The batch integrator: many parameter sets at once, in SIMD lanes, on all cores.
 //!
 //! Sets are split into chunks (one rayon task each); a chunk is integrated one lane group at a
-//! time — W sets side by side, W = 8 with AVX-512, 4 with AVX2, 1 otherwise — with the state,
+//! time — W sets side by side, W = 8 with AVX-512, 4 with AVX2, 1 otherwise (or 8 as two
+//! AVX2 halves, [`SimdWidth::Avx2x8`], when asked for) — with the state,
 //! the derived constants and the measure accumulators stored struct-of-arrays: one lane vector
 //! per quantity. The right-hand side, the RK4 step and the measures are the very functions the
 //! scalar reference runs ([`rhs`](crate::rhs), [`rk4_step`], [`MeasureAccumulator`]), instantiated for
@@ -18,7 +19,7 @@ use rayon::prelude::*;
 use crate::driveline::{initial_state, Derived, State, N_STATE};
 use crate::error::ModelError;
 use crate::integrate::{rk4_step, state_is_sound, Driveline, OdeSystem, RunInfo};
-use crate::lanes::{F64x, Mask, SimdWidth};
+use crate::lanes::{F64x, Lanes, Pair, SimdWidth};
 use crate::measures::{classify, MeasureAccumulator, Measures, Status};
 use crate::orders::{OrderAccumulator, OrderAmplitudes, OrderList, Rotation, MAX_ORDERS};
 use crate::params::Params;
@@ -218,23 +219,29 @@ pub fn simulate_chunk(
     assert_eq!(sets.len(), out.len(), "one outcome per set");
     // A width the CPU lacks is lowered to the widest it has: the kernels below may only run
     // where their target features exist.
-    let simd = simd.min(SimdWidth::detect_hardware());
+    let simd = simd.on(SimdWidth::detect_hardware());
     let w = simd.lanes();
     for (d, o) in sets.chunks(w).zip(out.chunks_mut(w)) {
         match simd {
             #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
             SimdWidth::Avx512 => {
-                // SAFETY: `simd` was capped by `detect_hardware()` above, which returns
+                // SAFETY: `simd` was lowered to what `detect_hardware()` runs above, which is
                 // `Avx512` only when the CPU reports avx512f, avx512dq, avx512vl, avx2 and fma.
                 unsafe { group_avx512(d, setting, orders, o) }
             }
             #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+            SimdWidth::Avx2x8 => {
+                // SAFETY: `simd` was lowered to what `detect_hardware()` runs, and `Avx2x8`
+                // runs only where the CPU reports avx2 and fma.
+                unsafe { group_avx2x8(d, setting, orders, o) }
+            }
+            #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
             SimdWidth::Avx2 => {
-                // SAFETY: `simd` was capped by `detect_hardware()`, which returns `Avx2` or
-                // wider only when the CPU reports avx2 and fma.
+                // SAFETY: `simd` was lowered to what `detect_hardware()` runs, and `Avx2` runs
+                // only where the CPU reports avx2 and fma.
                 unsafe { group_avx2(d, setting, orders, o) }
             }
-            _ => run_group::<1>(d, setting, orders, o),
+            _ => run_group::<F64x<1>>(d, setting, orders, o),
         }
     }
 }
@@ -247,7 +254,18 @@ unsafe fn group_avx512(
     orders: &OrderList,
     out: &mut [SetOutcome],
 ) {
-    run_group::<8>(sets, setting, orders, out)
+    run_group::<F64x<8>>(sets, setting, orders, out)
+}
+
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn group_avx2x8(
+    sets: &[Derived<f64>],
+    setting: &Setting,
+    orders: &OrderList,
+    out: &mut [SetOutcome],
+) {
+    run_group::<Pair<F64x<4>>>(sets, setting, orders, out)
 }
 
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
@@ -258,55 +276,55 @@ unsafe fn group_avx2(
     orders: &OrderList,
     out: &mut [SetOutcome],
 ) {
-    run_group::<4>(sets, setting, orders, out)
+    run_group::<F64x<4>>(sets, setting, orders, out)
 }
 
-/// Packs up to `N` sets into one lane group: their derived constants and initial states,
-/// lane `l` holding set `l`. A short group is padded with copies of its last set.
+/// Packs up to `V::LANES` sets into one lane group: their derived constants and initial
+/// states, lane `l` holding set `l`. A short group is padded with copies of its last set.
 #[inline(always)]
-pub(crate) fn pack_group<const N: usize>(
-    sets: &[Derived<f64>],
-) -> (Derived<F64x<N>>, State<F64x<N>>) {
-    let padded: Vec<Derived<f64>> = (0..N).map(|i| sets[i.min(sets.len() - 1)]).collect();
-    let d: Derived<F64x<N>> = Derived::pack(&padded, |values| {
-        let mut a = [0.0; N];
-        for (slot, v) in a.iter_mut().zip(values) {
-            *slot = v;
+pub(crate) fn pack_group<V: Lanes>(sets: &[Derived<f64>]) -> (Derived<V>, State<V>) {
+    let padded: Vec<Derived<f64>> = (0..V::LANES)
+        .map(|i| sets[i.min(sets.len() - 1)])
+        .collect();
+    let d: Derived<V> = Derived::pack(&padded, |values| {
+        let mut v = V::splat(0.0);
+        for (l, x) in values.enumerate() {
+            v.set_lane(l, x);
         }
-        F64x(a)
+        v
     });
     let y0: Vec<State<f64>> = padded.iter().map(initial_state).collect();
-    let y: State<F64x<N>> = std::array::from_fn(|i| F64x::from_fn(|l| y0[l][i]));
+    let y: State<V> = std::array::from_fn(|i| V::from_fn(|l| y0[l][i]));
     (d, y)
 }
 
 /// Writes the order rotation `r` of one set into lane `l` of `target`.
 #[inline(always)]
-fn write_rotation<const N: usize>(target: &mut Rotation<F64x<N>>, l: usize, r: &Rotation<f64>) {
+fn write_rotation<V: Lanes>(target: &mut Rotation<V>, l: usize, r: &Rotation<f64>) {
     for j in 0..MAX_ORDERS {
-        target.cos[j].0[l] = r.cos[j];
-        target.sin[j].0[l] = r.sin[j];
+        target.cos[j].set_lane(l, r.cos[j]);
+        target.sin[j].set_lane(l, r.sin[j]);
     }
     target.n = r.n;
 }
 
-/// Integrates up to `N` sets side by side. A short group is padded with copies of its last set,
-/// whose results are dropped.
+/// Integrates up to `V::LANES` sets side by side. A short group is padded with copies of its
+/// last set, whose results are dropped.
 #[inline(always)]
-fn run_group<const N: usize>(
+fn run_group<V: Lanes>(
     sets: &[Derived<f64>],
     setting: &Setting,
     orders: &OrderList,
     out: &mut [SetOutcome],
 ) {
-    debug_assert!(!sets.is_empty() && sets.len() <= N);
-    let (d, mut y) = pack_group::<N>(sets);
+    debug_assert!(!sets.is_empty() && sets.len() <= V::LANES);
+    let (d, mut y) = pack_group::<V>(sets);
     let mut rot = Rotation {
-        cos: [F64x::splat(1.0); MAX_ORDERS],
-        sin: [F64x::splat(0.0); MAX_ORDERS],
+        cos: [V::splat(1.0); MAX_ORDERS],
+        sin: [V::splat(0.0); MAX_ORDERS],
         n: orders.len(),
     };
-    for l in 0..N {
+    for l in 0..V::LANES {
         write_rotation(
             &mut rot,
             l,
@@ -316,7 +334,7 @@ fn run_group<const N: usize>(
     let (acc, oacc, alive) = integrate(&d, setting, &rot, &mut y);
     let info = RunInfo::fixed(setting.dt_s, setting.settle_steps + setting.window_steps);
     for (l, o) in out.iter_mut().enumerate() {
-        *o = if alive.lane(l) {
+        *o = if V::mask_lane(alive, l) {
             let (status, measures) = classify(&sets[l], Status::Ok, acc.finish_with(|v| v.lane(l)));
             SetOutcome {
                 status,
@@ -393,19 +411,25 @@ pub fn simulate_periodic_chunk(
     if sets.is_empty() {
         return;
     }
-    let simd = simd.min(SimdWidth::detect_hardware());
+    let simd = simd.on(SimdWidth::detect_hardware());
     match simd {
         #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
         SimdWidth::Avx512 => {
-            // SAFETY: `simd` was capped by `detect_hardware()` above (see `simulate_chunk`).
+            // SAFETY: `simd` was lowered to what `detect_hardware()` runs above (see
+            // `simulate_chunk`).
             unsafe { periodic_avx512(sets, periods, options, orders, out) }
+        }
+        #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+        SimdWidth::Avx2x8 => {
+            // SAFETY: as above.
+            unsafe { periodic_avx2x8(sets, periods, options, orders, out) }
         }
         #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
         SimdWidth::Avx2 => {
             // SAFETY: as above.
             unsafe { periodic_avx2(sets, periods, options, orders, out) }
         }
-        _ => periodic_queue::<1>(sets, periods, options, orders, out),
+        _ => periodic_queue::<F64x<1>>(sets, periods, options, orders, out),
     }
 }
 
@@ -418,7 +442,19 @@ unsafe fn periodic_avx512(
     orders: &OrderList,
     out: &mut [SetOutcome],
 ) {
-    periodic_queue::<8>(sets, periods, options, orders, out)
+    periodic_queue::<F64x<8>>(sets, periods, options, orders, out)
+}
+
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn periodic_avx2x8(
+    sets: &[Derived<f64>],
+    periods: &[Period],
+    options: &SteadyOptions,
+    orders: &OrderList,
+    out: &mut [SetOutcome],
+) {
+    periodic_queue::<Pair<F64x<4>>>(sets, periods, options, orders, out)
 }
 
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
@@ -430,7 +466,7 @@ unsafe fn periodic_avx2(
     orders: &OrderList,
     out: &mut [SetOutcome],
 ) {
-    periodic_queue::<4>(sets, periods, options, orders, out)
+    periodic_queue::<F64x<4>>(sets, periods, options, orders, out)
 }
 
 /// What one lane of a periodic group is doing.
@@ -450,26 +486,26 @@ struct LaneWork {
 
 /// The lane-group work queue of [`simulate_periodic_chunk`].
 #[inline(always)]
-fn periodic_queue<const N: usize>(
+fn periodic_queue<V: Lanes>(
     sets: &[Derived<f64>],
     periods: &[Period],
     options: &SteadyOptions,
     orders: &OrderList,
     out: &mut [SetOutcome],
 ) {
-    let (mut d, mut y) = pack_group::<N>(&sets[..sets.len().min(N)]);
-    let mut dt = F64x::<N>::splat(0.0);
-    let mut kf = F64x::<N>::splat(0.0);
-    let mut acc = MeasureAccumulator::<F64x<N>>::new();
-    let mut oacc = OrderAccumulator::<F64x<N>>::new();
+    let (mut d, mut y) = pack_group::<V>(&sets[..sets.len().min(V::LANES)]);
+    let mut dt = V::splat(0.0);
+    let mut kf = V::splat(0.0);
+    let mut acc = MeasureAccumulator::<V>::new();
+    let mut oacc = OrderAccumulator::<V>::new();
     let mut rot = Rotation {
-        cos: [F64x::<N>::splat(1.0); MAX_ORDERS],
-        sin: [F64x::<N>::splat(0.0); MAX_ORDERS],
+        cos: [V::splat(1.0); MAX_ORDERS],
+        sin: [V::splat(0.0); MAX_ORDERS],
         n: orders.len(),
     };
-    let mut k1 = [F64x::<N>::splat(0.0); N_STATE];
+    let mut k1 = [V::splat(0.0); N_STATE];
     let mut next_point = 0usize;
-    let mut lanes: Vec<LaneWork> = (0..N)
+    let mut lanes: Vec<LaneWork> = (0..V::LANES)
         .map(|_| LaneWork {
             point: None,
             solver: None,
@@ -483,10 +519,10 @@ fn periodic_queue<const N: usize>(
     let load = |l: usize,
                 lane: &mut LaneWork,
                 next_point: &mut usize,
-                d: &mut Derived<F64x<N>>,
-                y: &mut State<F64x<N>>,
-                dt: &mut F64x<N>,
-                rot: &mut Rotation<F64x<N>>| {
+                d: &mut Derived<V>,
+                y: &mut State<V>,
+                dt: &mut V,
+                rot: &mut Rotation<V>| {
         if *next_point >= sets.len() {
             lane.point = None;
             lane.solver = None;
@@ -495,12 +531,12 @@ fn periodic_queue<const N: usize>(
         }
         let i = *next_point;
         *next_point += 1;
-        sets[i].write_lane(d, |slot, v| slot.0[l] = v);
+        sets[i].write_lane(d, |slot, v| slot.set_lane(l, v));
         let y0 = initial_state(&sets[i]);
         for (slot, v) in y.iter_mut().zip(y0) {
-            slot.0[l] = v;
+            slot.set_lane(l, v);
         }
-        dt.0[l] = periods[i].dt_s;
+        dt.set_lane(l, periods[i].dt_s);
         write_rotation(rot, l, &orders.rotation(&sets[i], periods[i].dt_s));
         *lane = LaneWork {
             point: Some(i),
@@ -522,7 +558,7 @@ fn periodic_queue<const N: usize>(
             .min()
             .unwrap_or(1)
             .max(1);
-        let mut finite_all = F64x::<N>::splat(0.0).is_finite();
+        let mut finite_all = V::splat(0.0).is_finite();
         {
             let sys = Driveline(&d);
             for _ in 0..run {
@@ -531,13 +567,13 @@ fn periodic_queue<const N: usize>(
                 let aux = rk4_step(&sys, t, dt, &mut y, &mut k1);
                 acc.add(t, &y_n, &k1, &aux, d.omega, d.half_backlash);
                 oacc.add(&rot, t, &y_n, &k1, &aux, d.omega);
-                kf += F64x::splat(1.0);
+                kf += V::splat(1.0);
                 let finite = state_is_sound(&d, &y, &k1);
-                if !F64x::<N>::mask_all(finite) {
-                    finite_all = F64x::<N>::mask_and(finite_all, finite);
+                if !V::mask_all(finite) {
+                    finite_all = V::mask_and(finite_all, finite);
                     // a diverged lane stops where it is; it is reported below
                     for i in 0..N_STATE {
-                        y[i] = F64x::select(finite, y[i], y_n[i]);
+                        y[i] = V::select(finite, y[i], y_n[i]);
                     }
                 }
             }
@@ -547,11 +583,11 @@ fn periodic_queue<const N: usize>(
                 lane.k += run;
             }
         }
-        let mut refresh = Mask::<N>::splat(true);
-        for l in 0..N {
+        let mut refresh = V::mask_splat(true);
+        for l in 0..V::LANES {
             let lane = &mut lanes[l];
             let Some(point) = lane.point else { continue };
-            let diverged = !finite_all.lane(l);
+            let diverged = !V::mask_lane(finite_all, l);
             if !diverged && lane.k < lane.steps {
                 continue;
             }
@@ -567,7 +603,7 @@ fn periodic_queue<const N: usize>(
                 true
             } else {
                 lane.cost += lane.steps;
-                let mut end: State<f64> = std::array::from_fn(|i| y[i].0[l]);
+                let mut end: State<f64> = std::array::from_fn(|i| y[i].lane(l));
                 periods[point].unwind(&mut end);
                 let measures = acc.finish_with(|v| v.lane(l));
                 let solver = lane.solver.as_mut().expect("a busy lane has a solver");
@@ -587,13 +623,13 @@ fn periodic_queue<const N: usize>(
                 match start {
                     Some((x, fresh_window)) => {
                         for (slot, v) in y.iter_mut().zip(x) {
-                            slot.0[l] = v;
+                            slot.set_lane(l, v);
                         }
                         if fresh_window {
-                            refresh.0[l] = 0;
+                            V::mask_set_lane(&mut refresh, l, false);
                         }
                         lane.k = 0;
-                        kf.0[l] = 0.0;
+                        kf.set_lane(l, 0.0);
                         false
                     }
                     None => {
@@ -610,9 +646,9 @@ fn periodic_queue<const N: usize>(
             };
             if done {
                 load(l, lane, &mut next_point, &mut d, &mut y, &mut dt, &mut rot);
-                refresh.0[l] = 0;
+                V::mask_set_lane(&mut refresh, l, false);
                 lane.k = 0;
-                kf.0[l] = 0.0;
+                kf.set_lane(l, 0.0);
             }
         }
         acc.reset_lanes(refresh);
@@ -645,7 +681,12 @@ mod tests {
         bad_d[3].km *= 1e4;
         setting.dt_s = good.dt_s;
         assert!(unstable_dt > good.dt_s);
-        for simd in [SimdWidth::Scalar, SimdWidth::detect()] {
+        let widths = SimdWidth::all_here();
+        crate::lanes::announce(&format!(
+            "a diverging lane: {}",
+            SimdWidth::report(&widths)
+        ));
+        for simd in widths {
             let mut out = vec![alone; 8];
             simulate_chunk(&bad_d, &setting, &OrderList::default(), simd, &mut out);
             assert_eq!(out[3].status, Status::Diverged, "{simd:?}");

@@ -1,7 +1,8 @@
 //! Entry points for the criterion benchmarks (`crates/model/benches/batch.rs`) into kernels
 //! that are otherwise crate-private. Hidden from the docs; not a stable API.
 //!
-//! - [`rhs_lane_evals`]: the right-hand side [`rhs`] on packed SIMD lanes (`F64x<N>`), the
+//! - [`rhs_lane_evals`]: the right-hand side [`rhs`] on packed SIMD lanes (`F64x<N>`, or
+//!   `Pair<F64x<4>>` for [`SimdWidth::Avx2x8`]), the
 //!   very instantiation the batch integrator steps, dispatched under the same
 //!   `#[target_feature]` sets as [`crate::batch`] and only after
 //!   [`SimdWidth::detect_hardware`] found the features (the `F64x` soundness contract).
@@ -11,8 +12,7 @@ use std::hint::black_box;
 #[cfg(test)]
 use crate::driveline::initial_state;
 use crate::driveline::{rhs, Derived, State, N_STATE};
-use crate::lanes::{F64x, SimdWidth};
-use crate::real::Real;
+use crate::lanes::{F64x, Lanes, Pair, SimdWidth};
 
 /// Time between successive evaluations of [`rhs_lane_evals`] \[s\] (the default `dt_s`).
 pub const EVAL_DT_S: f64 = 1.0e-5;
@@ -29,9 +29,9 @@ pub const EVAL_DT_S: f64 = 1.0e-5;
 /// `sets.len() × evals` set-evaluations done).
 ///
 /// Returns `None`, doing nothing, when this CPU cannot run `simd`
-/// (`simd > SimdWidth::detect_hardware()`).
+/// (`!simd.runs_here()`).
 pub fn rhs_lane_evals(sets: &[Derived<f64>], evals: usize, simd: SimdWidth) -> Option<f64> {
-    if simd > SimdWidth::detect_hardware() {
+    if !simd.runs_here() {
         return None;
     }
     let mut checksum = 0.0;
@@ -39,17 +39,23 @@ pub fn rhs_lane_evals(sets: &[Derived<f64>], evals: usize, simd: SimdWidth) -> O
         checksum += match simd {
             #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
             SimdWidth::Avx512 => {
-                // SAFETY: `detect_hardware() >= Avx512` was checked above: the CPU has avx512f,
+                // SAFETY: `Avx512.runs_here()` was checked above: the CPU has avx512f,
                 // avx512dq, avx512vl, avx2 and fma, every feature `evals_avx512` enables.
                 unsafe { evals_avx512(group, evals) }
             }
             #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+            SimdWidth::Avx2x8 => {
+                // SAFETY: `Avx2x8.runs_here()` was checked above: the CPU has avx2 and fma,
+                // the features `evals_avx2x8` enables.
+                unsafe { evals_avx2x8(group, evals) }
+            }
+            #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
             SimdWidth::Avx2 => {
-                // SAFETY: `detect_hardware() >= Avx2` was checked above: the CPU has avx2 and
-                // fma, the features `evals_avx2` enables.
+                // SAFETY: `Avx2.runs_here()` was checked above: the CPU has avx2 and fma, the
+                // features `evals_avx2` enables.
                 unsafe { evals_avx2(group, evals) }
             }
-            _ => evals_group::<1>(group, evals),
+            _ => evals_group::<F64x<1>>(group, evals),
         };
     }
     Some(checksum)
@@ -58,26 +64,32 @@ pub fn rhs_lane_evals(sets: &[Derived<f64>], evals: usize, simd: SimdWidth) -> O
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]
 unsafe fn evals_avx512(sets: &[Derived<f64>], evals: usize) -> f64 {
-    evals_group::<8>(sets, evals)
+    evals_group::<F64x<8>>(sets, evals)
+}
+
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn evals_avx2x8(sets: &[Derived<f64>], evals: usize) -> f64 {
+    evals_group::<Pair<F64x<4>>>(sets, evals)
 }
 
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn evals_avx2(sets: &[Derived<f64>], evals: usize) -> f64 {
-    evals_group::<4>(sets, evals)
+    evals_group::<F64x<4>>(sets, evals)
 }
 
-/// `evals` evaluations of up to `N` sets side by side; the checksum of the real lanes.
+/// `evals` evaluations of up to `V::LANES` sets side by side; the checksum of the real lanes.
 #[inline(always)]
-fn evals_group<const N: usize>(sets: &[Derived<f64>], evals: usize) -> f64 {
-    debug_assert!(!sets.is_empty() && sets.len() <= N);
-    let (d, mut y) = crate::batch::pack_group::<N>(sets);
-    let mut dy = [<F64x<N> as Real>::splat(0.0); N_STATE];
-    let mut mesh_force = <F64x<N> as Real>::splat(0.0);
+fn evals_group<V: Lanes>(sets: &[Derived<f64>], evals: usize) -> f64 {
+    debug_assert!(!sets.is_empty() && sets.len() <= V::LANES);
+    let (d, mut y) = crate::batch::pack_group::<V>(sets);
+    let mut dy = [V::splat(0.0); N_STATE];
+    let mut mesh_force = V::splat(0.0);
     for n in 0..evals {
-        let t = <F64x<N> as Real>::splat(n as f64 * EVAL_DT_S);
+        let t = V::splat(n as f64 * EVAL_DT_S);
         // Opaque and possibly written: nothing computed from the state is loop-invariant.
-        let y_opaque: &mut State<F64x<N>> = black_box(&mut y);
+        let y_opaque: &mut State<V> = black_box(&mut y);
         mesh_force = rhs(&d, t, y_opaque, &mut dy).mesh_force;
         black_box(&mut dy);
     }
@@ -112,12 +124,13 @@ mod tests {
             reference += f + dy.iter().sum::<f64>();
             magnitude += f.abs() + dy.iter().map(|v| v.abs()).sum::<f64>();
         }
-        let hw = SimdWidth::detect_hardware();
-        for simd in [SimdWidth::Scalar, SimdWidth::Avx2, SimdWidth::Avx512] {
+        let mut ran = Vec::new();
+        for simd in SimdWidth::ALL {
             match rhs_lane_evals(&sets, evals, simd) {
-                None => assert!(simd > hw, "{} refused on a CPU that has it", simd.name()),
+                None => assert!(!simd.runs_here(), "{} refused on a CPU that has it", simd.name()),
                 Some(got) => {
-                    assert!(simd <= hw, "{} run on a CPU without it", simd.name());
+                    assert!(simd.runs_here(), "{} run on a CPU without it", simd.name());
+                    ran.push(simd);
                     let err = (got - reference).abs();
                     assert!(
                         err <= 1e-12 * magnitude,
@@ -127,6 +140,12 @@ mod tests {
                 }
             }
         }
+        crate::lanes::announce(&format!("rhs lane checksums: {}", SimdWidth::report(&ran)));
+        // the 8-lane form runs wherever AVX2 does
+        assert_eq!(
+            ran.contains(&SimdWidth::Avx2x8),
+            SimdWidth::Avx2.runs_here()
+        );
         assert_eq!(rhs_lane_evals(&[], evals, SimdWidth::Scalar), Some(0.0));
     }
 }

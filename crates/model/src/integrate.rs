@@ -80,6 +80,11 @@ impl OdeSystem<f64, N_STATE> for Ramped<'_> {
 
 /// One RK4 step of size `h` from `(t, y)`, writing y(t + h) into `y`. The first stage's
 /// derivative f(t, y) is left in `k1` (the window's accelerations are those).
+///
+/// The four stages are one loop around one evaluation, so the right-hand side is inlined once
+/// per kernel rather than four times: the same arithmetic in the same order as the four
+/// stages written out (bitwise the same step), at a quarter of the code the compiler
+/// optimises for every lane width.
 #[inline(always)]
 pub fn rk4_step<T: Real, const N: usize, S: OdeSystem<T, N>>(
     sys: &S,
@@ -91,28 +96,46 @@ pub fn rk4_step<T: Real, const N: usize, S: OdeSystem<T, N>>(
     let half = h * T::splat(0.5);
     let sixth = h * T::splat(1.0 / 6.0);
     let two = T::splat(2.0);
-    let aux = sys.eval(t, y, k1);
     let mut tmp = [T::splat(0.0); N];
-    let mut acc = *k1;
+    let mut acc = [T::splat(0.0); N];
     let mut k = [T::splat(0.0); N];
-    for i in 0..N {
-        tmp[i] = y[i] + half * k1[i];
+    let mut first = None;
+    for stage in 0..4 {
+        let (at, from) = match stage {
+            0 => (t, &*y),
+            1 | 2 => (t + half, &tmp),
+            _ => (t + h, &tmp),
+        };
+        let aux = sys.eval(at, from, &mut k);
+        match stage {
+            0 => {
+                *k1 = k;
+                acc = k;
+                for i in 0..N {
+                    tmp[i] = y[i] + half * k[i];
+                }
+                first = Some(aux);
+            }
+            1 => {
+                for i in 0..N {
+                    acc[i] += two * k[i];
+                    tmp[i] = y[i] + half * k[i];
+                }
+            }
+            2 => {
+                for i in 0..N {
+                    acc[i] += two * k[i];
+                    tmp[i] = y[i] + h * k[i];
+                }
+            }
+            _ => {
+                for i in 0..N {
+                    y[i] += sixth * (acc[i] + k[i]);
+                }
+            }
+        }
     }
-    sys.eval(t + half, &tmp, &mut k);
-    for i in 0..N {
-        acc[i] += two * k[i];
-        tmp[i] = y[i] + half * k[i];
-    }
-    sys.eval(t + half, &tmp, &mut k);
-    for i in 0..N {
-        acc[i] += two * k[i];
-        tmp[i] = y[i] + h * k[i];
-    }
-    sys.eval(t + h, &tmp, &mut k);
-    for i in 0..N {
-        y[i] += sixth * (acc[i] + k[i]);
-    }
-    aux
+    first.expect("stage 0 ran")
 }
 
 /// Largest |angle| \[rad\] a sound state may hold in θ1, θ3, θ5 and the mesh phase ψ = N1·θP,

@@ -2,7 +2,11 @@
 //!
 //! `F64x<N>` (crate-private) holds `N` doubles on which every [`Real`] operation acts lane by
 //! lane: for `N = 8` through AVX-512 intrinsics, for `N = 4` through AVX2 ones, otherwise as a
-//! plain loop. Every method is `#[inline(always)]`, so when the physics is instantiated for
+//! plain loop. `Pair<V>` (crate-private, no intrinsics of its own) is two vectors as one of
+//! twice the width: `Pair<F64x<4>>` is the 8-lane group on AVX2 ([`SimdWidth::Avx2x8`]), so the
+//! batch kernels' 8-lane form runs, and is tested, on machines without AVX-512. The trait
+//! `Lanes` is what the batch kernels need of a lane vector beyond [`Real`]: its width and
+//! access to single lanes. Every method is `#[inline(always)]`, so when the physics is instantiated for
 //! `F64x<8>` inside a function compiled with
 //! `#[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]` (or `F64x<4>` under
 //! `#[target_feature(enable = "avx2,fma")]`) each operation is one packed zmm (ymm)
@@ -179,12 +183,6 @@ impl<const N: usize> F64x<N> {
             out[i] = f(i);
         }
         F64x(out)
-    }
-
-    /// The value of lane `i` (panics if `i >= N`).
-    #[inline(always)]
-    pub(crate) fn lane(self, i: usize) -> f64 {
-        self.0[i]
     }
 
     /// `f` applied lane by lane to `self` and `other`.
@@ -420,6 +418,213 @@ impl<const N: usize> Real for F64x<N> {
         m.all()
     }
 }
+// ---------------------------------------------------------------------------------------------
+// Lane groups: the vector types the batch kernels pack sets into
+// ---------------------------------------------------------------------------------------------
+
+/// A lane vector the batch integrator packs parameter sets into: `LANES` doubles, each lane
+/// one set, with access to single lanes and to single lanes of its masks.
+pub(crate) trait Lanes: Real {
+    /// Doubles per vector.
+    const LANES: usize;
+    /// Lane `i` set to `f(i)`.
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
+    /// The value of lane `i` (panics if `i >= LANES`).
+    fn lane(self, i: usize) -> f64;
+    /// Sets lane `i` to `v` (panics if `i >= LANES`).
+    fn set_lane(&mut self, i: usize, v: f64);
+    /// A mask with every lane set to `v`.
+    fn mask_splat(v: bool) -> Self::Mask;
+    /// Lane `i` of a mask.
+    fn mask_lane(m: Self::Mask, i: usize) -> bool;
+    /// Sets lane `i` of a mask to `v`.
+    fn mask_set_lane(m: &mut Self::Mask, i: usize, v: bool);
+}
+
+impl<const N: usize> Lanes for F64x<N> {
+    const LANES: usize = N;
+    #[inline(always)]
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+        F64x::from_fn(f)
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f64 {
+        self.0[i]
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, i: usize, v: f64) {
+        self.0[i] = v;
+    }
+    #[inline(always)]
+    fn mask_splat(v: bool) -> Mask<N> {
+        Mask::splat(v)
+    }
+    #[inline(always)]
+    fn mask_lane(m: Mask<N>, i: usize) -> bool {
+        m.lane(i)
+    }
+    #[inline(always)]
+    fn mask_set_lane(m: &mut Mask<N>, i: usize, v: bool) {
+        m.0[i] = if v { u64::MAX } else { 0 };
+    }
+}
+
+/// Two lane vectors as one of twice the width: lanes `0..V::LANES` in the first half, the
+/// rest in the second. Every operation is the half's operation on each half, so a lane
+/// computes exactly what it computes in `V` (and, through `V`, what the scalar kernels
+/// compute). `Pair<F64x<4>>` is the 8-lane group on an AVX2 machine: the 8-lane form of the
+/// batch kernels, run where AVX-512 is absent. No intrinsic and no `unsafe` of its own: it
+/// inherits the soundness contract of `V` (for `F64x<4>`, a CPU with avx2 and fma).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Pair<V>(pub(crate) V, pub(crate) V);
+
+macro_rules! pair_binop {
+    ($trait:ident, $method:ident, $assign_trait:ident, $assign_method:ident) => {
+        impl<V: Real> $trait for Pair<V> {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, rhs: Self) -> Self {
+                Pair(self.0.$method(rhs.0), self.1.$method(rhs.1))
+            }
+        }
+        impl<V: Real> $assign_trait for Pair<V> {
+            #[inline(always)]
+            fn $assign_method(&mut self, rhs: Self) {
+                *self = (*self).$method(rhs);
+            }
+        }
+    };
+}
+
+pair_binop!(Add, add, AddAssign, add_assign);
+pair_binop!(Sub, sub, SubAssign, sub_assign);
+pair_binop!(Mul, mul, MulAssign, mul_assign);
+pair_binop!(Div, div, DivAssign, div_assign);
+
+impl<V: Real> Neg for Pair<V> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Pair(-self.0, -self.1)
+    }
+}
+
+impl<V: Real> Real for Pair<V> {
+    type Mask = (V::Mask, V::Mask);
+
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Pair(V::splat(v), V::splat(v))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        Pair(self.0.sqrt(), self.1.sqrt())
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let (s0, c0) = self.0.sin_cos();
+        let (s1, c1) = self.1.sin_cos();
+        (Pair(s0, s1), Pair(c0, c1))
+    }
+    #[inline(always)]
+    fn sin(self) -> Self {
+        Pair(self.0.sin(), self.1.sin())
+    }
+    #[inline(always)]
+    fn atan(self) -> Self {
+        Pair(self.0.atan(), self.1.atan())
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Pair(self.0.abs(), self.1.abs())
+    }
+    #[inline(always)]
+    fn min(self, other: Self) -> Self {
+        Pair(self.0.min(other.0), self.1.min(other.1))
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        Pair(self.0.max(other.0), self.1.max(other.1))
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        Pair(self.0.mul_add(a.0, b.0), self.1.mul_add(a.1, b.1))
+    }
+    #[inline(always)]
+    fn gt(self, other: Self) -> Self::Mask {
+        (self.0.gt(other.0), self.1.gt(other.1))
+    }
+    #[inline(always)]
+    fn lt(self, other: Self) -> Self::Mask {
+        (self.0.lt(other.0), self.1.lt(other.1))
+    }
+    #[inline(always)]
+    fn le(self, other: Self) -> Self::Mask {
+        (self.0.le(other.0), self.1.le(other.1))
+    }
+    #[inline(always)]
+    fn select(mask: Self::Mask, a: Self, b: Self) -> Self {
+        Pair(V::select(mask.0, a.0, b.0), V::select(mask.1, a.1, b.1))
+    }
+    #[inline(always)]
+    fn is_finite(self) -> Self::Mask {
+        (self.0.is_finite(), self.1.is_finite())
+    }
+    #[inline(always)]
+    fn mask_and(a: Self::Mask, b: Self::Mask) -> Self::Mask {
+        (V::mask_and(a.0, b.0), V::mask_and(a.1, b.1))
+    }
+    #[inline(always)]
+    fn mask_all(m: Self::Mask) -> bool {
+        V::mask_all(m.0) && V::mask_all(m.1)
+    }
+}
+
+impl<V: Lanes> Lanes for Pair<V> {
+    const LANES: usize = 2 * V::LANES;
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+        let lo = V::from_fn(&mut f);
+        Pair(lo, V::from_fn(|i| f(V::LANES + i)))
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f64 {
+        if i < V::LANES {
+            self.0.lane(i)
+        } else {
+            self.1.lane(i - V::LANES)
+        }
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, i: usize, v: f64) {
+        if i < V::LANES {
+            self.0.set_lane(i, v)
+        } else {
+            self.1.set_lane(i - V::LANES, v)
+        }
+    }
+    #[inline(always)]
+    fn mask_splat(v: bool) -> Self::Mask {
+        (V::mask_splat(v), V::mask_splat(v))
+    }
+    #[inline(always)]
+    fn mask_lane(m: Self::Mask, i: usize) -> bool {
+        if i < V::LANES {
+            V::mask_lane(m.0, i)
+        } else {
+            V::mask_lane(m.1, i - V::LANES)
+        }
+    }
+    #[inline(always)]
+    fn mask_set_lane(m: &mut Self::Mask, i: usize, v: bool) {
+        if i < V::LANES {
+            V::mask_set_lane(&mut m.0, i, v)
+        } else {
+            V::mask_set_lane(&mut m.1, i - V::LANES, v)
+        }
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Elementary-function kernels, generic over `Real`
 // ---------------------------------------------------------------------------------------------
@@ -659,30 +864,46 @@ pub fn atan_poly(x: f64) -> f64 {
 // ---------------------------------------------------------------------------------------------
 
 /// The lane width a batch kernel should use on this machine.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SimdWidth {
     /// One lane, plain `f64` code.
     Scalar,
     /// Four lanes (`F64x<4>`) under `#[target_feature(enable = "avx2,fma")]`.
     Avx2,
+    /// Eight lanes as two AVX2 halves (`Pair<F64x<4>>`) under
+    /// `#[target_feature(enable = "avx2,fma")]`: the 8-lane form of every batch kernel (lane
+    /// groups of 8, their packing, padding and queue) on any AVX2 machine. Never chosen by
+    /// [`SimdWidth::detect`] (it is no faster than [`SimdWidth::Avx2`]); asked for by name
+    /// (`DRIVESWEEP_SIMD=avx2x8`) and by the tests, which hold it bitwise to the other widths.
+    Avx2x8,
     /// Eight lanes (`F64x<8>`) under `#[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]`.
     Avx512,
 }
 
-/// Environment variable that lowers the detected width: `scalar`, `avx2` or `avx512`.
+/// Environment variable that chooses another width than the detected one: `scalar`, `avx2`,
+/// `avx2x8` or `avx512`.
 pub const SIMD_ENV_VAR: &str = "DRIVESWEEP_SIMD";
 
 impl SimdWidth {
-    /// The width to use: [`SimdWidth::detect_hardware`], lowered by the environment variable
-    /// `DRIVESWEEP_SIMD` (`scalar`, `avx2` or `avx512`, case-insensitive) when it is set to a
-    /// width this CPU supports. An unrecognised value, or a width the CPU lacks, is ignored and
-    /// the detected width is used.
+    /// Every width, narrowest first.
+    pub const ALL: [SimdWidth; 4] = [
+        SimdWidth::Scalar,
+        SimdWidth::Avx2,
+        SimdWidth::Avx2x8,
+        SimdWidth::Avx512,
+    ];
+
+    /// The width to use: [`SimdWidth::detect_hardware`], or the width the environment
+    /// variable `DRIVESWEEP_SIMD` names (`scalar`, `avx2`, `avx2x8` or `avx512`,
+    /// case-insensitive) when this CPU runs it. An unrecognised value, or a width the CPU
+    /// cannot run, is ignored and the detected width is used.
     pub fn detect() -> SimdWidth {
         let requested = std::env::var(SIMD_ENV_VAR).ok();
         Self::resolve(requested.as_deref(), Self::detect_hardware())
     }
 
-    /// The widest width the CPU supports, ignoring the environment.
+    /// The widest width the CPU supports, ignoring the environment: `Avx512`, `Avx2` or
+    /// `Scalar` (never `Avx2x8`, which runs wherever `Avx2` does).
     ///
     /// `Avx512` requires avx512f, avx512dq, avx512vl, avx2 and fma (every feature the 8-lane
     /// kernels are compiled with); `Avx2` requires avx2 and fma. Non-x86 targets get `Scalar`.
@@ -705,46 +926,111 @@ impl SimdWidth {
         SimdWidth::Scalar
     }
 
-    /// The width chosen for a `requested` name (the environment value, if any) on hardware
-    /// whose widest supported width is `hardware`: the request when it is recognised and not
-    /// wider than `hardware`, else `hardware`.
-    pub fn resolve(requested: Option<&str>, hardware: SimdWidth) -> SimdWidth {
-        match requested.and_then(SimdWidth::parse) {
-            Some(w) if w <= hardware => w,
-            _ => hardware,
+    /// Whether a CPU whose widest width is `hardware` (a value of
+    /// [`SimdWidth::detect_hardware`]) runs this width's kernels: every width needs the
+    /// instructions of its own intrinsics, `Avx2x8` those of `Avx2`.
+    pub fn runs_on(self, hardware: SimdWidth) -> bool {
+        let level = |w: SimdWidth| match w {
+            SimdWidth::Scalar => 0,
+            SimdWidth::Avx2 | SimdWidth::Avx2x8 => 1,
+            SimdWidth::Avx512 => 2,
+        };
+        level(self) <= level(hardware)
+    }
+
+    /// Whether this CPU runs this width's kernels.
+    pub fn runs_here(self) -> bool {
+        self.runs_on(Self::detect_hardware())
+    }
+
+    /// This width where `hardware` runs it, else `hardware` itself (the widest it has).
+    pub fn on(self, hardware: SimdWidth) -> SimdWidth {
+        if self.runs_on(hardware) {
+            self
+        } else {
+            hardware
         }
     }
 
-    /// Parses `scalar`, `avx2` or `avx512` (case-insensitive, surrounding blanks ignored).
+    /// The width chosen for a `requested` name (the environment value, if any) on hardware
+    /// whose widest supported width is `hardware`: the request when it is recognised and
+    /// `hardware` runs it, else `hardware`.
+    pub fn resolve(requested: Option<&str>, hardware: SimdWidth) -> SimdWidth {
+        match requested.and_then(SimdWidth::parse) {
+            Some(w) => w.on(hardware),
+            None => hardware,
+        }
+    }
+
+    /// Parses `scalar`, `avx2`, `avx2x8` or `avx512` (case-insensitive, surrounding blanks
+    /// ignored).
     pub fn parse(name: &str) -> Option<SimdWidth> {
         let name = name.trim();
-        [SimdWidth::Scalar, SimdWidth::Avx2, SimdWidth::Avx512]
+        Self::ALL
             .into_iter()
             .find(|w| w.name().eq_ignore_ascii_case(name))
     }
 
-    /// Lanes per vector: 8, 4 or 1.
+    /// Lanes per lane group: 8, 8, 4 or 1.
     pub fn lanes(self) -> usize {
         match self {
-            SimdWidth::Avx512 => 8,
+            SimdWidth::Avx512 | SimdWidth::Avx2x8 => 8,
             SimdWidth::Avx2 => 4,
             SimdWidth::Scalar => 1,
         }
     }
 
-    /// `"avx512"`, `"avx2"` or `"scalar"` (the names `DRIVESWEEP_SIMD` accepts).
+    /// `"avx512"`, `"avx2x8"`, `"avx2"` or `"scalar"` (the names `DRIVESWEEP_SIMD` accepts).
     pub fn name(self) -> &'static str {
         match self {
             SimdWidth::Avx512 => "avx512",
+            SimdWidth::Avx2x8 => "avx2x8",
             SimdWidth::Avx2 => "avx2",
             SimdWidth::Scalar => "scalar",
         }
+    }
+
+    /// The widths this CPU runs and those it does not, in words, for a test's output:
+    /// `"ran: scalar, avx2 (4 lanes), avx2x8 (8 lanes); not on this CPU: avx512"`.
+    pub fn report(ran: &[SimdWidth]) -> String {
+        let named = |w: &SimdWidth| match w.lanes() {
+            1 => w.name().to_string(),
+            n => format!("{} ({n} lanes)", w.name()),
+        };
+        let ran_text: Vec<String> = ran.iter().map(named).collect();
+        let missing: Vec<&str> = Self::ALL
+            .iter()
+            .filter(|w| !ran.contains(w))
+            .map(|w| w.name())
+            .collect();
+        if missing.is_empty() {
+            format!("ran: {}", ran_text.join(", "))
+        } else {
+            format!(
+                "ran: {}; not on this CPU: {}",
+                ran_text.join(", "),
+                missing.join(", ")
+            )
+        }
+    }
+
+    /// Every width this CPU runs, narrowest first.
+    pub fn all_here() -> Vec<SimdWidth> {
+        Self::ALL.into_iter().filter(|w| w.runs_here()).collect()
     }
 }
 
 // ---------------------------------------------------------------------------------------------
 // Tests
 // ---------------------------------------------------------------------------------------------
+
+/// Writes a line straight to this process's stderr, past libtest's output capture, so that
+/// `cargo test` shows it for a passing test too (which SIMD widths really ran).
+#[cfg(test)]
+pub(crate) fn announce(text: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{text}");
+}
 
 #[cfg(test)]
 mod tests {
@@ -1078,14 +1364,14 @@ mod tests {
         a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
     }
 
-    fn lanes_equal_scalar<const N: usize>() {
+    fn lanes_equal_scalar<V: Lanes>() {
         let xs = mixed_inputs(400_000);
-        for chunk in xs.chunks_exact(N) {
-            let v = F64x::<N>::from_fn(|i| chunk[i]);
+        for chunk in xs.chunks_exact(V::LANES) {
+            let v = V::from_fn(|i| chunk[i]);
             let (s, c) = Real::sin_cos(v);
             let s_only = Real::sin(v);
             let a = Real::atan(v);
-            for i in 0..N {
+            for i in 0..V::LANES {
                 let (ss, cc) = sin_cos_poly(chunk[i]);
                 assert!(same(s.lane(i), ss), "sin lane {i} x={:e}", chunk[i]);
                 assert!(same(c.lane(i), cc), "cos lane {i} x={:e}", chunk[i]);
@@ -1099,80 +1385,97 @@ mod tests {
         }
     }
 
-    /// Whether this CPU can run the `width` intrinsics (the `F64x` soundness contract); the
-    /// tests of a width the CPU lacks say so and return.
-    fn cpu_has(width: SimdWidth) -> bool {
-        let ok = SimdWidth::detect_hardware() >= width;
-        if !ok {
-            eprintln!("skipped: this CPU has no {}", width.name());
+    /// Runs `check` for every lane type of a width this CPU runs (the `F64x` soundness
+    /// contract), the generic loop widths 1 and 2 always, and prints which ran.
+    fn at_every_width(what: &str, check: &dyn Fn(SimdWidth)) {
+        let ran = SimdWidth::all_here();
+        for &w in &ran {
+            check(w);
         }
-        ok
+        announce(&format!("{what}: {}", SimdWidth::report(&ran)));
+        assert!(
+            ran.contains(&SimdWidth::Avx2x8) || !SimdWidth::Avx2.runs_here(),
+            "the 8-lane form runs wherever AVX2 does"
+        );
+    }
+
+    /// Dispatches a generic check on the lane type of width `w`.
+    macro_rules! on_lanes {
+        ($w:expr, $f:ident) => {
+            match $w {
+                SimdWidth::Scalar => $f::<F64x<1>>(),
+                SimdWidth::Avx2 => $f::<F64x<4>>(),
+                SimdWidth::Avx2x8 => $f::<Pair<F64x<4>>>(),
+                SimdWidth::Avx512 => $f::<F64x<8>>(),
+            }
+        };
     }
 
     #[test]
-    fn lanes_equal_scalar_kernel_n4() {
-        if cpu_has(SimdWidth::Avx2) {
-            lanes_equal_scalar::<4>();
-        }
+    fn lanes_equal_scalar_kernel_at_every_width() {
+        at_every_width("sin/cos/atan lanes = scalar kernels", &|w| {
+            on_lanes!(w, lanes_equal_scalar)
+        });
     }
 
-    #[test]
-    fn lanes_equal_scalar_kernel_n8() {
-        if cpu_has(SimdWidth::Avx512) {
-            lanes_equal_scalar::<8>();
-        }
-    }
-
-    /// The generic (loop) lane widths.
+    /// The generic (loop) lane widths, and a pair of them.
     #[test]
     fn lanes_equal_scalar_kernel_generic_widths() {
-        lanes_equal_scalar::<1>();
-        lanes_equal_scalar::<2>();
+        lanes_equal_scalar::<F64x<1>>();
+        lanes_equal_scalar::<F64x<2>>();
+        lanes_equal_scalar::<Pair<F64x<2>>>();
     }
 
-    /// The kernels compiled for AVX-512 (8 lanes) and AVX2 (4 lanes) give the scalar bits.
+    /// The kernels compiled for AVX-512 (8 lanes), two AVX2 halves (8 lanes) and AVX2
+    /// (4 lanes), and the one-lane form, give the scalar bits.
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn lanes_equal_scalar_kernel_under_target_features() {
-        #[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]
-        unsafe fn eval8(x: &[f64], out: &mut Vec<[f64; 3]>) {
-            for chunk in x.chunks_exact(8) {
-                let v = F64x::<8>::from_fn(|i| chunk[i]);
+        fn eval<V: Lanes>(x: &[f64], out: &mut Vec<[f64; 3]>) {
+            for chunk in x.chunks_exact(V::LANES) {
+                let v = V::from_fn(|i| chunk[i]);
                 let (s, c) = Real::sin_cos(v);
                 let a = Real::atan(v);
-                for i in 0..8 {
+                for i in 0..V::LANES {
                     out.push([s.lane(i), c.lane(i), a.lane(i)]);
                 }
             }
+        }
+        #[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]
+        unsafe fn eval8(x: &[f64], out: &mut Vec<[f64; 3]>) {
+            eval::<F64x<8>>(x, out)
+        }
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn eval2x4(x: &[f64], out: &mut Vec<[f64; 3]>) {
+            eval::<Pair<F64x<4>>>(x, out)
         }
         #[target_feature(enable = "avx2,fma")]
         unsafe fn eval4(x: &[f64], out: &mut Vec<[f64; 3]>) {
-            for chunk in x.chunks_exact(4) {
-                let v = F64x::<4>::from_fn(|i| chunk[i]);
-                let (s, c) = Real::sin_cos(v);
-                let a = Real::atan(v);
-                for i in 0..4 {
-                    out.push([s.lane(i), c.lane(i), a.lane(i)]);
-                }
-            }
+            eval::<F64x<4>>(x, out)
         }
         let xs = mixed_inputs(200_000);
-        let width = SimdWidth::detect_hardware();
         let mut outs = Vec::new();
-        if width >= SimdWidth::Avx512 {
+        let mut ran = vec![];
+        for w in SimdWidth::all_here() {
             let mut out = Vec::new();
-            // SAFETY: detect_hardware() returned Avx512, so avx512f/dq/vl and fma are present.
-            unsafe { eval8(&xs, &mut out) };
+            match w {
+                // SAFETY: `runs_here()`: avx512f/dq/vl and fma are present.
+                SimdWidth::Avx512 => unsafe { eval8(&xs, &mut out) },
+                // SAFETY: `runs_here()`: avx2 and fma are present.
+                SimdWidth::Avx2x8 => unsafe { eval2x4(&xs, &mut out) },
+                // SAFETY: as above.
+                SimdWidth::Avx2 => unsafe { eval4(&xs, &mut out) },
+                SimdWidth::Scalar => eval::<F64x<1>>(&xs, &mut out),
+            }
             outs.push(out);
+            ran.push(w);
         }
-        if width >= SimdWidth::Avx2 {
-            let mut out = Vec::new();
-            // SAFETY: detect_hardware() returned at least Avx2, so avx2 and fma are present.
-            unsafe { eval4(&xs, &mut out) };
-            outs.push(out);
-        }
-        eprintln!("target-feature widths checked: {}", outs.len());
+        announce(&format!(
+            "kernels under #[target_feature]: {}",
+            SimdWidth::report(&ran)
+        ));
         for out in &outs {
+            assert_eq!(out.len(), xs.len());
             for (x, got) in xs.iter().zip(out) {
                 let (s, c) = sin_cos_poly(*x);
                 assert!(same(got[0], s) && same(got[1], c) && same(got[2], atan_poly(*x)));
@@ -1192,38 +1495,37 @@ mod tests {
         f64::MIN_POSITIVE,
     ];
 
-    fn special_pairs() -> Vec<(F64x<8>, F64x<8>)> {
+    /// Pairs of lane vectors: every special value against every other (lanes cycled
+    /// through `SPECIAL`), then random magnitudes over ten decades.
+    fn special_pairs<V: Lanes>() -> Vec<(V, V)> {
         let mut rng = Rng(0x5EED_0006);
         let mut pairs = Vec::new();
         for rot in 0..8 {
-            let a = F64x::<8>::from_fn(|i| SPECIAL[i]);
-            let b = F64x::<8>::from_fn(|i| SPECIAL[(i + rot) % 8]);
+            let a = V::from_fn(|i| SPECIAL[i % 8]);
+            let b = V::from_fn(|i| SPECIAL[(i + rot) % 8]);
             pairs.push((a, b));
         }
         for _ in 0..1000 {
-            let a = F64x::<8>::from_fn(|_| rng.log_uniform(-5.0, 5.0));
-            let b = F64x::<8>::from_fn(|_| rng.log_uniform(-5.0, 5.0));
+            let a = V::from_fn(|_| rng.log_uniform(-5.0, 5.0));
+            let b = V::from_fn(|_| rng.log_uniform(-5.0, 5.0));
             pairs.push((a, b));
         }
         pairs
     }
 
-    #[test]
-    fn compare_select_min_max_abs_is_finite_lane_semantics() {
-        if !cpu_has(SimdWidth::Avx512) {
-            return;
-        }
-        for (a, b) in special_pairs() {
+    fn compare_select_semantics<V: Lanes>() {
+        let n = V::LANES;
+        for (a, b) in special_pairs::<V>() {
             let (gt, lt, le) = (a.gt(b), a.lt(b), a.le(b));
             let fin = Real::is_finite(a);
-            let sel = F64x::<8>::select(lt, a, b);
+            let sel = V::select(lt, a, b);
             let (mn, mx, ab) = (Real::min(a, b), Real::max(a, b), Real::abs(a));
-            for i in 0..8 {
+            for i in 0..n {
                 let (x, y) = (a.lane(i), b.lane(i));
-                assert_eq!(gt.lane(i), Real::gt(x, y));
-                assert_eq!(lt.lane(i), Real::lt(x, y));
-                assert_eq!(le.lane(i), Real::le(x, y));
-                assert_eq!(fin.lane(i), Real::is_finite(x));
+                assert_eq!(V::mask_lane(gt, i), Real::gt(x, y));
+                assert_eq!(V::mask_lane(lt, i), Real::lt(x, y));
+                assert_eq!(V::mask_lane(le, i), Real::le(x, y));
+                assert_eq!(V::mask_lane(fin, i), Real::is_finite(x));
                 assert!(same(sel.lane(i), f64::select(x < y, x, y)));
                 assert!(same(mn.lane(i), Real::min(x, y)));
                 assert!(same(mx.lane(i), Real::max(x, y)));
@@ -1231,39 +1533,64 @@ mod tests {
             }
         }
         // is_finite: NaN and both infinities are not finite, everything else is.
-        let fin = Real::is_finite(F64x::<8>::from_fn(|i| SPECIAL[i]));
-        assert_eq!(
-            fin,
-            Mask::from_fn(|i| i >= 3),
-            "NaN, +inf, -inf are not finite"
-        );
+        let fin = Real::is_finite(V::from_fn(|i| SPECIAL[i % 8]));
+        for i in 0..n {
+            assert_eq!(V::mask_lane(fin, i), i % 8 >= 3, "NaN, ±inf are not finite");
+        }
         // min/max follow the f64 implementation: the second argument only where it compares.
-        let nan = F64x::<8>::splat(f64::NAN);
-        let one = F64x::<8>::splat(1.0);
-        assert!(Real::min(nan, one).lane(0).is_nan());
-        assert_eq!(Real::min(one, nan).lane(0), 1.0);
-        assert!(Real::max(nan, one).lane(0).is_nan());
-        assert_eq!(Real::max(one, nan).lane(0), 1.0);
-        // Masks.
-        let m = Mask::<8>::from_fn(|i| i % 2 == 0);
-        let n = Mask::<8>::from_fn(|i| i < 4);
-        assert_eq!(
-            F64x::<8>::mask_and(m, n).0,
-            Mask::from_fn(|i| i % 2 == 0 && i < 4).0
-        );
-        assert_eq!(m.or(n).0, Mask::from_fn(|i| i % 2 == 0 || i < 4).0);
-        assert_eq!(m.negate().0, Mask::from_fn(|i| i % 2 == 1).0);
-        assert!(!F64x::<8>::mask_all(m));
-        assert!(F64x::<8>::mask_all(Mask::splat(true)));
-        assert!(m.any() && !Mask::<8>::splat(false).any());
+        let nan = V::splat(f64::NAN);
+        let one = V::splat(1.0);
+        for i in 0..n {
+            assert!(Real::min(nan, one).lane(i).is_nan());
+            assert_eq!(Real::min(one, nan).lane(i), 1.0);
+            assert!(Real::max(nan, one).lane(i).is_nan());
+            assert_eq!(Real::max(one, nan).lane(i), 1.0);
+        }
+        // Masks: built lane by lane, combined, read back.
+        let mut m = V::mask_splat(false);
+        let mut k = V::mask_splat(true);
+        for i in 0..n {
+            V::mask_set_lane(&mut m, i, i % 2 == 0);
+            V::mask_set_lane(&mut k, i, i < n / 2);
+        }
+        let both = V::mask_and(m, k);
+        for i in 0..n {
+            assert_eq!(V::mask_lane(both, i), i % 2 == 0 && i < n / 2);
+        }
+        assert_eq!(V::mask_all(m), n == 1);
+        assert!(V::mask_all(V::mask_splat(true)));
+        assert!(!V::mask_all(V::mask_splat(false)));
+        // set_lane and lane agree, and touch one lane only
+        let mut v = V::splat(-1.0);
+        v.set_lane(n - 1, 7.0);
+        for i in 0..n {
+            assert_eq!(v.lane(i), if i == n - 1 { 7.0 } else { -1.0 });
+        }
     }
 
     #[test]
-    fn arithmetic_equals_f64_lane_by_lane() {
-        if !cpu_has(SimdWidth::Avx512) {
-            return;
+    fn compare_select_min_max_abs_is_finite_lane_semantics() {
+        at_every_width("compare/select/min/max/abs/masks", &|w| {
+            on_lanes!(w, compare_select_semantics)
+        });
+        compare_select_semantics::<F64x<2>>();
+        compare_select_semantics::<Pair<F64x<2>>>();
+        // the AVX-512 form's own mask type, where the CPU runs it
+        if SimdWidth::Avx512.runs_here() {
+            let m = Mask::<8>::from_fn(|i| i % 2 == 0);
+            let n = Mask::<8>::from_fn(|i| i < 4);
+            assert_eq!(m.or(n).0, Mask::from_fn(|i| i % 2 == 0 || i < 4).0);
+            assert_eq!(m.negate().0, Mask::from_fn(|i| i % 2 == 1).0);
+            assert!(m.any() && !Mask::<8>::splat(false).any());
         }
-        for (a, b) in special_pairs() {
+        let m = Mask::<4>::from_fn(|i| i % 2 == 0);
+        assert_eq!(m.or(Mask::splat(false)).0, m.0);
+        assert_eq!(m.negate().negate(), m);
+        assert!(m.any() && !Mask::<4>::splat(false).any());
+    }
+
+    fn arithmetic_lane_by_lane<V: Lanes + DivAssign>() {
+        for (a, b) in special_pairs::<V>() {
             let results = [
                 (a + b, 0),
                 (a - b, 1),
@@ -1278,7 +1605,7 @@ mod tests {
             acc[1] -= b;
             acc[2] *= b;
             acc[3] /= b;
-            for i in 0..8 {
+            for i in 0..V::LANES {
                 let (x, y) = (a.lane(i), b.lane(i));
                 let want = [x + y, x - y, x * y, x / y, x.sqrt(), -x, x * y + x];
                 for (got, k) in results {
@@ -1289,8 +1616,18 @@ mod tests {
                 }
             }
         }
-        let v = F64x::<8>::from_fn(|i| i as f64);
-        assert_eq!(v.0, [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+        let v = V::from_fn(|i| i as f64);
+        for i in 0..V::LANES {
+            assert_eq!(v.lane(i), i as f64);
+        }
+    }
+
+    #[test]
+    fn arithmetic_equals_f64_lane_by_lane() {
+        at_every_width("arithmetic lanes = f64", &|w| {
+            on_lanes!(w, arithmetic_lane_by_lane)
+        });
+        arithmetic_lane_by_lane::<F64x<2>>();
         assert_eq!(F64x::<4>::splat(2.5).0, [2.5; 4]);
         assert_eq!(<F64x<4> as Real>::splat(2.5).0, [2.5; 4]);
         assert_eq!(core::mem::align_of::<F64x<8>>(), 64);
@@ -1300,20 +1637,37 @@ mod tests {
     #[test]
     fn simd_width_resolution() {
         use SimdWidth::*;
-        assert_eq!((Avx512.lanes(), Avx2.lanes(), Scalar.lanes()), (8, 4, 1));
-        for w in [Avx512, Avx2, Scalar] {
+        assert_eq!(
+            (Avx512.lanes(), Avx2x8.lanes(), Avx2.lanes(), Scalar.lanes()),
+            (8, 8, 4, 1)
+        );
+        for w in SimdWidth::ALL {
             assert_eq!(SimdWidth::parse(w.name()), Some(w));
+            assert!(w.runs_on(w));
+            assert!(w.runs_on(Avx512));
         }
         assert_eq!(SimdWidth::parse(" AVX2 "), Some(Avx2));
+        assert_eq!(SimdWidth::parse("AVX2x8"), Some(Avx2x8));
         assert_eq!(SimdWidth::parse("sse"), None);
         assert_eq!(SimdWidth::resolve(None, Avx512), Avx512);
         assert_eq!(SimdWidth::resolve(Some("scalar"), Avx512), Scalar);
         assert_eq!(SimdWidth::resolve(Some("avx2"), Avx512), Avx2);
+        assert_eq!(SimdWidth::resolve(Some("avx2x8"), Avx512), Avx2x8);
+        assert_eq!(SimdWidth::resolve(Some("avx2x8"), Avx2), Avx2x8);
+        assert_eq!(SimdWidth::resolve(Some("avx2x8"), Scalar), Scalar);
         assert_eq!(SimdWidth::resolve(Some("avx512"), Avx2), Avx2);
         assert_eq!(SimdWidth::resolve(Some("avx512"), Scalar), Scalar);
         assert_eq!(SimdWidth::resolve(Some("bogus"), Avx2), Avx2);
+        assert!(!Avx512.runs_on(Avx2) && !Avx2.runs_on(Scalar) && !Avx2x8.runs_on(Scalar));
+        assert_eq!(Avx512.on(Avx2), Avx2);
+        assert_eq!(Avx2x8.on(Avx2), Avx2x8);
+        assert_eq!(
+            SimdWidth::report(&[Scalar, Avx2, Avx2x8]),
+            "ran: scalar, avx2 (4 lanes), avx2x8 (8 lanes); not on this CPU: avx512"
+        );
         let hw = SimdWidth::detect_hardware();
-        assert!(SimdWidth::detect() <= hw);
+        assert!(SimdWidth::detect().runs_on(hw));
+        assert_ne!(hw, Avx2x8, "never detected: it is asked for");
         eprintln!("detected: {} ({} lanes)", hw.name(), hw.lanes());
     }
 }

@@ -22,7 +22,6 @@
 //! settled by `steady` → `Measures`.
 
 pub mod batch;
-#[cfg(feature = "bench-kernels")]
 #[doc(hidden)]
 pub mod bench_support;
 pub mod driveline;

@@ -5,6 +5,13 @@ use drivesweep_model::integrate::run_scalar;
 use drivesweep_model::lanes::SimdWidth;
 use drivesweep_model::{simulate, Derived, Params, Status};
 
+/// Writes a line straight to this process's stderr, past libtest's output capture, so that
+/// `cargo test` shows it for a passing test too (which SIMD widths really ran).
+fn announce(text: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{text}");
+}
+
 /// SplitMix64: a small, well-known generator, so the random sets are the same on every run.
 struct SplitMix(u64);
 
@@ -82,10 +89,10 @@ fn batch_equals_scalar_reference_on_random_sets() {
 fn every_simd_width_agrees_with_the_scalar_reference() {
     let sets = random_sets(24, 7);
     let reference: Vec<_> = sets.iter().map(|p| simulate(p).unwrap()).collect();
-    for simd in [SimdWidth::Scalar, SimdWidth::Avx2, SimdWidth::Avx512] {
-        if simd.lanes() > SimdWidth::detect_hardware().lanes() {
-            continue; // this CPU cannot run it
-        }
+    let widths = SimdWidth::all_here();
+    announce(&format!("batch = scalar reference: {}", SimdWidth::report(&widths)));
+    assert!(widths.contains(&SimdWidth::Avx2x8) || !SimdWidth::Avx2.runs_here());
+    for simd in widths {
         let options = BatchOptions {
             chunk_sets: 16,
             simd: Some(simd),
@@ -135,17 +142,16 @@ fn results_are_bitwise_identical_whatever_threads_chunks_and_width() {
             .flat_map(|o| o.measures.unwrap().to_array().map(f64::to_bits))
             .collect()
     };
-    let hw = SimdWidth::detect_hardware();
     let reference = bits(run(1, 1, SimdWidth::Scalar));
+    let widths = SimdWidth::all_here();
+    announce(&format!("fixed-mode batch bitwise: {}", SimdWidth::report(&widths)));
     for (threads, chunk) in [(1, 8), (2, 8), (2, 1), (3, 64), (2, 5)] {
-        for simd in [SimdWidth::Scalar, SimdWidth::Avx2, SimdWidth::Avx512] {
-            if simd.lanes() <= hw.lanes() {
-                assert_eq!(
-                    bits(run(threads, chunk, simd)),
-                    reference,
-                    "{threads} threads, chunk {chunk}, {simd:?}"
-                );
-            }
+        for &simd in &widths {
+            assert_eq!(
+                bits(run(threads, chunk, simd)),
+                reference,
+                "{threads} threads, chunk {chunk}, {simd:?}"
+            );
         }
     }
     // and the order of sets in a batch does not matter
@@ -281,12 +287,10 @@ fn periodic_batch_is_bitwise_the_scalar_run_whatever_threads_chunks_width_and_or
             statuses.contains(&Status::Ok) && statuses.contains(&Status::NotSettled),
             "{statuses:?} {periods:?}"
         );
-        let hw = SimdWidth::detect_hardware();
+        let widths = SimdWidth::all_here();
+        announce(&format!("periodic batch bitwise: {}", SimdWidth::report(&widths)));
         for (threads, chunk) in [(1, 1), (2, 8), (3, 64), (2, 5)] {
-            for simd in [SimdWidth::Scalar, SimdWidth::Avx2, SimdWidth::Avx512] {
-                if simd.lanes() > hw.lanes() {
-                    continue;
-                }
+            for &simd in &widths {
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
                     .build()

@@ -25,12 +25,20 @@ fn refused_naming(p: &Params, name: &str) -> String {
     e
 }
 
-/// Every SIMD width this CPU has.
+/// Every SIMD width this CPU runs (the 8-lane form on AVX2 too), named once in the output.
 fn widths() -> Vec<SimdWidth> {
-    [SimdWidth::Scalar, SimdWidth::Avx2, SimdWidth::Avx512]
-        .into_iter()
-        .filter(|w| w.lanes() <= SimdWidth::detect_hardware().lanes())
-        .collect()
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    let widths = SimdWidth::all_here();
+    ONCE.call_once(|| {
+        use std::io::Write;
+        // straight to stderr, past libtest's capture: shown for passing tests too
+        let _ = writeln!(
+            std::io::stderr().lock(),
+            "status tests, batch at every width: {}",
+            SimdWidth::report(&widths)
+        );
+    });
+    widths
 }
 
 /// The scalar run of `p` and its batch runs at every width agree in status and to 1e-9 in
