@@ -2,7 +2,7 @@
 //! (the periodic steady state at dt_s = 1.25e-6, settled to 1e-11) for dt_s of 1e-5, 2e-5 and
 //! 4e-5 s and for windows of 1, 2, 5 and 10 periods.
 //!
-//! `cargo run --release -p drivesweep-model --example convergence_study`
+//! `cargo run --release --example convergence_study`
 use drivesweep_model::steady::STEADY_MEASURES;
 use drivesweep_model::{simulate, Params, MEASURE_NAMES};
 

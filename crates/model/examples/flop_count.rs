@@ -2,7 +2,7 @@
 //! one RK4 step with its measure accumulation, by running the generic code over a number type
 //! that counts every operation it is asked to do (the same generic kernels the SIMD lanes use).
 //!
-//!     cargo run --release -p drivesweep-model --example flop_count
+//!     cargo run --release --example flop_count
 //!
 //! Flops: +, −, ×, ÷ and √ count one each (no fused multiply–add is used). Lane operations
 //! that are not arithmetic (compare, select, abs, negate, min, max) are counted separately.
