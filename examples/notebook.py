@@ -1,14 +1,17 @@
 """A notebook's worth of drivesweep, as plain Python: a sweep run and loaded with polars, a main
 effect drawn with matplotlib, the best designs simulated again with `simulate_batch`.
 
-    python3 examples/notebook.py [OUT_DIR]
+    python3 examples/notebook.py [OUT_DIR] [--data DIR]
 
 OUT_DIR (default: a fresh temporary folder) receives the sweep's dataset (`OUT_DIR/paper-factorial`)
-and the figure `OUT_DIR/main-effect-axis_offset_mm.png`.
+and the figure `OUT_DIR/main-effect-axis_offset_mm.png`. `--data DIR` loads the main job's
+dataset where it already is (`results/paper-factorial` after the README's first command)
+instead of running the 5,625 designs again.
 """
 from __future__ import annotations
 
-import sys
+import argparse
+import json
 import tempfile
 from pathlib import Path
 
@@ -25,11 +28,15 @@ import drivesweep
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def main(out: Path) -> None:
-    # 1. The paper's factorial (5,625 designs) through the engine, as `sweep run` does it.
-    data = out / "paper-factorial"
-    result = drivesweep.run(ROOT / "sweeps" / "paper-factorial.yaml", out=data, overwrite=True)
-    summary = result["summary"]  # what summary.json holds
+def main(out: Path, data: Path | None = None) -> None:
+    # 1. The paper's factorial (5,625 designs) through the engine, as `sweep run` does it (or
+    #    the dataset that run already wrote).
+    if data is None:
+        data = out / "paper-factorial"
+        result = drivesweep.run(ROOT / "sweeps" / "paper-factorial.yaml", out=data, overwrite=True)
+        summary = result["summary"]  # what summary.json holds
+    else:
+        summary = json.loads((data / "summary.json").read_text())
     print(f"{summary['points']} designs, {summary['ok']} ok, in {summary['wall_time_s']:.1f} s")
 
     # 2. Loaded lazily with polars: the rows of the ok designs.
@@ -77,10 +84,17 @@ def main(out: Path) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) > 1:
-        target = Path(sys.argv[1])
-        target.mkdir(parents=True, exist_ok=True)
-        main(target)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out_dir", nargs="?", type=Path, help="where the figure (and dataset) go")
+    ap.add_argument("--data", type=Path, help="the main job's dataset, already made")
+    a = ap.parse_args()
+    if a.data is not None:
+        resolved = yaml.safe_load((a.data / "sweep.yaml").read_text())
+        if resolved.get("name") != "paper-factorial":
+            ap.error(f"{a.data} is a result of {resolved.get('name')}, not paper-factorial")
+    if a.out_dir is not None:
+        a.out_dir.mkdir(parents=True, exist_ok=True)
+        main(a.out_dir, a.data)
     else:
         with tempfile.TemporaryDirectory() as tmp:
-            main(Path(tmp))
+            main(Path(tmp), a.data)

@@ -1,6 +1,6 @@
 """pymoo's NSGA-II on the driveline, the engine as its vectorised problem.
 
-    python3 examples/pymoo_tradeoff.py [SWEEP_BIN]
+    python3 examples/pymoo_tradeoff.py [SWEEP_BIN] [--front DIR]
 
 The problem is that of `sweeps/nsga2-tradeoff.yaml`, read from the file itself: the four
 design variables of Table 5 within their bounds, two objectives (the reducer's planar
@@ -15,11 +15,14 @@ With the file's budget (population 40, 30 generations counting the first), the s
 pymoo's NSGA-II, then `sweep optimize` on the same file (SWEEP_BIN, default
 target/release/sweep), and prints both fronts' hypervolumes against one reference point (the
 worst value of each objective over both fronts, 10 % of the fronts' span further out).
+`--front DIR` takes the engine's front from a folder `sweep optimize sweeps/nsga2-tradeoff.yaml`
+already wrote (`DIR/pareto.parquet`) instead of running it again.
 """
 from __future__ import annotations
 
+import argparse
+import json
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
@@ -84,8 +87,14 @@ def pymoo_front(spec: dict, seed: int) -> tuple[np.ndarray, int]:
     return np.atleast_2d(result.F), problem.evaluations
 
 
-def sweep_front(spec: dict, sweep_bin: str) -> np.ndarray:
-    """`sweep optimize`'s final Pareto front of the same file (its `pareto.parquet`)."""
+def sweep_front(spec: dict, sweep_bin: str, done: Path | None = None) -> np.ndarray:
+    """`sweep optimize`'s final Pareto front of the same file (its `pareto.parquet`): run now,
+    or read from `done`, a folder that `sweep optimize` of this file wrote."""
+    columns = [f"{m}_rel" for m in spec["objectives"]]
+    if done is not None:
+        config = json.loads((Path(done) / "best.json").read_text())["config"]
+        assert config["name"] == spec["name"], f"{done} is {config['name']}, not {spec['name']}"
+        return pl.read_parquet(Path(done) / "pareto.parquet").select(columns).to_numpy()
     with tempfile.TemporaryDirectory() as tmp:
         subprocess.run(
             [sweep_bin, "optimize", str(SWEEP_FILE), "--out", f"{tmp}/o", "--quiet"],
@@ -93,7 +102,7 @@ def sweep_front(spec: dict, sweep_bin: str) -> np.ndarray:
             capture_output=True,
         )
         front = pl.read_parquet(f"{tmp}/o/pareto.parquet")
-    return front.select([f"{m}_rel" for m in spec["objectives"]]).to_numpy()
+    return front.select(columns).to_numpy()
 
 
 def hypervolumes(*fronts: np.ndarray) -> list[float]:
@@ -105,16 +114,24 @@ def hypervolumes(*fronts: np.ndarray) -> list[float]:
     return [float(indicator(f)) for f in fronts]
 
 
-def main(sweep_bin: str) -> None:
+def main(sweep_bin: str, front: Path | None = None, seed: int = 1) -> dict:
+    """Runs the comparison, prints it, and returns its figures: both fronts, pymoo's
+    evaluation count and the two hypervolumes."""
     spec = yaml.safe_load(SWEEP_FILE.read_text())
-    mine, evaluations = pymoo_front(spec, seed=1)
-    theirs = sweep_front(spec, sweep_bin)
+    mine, evaluations = pymoo_front(spec, seed=seed)
+    theirs = sweep_front(spec, sweep_bin, front)
     hv_pymoo, hv_sweep = hypervolumes(mine, theirs)
     print(f"pymoo NSGA-II: {len(mine)} designs on its front after {evaluations} evaluations")
     print(f"sweep optimize: {len(theirs)} designs on its front")
     print(f"hypervolume: pymoo {hv_pymoo:.6g}, sweep optimize {hv_sweep:.6g} "
           f"({100 * (hv_pymoo / hv_sweep - 1):+.2f} %)")
+    return {"spec": spec, "pymoo_front": mine, "sweep_front": theirs,
+            "evaluations": evaluations, "hv_pymoo": hv_pymoo, "hv_sweep": hv_sweep}
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "target" / "release" / "sweep"))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("sweep_bin", nargs="?", default=str(ROOT / "target" / "release" / "sweep"))
+    ap.add_argument("--front", type=Path, help="a folder sweep optimize of the file wrote")
+    a = ap.parse_args()
+    main(a.sweep_bin, a.front)

@@ -1,8 +1,12 @@
 #!/usr/bin/env python3
 """Every command line of README.md, run as written; any non-zero exit fails.
 
-    python3 tests/readme_commands.py [SWEEP]    (SWEEP: the sweep binary, default
-                                                 $CARGO_TARGET_DIR/release/sweep or target/release/sweep)
+    python3 tests/readme_commands.py [SWEEP] [--keep DIR]
+        SWEEP: the sweep binary, default $CARGO_TARGET_DIR/release/sweep or target/release/sweep
+        --keep DIR: write into DIR and keep what the commands wrote: the folder the README
+            calls `results/NAME` (its first writer) is DIR/NAME, every other output a numbered
+            folder under DIR/more/. .ci/run hands these folders to the checks that follow, so
+            that each example runs once.
 
 What is run: every line of the README's shell code blocks (```sh) that starts with `sweep`
 or `cargo run`, and every inline `cargo run …` command of the prose. The rules that make a
@@ -13,8 +17,13 @@ line runnable are explicit below and printed with each command:
   `DIR` is a fresh folder after `--out`, else the result folder the command reads (RESULT_DIRS);
 - optional parts, `[--json]`: the line is run once without and once with all of them;
 - output: every command that writes (run, optimize, slurm, simulate --out) writes into a
-  fresh folder under one temporary folder (an added or replaced `--out`), never results/;
-  a command that reads `results/NAME` reads what the README's earlier command wrote there;
+  fresh folder under one temporary folder (or --keep's), through an added or replaced `--out`,
+  never results/; a command that reads `results/NAME` reads what the README's earlier command
+  wrote there;
+- one run per command: a line that writes results and is the same command as an earlier one
+  (`cargo run --release -p drivesweep -- ARGS` is `sweep ARGS`) is not run again; it is listed with the line that ran
+  it (the main job is both "The two commands"' first line and the sweeps section's
+  `sweep run sweeps/paper-factorial.yaml`);
 - result folders a command reads that no earlier README line writes are made first by the
   SETUP commands (printed as such).
 - every ```python block runs as a whole script after the command lines (with this Python,
@@ -26,6 +35,7 @@ fails: nothing is skipped silently. `sweep slurm` never calls sbatch without `--
 (sbatch is not installed in CI), so its lines run as written.
 """
 
+import argparse
 import os
 import re
 import shlex
@@ -45,7 +55,7 @@ SKIPPED = {
         "block imports it)"
     ),
     "python3 -m drivesweep.bench": ".ci/run runs it after the package's tests",
-    "cargo test --workspace --release": ".ci/run runs it just before this script",
+    "cargo test --workspace --release": ".ci/run runs it as its first check",
     "cargo bench -p drivesweep-model": (
         "criterion's full measurement takes minutes; the README's test command runs every "
         "benchmark once (criterion's test mode)"
@@ -137,18 +147,27 @@ def default_output_dir(sweep_file):
 
 
 class Runner:
-    def __init__(self, sweep, tmp):
+    def __init__(self, sweep, tmp, keep=None):
         self.sweep = sweep
         self.tmp = Path(tmp)
+        self.keep = Path(keep) if keep else None
         self.results = {}  # README result folder → where it really is
         self.count = 0
         self.failures = []
         self.timings = []
+        self.ran = {}  # the command as run (sweep form) → README line that ran it
 
-    def fresh(self, label):
+    def fresh(self, label, readme_dir=None):
+        """A new output folder: under --keep, DIR/NAME for the first writer of the README's
+        `results/NAME`, else a numbered folder (under DIR/more/ with --keep)."""
         self.count += 1
+        if self.keep is not None and readme_dir is not None:
+            name = readme_dir.rstrip("/")
+            if name.startswith("results/") and name not in self.results:
+                return self.keep / name[len("results/"):]
         safe = re.sub(r"[^A-Za-z0-9._-]+", "-", label).strip("-")
-        return self.tmp / f"{self.count:02d}-{safe}"
+        base = self.tmp if self.keep is None else self.keep / "more"
+        return base / f"{self.count:02d}-{safe}"
 
     def resolve(self, args, files):
         """The argument list with placeholders, output and result folders resolved."""
@@ -161,7 +180,7 @@ class Runner:
             a = args[i]
             if a == "--out" and i + 1 < len(args):
                 readme_dir = args[i + 1]
-                real = self.fresh(f"{sub}-{Path(readme_dir).name}")
+                real = self.fresh(f"{sub}-{Path(readme_dir).name}", readme_dir)
                 out += ["--out", str(real)]
                 wrote = (readme_dir, real)
                 i += 2
@@ -176,7 +195,7 @@ class Runner:
         if sub in WRITERS and wrote is None:
             target = next((a for a in out[1:] if a.endswith((".yaml", ".yml"))), None)
             readme_dir = default_output_dir(ROOT / target) if target else "results/x"
-            real = self.fresh(f"{sub}-{Path(readme_dir).name}")
+            real = self.fresh(f"{sub}-{Path(readme_dir).name}", readme_dir)
             out += ["--out", str(real)]
             wrote = (readme_dir, real)
         return out, (wrote if writes else None)
@@ -188,7 +207,7 @@ class Runner:
             if readme_dir not in SETUP:
                 self.failures.append(f"no README command writes {readme_dir} before it is read")
                 return readme_dir
-            real = self.fresh("setup-" + Path(readme_dir).name)
+            real = self.fresh("setup-" + Path(readme_dir).name, readme_dir)
             argv = [self.sweep] + SETUP[readme_dir] + ["--out", str(real)]
             self.execute("(setup) sweep " + " ".join(SETUP[readme_dir]), argv)
             self.results[readme_dir] = real
@@ -220,6 +239,17 @@ class Runner:
 
     def command(self, where, cmd, files):
         words = shlex.split(cmd)
+        # a writing command that is the same as an earlier line runs once
+        same = " ".join(["sweep", *words[words.index("--") + 1:]]) if (
+            words[:2] == ["cargo", "run"] and "-p" in words and "drivesweep" in words
+            and "--" in words) else cmd
+        sub = same.split()[1] if same.startswith("sweep ") and len(same.split()) > 1 else ""
+        if sub in WRITERS or (sub == "simulate" and "--out" in same.split()):
+            if same in self.ran:
+                print(f"-- README.md:{where}: {cmd}\n   the same command as README.md:"
+                      f"{self.ran[same]}, which ran it: not run again")
+                return
+            self.ran[same] = where
         if words[0] == "sweep":
             prefix, args = [self.sweep], words[1:]
         elif words[:2] == ["cargo", "run"] and "--" in words:
@@ -235,7 +265,11 @@ class Runner:
 
 
 def main():
-    sweep = sys.argv[1] if len(sys.argv) > 1 else None
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("sweep", nargs="?", help="the sweep binary")
+    ap.add_argument("--keep", metavar="DIR", help="write into DIR and keep what was written")
+    a = ap.parse_args()
+    sweep = a.sweep
     if sweep is None:
         target = os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))
         sweep = str(Path(target) / "release" / "sweep")
@@ -245,8 +279,13 @@ def main():
     text = README.read_text()
     blocks = fenced_blocks(text)
     start = time.monotonic()
+    if a.keep:
+        keep = Path(a.keep).resolve()
+        if keep.exists() and any(keep.iterdir()):
+            sys.exit(f"{keep}: --keep needs a new or empty folder")
+        keep.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="readme-commands-") as tmp:
-        runner = Runner(sweep, tmp)
+        runner = Runner(sweep, tmp, a.keep and keep)
         # the README's example files: the case file and the sweep file
         yamls = [(n, "\n".join(b)) for lang, n, b in blocks if lang == "yaml"]
         case = next((y for y in yamls if "design:" not in y[1]), None)

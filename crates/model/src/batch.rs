@@ -283,9 +283,7 @@ unsafe fn group_avx2(
 /// states, lane `l` holding set `l`. A short group is padded with copies of its last set.
 #[inline(always)]
 pub(crate) fn pack_group<V: Lanes>(sets: &[Derived<f64>]) -> (Derived<V>, State<V>) {
-    let padded: Vec<Derived<f64>> = (0..V::LANES)
-        .map(|i| sets[i.min(sets.len() - 1)])
-        .collect();
+    let padded: Vec<Derived<f64>> = (0..V::LANES).map(|i| sets[i.min(sets.len() - 1)]).collect();
     let d: Derived<V> = Derived::pack(&padded, |values| {
         let mut v = V::splat(0.0);
         for (l, x) in values.enumerate() {
@@ -682,10 +680,7 @@ mod tests {
         setting.dt_s = good.dt_s;
         assert!(unstable_dt > good.dt_s);
         let widths = SimdWidth::all_here();
-        crate::lanes::announce(&format!(
-            "a diverging lane: {}",
-            SimdWidth::report(&widths)
-        ));
+        crate::lanes::announce(&format!("a diverging lane: {}", SimdWidth::report(&widths)));
         for simd in widths {
             let mut out = vec![alone; 8];
             simulate_chunk(&bad_d, &setting, &OrderList::default(), simd, &mut out);

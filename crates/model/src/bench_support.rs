@@ -127,7 +127,11 @@ mod tests {
         let mut ran = Vec::new();
         for simd in SimdWidth::ALL {
             match rhs_lane_evals(&sets, evals, simd) {
-                None => assert!(!simd.runs_here(), "{} refused on a CPU that has it", simd.name()),
+                None => assert!(
+                    !simd.runs_here(),
+                    "{} refused on a CPU that has it",
+                    simd.name()
+                ),
                 Some(got) => {
                     assert!(simd.runs_here(), "{} run on a CPU without it", simd.name());
                     ran.push(simd);

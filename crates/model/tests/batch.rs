@@ -90,7 +90,10 @@ fn every_simd_width_agrees_with_the_scalar_reference() {
     let sets = random_sets(24, 7);
     let reference: Vec<_> = sets.iter().map(|p| simulate(p).unwrap()).collect();
     let widths = SimdWidth::all_here();
-    announce(&format!("batch = scalar reference: {}", SimdWidth::report(&widths)));
+    announce(&format!(
+        "batch = scalar reference: {}",
+        SimdWidth::report(&widths)
+    ));
     assert!(widths.contains(&SimdWidth::Avx2x8) || !SimdWidth::Avx2.runs_here());
     for simd in widths {
         let options = BatchOptions {
@@ -144,7 +147,10 @@ fn results_are_bitwise_identical_whatever_threads_chunks_and_width() {
     };
     let reference = bits(run(1, 1, SimdWidth::Scalar));
     let widths = SimdWidth::all_here();
-    announce(&format!("fixed-mode batch bitwise: {}", SimdWidth::report(&widths)));
+    announce(&format!(
+        "fixed-mode batch bitwise: {}",
+        SimdWidth::report(&widths)
+    ));
     for (threads, chunk) in [(1, 8), (2, 8), (2, 1), (3, 64), (2, 5)] {
         for &simd in &widths {
             assert_eq!(
@@ -288,7 +294,10 @@ fn periodic_batch_is_bitwise_the_scalar_run_whatever_threads_chunks_width_and_or
             "{statuses:?} {periods:?}"
         );
         let widths = SimdWidth::all_here();
-        announce(&format!("periodic batch bitwise: {}", SimdWidth::report(&widths)));
+        announce(&format!(
+            "periodic batch bitwise: {}",
+            SimdWidth::report(&widths)
+        ));
         for (threads, chunk) in [(1, 1), (2, 8), (3, 64), (2, 5)] {
             for &simd in &widths {
                 let pool = rayon::ThreadPoolBuilder::new()

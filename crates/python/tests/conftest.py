@@ -1,7 +1,14 @@
-"""Shared fixtures: the `sweep` program the package is compared with, and the repository."""
+"""Shared fixtures: the `sweep` program the package is compared with, the repository, and the
+result folders a caller hands over.
+
+DRIVESWEEP_TEST_RESULTS, when set, is a folder holding result folders made by `sweep` from the
+repository's example files, by their names (`speed-sweep`, `nsga2-tradeoff`): .ci/run hands
+over those the README's commands wrote, so that no example runs twice. Unset, the tests make
+their own."""
 
 import json
 import os
+import re
 import subprocess
 from pathlib import Path
 
@@ -57,3 +64,29 @@ def cli_error(sweep):
         return text[len("error: "):]
 
     return call
+
+
+@pytest.fixture(scope="session")
+def made(sweep, tmp_path_factory):
+    """`made(name, *args)`: the result folder of the example `sweeps/<name>.yaml`: the handed
+    one (DRIVESWEEP_TEST_RESULTS/<name>, checked to be that example's), else one made here by
+    `sweep ARGS... sweeps/<name>.yaml --out DIR --quiet` (args: `run` or `optimize`)."""
+    handed = os.environ.get("DRIVESWEEP_TEST_RESULTS")
+
+    def get(name, *args):
+        if handed:
+            d = Path(handed) / name
+            assert (d / "points").is_dir(), f"{d}: no result folder handed over"
+            best = d / "best.json"
+            if best.is_file():
+                made_from = json.loads(best.read_text())["config"]["name"]
+            else:
+                line = re.search(r"^name: (\S+)$", (d / "sweep.yaml").read_text(), re.M)
+                made_from = line and line.group(1)
+            assert made_from == name, f"{d} is a result of {made_from}, not sweeps/{name}.yaml"
+            return d
+        d = tmp_path_factory.mktemp("made") / name
+        sweep(*args, ROOT / "sweeps" / f"{name}.yaml", "--out", d, "--quiet")
+        return d
+
+    return get

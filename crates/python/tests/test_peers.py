@@ -17,17 +17,20 @@ def example(name: str):
     return module
 
 
-def test_pymoo_nsga2_on_simulate_batch_reaches_sweep_optimizes_hypervolume():
+def test_pymoo_nsga2_on_simulate_batch_reaches_sweep_optimizes_hypervolume(made):
     """Same problem (sweeps/nsga2-tradeoff.yaml: 4 variables, 2 relative objectives), same
     budget (population 40, 30 generations = 1,200 evaluations): pymoo's front and the engine's
     NSGA-II front have hypervolumes within 2 % of each other against one reference point.
-    Measured: pymoo +0.25 % (seed 1), +0.28 % to +0.58 % over seeds 2–5."""
+    Measured: pymoo +0.25 % (seed 1), +0.28 % to +0.58 % over seeds 2–5. The example script
+    runs as a whole (its `main`), on the engine's front of the folder handed over (or of a
+    `sweep optimize` run now)."""
     tradeoff = example("pymoo_tradeoff")
-    spec = yaml.safe_load(tradeoff.SWEEP_FILE.read_text())
-    mine, evaluations = tradeoff.pymoo_front(spec, seed=1)
-    assert evaluations == spec["population"] * spec["generations"]
-    theirs = tradeoff.sweep_front(spec, str(sweep_bin()))
+    r = tradeoff.main(str(sweep_bin()), made("nsga2-tradeoff", "optimize"), seed=1)
+    spec = r["spec"]
+    assert spec == yaml.safe_load(tradeoff.SWEEP_FILE.read_text())
+    assert r["evaluations"] == spec["population"] * spec["generations"]
+    mine, theirs = r["pymoo_front"], r["sweep_front"]
     assert len(theirs) > 1 and len(mine) > 1, "a trade-off has more than one optimum"
-    hv_pymoo, hv_sweep = tradeoff.hypervolumes(mine, theirs)
+    hv_pymoo, hv_sweep = r["hv_pymoo"], r["hv_sweep"]
     assert hv_sweep > 0
     assert abs(hv_pymoo / hv_sweep - 1) <= 0.02, (hv_pymoo, hv_sweep)

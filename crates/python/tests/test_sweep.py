@@ -42,27 +42,27 @@ def test_plan_errors_are_the_programs(cli_error, tmp_path):
 
 
 @pytest.fixture(scope="module")
-def runs(sweep, tmp_path_factory):
-    """The speed sweep (71 points) run by the package and by the program."""
+def runs(made, tmp_path_factory):
+    """The speed sweep (71 points) run by the package, and by the program (the folder
+    handed over, or one made now)."""
     base = tmp_path_factory.mktemp("runs")
     ours = drivesweep.run(SPEED, out=base / "py", threads=2)
-    sweep("run", SPEED, "--out", base / "cli", "--quiet", "--threads", "2")
-    return ours, base
+    return ours, base, made("speed-sweep", "run")
 
 
 def test_run_writes_the_programs_dataset(runs):
-    ours, base = runs
+    ours, base, cli = runs
     assert ours["dir"] == str(base / "py")
     s = ours["summary"]
     assert s["points"] == 71 and s["ok"] + s["not_settled"] + s["implausible"] + s["diverged"] == 71
     a = drivesweep.load(base / "py").sort("point_id").collect()
-    b = drivesweep.load(base / "cli").sort("point_id").collect()
+    b = drivesweep.load(cli).sort("point_id").collect()
     assert a.height == 71 and a.equals(b)
     assert isinstance(drivesweep.load(base / "py"), pl.LazyFrame)
 
 
 def test_run_refuses_an_existing_folder_as_the_program_does(runs, cli_error):
-    _, base = runs
+    _, base, _ = runs
     with pytest.raises(ValueError) as e:
         drivesweep.run(SPEED, out=base / "py")
     assert str(e.value) == cli_error("run", SPEED, "--out", base / "py", "--quiet")
@@ -70,8 +70,8 @@ def test_run_refuses_an_existing_folder_as_the_program_does(runs, cli_error):
 
 
 def test_simulate_batch_equals_the_dataset_rows(runs):
-    _, base = runs
-    data = drivesweep.load(base / "cli").sort("point_id").collect()
+    _, _, cli = runs
+    data = drivesweep.load(cli).sort("point_id").collect()
     p = drivesweep.plan(SPEED)
     # the points of the sweep: its base and simulation values, then each row's variables
     fixed = {**p["resolved"]["base"]}
@@ -123,7 +123,12 @@ def test_ctrl_c_stops_a_run_that_resume_continues(tmp_path):
     import threading
     import time
 
-    mc = ROOT / "sweeps" / "monte-carlo.yaml"  # 10,000 points in 16 parts
+    # a small copy of the Monte Carlo example: 3,000 of its points, still in 16 parts
+    text = (ROOT / "sweeps" / "monte-carlo.yaml").read_text()
+    assert "samples: 10000" in text and "part_points: 625" in text
+    mc = tmp_path / "monte-carlo-small.yaml"
+    mc.write_text(text.replace("samples: 10000", "samples: 3000").replace(
+        "part_points: 625", "part_points: 188"))
     out = tmp_path / "mc"
     timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))
     t0 = time.perf_counter()
@@ -137,7 +142,7 @@ def test_ctrl_c_stops_a_run_that_resume_continues(tmp_path):
     assert 0 < len(parts) < 16, (len(parts), stopped)
     r = drivesweep.run(mc, out=out, resume=True)
     assert r["summary"]["parts_kept"] == len(parts)
-    assert drivesweep.load(out).select(pl.len()).collect().item() == 10_000
+    assert drivesweep.load(out).select(pl.len()).collect().item() == 3_000
 
 
 def test_load_reads_an_optimisation_folder(sweep, tmp_path):
