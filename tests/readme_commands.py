@@ -20,6 +20,8 @@ line runnable are explicit below and printed with each command:
   fresh folder under one temporary folder (or --keep's), through an added or replaced `--out`,
   never results/; a command that reads `results/NAME` reads what the README's earlier command
   wrote there;
+- an example is run without `-p` (`cargo run --release --example NAME`): with `-p` cargo
+  resolves that package's features alone and builds its dependencies a second time;
 - one run per command: a line that writes results and is the same command as an earlier one
   (`cargo run --release -p drivesweep -- ARGS` is `sweep ARGS`) is not run again; it is listed with the line that ran
   it (the main job is both "The two commands"' first line and the sweeps section's
@@ -239,6 +241,11 @@ class Runner:
 
     def command(self, where, cmd, files):
         words = shlex.split(cmd)
+        if words[:2] == ["cargo", "run"] and "--example" in words and "-p" in words:
+            # `-p` resolves that package's features alone: a second copy of its dependencies,
+            # built again after the README's two commands (a minute on 2 cores)
+            self.failures.append(f"README.md:{where}: {cmd}: run an example without -p, "
+                                 "so that it shares the test build's crates")
         # a writing command that is the same as an earlier line runs once
         same = " ".join(["sweep", *words[words.index("--") + 1:]]) if (
             words[:2] == ["cargo", "run"] and "-p" in words and "drivesweep" in words
