@@ -5,9 +5,8 @@
 # OUT_DIR is emptied first. Commands run with OUT_DIR as working folder (so relative paths in
 # messages are the same for both binaries); study files are copied in.
 set -u
-# The binary is copied to one fixed path, which the run's lock file names.
-mkdir -p /tmp/drivesweep-capture-bin
-cp "$1" /tmp/drivesweep-capture-bin/sweep; bin=/tmp/drivesweep-capture-bin/sweep; out=$2
+# The binary runs as `sweep` (its --help names it so) from OUT_DIR.bin/.
+out=$2; rm -rf "$out.bin"; mkdir -p "$out.bin"; cp "$1" "$out.bin/sweep"; bin=$(readlink -f "$out.bin/sweep")
 repo=$(cd "$(dirname "$0")/../.." && pwd)
 rm -rf "$out"; mkdir -p "$out"; out=$(readlink -f "$out"); cd "$out"
 mkdir -p files cmd

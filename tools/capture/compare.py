@@ -16,6 +16,8 @@ MASKS = [
     (re.compile(r"(wall time |elapsed |evaluated in |estimated run time: |run time )" + NUM + r"(?: min " + NUM + ")?"), r"\1#"),
     (re.compile(NUM + r"( set-steps/s)"), r"#\1"),
     (re.compile(r"(process )\d+"), r"\1#"),
+    # a run's lock file names the program as it was started
+    (re.compile(r"^`\S*sweep "), "`sweep "),
 ]
 
 
