@@ -27,7 +27,7 @@ use drivesweep_model::batch::{simulate_validated, validate_batch, BatchOptions, 
 use drivesweep_model::bench_support::{rhs_lane_evals, EVAL_DT_S};
 use drivesweep_model::integrate::run_scalar;
 use drivesweep_model::lanes::SimdWidth;
-use drivesweep_model::{initial_state, rhs, Derived, Params, N_STATE};
+use drivesweep_model::{initial_state, rhs, Derived, Params, Simulation, N_STATE};
 
 /// Distinct parameter sets the benchmark cycles through (a multiple of every lane width).
 const BENCH_SETS: usize = 8;
@@ -40,20 +40,26 @@ const SIM_SIZES: [usize; 4] = [1, 64, 1_024, 16_384];
 /// Rayon thread counts of the `simulate` benchmarks.
 const SIM_THREADS: [usize; 2] = [1, 2];
 
-/// The benchmark's sets: the paper's validation case at 1000–4500 rpm and 30–100 N·m,
-/// [`SIM_STEPS`] steps of the default `dt_s`, every one measured.
+/// The benchmark's sets: the paper's validation case at 1000–4500 rpm and 30–100 N·m.
 fn bench_sets() -> Vec<Params> {
     (0..BENCH_SETS)
         .map(|i| {
             let mut p = Params::default();
             p.speed_rpm = 1000.0 + 500.0 * i as f64;
             p.torque_nm = 30.0 + 10.0 * i as f64;
-            p.periodic_steady_state = 0.0; // raw throughput: a fixed number of steps
-            p.settle_s = 0.0;
-            p.window_s = SIM_STEPS as f64 * p.dt_s;
             p
         })
         .collect()
+}
+
+/// The benchmark sets' simulation setting: [`SIM_STEPS`] steps of the default `dt_s`, every
+/// one measured.
+fn bench_sim() -> Simulation {
+    let mut sim = Simulation::default();
+    sim.periodic_steady_state = 0.0; // raw throughput: a fixed number of steps
+    sim.settle_s = 0.0;
+    sim.window_s = SIM_STEPS as f64 * sim.dt_s;
+    sim
 }
 
 /// The widths this CPU can run, narrowest first.
@@ -93,7 +99,8 @@ fn rhs_evaluations(c: &mut Criterion) {
 
 fn simulations(c: &mut Criterion) {
     let variants = bench_sets();
-    let setting: Setting = validate_batch(&variants).expect("the benchmark sets are valid");
+    let sim = bench_sim();
+    let setting: Setting = validate_batch(&variants, &sim).expect("the benchmark sets are valid");
     assert_eq!(setting.settle_steps + setting.window_steps, SIM_STEPS);
     let simd = SimdWidth::detect();
     let options = BatchOptions {
@@ -107,7 +114,7 @@ fn simulations(c: &mut Criterion) {
     let d = Derived::new(&p);
     group.throughput(Throughput::Elements(SIM_STEPS));
     group.bench_function(BenchmarkId::new("scalar_reference", 1), |b| {
-        b.iter(|| run_scalar(&d, &p, |_| {}))
+        b.iter(|| run_scalar(&d, &sim, |_| {}))
     });
 
     for threads in SIM_THREADS {
@@ -133,9 +140,10 @@ fn steady_states(c: &mut Criterion) {
     let mut group = c.benchmark_group("steady");
     group.sampling_mode(SamplingMode::Flat);
     let p = Params::default();
+    let sim = Simulation::default();
     group.throughput(Throughput::Elements(1));
     group.bench_function(BenchmarkId::new("scalar_point", 1), |b| {
-        b.iter(|| drivesweep_model::simulate(black_box(&p)).expect("valid"))
+        b.iter(|| drivesweep_model::simulate(black_box(&p), black_box(&sim)).expect("valid"))
     });
     let points: Vec<Params> = (0..64)
         .map(|i| {
@@ -146,7 +154,7 @@ fn steady_states(c: &mut Criterion) {
             q
         })
         .collect();
-    let setting = validate_batch(&points).expect("the benchmark points are valid");
+    let setting = validate_batch(&points, &sim).expect("the benchmark points are valid");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()

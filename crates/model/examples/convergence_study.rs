@@ -4,15 +4,17 @@
 //!
 //! `cargo run --release --example convergence_study`
 use drivesweep_model::steady::STEADY_MEASURES;
-use drivesweep_model::{simulate, Params, MEASURE_NAMES};
+use drivesweep_model::{simulate, Params, Simulation, MEASURE_NAMES};
 
-fn run(base: &Params, dt: f64, windows: f64) -> [f64; 12] {
-    let mut p = *base;
-    p.dt_s = dt;
-    p.window_periods = windows;
-    p.steady_tol = 1e-11;
-    p.max_settle_periods = 200.0;
-    simulate(&p).unwrap().measures.unwrap().to_array()
+fn run(p: &Params, dt: f64, windows: f64) -> [f64; 12] {
+    let sim = Simulation {
+        dt_s: dt,
+        window_periods: windows,
+        steady_tol: 1e-11,
+        max_settle_periods: 200.0,
+        ..Simulation::default()
+    };
+    simulate(p, &sim).unwrap().measures.unwrap().to_array()
 }
 
 /// The largest relative error over the measures steady_error covers, and which measure.

@@ -11,11 +11,11 @@ use std::cell::Cell;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 use drivesweep_model::driveline::{initial_state, Derived, N_STATE};
-use drivesweep_model::integrate::{rk4_step, Driveline};
 use drivesweep_model::lanes::{atan_kernel, sin_cos_kernel};
 use drivesweep_model::measures::MeasureAccumulator;
 use drivesweep_model::real::Real;
-use drivesweep_model::Params;
+use drivesweep_model::rk4::{rk4_step, Driveline};
+use drivesweep_model::{Params, Simulation};
 
 thread_local! {
     static ARITH: Cell<[u64; 5]> = const { Cell::new([0; 5]) }; // + − × ÷ √
@@ -173,7 +173,8 @@ fn main() {
 
     let s2 = snapshot();
     let y_n = y;
-    let aux = rk4_step(&sys, Counted(0.0), Counted(p.dt_s), &mut y, &mut k1);
+    let dt = Counted(Simulation::default().dt_s);
+    let aux = rk4_step(&sys, Counted(0.0), dt, &mut y, &mut k1);
     let s3 = snapshot();
     let step = report("one RK4 step (4 right-hand sides)", s2, s3);
 

@@ -1,8 +1,8 @@
 //! Study of the periodic steady-state search: per period, the solver's estimate against the
 //! error to a plainly settled reference. `cargo run --release --example steady_study -- name=value ...`
-use drivesweep_model::integrate::Driveline;
+use drivesweep_model::rk4::Driveline;
 use drivesweep_model::steady::{Next, Period, SteadyOptions, SteadySolver, STEADY_MEASURES};
-use drivesweep_model::{initial_state, rk4_step, Derived, MeasureAccumulator, Params, N_STATE};
+use drivesweep_model::{initial_state, rk4_step, Case, Derived, MeasureAccumulator, N_STATE};
 
 fn period_measures(d: &Derived<f64>, per: &Period, y: &mut [f64; N_STATE]) -> [f64; 12] {
     let sys = Driveline(d);
@@ -26,7 +26,7 @@ fn err(a: &[f64; 12], b: &[f64; 12]) -> f64 {
 }
 
 fn main() {
-    let mut p = Params::default();
+    let mut case = Case::default();
     let mut plain_periods = 3000;
     for a in std::env::args().skip(1) {
         let (k, v) = a.split_once('=').unwrap();
@@ -34,11 +34,11 @@ fn main() {
             plain_periods = v.parse().unwrap();
             continue;
         }
-        p.set(k, v.parse().unwrap()).unwrap();
+        case.set(k, v.parse().unwrap()).unwrap();
     }
-    p.validate().unwrap();
-    let d = Derived::new(&p);
-    let per = Period::of(&p).unwrap();
+    case.validate().unwrap();
+    let d = Derived::new(&case.params);
+    let per = Period::of(&case.params, case.simulation.dt_s).unwrap();
     // reference: plain settling
     let mut y = initial_state(&d);
     let mut reference = [0.0; 12];

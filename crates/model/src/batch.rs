@@ -18,13 +18,13 @@ use rayon::prelude::*;
 
 use crate::driveline::{initial_state, Derived, State, N_STATE};
 use crate::error::ModelError;
-use crate::integrate::{rk4_step, state_is_sound, Driveline, OdeSystem, RunInfo};
 use crate::lanes::{F64x, Lanes, Pair, SimdWidth};
 use crate::measures::{classify, MeasureAccumulator, Measures, Status};
 use crate::orders::{OrderAccumulator, OrderAmplitudes, OrderList, Rotation, MAX_ORDERS};
-use crate::params::Params;
+use crate::params::{Params, Simulation};
 use crate::real::Real;
-use crate::steady::{Next, Period, SteadyOptions, SteadySolver};
+use crate::rk4::{rk4_step, state_is_sound, Driveline, OdeSystem};
+use crate::steady::{Next, Period, RunInfo, SteadyOptions, SteadySolver};
 
 /// The outcome of one parameter set in a batch.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,8 +61,8 @@ impl Default for BatchOptions {
     }
 }
 
-/// The simulation setting shared by every set of a batch: the requested time step, and either
-/// the periodic steady state's options or the fixed mode's step counts.
+/// The simulation setting of a batch as its kernels use it: the requested time step, and
+/// either the periodic steady state's options or the fixed mode's step counts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Setting {
     /// Requested RK4 step dt_s \[s\] (the periodic mode uses the largest step not above it
@@ -77,27 +77,28 @@ pub struct Setting {
 }
 
 impl Setting {
-    /// The setting of one parameter set.
-    pub fn of(p: &Params) -> Self {
-        if p.periodic_steady_state != 0.0 {
+    /// The kernels' form of a simulation setting.
+    pub fn of(sim: &Simulation) -> Self {
+        if sim.periodic() {
             Self {
-                dt_s: p.dt_s,
+                dt_s: sim.dt_s,
                 settle_steps: 0,
                 window_steps: 0,
-                periodic: Some(SteadyOptions::of(p)),
+                periodic: Some(SteadyOptions::of(sim)),
             }
         } else {
             Self {
-                dt_s: p.dt_s,
-                settle_steps: p.settle_steps(),
-                window_steps: p.window_steps(),
+                dt_s: sim.dt_s,
+                settle_steps: sim.settle_steps(),
+                window_steps: sim.window_steps(),
                 periodic: None,
             }
         }
     }
 
-    /// The setting in words, for an error message.
-    fn describe(&self) -> String {
+    /// The setting in words, for an error message: `dt_s = 1e-5 s, periodic steady state
+    /// with steady_tol = …` or `dt_s = … s, fixed mode with settle_s = … s, window_s = … s`.
+    pub fn describe(&self) -> String {
         match self.periodic {
             Some(o) => format!(
                 "dt_s = {:e} s, periodic steady state with steady_tol = {:e}, max_settle_periods = {}, window_periods = {}",
@@ -113,12 +114,11 @@ impl Setting {
     }
 }
 
-/// Validates every set and checks that they share one simulation setting; the error names the
-/// first bad set by index.
-pub fn validate_batch(sets: &[Params]) -> Result<Setting, (usize, ModelError)> {
-    let first = sets.first().map(Setting::of);
+/// Validates every set with the batch's simulation setting `sim`; the error names the first
+/// bad set by index. Returns the kernels' form of the setting.
+pub fn validate_batch(sets: &[Params], sim: &Simulation) -> Result<Setting, (usize, ModelError)> {
     // Validation (with its eigenvalue problem) in parallel; the first bad set by index wins.
-    let checks: Vec<Result<(), ModelError>> = sets.par_iter().map(Params::validate).collect();
+    let checks: Vec<Result<(), ModelError>> = sets.par_iter().map(|p| p.validate(sim)).collect();
     for (i, (p, check)) in sets.iter().zip(checks).enumerate() {
         check.map_err(|e| (i, e))?;
         if p.runup_rate_rpm_per_s > 0.0 {
@@ -133,27 +133,8 @@ pub fn validate_batch(sets: &[Params]) -> Result<Setting, (usize, ModelError)> {
                 },
             ));
         }
-        if Some(Setting::of(p)) != first {
-            let f = first.expect("non-empty");
-            return Err((
-                i,
-                ModelError::InvalidParameter {
-                    name: "dt_s".into(),
-                    value: p.dt_s,
-                    allowed: format!(
-                        "one simulation setting for the whole batch: {} as in set 0",
-                        f.describe()
-                    ),
-                },
-            ));
-        }
     }
-    Ok(first.unwrap_or(Setting {
-        dt_s: 1e-5,
-        settle_steps: 0,
-        window_steps: 0,
-        periodic: None,
-    }))
+    Ok(Setting::of(sim))
 }
 
 /// Simulates every set on the batch path, in parallel on the current rayon pool, after
@@ -161,14 +142,15 @@ pub fn validate_batch(sets: &[Params]) -> Result<Setting, (usize, ModelError)> {
 /// Outcomes are in the order of `sets`.
 pub fn simulate_batch(
     sets: &[Params],
+    sim: &Simulation,
     options: &BatchOptions,
 ) -> Result<Vec<SetOutcome>, (usize, ModelError)> {
-    let setting = validate_batch(sets)?;
+    let setting = validate_batch(sets, sim)?;
     Ok(simulate_validated(sets, &setting, options))
 }
 
-/// [`simulate_batch`] for sets the caller has already validated ([`Params::validate`]) and
-/// that all have the simulation setting `setting`. An unvalidated set is not unsafe, but its
+/// [`simulate_batch`] for sets the caller has already validated ([`Params::validate`]) with
+/// the simulation setting `setting` stands for. An unvalidated set is not unsafe, but its
 /// results mean nothing (it may well diverge).
 pub fn simulate_validated(
     sets: &[Params],
@@ -191,7 +173,7 @@ pub fn simulate_validated(
         Some(steady) => {
             let periods: Vec<Period> = sets
                 .par_iter()
-                .map(|p| Period::of(p).expect("a validated set has a period"))
+                .map(|p| Period::of(p, setting.dt_s).expect("a validated set has a period"))
                 .collect();
             out.par_chunks_mut(chunk)
                 .zip(derived.par_chunks(chunk))
@@ -658,27 +640,30 @@ fn periodic_queue<V: Lanes>(
 mod tests {
     use super::*;
 
-    fn short(mut p: Params) -> Params {
-        p.periodic_steady_state = 0.0;
-        p.settle_s = 0.02;
-        p.window_s = 0.01;
-        p
+    fn short() -> Simulation {
+        Simulation {
+            periodic_steady_state: 0.0,
+            settle_s: 0.02,
+            window_s: 0.01,
+            ..Simulation::default()
+        }
     }
 
     #[test]
     fn a_diverging_lane_leaves_its_neighbours_untouched() {
-        let good = short(Params::default());
+        let good = Params::default();
+        let sim = short();
         let mut sets = vec![good; 8];
-        let alone = simulate_batch(&sets[..1], &BatchOptions::default()).unwrap()[0];
+        let alone = simulate_batch(&sets[..1], &sim, &BatchOptions::default()).unwrap()[0];
         // Lane 3 diverges: beyond the RK4 bound (validation is bypassed on purpose).
         let mut bad_d: Vec<Derived<f64>> = sets.iter().map(Derived::new).collect();
-        let mut setting = Setting::of(&good);
+        let mut setting = Setting::of(&sim);
         let modes = crate::modes::modes(&good).unwrap();
         let unstable_dt = modes.stability_bound_s().0 * 1.2;
         // the whole group shares dt, so make lane 3 stiffer instead: a much stiffer mesh
         bad_d[3].km *= 1e4;
-        setting.dt_s = good.dt_s;
-        assert!(unstable_dt > good.dt_s);
+        setting.dt_s = sim.dt_s;
+        assert!(unstable_dt > sim.dt_s);
         let widths = SimdWidth::all_here();
         crate::lanes::announce(&format!("a diverging lane: {}", SimdWidth::report(&widths)));
         for simd in widths {

@@ -207,8 +207,6 @@ derived! {
         omega,
         /// Run-up (docs/model.md §4b): rise rate of the reference speed [rad/s²], 0 for none.
         ramp_accel,
-        /// Run-up: time the ramp starts, settle_s \[s\].
-        ramp_start_s,
         /// Run-up: duration of the ramp \[s\].
         ramp_duration_s,
         /// Highest reference speed of the run (Ω, or the run-up's end speed) [rad/s].
@@ -402,7 +400,7 @@ impl Derived<f64> {
         let rpm = std::f64::consts::TAU / 60.0;
         let runup = p.runup_rate_rpm_per_s > 0.0;
         // a run-up starts at its start speed (the reference Ω of the initial state and the
-        // governor at t = 0); the ramp itself is `integrate::Ramped`
+        // governor at t = 0); the ramp itself is `rk4::Ramped`
         let omega = if runup {
             p.runup_start_rpm
         } else {
@@ -486,7 +484,6 @@ impl Derived<f64> {
             } else {
                 0.0
             },
-            ramp_start_s: if runup { p.settle_s } else { 0.0 },
             ramp_duration_s: if runup {
                 (p.runup_end_rpm - p.runup_start_rpm) / p.runup_rate_rpm_per_s
             } else {

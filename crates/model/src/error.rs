@@ -13,6 +13,21 @@ pub enum ModelError {
         /// The closest known names, best first.
         suggestions: Vec<String>,
     },
+    /// A simulation setting asked of a physical parameter set, or the other way round.
+    #[error(
+        "`{name}` is {}",
+        if *.simulation {
+            "a simulation setting, not a physical parameter (set it on the case's Simulation)"
+        } else {
+            "a physical parameter, not a simulation setting (set it on the case's Params)"
+        }
+    )]
+    WrongKind {
+        /// Canonical name.
+        name: String,
+        /// Whether it is a simulation setting.
+        simulation: bool,
+    },
     /// A parameter value outside what the model allows.
     #[error("parameter `{name}` = {value} is not allowed: {allowed}")]
     InvalidParameter {

@@ -35,7 +35,7 @@ pub enum Status {
     /// chaotic response); the measures are those of the last window.
     NotSettled,
     /// A state or a measure became non-finite, or a state left the range the model is
-    /// evaluated in ([`crate::integrate::state_is_sound`]); the measures are not defined.
+    /// evaluated in ([`crate::rk4::state_is_sound`]); the measures are not defined.
     Diverged,
     /// Every measure finite, but the response exceeds the model's own scales
     /// ([`Plausibility`], docs/model.md §10b): the equations no longer describe a driveline.

@@ -78,10 +78,15 @@ const MAX_PERIODS: Bound = Bound {
 /// `f64` and `u64`.
 pub const MAX_STEPS_PER_POINT: f64 = 1.0e12;
 
+/// Largest |angle| \[rad\] a sound state may hold in θ1, θ3, θ5 and the mesh phase ψ = N1·θP,
+/// the arguments of the joints' and the mesh's `sin`/`cos`: below it the batch's kernels
+/// reduce their argument exactly and agree with libm to about an ulp (beyond 2²⁰·π/2 ≈ 1.6e6
+/// their error grows with |x|, and past 2⁵⁰ they return NaN where libm does not).
+pub const MAX_ANGLE_RAD: f64 = 1.0e6;
+
 /// Largest mesh (or ripple) phase a fixed-mode run may reach at its nominal speed \[rad\]:
-/// half of [`crate::integrate::MAX_ANGLE_RAD`], so that only a state that runs away crosses
-/// that limit.
-pub const MAX_NOMINAL_PHASE_RAD: f64 = 0.5 * crate::integrate::MAX_ANGLE_RAD;
+/// half of [`MAX_ANGLE_RAD`], so that only a state that runs away crosses that limit.
+pub const MAX_NOMINAL_PHASE_RAD: f64 = 0.5 * MAX_ANGLE_RAD;
 
 /// Largest static twist |T|/k of a shaft under the mean torque \[rad\] (57°).
 pub const MAX_STATIC_TWIST_RAD: f64 = 1.0;
@@ -107,10 +112,27 @@ pub struct ParamSpec {
     pub source: &'static str,
     /// What the quantity is.
     pub doc: &'static str,
-    /// Reads the value from a parameter set.
-    pub get: fn(&Params) -> f64,
-    /// Writes the value into a parameter set (unchecked; see [`Params::set`]).
-    pub set: fn(&mut Params, f64),
+    /// Where the value lives: a field of [`Params`] or of [`Simulation`].
+    pub access: Access,
+}
+
+/// Where a named value lives, with its getter and (unchecked) setter.
+#[derive(Clone, Copy)]
+pub enum Access {
+    /// A physical quantity: a field of [`Params`].
+    Physics {
+        /// Reads the value.
+        get: fn(&Params) -> f64,
+        /// Writes the value (unchecked; see [`Params::set`]).
+        set: fn(&mut Params, f64),
+    },
+    /// A simulation setting: a field of [`Simulation`].
+    Simulation {
+        /// Reads the value.
+        get: fn(&Simulation) -> f64,
+        /// Writes the value (unchecked; see [`Simulation::set`]).
+        set: fn(&mut Simulation, f64),
+    },
 }
 
 impl std::fmt::Debug for ParamSpec {
@@ -124,6 +146,27 @@ impl std::fmt::Debug for ParamSpec {
 }
 
 impl ParamSpec {
+    /// Whether this is a simulation setting ([`Simulation`]) rather than a physical parameter.
+    pub fn is_simulation(&self) -> bool {
+        matches!(self.access, Access::Simulation { .. })
+    }
+
+    /// The value in `case`.
+    pub fn get(&self, case: &Case) -> f64 {
+        match self.access {
+            Access::Physics { get, .. } => get(&case.params),
+            Access::Simulation { get, .. } => get(&case.simulation),
+        }
+    }
+
+    /// Writes `value` into `case` without checking it (see [`Case::set`] for the checked form).
+    pub fn set_unchecked(&self, case: &mut Case, value: f64) {
+        match self.access {
+            Access::Physics { set, .. } => set(&mut case.params, value),
+            Access::Simulation { set, .. } => set(&mut case.simulation, value),
+        }
+    }
+
     /// The allowed range in words, e.g. `> 0 kg·m²` or `[0, 30) °`.
     pub fn allowed(&self) -> String {
         let unit = if self.unit == "-" { "" } else { self.unit };
@@ -199,12 +242,20 @@ impl ParamSpec {
 }
 
 macro_rules! params {
-    ($(
-        $(#[doc = $doc:literal])+
-        $name:ident : $unit:literal = $default:expr, $kind:ident, $min:expr, $max:expr,
-        $source:literal $(, design $dlo:expr => $dhi:expr)? ;
-    )*) => {
-        /// One parameter set: every quantity of the model in the unit its name carries.
+    (
+        physics {$(
+            $(#[doc = $doc:literal])+
+            $name:ident : $unit:literal = $default:expr, $kind:ident, $min:expr, $max:expr,
+            $source:literal $(, design $dlo:expr => $dhi:expr)? ;
+        )*}
+        simulation {$(
+            $(#[doc = $sdoc:literal])+
+            $sname:ident : $sunit:literal = $sdefault:expr, $skind:ident, $smin:expr,
+            $smax:expr, $ssource:literal ;
+        )*}
+    ) => {
+        /// One physical parameter set: every quantity of the driveline in the unit its name
+        /// carries. How it is solved (time step, steady-state rule) is a [`Simulation`].
         ///
         /// Build with [`Params::default`] (docs/model.md section 9) and change by field or by name
         /// ([`Params::set`]); check with [`Params::validate`] before integrating.
@@ -219,7 +270,30 @@ macro_rules! params {
             }
         }
 
-        /// Every parameter of the model, in the order `sweep params` prints them.
+        /// The simulation setting: how a parameter set is solved (docs/model.md §7, §7b) — the
+        /// RK4 step, and either the periodic steady state's rule or the fixed mode's settling
+        /// time and window. One setting is chosen per study and shared by all its points.
+        ///
+        /// Stored like [`Params`], one `f64` per named setting (the flag as 0 or 1, the period
+        /// counts as whole numbers), so that both are listed, set and checked by name through
+        /// the one table [`PARAMS`].
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct Simulation {
+            $( $(#[doc = $sdoc])+ pub $sname: f64, )*
+        }
+
+        impl Default for Simulation {
+            fn default() -> Self {
+                Self { $( $sname: $sdefault, )* }
+            }
+        }
+
+        /// The names of the simulation setting, in the order of [`PARAMS`] (where they come
+        /// last).
+        pub const SIMULATION_NAMES: &[&str] = &[$( stringify!($sname), )*];
+
+        /// Every name a case accepts, in the order `sweep params` prints them: the physical
+        /// parameters ([`Params`]), then the simulation setting ([`Simulation`]).
         pub static PARAMS: &[ParamSpec] = &[
             $( ParamSpec {
                 name: stringify!($name),
@@ -231,8 +305,25 @@ macro_rules! params {
                 design_range: params!(@design $($dlo, $dhi)?),
                 source: $source,
                 doc: concat!($($doc),+),
-                get: |p| p.$name,
-                set: |p, v| p.$name = v,
+                access: Access::Physics {
+                    get: |p| p.$name,
+                    set: |p, v| p.$name = v,
+                },
+            }, )*
+            $( ParamSpec {
+                name: stringify!($sname),
+                unit: $sunit,
+                default: $sdefault,
+                kind: Kind::$skind,
+                min: $smin,
+                max: $smax,
+                design_range: None,
+                source: $ssource,
+                doc: concat!($($sdoc),+),
+                access: Access::Simulation {
+                    get: |s| s.$sname,
+                    set: |s, v| s.$sname = v,
+                },
             }, )*
         ];
     };
@@ -244,6 +335,7 @@ macro_rules! params {
 pub const HARMONICS: usize = 4;
 
 params! {
+    physics {
     // --- Torsion: inertias -----------------------------------------------------------------
     /// Motor + flywheel inertia J_fw on node θ1 (design variable).
     flywheel_inertia_kgm2: "kg·m²" = 0.2, Real, ge(1e-6), le(1e4), "paper Table 5", design 0.1 => 0.3;
@@ -438,7 +530,8 @@ params! {
     governor_bandwidth_hz: "Hz" = 2.0, Real, ge(0.0), le(1e3), "assumed (docs/model.md §4)";
     /// ζ_c: speed-governor damping ratio.
     governor_damping_ratio: "-" = 0.7, Real, ge(0.0), le(100.0), "assumed (docs/model.md §4)";
-    // --- Simulation ------------------------------------------------------------------------
+    }
+    simulation {
     /// RK4 time step; at most the stability bound 2.78/ω_max.
     dt_s: "s" = 1.0e-5, Real, gt(0.0), le(1.0), "docs/model.md §7";
     /// Fixed mode only: settling time before the measurement window; a whole multiple of dt_s (not used in the periodic mode).
@@ -453,6 +546,7 @@ params! {
         max_settle_periods: "-" = 2000.0, Integer, ge(1.0), MAX_PERIODS, "docs/model.md §7b";
     /// Periodic mode: whole periods in the measurement window.
         window_periods: "-" = 1.0, Integer, ge(1.0), MAX_PERIODS, "docs/model.md §7b";
+    }
 }
 
 /// The description of the parameter called `name`, if the model has one.
@@ -483,18 +577,68 @@ pub fn lookup(name: &str) -> Result<&'static ParamSpec, ModelError> {
     })
 }
 
-impl Params {
-    /// The value of the parameter called `name`.
+/// One case as the front ends name it: a physical parameter set and the simulation setting
+/// it is solved with. Every name of [`PARAMS`] is a field of one of the two.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Case {
+    /// The physical parameters.
+    pub params: Params,
+    /// How they are solved.
+    pub simulation: Simulation,
+}
+
+impl Case {
+    /// The value called `name` (a parameter or a simulation setting).
     pub fn get(&self, name: &str) -> Result<f64, ModelError> {
-        Ok((lookup(name)?.get)(self))
+        Ok(lookup(name)?.get(self))
     }
 
-    /// Sets the parameter called `name`, checking its kind and range (not the checks that
-    /// involve several parameters: see [`Params::validate`]).
+    /// Sets the value called `name`, checking its kind and range (not the checks that involve
+    /// several values: see [`Case::validate`]). The one "set by name" of the front ends.
     pub fn set(&mut self, name: &str, value: f64) -> Result<(), ModelError> {
         let spec = lookup(name)?;
         spec.check(value)?;
-        (spec.set)(self, value);
+        spec.set_unchecked(self, value);
+        Ok(())
+    }
+
+    /// [`Params::validate`] of the parameters with this case's simulation setting.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        self.params.validate(&self.simulation)
+    }
+}
+
+/// The description of `name` when it is of the kind `simulation` asks for (a setting or a
+/// physical parameter), else the error a caller of the wrong type sees.
+fn lookup_in(name: &str, simulation: bool) -> Result<&'static ParamSpec, ModelError> {
+    let spec = lookup(name)?;
+    if spec.is_simulation() == simulation {
+        return Ok(spec);
+    }
+    Err(ModelError::WrongKind {
+        name: name.to_string(),
+        simulation: spec.is_simulation(),
+    })
+}
+
+impl Params {
+    /// The value of the physical parameter called `name` (a simulation setting is not one:
+    /// see [`Case::get`]).
+    pub fn get(&self, name: &str) -> Result<f64, ModelError> {
+        match lookup_in(name, false)?.access {
+            Access::Physics { get, .. } => Ok(get(self)),
+            Access::Simulation { .. } => unreachable!("checked by lookup_in"),
+        }
+    }
+
+    /// Sets the physical parameter called `name`, checking its kind and range (not the checks
+    /// that involve several parameters: see [`Params::validate`]).
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), ModelError> {
+        let spec = lookup_in(name, false)?;
+        spec.check(value)?;
+        if let Access::Physics { set, .. } = spec.access {
+            set(self, value);
+        }
         Ok(())
     }
 
@@ -546,13 +690,30 @@ impl Params {
                 .to_radians()
                 .sin()
     }
+}
 
-    /// Number of RK4 steps in the settling time.
+impl Simulation {
+    /// Sets the simulation setting called `name`, checking its kind and range.
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), ModelError> {
+        let spec = lookup_in(name, true)?;
+        spec.check(value)?;
+        if let Access::Simulation { set, .. } = spec.access {
+            set(self, value);
+        }
+        Ok(())
+    }
+
+    /// Whether points are measured on the periodic steady state (else the fixed mode).
+    pub fn periodic(&self) -> bool {
+        self.periodic_steady_state != 0.0
+    }
+
+    /// Number of RK4 steps in the settling time (fixed mode).
     pub fn settle_steps(&self) -> u64 {
         (self.settle_s / self.dt_s).round() as u64
     }
 
-    /// Number of RK4 steps (and samples) in the measurement window, N_w.
+    /// Number of RK4 steps (and samples) in the measurement window, N_w (fixed mode).
     pub fn window_steps(&self) -> u64 {
         (self.window_s / self.dt_s).round() as u64
     }
@@ -598,12 +759,14 @@ mod tests {
         let n = names.len();
         names.dedup();
         assert_eq!(names.len(), n);
-        Params::default().validate_without_stability().unwrap();
+        Params::default()
+            .validate_without_stability(&Simulation::default())
+            .unwrap();
     }
 
     #[test]
     fn get_set_round_trip_by_name() {
-        let mut p = Params::default();
+        let mut case = Case::default();
         for (i, s) in PARAMS.iter().enumerate() {
             let v = match s.kind {
                 Kind::Flag => 1.0 - s.default,
@@ -611,8 +774,15 @@ mod tests {
                 _ if s.default.is_nan() => 0.01,
                 _ => s.default * 1.01 + 1e-3 * (i as f64 + 1.0) * f64::from(s.default == 0.0),
             };
-            (s.set)(&mut p, v);
-            assert_eq!(p.get(s.name).unwrap(), v, "{}", s.name);
+            let before = case;
+            s.set_unchecked(&mut case, v);
+            assert_eq!(case.get(s.name).unwrap(), v, "{}", s.name);
+            // the other half of the case is untouched
+            if s.is_simulation() {
+                assert_eq!(case.params, before.params, "{} is a setting", s.name);
+            } else {
+                assert_eq!(case.simulation, before.simulation, "{} is physics", s.name);
+            }
         }
     }
 
@@ -637,20 +807,47 @@ mod tests {
         assert!(p.set("mesh_damping_ratio", -0.1).is_err());
         assert!(p.set("pinion_teeth", 10.5).is_err());
         assert!(p.set("stiffness_from_geometry", 0.5).is_err());
+        let sim = Simulation::default();
         p.support_span_mm = 673.9;
-        let e = p.validate_without_stability().unwrap_err().to_string();
+        let e = p.validate_without_stability(&sim).unwrap_err().to_string();
         assert!(e.contains("support_span_mm"), "{e}");
-        let mut p = Params::default();
-        p.periodic_steady_state = 0.0;
-        p.settle_s = 0.100_005;
-        let e = p.validate_without_stability().unwrap_err().to_string();
+        let p = Params::default();
+        let mut fixed = sim;
+        fixed.periodic_steady_state = 0.0;
+        fixed.settle_s = 0.100_005;
+        let e = p
+            .validate_without_stability(&fixed)
+            .unwrap_err()
+            .to_string();
         assert!(
             e.contains("settle_s") && e.contains("whole multiple"),
             "{e}"
         );
         let mut p = Params::default();
         p.axis_offset_mm = 120.0;
-        assert!(p.validate_without_stability().is_err());
+        assert!(p.validate_without_stability(&sim).is_err());
+    }
+
+    #[test]
+    fn each_name_sets_its_own_half_of_a_case() {
+        // the simulation setting is the table's tail, and only a Case (or Simulation) sets it
+        let first = PARAMS.iter().position(|s| s.is_simulation()).unwrap();
+        assert!(PARAMS[first..].iter().all(|s| s.is_simulation()));
+        let names: Vec<_> = PARAMS[first..].iter().map(|s| s.name).collect();
+        assert_eq!(names, SIMULATION_NAMES);
+        let mut case = Case::default();
+        case.set("steady_tol", 1e-7).unwrap();
+        case.set("backlash_mm", 0.12).unwrap();
+        assert_eq!(case.simulation.steady_tol, 1e-7);
+        assert_eq!(case.params.backlash_mm, 0.12);
+        assert!(case.set("steady_tol", 0.0).is_err());
+        let mut p = Params::default();
+        let e = p.set("dt_s", 2e-5).unwrap_err().to_string();
+        assert!(e.contains("simulation setting"), "{e}");
+        let mut sim = Simulation::default();
+        assert!(sim.set("backlash_mm", 0.1).is_err());
+        sim.set("window_periods", 3.0).unwrap();
+        assert_eq!(sim.window_periods, 3.0);
     }
 
     #[test]

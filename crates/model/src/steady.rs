@@ -38,9 +38,35 @@ use faer::Mat;
 
 use crate::driveline::{idx, rhs, Derived, State, N_STATE};
 use crate::error::ModelError;
-use crate::integrate::RunInfo;
 use crate::measures::{Measures, Status};
-use crate::params::Params;
+use crate::params::{Params, Simulation};
+
+/// How one point's answer was reached (the dataset columns beside the measures).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunInfo {
+    /// Periodic mode: estimated largest relative error of the measures (contact fractions
+    /// aside) against the exact orbit \[-\], infinite while no estimate exists; `None` in
+    /// the fixed mode.
+    pub steady_error: Option<f64>,
+    /// Periodic mode: periods integrated before the window; `None` in the fixed mode.
+    pub settle_periods: Option<u32>,
+    /// The RK4 step used \[s\]: T_p/ceil(T_p/dt_s) in the periodic mode, dt_s in the fixed one.
+    pub dt_used_s: f64,
+    /// RK4 steps the point cost (settling and window).
+    pub set_steps: u64,
+}
+
+impl RunInfo {
+    /// The information of a fixed-mode run of `steps` steps of `dt_s`.
+    pub fn fixed(dt_s: f64, steps: u64) -> Self {
+        Self {
+            steady_error: None,
+            settle_periods: None,
+            dt_used_s: dt_s,
+            set_steps: steps,
+        }
+    }
+}
 
 /// Whole multiples of the shaft period tried for the common period, in order.
 pub const PERIOD_MULTIPLES: [u32; 4] = [1, 2, 3, 4];
@@ -66,8 +92,9 @@ pub struct Period {
 }
 
 impl Period {
-    /// The period of `p` (docs/model.md §7b), or an error naming the parameter that has none.
-    pub fn of(p: &Params) -> Result<Self, ModelError> {
+    /// The period of `p` stepped at most `dt_s` \[s\] at a time (docs/model.md §7b), or an
+    /// error naming the parameter that has none.
+    pub fn of(p: &Params, dt_s: f64) -> Result<Self, ModelError> {
         if p.speed_rpm <= 0.0 {
             return Err(ModelError::InvalidParameter {
                 name: "speed_rpm".into(),
@@ -94,7 +121,7 @@ impl Period {
             })?;
         let period_s = f64::from(q) * 60.0 / p.speed_rpm;
         // ceil, forgiving the rounding of a period that is a whole number of dt_s
-        let ratio = period_s / p.dt_s;
+        let ratio = period_s / dt_s;
         let steps = ((ratio * (1.0 - 1e-12)).ceil() as u64).max(1);
         let shaft_turn_rad = std::f64::consts::TAU * f64::from(q);
         Ok(Self {
@@ -256,12 +283,12 @@ pub struct SteadyOptions {
 }
 
 impl SteadyOptions {
-    /// The options of a parameter set.
-    pub fn of(p: &Params) -> Self {
+    /// The options of a simulation setting.
+    pub fn of(sim: &Simulation) -> Self {
         Self {
-            tol: p.steady_tol,
-            max_settle_periods: p.max_settle_periods as u32,
-            window_periods: p.window_periods as u32,
+            tol: sim.steady_tol,
+            max_settle_periods: sim.max_settle_periods as u32,
+            window_periods: sim.window_periods as u32,
         }
     }
 }
@@ -464,17 +491,18 @@ mod tests {
     #[test]
     fn period_of_orders() {
         let mut p = Params::default();
-        let t = Period::of(&p).unwrap();
+        let dt = Simulation::default().dt_s;
+        let t = Period::of(&p, dt).unwrap();
         assert_eq!((t.revolutions, t.steps), (1, 4000));
         assert!((t.period_s - 0.04).abs() < 1e-15);
         p.fluct_order = 1.5;
-        assert_eq!(Period::of(&p).unwrap().revolutions, 2);
+        assert_eq!(Period::of(&p, dt).unwrap().revolutions, 2);
         p.fluct_order = 0.3;
-        assert!(Period::of(&p).is_err());
+        assert!(Period::of(&p, dt).is_err());
         p.fluct_order = 2.0;
         p.speed_rpm = 1234.5;
-        let t = Period::of(&p).unwrap();
-        assert!(t.dt_s <= p.dt_s && t.dt_s * (t.steps as f64) - t.period_s < 1e-15);
-        assert!(t.period_s / (t.steps - 1) as f64 > p.dt_s);
+        let t = Period::of(&p, dt).unwrap();
+        assert!(t.dt_s <= dt && t.dt_s * (t.steps as f64) - t.period_s < 1e-15);
+        assert!(t.period_s / (t.steps - 1) as f64 > dt);
     }
 }

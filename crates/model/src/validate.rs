@@ -2,12 +2,24 @@
 //! several parameters, the common period of the periodic mode ([`crate::steady::Period`]) and
 //! the RK4 stability bound of the linearised modes ([`crate::modes()`]). `params` itself knows
 //! only each quantity's own range, so the path of the crate's modules has no circle:
-//! `params` ← `driveline` ← `modes`, `steady` ← `validate`.
+//! `params` ← `driveline` ← `modes`, `steady` ← `validate`. A set is valid only with the
+//! simulation setting it is solved with ([`Simulation`]): the period, the step counts and the
+//! stability bound all involve dt.
 
 use crate::error::ModelError;
 use crate::params::{
-    Params, MAX_NOMINAL_PHASE_RAD, MAX_STATIC_TWIST_RAD, MAX_STEPS_PER_POINT, MIN_LEVER_MM, PARAMS,
+    Case, Params, Simulation, MAX_NOMINAL_PHASE_RAD, MAX_STATIC_TWIST_RAD, MAX_STEPS_PER_POINT,
+    MIN_LEVER_MM, PARAMS,
 };
+
+/// The error of a value outside what the model allows, in words.
+fn invalid(name: &str, value: f64, allowed: String) -> ModelError {
+    ModelError::InvalidParameter {
+        name: name.to_string(),
+        value,
+        allowed,
+    }
+}
 
 impl Params {
     /// Checks every parameter's own range, then the checks that involve several of them:
@@ -18,14 +30,14 @@ impl Params {
     /// fixed mode settle and window whole multiples of dt, at most [`MAX_STEPS_PER_POINT`]
     /// steps and a final mesh phase at most [`MAX_NOMINAL_PHASE_RAD`], then a finite modal
     /// analysis and dt within its RK4 stability bound.
-    pub fn validate(&self) -> Result<(), ModelError> {
-        self.validate_without_stability()?;
+    pub fn validate(&self, sim: &Simulation) -> Result<(), ModelError> {
+        self.validate_without_stability(sim)?;
         // an overflowed analysis (a non-finite frequency or bound) is an error of `modes`
         let modes = crate::modes::modes(self)?;
         let (bound_s, index) = modes.stability_bound_s();
-        if self.dt_s > bound_s {
+        if sim.dt_s > bound_s {
             return Err(ModelError::UnstableStep {
-                dt_s: self.dt_s,
+                dt_s: sim.dt_s,
                 bound_s,
                 mode_index: index + 1,
                 frequency_hz: modes.frequencies_hz[index],
@@ -37,13 +49,8 @@ impl Params {
 
     /// A run-up (docs/model.md §4b) is a transient of the fixed mode whose window covers the
     /// ramp, from a start speed below its end speed.
-    fn check_runup(&self) -> Result<(), ModelError> {
-        let invalid = |name: &str, value: f64, allowed: String| ModelError::InvalidParameter {
-            name: name.to_string(),
-            value,
-            allowed,
-        };
-        if self.periodic_steady_state != 0.0 {
+    fn check_runup(&self, sim: &Simulation) -> Result<(), ModelError> {
+        if sim.periodic_steady_state != 0.0 {
             return Err(invalid(
                 "runup_rate_rpm_per_s",
                 self.runup_rate_rpm_per_s,
@@ -63,10 +70,10 @@ impl Params {
             ));
         }
         let ramp_s = (self.runup_end_rpm - self.runup_start_rpm) / self.runup_rate_rpm_per_s;
-        if self.window_s < ramp_s * (1.0 - 1e-12) {
+        if sim.window_s < ramp_s * (1.0 - 1e-12) {
             return Err(invalid(
                 "window_s",
-                self.window_s,
+                sim.window_s,
                 format!(
                     "at least the ramp's duration (runup_end_rpm − runup_start_rpm)/runup_rate_rpm_per_s \
                      = {ramp_s} s in a run-up: the window records the whole ramp"
@@ -77,15 +84,14 @@ impl Params {
     }
 
     /// [`Params::validate`] without the stability bound (which needs a modal analysis).
-    pub fn validate_without_stability(&self) -> Result<(), ModelError> {
-        for spec in PARAMS {
-            spec.check((spec.get)(self))?;
-        }
-        let invalid = |name: &str, value: f64, allowed: String| ModelError::InvalidParameter {
-            name: name.to_string(),
-            value,
-            allowed,
+    pub fn validate_without_stability(&self, sim: &Simulation) -> Result<(), ModelError> {
+        let case = Case {
+            params: *self,
+            simulation: *sim,
         };
+        for spec in PARAMS {
+            spec.check(spec.get(&case))?;
+        }
         if self.support_span_mm > self.intermediate_shaft_length_mm - MIN_LEVER_MM {
             return Err(invalid(
                 "support_span_mm",
@@ -145,42 +151,55 @@ impl Params {
         }
         self.check_static_twist()?;
         if self.runup_rate_rpm_per_s > 0.0 {
-            self.check_runup()?;
+            self.check_runup(sim)?;
         }
-        if self.periodic_steady_state != 0.0 {
+        if sim.periodic_steady_state != 0.0 {
             // the periodic mode needs a common period; settle_s and window_s are not used
-            let period = crate::steady::Period::of(self)?;
-            let periods = self.max_settle_periods + self.window_periods + 1.0;
-            let steps = period.steps as f64 * periods;
-            if steps > MAX_STEPS_PER_POINT {
-                let allowed =
-                    (MAX_STEPS_PER_POINT / period.steps as f64).floor() - self.window_periods - 1.0;
-                if allowed < 1.0 {
-                    return Err(invalid(
-                        "speed_rpm",
-                        self.speed_rpm,
-                        format!(
-                            "a speed whose period T_p = {:e} s spans fewer steps of dt_s = {:e} s \
-                             ({} now) than {MAX_STEPS_PER_POINT:e}/(window_periods + 2) RK4 steps",
-                            period.period_s, self.dt_s, period.steps
-                        ),
-                    ));
-                }
+            return self.check_periodic(sim);
+        }
+        self.check_fixed(sim)
+    }
+
+    /// The periodic mode's checks: a common period, and at most [`MAX_STEPS_PER_POINT`] steps
+    /// over max_settle_periods + window_periods + 1 periods.
+    fn check_periodic(&self, sim: &Simulation) -> Result<(), ModelError> {
+        // the periodic mode needs a common period; settle_s and window_s are not used
+        let period = crate::steady::Period::of(self, sim.dt_s)?;
+        let periods = sim.max_settle_periods + sim.window_periods + 1.0;
+        let steps = period.steps as f64 * periods;
+        if steps > MAX_STEPS_PER_POINT {
+            let allowed =
+                (MAX_STEPS_PER_POINT / period.steps as f64).floor() - sim.window_periods - 1.0;
+            if allowed < 1.0 {
                 return Err(invalid(
-                    "max_settle_periods",
-                    self.max_settle_periods,
+                    "speed_rpm",
+                    self.speed_rpm,
                     format!(
-                        "at most {allowed} here: {} steps per period (T_p = {:e} s at dt_s = {:e} s) \
-                         times (max_settle_periods + window_periods + 1) must not exceed \
-                         {MAX_STEPS_PER_POINT:e} RK4 steps per point",
-                        period.steps, period.period_s, self.dt_s
+                        "a speed whose period T_p = {:e} s spans fewer steps of dt_s = {:e} s \
+                         ({} now) than {MAX_STEPS_PER_POINT:e}/(window_periods + 2) RK4 steps",
+                        period.period_s, sim.dt_s, period.steps
                     ),
                 ));
             }
-            return Ok(());
+            return Err(invalid(
+                "max_settle_periods",
+                sim.max_settle_periods,
+                format!(
+                    "at most {allowed} here: {} steps per period (T_p = {:e} s at dt_s = {:e} s) \
+                     times (max_settle_periods + window_periods + 1) must not exceed \
+                     {MAX_STEPS_PER_POINT:e} RK4 steps per point",
+                    period.steps, period.period_s, sim.dt_s
+                ),
+            ));
         }
-        for (name, value) in [("settle_s", self.settle_s), ("window_s", self.window_s)] {
-            let n = value / self.dt_s;
+        Ok(())
+    }
+
+    /// The fixed mode's checks: settle_s and window_s whole multiples of dt_s, at most
+    /// [`MAX_STEPS_PER_POINT`] steps, and a final mesh phase at most [`MAX_NOMINAL_PHASE_RAD`].
+    fn check_fixed(&self, sim: &Simulation) -> Result<(), ModelError> {
+        for (name, value) in [("settle_s", sim.settle_s), ("window_s", sim.window_s)] {
+            let n = value / sim.dt_s;
             if n > MAX_STEPS_PER_POINT {
                 return Err(invalid(
                     name,
@@ -188,8 +207,8 @@ impl Params {
                     format!(
                         "at most {:e} s: {MAX_STEPS_PER_POINT:e} steps of dt_s = {:e} s \
                          ({name}/dt_s = {n:e})",
-                        MAX_STEPS_PER_POINT * self.dt_s,
-                        self.dt_s
+                        MAX_STEPS_PER_POINT * sim.dt_s,
+                        sim.dt_s
                     ),
                 ));
             }
@@ -199,21 +218,21 @@ impl Params {
                     value,
                     format!(
                         "a whole multiple of dt_s = {:e} s ({name}/dt_s = {n})",
-                        self.dt_s
+                        sim.dt_s
                     ),
                 ));
             }
         }
-        let total = (self.settle_s + self.window_s) / self.dt_s;
+        let total = (sim.settle_s + sim.window_s) / sim.dt_s;
         if total > MAX_STEPS_PER_POINT {
             return Err(invalid(
                 "settle_s",
-                self.settle_s,
+                sim.settle_s,
                 format!(
                     "settle_s + window_s at most {:e} s: {MAX_STEPS_PER_POINT:e} RK4 steps of \
                      dt_s = {:e} s per point",
-                    MAX_STEPS_PER_POINT * self.dt_s,
-                    self.dt_s
+                    MAX_STEPS_PER_POINT * sim.dt_s,
+                    sim.dt_s
                 ),
             ));
         }
@@ -224,11 +243,11 @@ impl Params {
             * self.speed_rpm
             * std::f64::consts::TAU
             / 60.0;
-        let end_s = self.settle_s + self.window_s;
+        let end_s = sim.settle_s + sim.window_s;
         if rate * end_s > MAX_NOMINAL_PHASE_RAD {
             return Err(invalid(
                 "settle_s",
-                self.settle_s,
+                sim.settle_s,
                 format!(
                     "settle_s + window_s at most {:e} s at {} rpm: the mesh phase N1·Ω·t (or the \
                      ripple phase n_e·Ω·t) must stay below {MAX_NOMINAL_PHASE_RAD:e} rad",

@@ -3,7 +3,7 @@
 use drivesweep_model::batch::{simulate_batch, simulate_validated, validate_batch, BatchOptions};
 use drivesweep_model::integrate::run_scalar;
 use drivesweep_model::lanes::SimdWidth;
-use drivesweep_model::{simulate, Derived, Params, Status};
+use drivesweep_model::{simulate, Derived, Params, Simulation, Status};
 
 /// Writes a line straight to this process's stderr, past libtest's output capture, so that
 /// `cargo test` shows it for a passing test too (which SIMD widths really ran).
@@ -28,7 +28,18 @@ impl SplitMix {
     }
 }
 
-/// Parameter sets drawn across Table 5's ranges, the damping ratios and 500–4000 rpm.
+/// The fixed mode of [`random_sets`]: 0.02 s of settling, a 0.02 s window.
+fn fixed() -> Simulation {
+    Simulation {
+        periodic_steady_state: 0.0,
+        settle_s: 0.02,
+        window_s: 0.02,
+        ..Simulation::default()
+    }
+}
+
+/// Parameter sets drawn across Table 5's ranges, the damping ratios and 500–4000 rpm (solved
+/// in the fixed mode, [`fixed`]).
 fn random_sets(n: usize, seed: u64) -> Vec<Params> {
     let mut rng = SplitMix(seed);
     (0..n)
@@ -40,9 +51,6 @@ fn random_sets(n: usize, seed: u64) -> Vec<Params> {
             shaft_damping_ratio: rng.uniform(0.005, 0.075),
             mesh_damping_ratio: rng.uniform(0.03, 0.17),
             speed_rpm: rng.uniform(500.0, 4000.0),
-            periodic_steady_state: 0.0,
-            settle_s: 0.02,
-            window_s: 0.02,
             ..Params::default()
         })
         .collect()
@@ -59,10 +67,11 @@ fn rel(a: f64, b: f64) -> f64 {
 #[test]
 fn batch_equals_scalar_reference_on_random_sets() {
     let sets = random_sets(1000, 20221012);
-    let batch = simulate_batch(&sets, &BatchOptions::default()).unwrap();
+    let sim = fixed();
+    let batch = simulate_batch(&sets, &sim, &BatchOptions::default()).unwrap();
     let mut worst = (0.0, 0, 0);
     for (i, (p, b)) in sets.iter().zip(&batch).enumerate() {
-        let s = simulate(p).unwrap();
+        let s = simulate(p, &sim).unwrap();
         assert_eq!(s.status, b.status, "set {i}");
         let (s, b) = (
             s.measures.unwrap().to_array(),
@@ -88,7 +97,8 @@ fn batch_equals_scalar_reference_on_random_sets() {
 #[test]
 fn every_simd_width_agrees_with_the_scalar_reference() {
     let sets = random_sets(24, 7);
-    let reference: Vec<_> = sets.iter().map(|p| simulate(p).unwrap()).collect();
+    let sim = fixed();
+    let reference: Vec<_> = sets.iter().map(|p| simulate(p, &sim).unwrap()).collect();
     let widths = SimdWidth::all_here();
     announce(&format!(
         "batch = scalar reference: {}",
@@ -101,7 +111,7 @@ fn every_simd_width_agrees_with_the_scalar_reference() {
             simd: Some(simd),
             ..BatchOptions::default()
         };
-        let out = simulate_batch(&sets, &options).unwrap();
+        let out = simulate_batch(&sets, &sim, &options).unwrap();
         for (r, o) in reference.iter().zip(&out) {
             let (a, b) = (
                 r.measures.unwrap().to_array(),
@@ -123,6 +133,7 @@ fn every_simd_width_agrees_with_the_scalar_reference() {
 fn results_are_bitwise_identical_whatever_threads_chunks_and_width() {
     // 37 sets: not a multiple of any lane width, so padding is exercised too.
     let sets = random_sets(37, 99);
+    let sim = fixed();
     let run = |threads: usize, chunk_sets: usize, simd: SimdWidth| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -131,6 +142,7 @@ fn results_are_bitwise_identical_whatever_threads_chunks_and_width() {
         pool.install(|| {
             simulate_batch(
                 &sets,
+                &sim,
                 &BatchOptions {
                     chunk_sets,
                     simd: Some(simd),
@@ -163,7 +175,7 @@ fn results_are_bitwise_identical_whatever_threads_chunks_and_width() {
     // and the order of sets in a batch does not matter
     let mut reversed = sets.clone();
     reversed.reverse();
-    let out = simulate_batch(&reversed, &BatchOptions::default()).unwrap();
+    let out = simulate_batch(&reversed, &sim, &BatchOptions::default()).unwrap();
     let mut back = bits(out);
     let chunks: Vec<Vec<u64>> = back.chunks(12).map(|c| c.to_vec()).rev().collect();
     back = chunks.concat();
@@ -176,15 +188,16 @@ fn a_diverged_set_is_reported_and_the_batch_goes_on() {
     // stability, a 1e300 N·m excitation beyond fluct_torque_nm's range), so build divergence
     // from a huge excitation past validation, as `simulate_validated` allows.
     let mut sets = random_sets(9, 5);
-    let setting = validate_batch(&sets).unwrap();
+    let sim = fixed();
+    let setting = validate_batch(&sets, &sim).unwrap();
     sets[4].fluct_torque_nm = 1e300;
-    assert!(sets[4].validate().is_err());
+    assert!(sets[4].validate(&sim).is_err());
     let out = simulate_validated(&sets, &setting, &BatchOptions::default());
     assert_eq!(out[4].status, Status::Diverged);
     assert!(out[4].measures.is_none());
     for (i, o) in out.iter().enumerate() {
         if i != 4 {
-            let alone = simulate(&sets[i]).unwrap();
+            let alone = simulate(&sets[i], &sim).unwrap();
             assert_eq!(o.status, Status::Ok);
             let (a, b) = (
                 alone.measures.unwrap().to_array(),
@@ -196,13 +209,25 @@ fn a_diverged_set_is_reported_and_the_batch_goes_on() {
         }
     }
     let d = Derived::new(&sets[4]);
-    assert_eq!(run_scalar(&d, &sets[4], |_| {}).status, Status::Diverged);
+    assert_eq!(run_scalar(&d, &sim, |_| {}).status, Status::Diverged);
+}
+
+/// The periodic mode of [`periodic_sets`]: a short search (a tolerance of 1e-7 within 4
+/// periods) and `window_periods` periods in the window.
+fn periodic(window_periods: f64) -> Simulation {
+    Simulation {
+        steady_tol: 1e-7,
+        max_settle_periods: 4.0,
+        window_periods,
+        ..Simulation::default()
+    }
 }
 
 /// Sets for the periodic mode: random speeds (so different periods and steps in one group),
-/// damping across its range, and a short search so that points stop after different numbers
-/// of periods, some settled and some not, and lanes are refilled at different steps.
-fn periodic_sets(n: usize, seed: u64, window_periods: f64) -> Vec<Params> {
+/// damping across its range, and (with [`periodic`]) a short search so that points stop after
+/// different numbers of periods, some settled and some not, and lanes are refilled at
+/// different steps.
+fn periodic_sets(n: usize, seed: u64) -> Vec<Params> {
     let mut rng = SplitMix(seed);
     (0..n)
         .map(|_| Params {
@@ -211,9 +236,6 @@ fn periodic_sets(n: usize, seed: u64, window_periods: f64) -> Vec<Params> {
             shaft_damping_ratio: rng.uniform(0.005, 0.075),
             mesh_damping_ratio: rng.uniform(0.03, 0.17),
             speed_rpm: rng.uniform(1200.0, 2500.0),
-            steady_tol: 1e-7,
-            max_settle_periods: 4.0,
-            window_periods,
             ..Params::default()
         })
         .collect()
@@ -241,12 +263,14 @@ fn outcome_bits(o: &drivesweep_model::batch::SetOutcome) -> Vec<u64> {
 fn periodic_batch_is_bitwise_the_scalar_run_whatever_threads_chunks_width_and_order() {
     for window_periods in [1.0, 2.0] {
         // 29 sets: not a multiple of any lane width
-        let sets = periodic_sets(29, 11 + window_periods as u64, window_periods);
+        let sets = periodic_sets(29, 11 + window_periods as u64);
+        let sim = periodic(window_periods);
         // The scalar reference computes sin/cos with the platform's libm, the lanes with the
         // engine's own kernels (equal to 1e-9; see `lanes`): the batch agrees with it to that,
         // and bitwise with itself at every width, thread count, chunk size and order.
         let one_lane = simulate_batch(
             &sets,
+            &sim,
             &BatchOptions {
                 chunk_sets: 1,
                 simd: Some(SimdWidth::Scalar),
@@ -255,7 +279,7 @@ fn periodic_batch_is_bitwise_the_scalar_run_whatever_threads_chunks_width_and_or
         )
         .unwrap();
         for (p, b) in sets.iter().zip(&one_lane) {
-            let s = simulate(p).unwrap();
+            let s = simulate(p, &sim).unwrap();
             assert_eq!(
                 (
                     s.status,
@@ -307,6 +331,7 @@ fn periodic_batch_is_bitwise_the_scalar_run_whatever_threads_chunks_width_and_or
                 let out = pool.install(|| {
                     simulate_batch(
                         &sets,
+                        &sim,
                         &BatchOptions {
                             chunk_sets: chunk,
                             simd: Some(simd),
@@ -324,7 +349,7 @@ fn periodic_batch_is_bitwise_the_scalar_run_whatever_threads_chunks_width_and_or
         }
         let mut reversed = sets.clone();
         reversed.reverse();
-        let out = simulate_batch(&reversed, &BatchOptions::default()).unwrap();
+        let out = simulate_batch(&reversed, &sim, &BatchOptions::default()).unwrap();
         let mut bits: Vec<Vec<u64>> = out.iter().map(outcome_bits).collect();
         bits.reverse();
         assert_eq!(bits, scalar, "reversed order");
@@ -336,15 +361,16 @@ fn a_lane_is_refilled_as_soon_as_its_point_is_done() {
     // One slow point (low damping, near a torsional resonance) among quick ones: the group's
     // cost is the sum of what each point needs, which the per-point counts report, and every
     // count is a whole number of that point's periods.
-    let mut sets = periodic_sets(16, 3, 1.0);
-    for p in sets.iter_mut() {
-        p.max_settle_periods = 40.0;
-        p.steady_tol = 1e-6;
-    }
+    let mut sets = periodic_sets(16, 3);
+    let sim = Simulation {
+        max_settle_periods: 40.0,
+        steady_tol: 1e-6,
+        ..periodic(1.0)
+    };
     sets[2].shaft_damping_ratio = 0.005;
-    let out = simulate_batch(&sets, &BatchOptions::default()).unwrap();
+    let out = simulate_batch(&sets, &sim, &BatchOptions::default()).unwrap();
     for (p, o) in sets.iter().zip(&out) {
-        let period = drivesweep_model::Period::of(p).unwrap();
+        let period = drivesweep_model::Period::of(p, sim.dt_s).unwrap();
         assert_eq!(o.status, Status::Ok, "{p:?} {o:?}");
         assert_eq!(o.info.dt_used_s, period.dt_s);
         let periods = o.info.settle_periods.unwrap() as u64 + 1;
@@ -355,15 +381,16 @@ fn a_lane_is_refilled_as_soon_as_its_point_is_done() {
 
 #[test]
 fn a_diverging_point_in_a_periodic_batch_is_reported_and_its_lane_reused() {
-    let mut sets = periodic_sets(12, 5, 1.0);
-    let setting = validate_batch(&sets).unwrap();
+    let mut sets = periodic_sets(12, 5);
+    let sim = periodic(1.0);
+    let setting = validate_batch(&sets, &sim).unwrap();
     sets[3].fluct_torque_nm = 1e300; // beyond its range: past validation on purpose
     let out = simulate_validated(&sets, &setting, &BatchOptions::default());
     assert_eq!(out[3].status, Status::Diverged);
     assert!(out[3].measures.is_none());
     for (i, o) in out.iter().enumerate() {
         if i != 3 {
-            let alone = simulate(&sets[i]).unwrap();
+            let alone = simulate(&sets[i], &sim).unwrap();
             assert_eq!(
                 (o.status, o.info.settle_periods, o.info.set_steps),
                 (

@@ -4,16 +4,17 @@
 use drivesweep_model::batch::{simulate_batch, BatchOptions};
 use drivesweep_model::integrate::simulate_with;
 use drivesweep_model::orders::{Order, OrderAccumulator, OrderList, MAX_ORDERS, N_SIGNALS};
-use drivesweep_model::{simulate, Derived, Params, Period, Status};
+use drivesweep_model::{simulate, Derived, Params, Period, Simulation, Status};
 
 /// The window's samples of every order signal, in the order of `SIGNALS` (torsion in rad).
-fn window_signals(p: &Params) -> Vec<[f64; N_SIGNALS]> {
+fn window_signals(p: &Params, sim: &Simulation) -> Vec<[f64; N_SIGNALS]> {
     use drivesweep_model::driveline::idx::*;
     use drivesweep_model::N_DOF;
     let omega = p.speed_rpm * std::f64::consts::TAU / 60.0;
     let mut rows = Vec::new();
     simulate_with(
         p,
+        sim,
         &OrderList::none(),
         Some(&mut |s: &drivesweep_model::Sample<'_>| {
             rows.push([
@@ -62,8 +63,9 @@ fn amplitudes_of(
 #[test]
 fn order_powers_add_up_to_the_mean_square() {
     let p = Params::default();
-    let period = Period::of(&p).unwrap();
-    let rows = window_signals(&p);
+    let sim = Simulation::default();
+    let period = Period::of(&p, sim.dt_s).unwrap();
+    let rows = window_signals(&p, &sim);
     let n = rows.len();
     assert_eq!(n as u64, period.steps);
     let q = f64::from(period.revolutions);
@@ -98,12 +100,13 @@ fn order_powers_add_up_to_the_mean_square() {
 #[test]
 fn reported_orders_are_the_windows_and_follow_the_excitation() {
     let p = Params::default();
-    let period = Period::of(&p).unwrap();
+    let sim = Simulation::default();
+    let period = Period::of(&p, sim.dt_s).unwrap();
     let list = OrderList::default();
-    let out = simulate_with(&p, &list, None).unwrap();
+    let out = simulate_with(&p, &sim, &list, None).unwrap();
     assert_eq!(out.status, Status::Ok);
     let got = out.orders.unwrap();
-    let rows = window_signals(&p);
+    let rows = window_signals(&p, &sim);
     let want = amplitudes_of(&p, period.dt_s, &rows, list.orders());
     for (j, w) in want.iter().enumerate() {
         for s in 0..N_SIGNALS {
@@ -129,11 +132,18 @@ fn reported_orders_are_the_windows_and_follow_the_excitation() {
 /// On the orbit one period and three give the same amplitudes (to the steady tolerance).
 #[test]
 fn one_period_and_three_agree() {
-    let one = simulate(&Params::default()).unwrap().orders.unwrap();
-    let three = simulate(&Params {
-        window_periods: 3.0,
-        ..Params::default()
-    })
+    let p = Params::default();
+    let one = simulate(&p, &Simulation::default())
+        .unwrap()
+        .orders
+        .unwrap();
+    let three = simulate(
+        &p,
+        &Simulation {
+            window_periods: 3.0,
+            ..Simulation::default()
+        },
+    )
     .unwrap()
     .orders
     .unwrap();
@@ -162,19 +172,22 @@ fn batch_orders_equal_scalar_orders() {
             .map(|i| Params {
                 speed_rpm: 900.0 + 250.0 * i as f64,
                 fluct_order: if i % 3 == 0 { 1.5 } else { 2.0 },
-                periodic_steady_state: periodic,
-                settle_s: 0.05,
-                window_s: 0.04,
                 ..Params::default()
             })
             .collect();
+        let sim = Simulation {
+            periodic_steady_state: periodic,
+            settle_s: 0.05,
+            window_s: 0.04,
+            ..Simulation::default()
+        };
         let options = BatchOptions {
             orders: list,
             ..BatchOptions::default()
         };
-        let batch = simulate_batch(&sets, &options).unwrap();
+        let batch = simulate_batch(&sets, &sim, &options).unwrap();
         for (i, (p, b)) in sets.iter().zip(&batch).enumerate() {
-            let s = simulate_with(p, &list, None).unwrap();
+            let s = simulate_with(p, &sim, &list, None).unwrap();
             assert_eq!(s.status, b.status, "set {i}");
             let (s, b) = (s.orders.unwrap(), b.orders.unwrap());
             assert_eq!(s.n, b.n);
@@ -221,7 +234,7 @@ fn order_two_peaks_at_the_campbell_critical_speed() {
         .iter()
         .map(|&s| Params { speed_rpm: s, ..p })
         .collect();
-    let out = simulate_batch(&sets, &BatchOptions::default()).unwrap();
+    let out = simulate_batch(&sets, &Simulation::default(), &BatchOptions::default()).unwrap();
     let list = OrderList::default();
     let o2 = list
         .orders()

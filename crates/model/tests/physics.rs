@@ -2,10 +2,11 @@
 //! conservation, the ideal driveline's static solution, convergence in dt, and the RK4
 //! stability bound of the linearised modes.
 
-use drivesweep_model::integrate::{run_scalar, Driveline};
+use drivesweep_model::integrate::run_scalar;
+use drivesweep_model::rk4::Driveline;
 use drivesweep_model::{
     initial_state, mechanical_energy, modes, rhs, rk4_step, simulate, Derived, ModelError, Params,
-    Status, N_DOF, N_STATE,
+    Simulation, Status, N_DOF, N_STATE,
 };
 
 /// A driveline with nothing that adds or removes energy: no damping anywhere, no governor, no
@@ -40,19 +41,20 @@ fn conservative(alpha_deg: [f64; 3], phases_deg: [f64; 3]) -> Params {
     p.joint1_phase_deg = phases_deg[0];
     p.joint2_phase_deg = phases_deg[1];
     p.joint3_phase_deg = phases_deg[2];
-    p.validate().unwrap();
+    p.validate(&Simulation::default()).unwrap();
     p
 }
 
-/// Largest relative energy change over `steps` RK4 steps.
+/// Largest relative energy change over `steps` RK4 steps of the default dt_s.
 fn energy_drift(p: &Params, d: &Derived<f64>, steps: u64) -> f64 {
+    let dt = Simulation::default().dt_s;
     let mut y = initial_state(d);
     let e0 = mechanical_energy(p, &y);
     let mut k1 = [0.0; N_STATE];
     let sys = Driveline(d);
     let mut worst: f64 = 0.0;
     for n in 0..steps {
-        rk4_step(&sys, n as f64 * p.dt_s, p.dt_s, &mut y, &mut k1);
+        rk4_step(&sys, n as f64 * dt, dt, &mut y, &mut k1);
         worst = worst.max(((mechanical_energy(p, &y) - e0) / e0).abs());
     }
     worst
@@ -99,10 +101,17 @@ fn ideal(torque: f64, speed: f64) -> Params {
     p.fluct_torque_nm = 0.0;
     p.torque_nm = torque;
     p.speed_rpm = speed;
-    p.periodic_steady_state = 0.0;
-    p.settle_s = 0.05;
-    p.window_s = 0.05;
     p
+}
+
+/// The fixed mode the [`ideal`] driveline is run in: 0.05 s of settling, a 0.05 s window.
+fn ideal_sim() -> Simulation {
+    Simulation {
+        periodic_steady_state: 0.0,
+        settle_s: 0.05,
+        window_s: 0.05,
+        ..Simulation::default()
+    }
 }
 
 /// λP from Table 2 alone: at the reference offset β1 = β1_ref and R1 = R1_ref, so
@@ -115,7 +124,7 @@ fn table2_lambda_p() -> f64 {
 fn ideal_driveline_is_static_and_carries_t0_over_lambda_p() {
     for (torque, speed) in [(50.0, 1500.0), (200.0, 3000.0), (-30.0, 800.0)] {
         let p = ideal(torque, speed);
-        let out = simulate(&p).unwrap();
+        let out = simulate(&p, &ideal_sim()).unwrap();
         assert_eq!(out.status, Status::Ok);
         let m = out.measures.unwrap();
         let f0 = torque / table2_lambda_p();
@@ -180,10 +189,11 @@ fn rel(a: f64, b: f64) -> f64 {
 #[test]
 fn default_measures_converge_in_dt() {
     let p = Params::default();
-    let mut half = p;
-    half.dt_s = p.dt_s / 2.0;
-    let a = simulate(&p).unwrap().measures.unwrap().to_array();
-    let b = simulate(&half).unwrap().measures.unwrap().to_array();
+    let sim = Simulation::default();
+    let mut half = sim;
+    half.dt_s = sim.dt_s / 2.0;
+    let a = simulate(&p, &sim).unwrap().measures.unwrap().to_array();
+    let b = simulate(&p, &half).unwrap().measures.unwrap().to_array();
     for (i, (x, y)) in a.iter().zip(&b).enumerate() {
         assert!(rel(*x, *y) < 1e-4, "measure {i}: {x} at dt vs {y} at dt/2");
     }
@@ -196,12 +206,13 @@ fn stability_bound_is_the_real_rk4_limit() {
     assert_eq!(stiffest, m.omega_rad_s.len() - 1);
     assert!((bound * m.omega_rad_s[stiffest] - 2.78).abs() < 1e-12);
     // Validation enforces it, naming the bound and the mode.
-    let mut p = Params::default();
-    p.periodic_steady_state = 0.0;
-    p.dt_s = bound * 1.05;
-    p.settle_s = 200.0 * p.dt_s;
-    p.window_s = 100.0 * p.dt_s;
-    match p.validate() {
+    let p = Params::default();
+    let mut sim = Simulation::default();
+    sim.periodic_steady_state = 0.0;
+    sim.dt_s = bound * 1.05;
+    sim.settle_s = 200.0 * sim.dt_s;
+    sim.window_s = 100.0 * sim.dt_s;
+    match p.validate(&sim) {
         Err(ModelError::UnstableStep {
             bound_s,
             mode_index,
@@ -212,26 +223,29 @@ fn stability_bound_is_the_real_rk4_limit() {
         }
         other => panic!("expected UnstableStep, got {other:?}"),
     }
-    let msg = p.validate().unwrap_err().to_string();
+    let msg = p.validate(&sim).unwrap_err().to_string();
     assert!(
         msg.contains("dt_s") && msg.contains("stability bound"),
         "{msg}"
     );
     // And it is the real limit: just above it the integration blows up, just below it does not.
     let run = |dt: f64| {
-        let mut q = Params::default();
-        q.dt_s = dt;
-        q.periodic_steady_state = 0.0;
-        q.settle_s = 2000.0 * dt;
-        q.window_s = 1000.0 * dt;
-        run_scalar(&Derived::new(&q), &q, |_| {}).status
+        let q = Params::default();
+        let s = Simulation {
+            dt_s: dt,
+            periodic_steady_state: 0.0,
+            settle_s: 2000.0 * dt,
+            window_s: 1000.0 * dt,
+            ..Simulation::default()
+        };
+        run_scalar(&Derived::new(&q), &s, |_| {}).status
     };
     assert_eq!(run(bound * 1.1), Status::Diverged);
     assert_eq!(run(bound * 0.9), Status::Ok);
-    p.dt_s = bound * 0.9;
-    p.settle_s = 200.0 * p.dt_s;
-    p.window_s = 100.0 * p.dt_s;
-    p.validate().unwrap();
+    sim.dt_s = bound * 0.9;
+    sim.settle_s = 200.0 * sim.dt_s;
+    sim.window_s = 100.0 * sim.dt_s;
+    p.validate(&sim).unwrap();
 }
 
 #[test]
@@ -243,7 +257,7 @@ fn zero_torque_centres_the_teeth_in_the_backlash() {
     let mut dy = [0.0; N_STATE];
     let aux = rhs(&d, 0.0, &y, &mut dy);
     assert!(aux.mesh_disp.abs() < 1e-15);
-    let m = simulate(&p).unwrap().measures.unwrap();
+    let m = simulate(&p, &ideal_sim()).unwrap().measures.unwrap();
     assert_eq!(m.contact_loss_frac, 1.0);
     assert_eq!(m.mesh_force_mean_n, 0.0);
 }

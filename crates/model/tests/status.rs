@@ -3,12 +3,13 @@
 //! values from the scalar path, the batch and every SIMD width.
 
 use drivesweep_model::batch::{simulate_batch, simulate_validated, validate_batch, BatchOptions};
-use drivesweep_model::integrate::{run_periodic, run_scalar, state_is_sound};
+use drivesweep_model::integrate::{run_periodic, run_scalar};
 use drivesweep_model::lanes::SimdWidth;
 use drivesweep_model::measures::{classify, Plausibility};
+use drivesweep_model::rk4::state_is_sound;
 use drivesweep_model::{
-    initial_state, simulate, Derived, Kind, ModelError, Outcome, Params, Period, Status,
-    SteadyOptions, N_STATE, PARAMS,
+    initial_state, simulate, Case, Derived, Kind, ModelError, Outcome, Params, Period, Simulation,
+    Status, SteadyOptions, N_STATE, PARAMS,
 };
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -19,8 +20,8 @@ fn rel(a: f64, b: f64) -> f64 {
     }
 }
 
-fn refused_naming(p: &Params, name: &str) -> String {
-    let e = p.validate().expect_err("must be refused").to_string();
+fn refused_naming(case: &Case, name: &str) -> String {
+    let e = case.validate().expect_err("must be refused").to_string();
     assert!(e.contains(name), "error should name `{name}`: {e}");
     e
 }
@@ -41,17 +42,17 @@ fn widths() -> Vec<SimdWidth> {
     widths
 }
 
-/// The scalar run of `p` and its batch runs at every width agree in status and to 1e-9 in
+/// The scalar run of `case` and its batch runs at every width agree in status and to 1e-9 in
 /// every measure; returns the scalar outcome.
-fn same_on_every_path(p: &Params) -> Outcome {
-    let scalar = simulate(p).unwrap();
+fn same_on_every_path(case: &Case) -> Outcome {
+    let scalar = simulate(&case.params, &case.simulation).unwrap();
     for simd in widths() {
         let options = BatchOptions {
             chunk_sets: 8,
             simd: Some(simd),
             ..BatchOptions::default()
         };
-        let b = simulate_batch(&[*p], &options).unwrap()[0];
+        let b = simulate_batch(&[case.params], &case.simulation, &options).unwrap()[0];
         assert_eq!(b.status, scalar.status, "{simd:?}");
         assert_eq!(b.measures.is_some(), scalar.measures.is_some(), "{simd:?}");
         if let (Some(a), Some(b)) = (scalar.measures, b.measures) {
@@ -72,10 +73,10 @@ fn a_stiffness_of_1e308_is_refused_not_called_stable() {
         "mesh_stiffness_n_per_m",
         "pinion_bearing_ky_n_per_m",
     ] {
-        let mut p = Params::default();
+        let mut case = Case::default();
         let spec = PARAMS.iter().find(|s| s.name == name).unwrap();
-        (spec.set)(&mut p, 1e308);
-        refused_naming(&p, name);
+        spec.set_unchecked(&mut case, 1e308);
+        refused_naming(&case, name);
     }
 }
 
@@ -119,15 +120,15 @@ fn extreme_corners_of_the_ranges_never_give_a_non_finite_modal_analysis() {
             continue;
         }
         for v in [s.min.value, s.max.value] {
-            let mut p = Params::default();
+            let mut case = Case::default();
             let v = if s.kind == Kind::Integer {
                 v.floor()
             } else {
                 v
             };
-            (s.set)(&mut p, v);
-            if p.validate().is_ok() {
-                let m = drivesweep_model::modes(&p).unwrap();
+            s.set_unchecked(&mut case, v);
+            if case.validate().is_ok() {
+                let m = drivesweep_model::modes(&case.params).unwrap();
                 assert!(m.frequencies_hz.iter().all(|f| f.is_finite()), "{}", s.name);
                 let (bound, _) = m.stability_bound_s();
                 assert!(bound.is_finite() && bound > 0.0, "{} = {v}", s.name);
@@ -140,22 +141,25 @@ fn extreme_corners_of_the_ranges_never_give_a_non_finite_modal_analysis() {
 
 #[test]
 fn a_support_span_of_1e_300_mm_is_refused() {
-    let mut p = Params::default();
-    p.support_span_mm = 1e-300;
-    refused_naming(&p, "support_span_mm");
-    p.support_span_mm = 0.5;
-    refused_naming(&p, "support_span_mm");
-    p.support_span_mm = p.intermediate_shaft_length_mm - 0.5;
-    refused_naming(&p, "support_span_mm");
-    p.support_span_mm = 1.0;
-    p.validate().unwrap();
+    let mut c = Case::default();
+    c.params.support_span_mm = 1e-300;
+    refused_naming(&c, "support_span_mm");
+    c.params.support_span_mm = 0.5;
+    refused_naming(&c, "support_span_mm");
+    c.params.support_span_mm = c.params.intermediate_shaft_length_mm - 0.5;
+    refused_naming(&c, "support_span_mm");
+    c.params.support_span_mm = 1.0;
+    c.validate().unwrap();
 }
 
 #[test]
 fn a_non_finite_measure_makes_the_point_diverged() {
     let p = Params::default();
     let d = Derived::new(&p);
-    let m = simulate(&p).unwrap().measures.unwrap();
+    let m = simulate(&p, &Simulation::default())
+        .unwrap()
+        .measures
+        .unwrap();
     for bad in [f64::INFINITY, f64::NAN] {
         let mut m = m;
         m.support_accel_rms_ms2 = bad;
@@ -171,13 +175,16 @@ fn a_tiny_support_span_past_validation_is_diverged_on_both_paths_never_ok() {
     // support_span_mm = 1e-300 with validation bypassed: the forces M/L overflow the
     // accelerations. Whatever happens, no path may call it ok with a non-finite measure.
     let mut p = Params::default();
-    p.periodic_steady_state = 0.0;
-    p.settle_s = 0.01;
-    p.window_s = 0.01;
-    let setting = validate_batch(&[p]).unwrap();
+    let sim = Simulation {
+        periodic_steady_state: 0.0,
+        settle_s: 0.01,
+        window_s: 0.01,
+        ..Simulation::default()
+    };
+    let setting = validate_batch(&[p], &sim).unwrap();
     p.support_span_mm = 1e-300;
     let d = Derived::new(&p);
-    let scalar = run_scalar(&d, &p, |_| {});
+    let scalar = run_scalar(&d, &sim, |_| {});
     assert_eq!(scalar.status, Status::Diverged);
     for simd in widths() {
         let options = BatchOptions {
@@ -195,16 +202,16 @@ fn a_tiny_support_span_past_validation_is_diverged_on_both_paths_never_ok() {
 
 #[test]
 fn a_k3_of_1e_100_is_refused_by_its_static_twist() {
-    let mut p = Params::default();
-    p.k3_nm_per_rad = 1e-100; // below the range [1e-3, 1e10]
-    refused_naming(&p, "k3_nm_per_rad");
-    p.k3_nm_per_rad = 1.0; // in the range, but 50 rad of static twist at 50 N·m
-    let e = refused_naming(&p, "k3_nm_per_rad");
+    let mut c = Case::default();
+    c.params.k3_nm_per_rad = 1e-100; // below the range [1e-3, 1e10]
+    refused_naming(&c, "k3_nm_per_rad");
+    c.params.k3_nm_per_rad = 1.0; // in the range, but 50 rad of static twist at 50 N·m
+    let e = refused_naming(&c, "k3_nm_per_rad");
     assert!(e.contains("twist"), "{e}");
     // at zero torque there is no twist, and the set is valid (and ok on every path)
-    p.torque_nm = 0.0;
-    p.k3_nm_per_rad = 1e-3;
-    p.validate().unwrap();
+    c.params.torque_nm = 0.0;
+    c.params.k3_nm_per_rad = 1e-3;
+    c.validate().unwrap();
 }
 
 #[test]
@@ -214,25 +221,26 @@ fn a_k3_of_1e_100_past_validation_diverges_on_every_path() {
     // soundness test stops both at the first step.
     for periodic in [false, true] {
         let mut p = Params::default();
+        let mut sim = Simulation::default();
         if !periodic {
-            p.periodic_steady_state = 0.0;
-            p.settle_s = 0.01;
-            p.window_s = 0.01;
+            sim.periodic_steady_state = 0.0;
+            sim.settle_s = 0.01;
+            sim.window_s = 0.01;
         }
-        let setting = validate_batch(&[p]).unwrap();
+        let setting = validate_batch(&[p], &sim).unwrap();
         p.k3_nm_per_rad = 1e-100;
         let d = Derived::new(&p);
         let scalar = if periodic {
-            let period = Period::of(&p).unwrap();
+            let period = Period::of(&p, sim.dt_s).unwrap();
             run_periodic(
                 &d,
                 &period,
-                &SteadyOptions::of(&p),
+                &SteadyOptions::of(&sim),
                 &drivesweep_model::OrderList::default(),
                 None,
             )
         } else {
-            run_scalar(&d, &p, |_| {})
+            run_scalar(&d, &sim, |_| {})
         };
         assert_eq!(scalar.status, Status::Diverged, "periodic {periodic}");
         for simd in widths() {
@@ -266,19 +274,19 @@ fn the_soundness_test_is_value_by_value_not_a_sum() {
 
 #[test]
 fn a_huge_torque_ripple_is_refused_and_the_largest_allowed_is_the_same_on_every_path() {
-    let mut p = Params::default();
-    p.fluct_torque_nm = 1e10;
-    refused_naming(&p, "fluct_torque_nm");
+    let mut c = Case::default();
+    c.params.fluct_torque_nm = 1e10;
+    refused_naming(&c, "fluct_torque_nm");
     for periodic in [false, true] {
-        let mut p = Params::default();
-        p.fluct_torque_nm = 1e6;
+        let mut c = Case::default();
+        c.params.fluct_torque_nm = 1e6;
         if !periodic {
-            p.periodic_steady_state = 0.0;
-            p.settle_s = 0.1;
-            p.window_s = 0.04;
+            c.simulation.periodic_steady_state = 0.0;
+            c.simulation.settle_s = 0.1;
+            c.simulation.window_s = 0.04;
         }
-        p.max_settle_periods = 20.0;
-        let o = same_on_every_path(&p);
+        c.simulation.max_settle_periods = 20.0;
+        let o = same_on_every_path(&c);
         assert!(
             matches!(o.status, Status::Implausible | Status::Diverged),
             "{:?}",
@@ -291,26 +299,26 @@ fn a_huge_torque_ripple_is_refused_and_the_largest_allowed_is_the_same_on_every_
 
 #[test]
 fn the_default_set_is_ok_and_plausible_with_a_wide_margin() {
-    let p = Params::default();
-    let o = same_on_every_path(&p);
+    let c = Case::default();
+    let o = same_on_every_path(&c);
     assert_eq!(o.status, Status::Ok);
-    let ratios = Plausibility::of(&Derived::new(&p)).ratios(&o.measures.unwrap());
+    let ratios = Plausibility::of(&Derived::new(&c.params)).ratios(&o.measures.unwrap());
     assert!(ratios.iter().all(|r| *r < 0.05), "{ratios:?}");
 }
 
 #[test]
 fn an_absurd_finite_response_is_implausible_with_its_measures() {
     // A torque ripple of 1e5 N·m on a 50 N·m driveline: finite, absurd.
-    let mut p = Params::default();
-    p.fluct_torque_nm = 1e5;
-    p.periodic_steady_state = 0.0;
-    p.settle_s = 0.1;
-    p.window_s = 0.04;
-    let o = same_on_every_path(&p);
+    let mut c = Case::default();
+    c.params.fluct_torque_nm = 1e5;
+    c.simulation.periodic_steady_state = 0.0;
+    c.simulation.settle_s = 0.1;
+    c.simulation.window_s = 0.04;
+    let o = same_on_every_path(&c);
     assert_eq!(o.status, Status::Implausible);
     let m = o.measures.expect("an implausible point keeps its measures");
     assert!(m.to_array().iter().all(|v| v.is_finite()));
-    let ratios = Plausibility::of(&Derived::new(&p)).ratios(&m);
+    let ratios = Plausibility::of(&Derived::new(&c.params)).ratios(&m);
     assert!(ratios.iter().any(|r| *r > 1.0), "{ratios:?}");
 }
 
@@ -319,7 +327,10 @@ fn classify_marks_a_response_beyond_each_limit() {
     let p = Params::default();
     let d = Derived::new(&p);
     let limits = Plausibility::of(&d);
-    let m = simulate(&p).unwrap().measures.unwrap();
+    let m = simulate(&p, &Simulation::default())
+        .unwrap()
+        .measures
+        .unwrap();
     let mut far = m;
     far.reducer_planar_m = 15.0; // the probe's 15 m
     assert_eq!(classify(&d, Status::Ok, far).0, Status::Implausible);
@@ -339,40 +350,40 @@ fn classify_marks_a_response_beyond_each_limit() {
 
 #[test]
 fn a_settle_time_of_1e30_s_is_refused_naming_the_field() {
-    let mut p = Params::default();
-    p.periodic_steady_state = 0.0;
-    p.settle_s = 1.0e30;
-    let e = p.validate().unwrap_err();
+    let mut c = Case::default();
+    c.simulation.periodic_steady_state = 0.0;
+    c.simulation.settle_s = 1.0e30;
+    let e = c.validate().unwrap_err();
     assert!(
         matches!(&e, ModelError::InvalidParameter { name, .. } if name == "settle_s"),
         "{e}"
     );
-    let mut p = Params::default();
-    p.periodic_steady_state = 0.0;
-    p.window_s = 1.0e30;
-    refused_naming(&p, "window_s");
+    let mut c = Case::default();
+    c.simulation.periodic_steady_state = 0.0;
+    c.simulation.window_s = 1.0e30;
+    refused_naming(&c, "window_s");
     // within the range but more than 1e12 steps
-    let mut p = Params::default();
-    p.periodic_steady_state = 0.0;
-    p.dt_s = 1e-6;
-    p.settle_s = 2e6;
-    p.speed_rpm = 0.0;
-    refused_naming(&p, "settle_s");
+    let mut c = Case::default();
+    c.simulation.periodic_steady_state = 0.0;
+    c.simulation.dt_s = 1e-6;
+    c.simulation.settle_s = 2e6;
+    c.params.speed_rpm = 0.0;
+    refused_naming(&c, "settle_s");
     // a long fixed-mode run whose mesh phase leaves the kernels' exact range
-    let mut p = Params::default();
-    p.periodic_steady_state = 0.0;
-    p.settle_s = 1000.0;
-    let e = refused_naming(&p, "settle_s");
+    let mut c = Case::default();
+    c.simulation.periodic_steady_state = 0.0;
+    c.simulation.settle_s = 1000.0;
+    let e = refused_naming(&c, "settle_s");
     assert!(e.contains("phase"), "{e}");
 }
 
 #[test]
 fn a_periodic_point_of_absurdly_many_steps_is_refused() {
-    let mut p = Params::default();
-    p.speed_rpm = 1e-9; // a period of 6e10 s
-    refused_naming(&p, "speed_rpm");
-    let mut p = Params::default();
-    p.speed_rpm = 1.0; // 60 s periods of 6e6 steps
-    p.max_settle_periods = 1e7;
-    refused_naming(&p, "max_settle_periods");
+    let mut c = Case::default();
+    c.params.speed_rpm = 1e-9; // a period of 6e10 s
+    refused_naming(&c, "speed_rpm");
+    let mut c = Case::default();
+    c.params.speed_rpm = 1.0; // 60 s periods of 6e6 steps
+    c.simulation.max_settle_periods = 1e7;
+    refused_naming(&c, "max_settle_periods");
 }

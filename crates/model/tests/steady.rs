@@ -3,23 +3,24 @@
 //! phase. The fixed mode itself is checked against the independent Python implementation
 //! (`tests/reference_check.py`); here it is the long-settled reference.
 
-use drivesweep_model::integrate::Driveline;
+use drivesweep_model::rk4::Driveline;
 use drivesweep_model::steady::STEADY_MEASURES;
 use drivesweep_model::{
-    rk4_step, simulate, Derived, MeasureAccumulator, Params, Period, Status, N_STATE,
+    rk4_step, simulate, Case, Derived, MeasureAccumulator, Params, Period, Simulation, Status,
+    N_STATE,
 };
 use rayon::prelude::*;
 
 /// The measures after `seconds` of plain settling in the fixed mode, at the periodic mode's
 /// step, over the periodic mode's window (whole periods from a whole number of periods).
-fn long_settled(p: &Params, seconds: f64) -> [f64; 12] {
-    let period = Period::of(p).unwrap();
-    let mut q = *p;
+fn long_settled(c: &Case, seconds: f64) -> [f64; 12] {
+    let period = Period::of(&c.params, c.simulation.dt_s).unwrap();
+    let mut q = c.simulation;
     q.periodic_steady_state = 0.0;
     q.dt_s = period.dt_s;
     q.settle_s = (seconds / period.period_s).ceil() * period.period_s;
-    q.window_s = period.period_s * p.window_periods;
-    let o = simulate(&q).unwrap();
+    q.window_s = period.period_s * c.simulation.window_periods;
+    let o = simulate(&c.params, &q).unwrap();
     assert_eq!(o.status, Status::Ok);
     o.measures.unwrap().to_array()
 }
@@ -28,9 +29,9 @@ fn long_settled(p: &Params, seconds: f64) -> [f64; 12] {
 /// from the initial condition with the rigid rotation removed, no extrapolation. Free of the
 /// rounding that absolute angles of thousands of radians bring into the fixed mode (which
 /// wanders by a few 1e-8 from one long settle to the next), so it resolves small errors.
-fn plain_settled(p: &Params, seconds: f64) -> [f64; 12] {
-    let d = Derived::new(p);
-    let period = Period::of(p).unwrap();
+fn plain_settled(c: &Case, seconds: f64) -> [f64; 12] {
+    let d = Derived::new(&c.params);
+    let period = Period::of(&c.params, c.simulation.dt_s).unwrap();
     let sys = Driveline(&d);
     let mut y = drivesweep_model::initial_state(&d);
     let mut k1 = [0.0; N_STATE];
@@ -51,13 +52,13 @@ fn plain_settled(p: &Params, seconds: f64) -> [f64; 12] {
     acc.finish().to_array()
 }
 
-fn case(settings: &[(&str, f64)]) -> Params {
-    let mut p = Params::default();
+fn case(settings: &[(&str, f64)]) -> Case {
+    let mut c = Case::default();
     for (name, value) in settings {
-        p.set(name, *value).unwrap();
+        c.set(name, *value).unwrap();
     }
-    p.validate().unwrap();
-    p
+    c.validate().unwrap();
+    c
 }
 
 /// The error of `m` against `reference`: relative for the measures `steady_error` covers,
@@ -83,7 +84,7 @@ fn errors(m: &[f64; 12], reference: &[f64; 12]) -> (f64, f64) {
 /// Cases across the damping corners, 800–3000 rpm, large joint angles, a ripple order of 1.5,
 /// a rattle with tooth separation that still settles, and coast torque; with the settling
 /// time each reference needs (the slowest mode at shaft damping ratio 0.005 decays at 0.3 /s).
-fn cases() -> Vec<(&'static str, Params, f64)> {
+fn cases() -> Vec<(&'static str, Case, f64)> {
     vec![
         ("defaults", case(&[]), 20.0),
         (
@@ -169,13 +170,13 @@ fn cases() -> Vec<(&'static str, Params, f64)> {
 fn periodic_measures_match_long_settled_references() {
     let results: Vec<String> = cases()
         .par_iter()
-        .map(|(name, p, seconds)| {
-            let reference = long_settled(p, *seconds);
-            let o = simulate(p).unwrap();
+        .map(|(name, c, seconds)| {
+            let reference = long_settled(c, *seconds);
+            let o = simulate(&c.params, &c.simulation).unwrap();
             assert_eq!(o.status, Status::Ok, "{name}");
             let e = o.info.steady_error.unwrap();
-            assert!(e <= p.steady_tol, "{name}: steady_error {e:e}");
-            let period = Period::of(p).unwrap();
+            assert!(e <= c.simulation.steady_tol, "{name}: steady_error {e:e}");
+            let period = Period::of(&c.params, c.simulation.dt_s).unwrap();
             let (rel, fractions) = errors(&o.measures.unwrap().to_array(), &reference);
             assert!(
                 rel < 1e-5,
@@ -212,18 +213,18 @@ fn steady_error_is_never_below_the_true_error() {
     let checked: usize = corners
         .par_iter()
         .map(|&(shaft, mesh, rpm)| {
-            let p = case(&[
+            let c = case(&[
                 ("shaft_damping_ratio", shaft),
                 ("mesh_damping_ratio", mesh),
                 ("speed_rpm", rpm),
             ]);
-            let reference = plain_settled(&p, if shaft < 0.01 { 60.0 } else { 20.0 });
+            let reference = plain_settled(&c, if shaft < 0.01 { 60.0 } else { 20.0 });
             let mut checked = 0;
             for max in 1..=7 {
-                let mut q = p;
+                let mut q = c.simulation;
                 q.steady_tol = 1e-14;
                 q.max_settle_periods = f64::from(max);
-                let o = simulate(&q).unwrap();
+                let o = simulate(&c.params, &q).unwrap();
                 assert_eq!(o.status, Status::NotSettled);
                 assert_eq!(o.info.settle_periods, Some(max));
                 let (rel, _) = errors(&o.measures.unwrap().to_array(), &reference);
@@ -248,17 +249,18 @@ fn steady_error_is_never_below_the_true_error() {
 fn a_rattling_point_ends_not_settled_with_its_last_window() {
     // The mesh near its 575 Hz mode at 3293 rpm, lightly damped shafts: the teeth separate and
     // the response wanders from period to period (no periodic orbit within 2000 periods).
-    let p = case(&[
+    let c = case(&[
         ("shaft_damping_ratio", 0.005),
         ("mesh_damping_ratio", 0.077),
         ("backlash_mm", 0.17),
         ("speed_rpm", 3293.0),
         ("flywheel_inertia_kgm2", 0.24),
     ]);
-    let o = simulate(&p).unwrap();
+    let (p, sim) = (c.params, c.simulation);
+    let o = simulate(&p, &sim).unwrap();
     assert_eq!(o.status, Status::NotSettled);
     assert_eq!(o.info.settle_periods, Some(2000));
-    assert!(o.info.steady_error.unwrap() > p.steady_tol);
+    assert!(o.info.steady_error.unwrap() > sim.steady_tol);
     let m = o
         .measures
         .expect("a point not settled still reports its last window");
@@ -270,7 +272,7 @@ fn a_rattling_point_ends_not_settled_with_its_last_window() {
     // The last window is one window, not an average: the period after it differs from it by
     // far more than the tolerance.
     let d = Derived::new(&p);
-    let period = Period::of(&p).unwrap();
+    let period = Period::of(&p, sim.dt_s).unwrap();
     let sys = Driveline(&d);
     let mut y = o.final_state;
     let mut k1 = [0.0; N_STATE];
@@ -287,13 +289,14 @@ fn a_rattling_point_ends_not_settled_with_its_last_window() {
 
 #[test]
 fn one_window_period_gives_the_measures_of_ten() {
-    let mut p = case(&[("shaft_damping_ratio", 0.02)]);
-    p.steady_tol = 1e-10;
-    let one = simulate(&p).unwrap();
-    p.window_periods = 10.0;
-    let ten = simulate(&p).unwrap();
+    let c = case(&[("shaft_damping_ratio", 0.02)]);
+    let (p, mut sim) = (c.params, c.simulation);
+    sim.steady_tol = 1e-10;
+    let one = simulate(&p, &sim).unwrap();
+    sim.window_periods = 10.0;
+    let ten = simulate(&p, &sim).unwrap();
     assert_eq!((one.status, ten.status), (Status::Ok, Status::Ok));
-    let period = Period::of(&p).unwrap();
+    let period = Period::of(&p, sim.dt_s).unwrap();
     assert_eq!(
         ten.info.set_steps - one.info.set_steps,
         9 * period.steps,
@@ -309,14 +312,15 @@ fn one_window_period_gives_the_measures_of_ten() {
 #[test]
 fn the_periodic_mode_refuses_what_has_no_period() {
     let mut p = Params::default();
+    let mut sim = Simulation::default();
     p.fluct_order = 0.3;
-    let e = p.validate().unwrap_err().to_string();
+    let e = p.validate(&sim).unwrap_err().to_string();
     assert!(e.contains("fluct_order") && e.contains("periodic"), "{e}");
-    p.periodic_steady_state = 0.0;
-    p.validate().unwrap();
+    sim.periodic_steady_state = 0.0;
+    p.validate(&sim).unwrap();
     let mut p = Params::default();
     p.speed_rpm = 0.0;
-    let e = p.validate().unwrap_err().to_string();
+    let e = p.validate(&Simulation::default()).unwrap_err().to_string();
     assert!(e.contains("speed_rpm"), "{e}");
     for (name, value) in [
         ("steady_tol", 0.0),
@@ -326,19 +330,22 @@ fn the_periodic_mode_refuses_what_has_no_period() {
         ("window_periods", 1.5),
         ("max_settle_periods", 0.0),
     ] {
-        let e = Params::default().set(name, value).unwrap_err().to_string();
+        let e = Case::default().set(name, value).unwrap_err().to_string();
         assert!(e.contains(name), "{e}");
     }
 }
 
 #[test]
 fn an_observer_sees_the_window_continuous_in_time_and_angle() {
-    let mut p = Params::default();
-    p.window_periods = 3.0;
-    let period = Period::of(&p).unwrap();
+    let p = Params::default();
+    let sim = Simulation {
+        window_periods: 3.0,
+        ..Simulation::default()
+    };
+    let period = Period::of(&p, sim.dt_s).unwrap();
     let omega = p.speed_rpm * std::f64::consts::TAU / 60.0;
     let mut samples = Vec::new();
-    let o = drivesweep_model::simulate_observed(&p, |s| {
+    let o = drivesweep_model::simulate_observed(&p, &sim, |s| {
         samples.push((s.step, s.t, s.y[3] - omega * s.t))
     })
     .unwrap();

@@ -20,11 +20,13 @@ use std::time::Duration;
 
 use arrow::array::{ArrayRef, Float64Array, RecordBatch};
 use arrow::datatypes::{DataType, Field, Schema};
-use drivesweep_model::batch::{simulate_validated, validate_batch, BatchOptions};
+use drivesweep_model::batch::{simulate_validated, validate_batch, BatchOptions, Setting};
 use drivesweep_model::integrate::simulate_with;
 use drivesweep_model::joints::joint_check;
 use drivesweep_model::params::{self, Kind};
-use drivesweep_model::{modes, OrderList, Params, MEASURE_NAMES, MEASURE_UNITS, PARAMS};
+use drivesweep_model::{
+    modes, Case, ModelError, OrderList, Params, Simulation, MEASURE_NAMES, MEASURE_UNITS, PARAMS,
+};
 use drivesweep_sweep::progress::Progress;
 use drivesweep_sweep::run::table::{outcome_arrays, outcome_fields, unit_metadata};
 use drivesweep_sweep::run::{self, RunOptions};
@@ -34,6 +36,7 @@ use numpy::PyReadonlyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3_arrow::PyTable;
+use rayon::prelude::*;
 use serde_json::{json, Value};
 
 /// An engine error as Python's `ValueError`, with the text `sweep` prints after `error: `.
@@ -52,7 +55,7 @@ fn resolve(
     case_file: Option<&Path>,
     sets: &[String],
     orders: Option<Vec<String>>,
-) -> anyhow::Result<(Params, OrderList)> {
+) -> anyhow::Result<(Case, OrderList)> {
     let (p, mut list) = case::resolve_with_orders(case_file, sets)?;
     if let Some(texts) = orders {
         list = OrderList::parse(&texts).map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
@@ -93,10 +96,10 @@ fn simulate_json(
 ) -> PyResult<String> {
     let j = py
         .detach(|| -> anyhow::Result<Value> {
-            let (p, orders) = resolve(case_file.as_deref(), &sets, orders)?;
-            p.validate()?;
-            let outcome = simulate_with(&p, &orders, None)?;
-            let mut j = measures_json(&p, &outcome, &orders);
+            let (case, orders) = resolve(case_file.as_deref(), &sets, orders)?;
+            case.validate()?;
+            let outcome = simulate_with(&case.params, &case.simulation, &orders, None)?;
+            let mut j = measures_json(&case.params, &outcome, &orders);
             let units: serde_json::Map<String, Value> = MEASURE_NAMES
                 .iter()
                 .zip(MEASURE_UNITS)
@@ -116,18 +119,19 @@ fn simulate_json(
 #[pyo3(signature = (sets, case_file=None))]
 fn modes_json(sets: Vec<String>, case_file: Option<PathBuf>) -> PyResult<String> {
     let j = (|| -> anyhow::Result<Value> {
-        let p = case::resolve(case_file.as_deref(), &sets)?;
-        p.validate_without_stability()?;
-        Ok(engine::modes_json(&p, &modes::modes(&p)?))
+        let case = case::resolve(case_file.as_deref(), &sets)?;
+        case.params.validate_without_stability(&case.simulation)?;
+        Ok(engine::modes_json(&case, &modes::modes(&case.params)?))
     })()
     .map_err(value_error)?;
     to_text(&j)
 }
 
-/// The parameter sets of a batch: the defaults, each row overridden by the named columns.
-/// Errors name the column (an unknown name with the closest known ones) or the row and the
-/// parameter (a value out of its range, a null where none is allowed).
-fn batch_sets(names: &[String], columns: &[&[f64]]) -> anyhow::Result<Vec<Params>> {
+/// The cases of a batch: the defaults, each row overridden by the named columns (parameters
+/// or simulation settings). Errors name the column (an unknown name with the closest known
+/// ones) or the row and the parameter (a value out of its range, a null where none is
+/// allowed).
+fn batch_cases(names: &[String], columns: &[&[f64]]) -> anyhow::Result<Vec<Case>> {
     anyhow::ensure!(
         names.len() == columns.len(),
         "{} names for {} columns",
@@ -147,7 +151,7 @@ fn batch_sets(names: &[String], columns: &[&[f64]]) -> anyhow::Result<Vec<Params
         );
         specs.push(spec);
     }
-    let mut sets = vec![Params::default(); rows];
+    let mut sets = vec![Case::default(); rows];
     for (spec, col) in specs.iter().zip(columns) {
         for (i, (p, &v)) in sets.iter_mut().zip(col.iter()).enumerate() {
             if v.is_nan() && spec.kind != Kind::Optional {
@@ -158,10 +162,44 @@ fn batch_sets(names: &[String], columns: &[&[f64]]) -> anyhow::Result<Vec<Params
                 );
             }
             spec.check(v).map_err(|e| anyhow::anyhow!("row {i}: {e}"))?;
-            (spec.set)(p, v);
+            spec.set_unchecked(p, v);
         }
     }
     Ok(sets)
+}
+
+/// Validates every row with its own simulation setting, and checks that they all share the
+/// first row's (a batch runs one setting): the error names the first bad row by index.
+fn validate_rows(cases: &[Case]) -> Result<Setting, (usize, ModelError)> {
+    // the batch's own checks of each set (its validation; a run-up is refused there), in
+    // parallel; the first bad row by index wins
+    let checks: Vec<Result<(), ModelError>> = cases
+        .par_iter()
+        .map(|c| {
+            validate_batch(std::slice::from_ref(&c.params), &c.simulation)
+                .map(|_| ())
+                .map_err(|(_, e)| e)
+        })
+        .collect();
+    let first = cases.first().map(|c| Setting::of(&c.simulation));
+    for (i, (case, check)) in cases.iter().zip(checks).enumerate() {
+        check.map_err(|e| (i, e))?;
+        if Some(Setting::of(&case.simulation)) != first {
+            let f = first.expect("non-empty");
+            return Err((
+                i,
+                ModelError::InvalidParameter {
+                    name: "dt_s".into(),
+                    value: case.simulation.dt_s,
+                    allowed: format!(
+                        "one simulation setting for the whole batch: {} as in set 0",
+                        f.describe()
+                    ),
+                },
+            ));
+        }
+    }
+    Ok(first.unwrap_or_else(|| Setting::of(&Simulation::default())))
 }
 
 /// The batch's table: the input columns, then [`outcome_fields`] (measures, orders, joints,
@@ -172,13 +210,14 @@ fn batch_table(
     orders: Option<Vec<String>>,
     threads: Option<usize>,
 ) -> anyhow::Result<RecordBatch> {
-    let sets = batch_sets(names, columns)?;
+    let cases = batch_cases(names, columns)?;
+    let sets: Vec<Params> = cases.iter().map(|c| c.params).collect();
     let orders = match orders {
         Some(texts) => OrderList::parse(&texts).map_err(|e| anyhow::anyhow!("orders: {e}"))?,
         None => OrderList::default(),
     };
     let simulate = || -> anyhow::Result<Vec<_>> {
-        let setting = validate_batch(&sets).map_err(|(i, e)| anyhow::anyhow!("row {i}: {e}"))?;
+        let setting = validate_rows(&cases).map_err(|(i, e)| anyhow::anyhow!("row {i}: {e}"))?;
         let options = BatchOptions {
             orders,
             ..BatchOptions::default()

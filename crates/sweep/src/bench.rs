@@ -6,7 +6,7 @@ use std::time::Instant;
 use drivesweep_model::batch::{simulate_batch, BatchOptions};
 use drivesweep_model::integrate::run_scalar;
 use drivesweep_model::lanes::SimdWidth;
-use drivesweep_model::{Derived, Params};
+use drivesweep_model::{Derived, Params, Simulation};
 use rayon::prelude::*;
 
 /// The measured figures.
@@ -46,14 +46,17 @@ impl BenchFigures {
     }
 }
 
-/// The benchmark's parameter set: the default model in the fixed mode (raw RK4 throughput,
-/// no steady-state search), `steps` steps, all measured.
-pub fn bench_params(steps: u64) -> Params {
-    let mut p = Params::default();
-    p.periodic_steady_state = 0.0;
-    p.settle_s = 0.0;
-    p.window_s = steps as f64 * p.dt_s;
-    p
+/// The benchmark's simulation setting: the fixed mode (raw RK4 throughput, no steady-state
+/// search) at the default step, `steps` steps, all measured. The benchmark runs the default
+/// parameter set with it.
+pub fn bench_simulation(steps: u64) -> Simulation {
+    let sim = Simulation::default();
+    Simulation {
+        periodic_steady_state: 0.0,
+        settle_s: 0.0,
+        window_s: steps as f64 * sim.dt_s,
+        ..sim
+    }
 }
 
 /// Most parameter sets a benchmark runs (the sets are held in memory at once).
@@ -78,14 +81,15 @@ pub fn measure(sets: usize, steps: u64, threads: usize) -> anyhow::Result<BenchF
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
-    let p = bench_params(steps);
+    let p = Params::default();
+    let sim = bench_simulation(steps);
     let batch_sets = vec![p; sets];
     let simd = SimdWidth::detect();
     let options = BatchOptions::default();
     let (batch_s, out) = pool.install(|| {
         let start = Instant::now();
-        let out =
-            simulate_batch(&batch_sets, &options).map_err(|(i, e)| anyhow::anyhow!("set {i}: {e}"));
+        let out = simulate_batch(&batch_sets, &sim, &options)
+            .map_err(|(i, e)| anyhow::anyhow!("set {i}: {e}"));
         (start.elapsed().as_secs_f64(), out)
     });
     out?;
@@ -94,7 +98,7 @@ pub fn measure(sets: usize, steps: u64, threads: usize) -> anyhow::Result<BenchF
     let scalar_s = pool.install(|| {
         let start = Instant::now();
         (0..scalar_sets).into_par_iter().for_each(|_| {
-            std::hint::black_box(run_scalar(&d, &p, |_| {}));
+            std::hint::black_box(run_scalar(&d, &sim, |_| {}));
         });
         start.elapsed().as_secs_f64()
     });

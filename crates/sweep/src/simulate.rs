@@ -6,7 +6,7 @@ use std::path::Path;
 use anyhow::Context;
 use drivesweep_model::driveline::{idx, STATE_NAMES};
 use drivesweep_model::joints::{joint_check, JOINT_MEASURE_NAMES};
-use drivesweep_model::{OrderList, Outcome, Params, MEASURE_NAMES, N_DOF, PARAMS};
+use drivesweep_model::{Case, OrderList, Outcome, Params, MEASURE_NAMES, N_DOF, PARAMS};
 use serde_json::{json, Map, Value};
 
 use crate::dataset::write::F64TableWriter;
@@ -95,17 +95,17 @@ pub fn timeseries_columns() -> Vec<(String, String)> {
     cols
 }
 
-/// Simulates `p` (validated) with the scalar reference, measuring `orders`, writing every
+/// Simulates `case` (validated) with the scalar reference, measuring `orders`, writing every
 /// `every`-th step of the time series to `DIR/timeseries.parquet` ([`timeseries_columns`]);
 /// returns the outcome.
 pub fn simulate_to_dir(
-    p: &Params,
+    case: &Case,
     orders: &OrderList,
     dir: &Path,
     every: u64,
 ) -> anyhow::Result<Outcome> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let config = params_json(p).to_string();
+    let config = params_json(case).to_string();
     let metadata = vec![
         (
             "drivesweep.version".to_string(),
@@ -133,7 +133,12 @@ pub fn simulate_to_dir(
             error = Some(e);
         }
     };
-    let outcome = drivesweep_model::integrate::simulate_with(p, orders, Some(&mut observe))?;
+    let outcome = drivesweep_model::integrate::simulate_with(
+        &case.params,
+        &case.simulation,
+        orders,
+        Some(&mut observe),
+    )?;
     if let Some(e) = error {
         return Err(e);
     }
@@ -141,11 +146,12 @@ pub fn simulate_to_dir(
     Ok(outcome)
 }
 
-/// Every parameter of a set as a JSON object (name → value; null for an absent optional one).
-pub fn params_json(p: &Params) -> Value {
+/// Every parameter and simulation setting of a case as a JSON object (name → value; null for
+/// an absent optional one), in the order of [`PARAMS`].
+pub fn params_json(case: &Case) -> Value {
     let mut m = Map::new();
     for s in PARAMS {
-        let v = (s.get)(p);
+        let v = s.get(case);
         m.insert(
             s.name.to_string(),
             if v.is_nan() { Value::Null } else { json!(v) },
@@ -169,11 +175,11 @@ pub fn param_spec_json(s: &drivesweep_model::params::ParamSpec) -> Value {
     })
 }
 
-/// The linearised modes `m` of the case `p` as `sweep modes --json` prints them:
+/// The linearised modes `m` of the case `case` as `sweep modes --json` prints them:
 /// `frequencies_hz` \[Hz\], `modes` (index, frequency_hz, omega_rad_per_s, dominant_dofs),
 /// `stability_bound_s` (the RK4 bound 2.78/ω_max \[s\]), `stiffest_mode`, `dt_s` \[s\] and
 /// `dt_stable`.
-pub fn modes_json(p: &Params, m: &drivesweep_model::modes::Modes) -> Value {
+pub fn modes_json(case: &Case, m: &drivesweep_model::modes::Modes) -> Value {
     let (bound, stiffest) = m.stability_bound_s();
     let list: Vec<Value> = (0..m.frequencies_hz.len())
         .map(|i| {
@@ -190,7 +196,7 @@ pub fn modes_json(p: &Params, m: &drivesweep_model::modes::Modes) -> Value {
         "modes": list,
         "stability_bound_s": bound,
         "stiffest_mode": stiffest + 1,
-        "dt_s": p.dt_s,
-        "dt_stable": p.dt_s <= bound,
+        "dt_s": case.simulation.dt_s,
+        "dt_stable": case.simulation.dt_s <= bound,
     })
 }

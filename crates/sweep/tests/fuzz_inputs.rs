@@ -182,7 +182,7 @@ fn load(kind: Kind, path: &Path) -> Result<(), Rejection> {
             })?;
             for i in [0, plan.points.saturating_sub(1)] {
                 if i < plan.points {
-                    plan.params_at(i).validate().map_err(|e| {
+                    plan.params_at(i).validate(&plan.simulation).map_err(|e| {
                         Rejection::new(format!(
                             "ACCEPTED PLAN, INVALID POINT {i} (engine bug, not a rejection): {e}"
                         ))
@@ -194,10 +194,12 @@ fn load(kind: Kind, path: &Path) -> Result<(), Rejection> {
         Kind::Case => {
             let p = case::resolve(Some(path), &[]).map_err(|e| Rejection::new(msg(e)))?;
             p.validate().map_err(|e| Rejection::new(msg(e)))?;
-            if p.periodic_steady_state != 0.0 {
-                drivesweep_model::Period::of(&p).map_err(|e| Rejection::new(msg(e)))?;
+            let sim = &p.simulation;
+            if sim.periodic() {
+                drivesweep_model::Period::of(&p.params, sim.dt_s)
+                    .map_err(|e| Rejection::new(msg(e)))?;
             } else {
-                let _ = p.settle_steps() + p.window_steps();
+                let _ = sim.settle_steps() + sim.window_steps();
             }
             Ok(())
         }

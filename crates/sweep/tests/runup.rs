@@ -5,27 +5,31 @@
 use drivesweep_model::driveline::idx::{THETA1, YM};
 use drivesweep_model::integrate::simulate_with;
 use drivesweep_model::orders::{signal_index, Order, OrderList};
-use drivesweep_model::{simulate, Params, Status, N_DOF};
+use drivesweep_model::{simulate, Params, Simulation, Status, N_DOF};
 use drivesweep_sweep::analysis::order_tracking::track;
 
 /// Order 2 of the support acceleration y'' and of the mesh force, tracked through a run-up of
 /// `rate` rpm/s from 1000 to 2000 rpm: (block rpm, support, mesh force).
 fn runup_order_two(rate: f64) -> Vec<(f64, f64, f64)> {
     let p = Params {
-        periodic_steady_state: 0.0,
         runup_start_rpm: 1000.0,
         runup_end_rpm: 2000.0,
         runup_rate_rpm_per_s: rate,
+        ..Params::default()
+    };
+    let sim = Simulation {
+        periodic_steady_state: 0.0,
         settle_s: 0.5,
         window_s: 1000.0 / rate,
-        ..Params::default()
+        ..Simulation::default()
     };
     let (mut t, mut angle, mut accel, mut force) = (vec![], vec![], vec![], vec![]);
     let out = simulate_with(
         &p,
+        &sim,
         &OrderList::none(),
         Some(&mut |s: &drivesweep_model::Sample<'_>| {
-            if s.step.is_multiple_of(10) && s.t >= p.settle_s {
+            if s.step.is_multiple_of(10) && s.t >= sim.settle_s {
                 t.push(s.t);
                 angle.push(s.y[THETA1]);
                 accel.push(s.dy[YM + N_DOF]);
@@ -43,11 +47,14 @@ fn runup_order_two(rate: f64) -> Vec<(f64, f64, f64)> {
 
 /// Order 2 of the same two signals on the periodic steady state at `rpm`.
 fn steady_order_two(rpm: f64, torque_nm: f64) -> (f64, f64) {
-    let o = simulate(&Params {
-        speed_rpm: rpm,
-        torque_nm,
-        ..Params::default()
-    })
+    let o = simulate(
+        &Params {
+            speed_rpm: rpm,
+            torque_nm,
+            ..Params::default()
+        },
+        &Simulation::default(),
+    )
     .unwrap()
     .orders
     .unwrap();

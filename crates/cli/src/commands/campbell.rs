@@ -57,8 +57,9 @@ pub fn run(args: &CampbellArgs) -> anyhow::Result<()> {
     if orders.is_empty() {
         return Err(anyhow!("--orders: no order given"));
     }
-    let p = case::resolve(args.case.as_deref(), &args.sets)?;
-    p.validate_without_stability()?;
+    let case = case::resolve(args.case.as_deref(), &args.sets)?;
+    let p = case.params;
+    p.validate_without_stability(&case.simulation)?;
     let m = modes::modes(&p)?;
     let mut d = campbell(&p, &m, &orders, range);
     let response = match &args.with {
@@ -73,7 +74,10 @@ pub fn run(args: &CampbellArgs) -> anyhow::Result<()> {
             "drivesweep.engine_version".to_string(),
             env!("CARGO_PKG_VERSION").to_string(),
         ),
-        ("drivesweep.params".to_string(), params_json(&p).to_string()),
+        (
+            "drivesweep.params".to_string(),
+            params_json(&case).to_string(),
+        ),
         (
             "drivesweep.campbell".to_string(),
             serde_json::json!({

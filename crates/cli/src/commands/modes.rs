@@ -9,13 +9,13 @@ use drivesweep_sweep::study::case;
 
 /// `sweep modes`: linearised natural frequencies and the RK4 stability bound.
 pub fn modes(case: Option<&Path>, sets: &[String], as_json: bool) -> anyhow::Result<()> {
-    let p = case::resolve(case, sets)?;
-    p.validate_without_stability()?;
-    let m: Modes = modes::modes(&p)?;
+    let case = case::resolve(case, sets)?;
+    case.params.validate_without_stability(&case.simulation)?;
+    let m: Modes = modes::modes(&case.params)?;
     let (bound, stiffest) = m.stability_bound_s();
     let mut out = std::io::stdout().lock();
     if as_json {
-        let j = modes_json(&p, &m);
+        let j = modes_json(&case, &m);
         writeln!(out, "{}", serde_json::to_string(&j)?)?;
         return Ok(());
     }
@@ -41,8 +41,8 @@ pub fn modes(case: Option<&Path>, sets: &[String], as_json: bool) -> anyhow::Res
         out,
         "RK4 stability bound: dt ≤ 2.78/ω_max = {bound:.4e} s (mode {}); dt_s = {:e} s is {}",
         stiffest + 1,
-        p.dt_s,
-        if p.dt_s <= bound {
+        case.simulation.dt_s,
+        if case.simulation.dt_s <= bound {
             "stable"
         } else {
             "UNSTABLE"

@@ -41,9 +41,9 @@ pub fn plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::
                 period.revolutions,
                 period.dt_s,
                 period.steps,
-                b.steady_tol,
-                b.max_settle_periods,
-                b.window_periods
+                plan.simulation.steady_tol,
+                plan.simulation.max_settle_periods,
+                plan.simulation.window_periods
             )?;
             writeln!(
                 stdout,
@@ -66,7 +66,7 @@ pub fn plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::
         None => writeln!(
             stdout,
             "simulation: dt_s = {:e} s, settle_s = {} s, window_s = {} s ({} RK4 steps per point)",
-            plan.base.dt_s, plan.base.settle_s, plan.base.window_s, steps
+            plan.simulation.dt_s, plan.simulation.settle_s, plan.simulation.window_s, steps
         )?,
     }
     writeln!(

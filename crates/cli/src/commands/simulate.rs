@@ -40,19 +40,20 @@ pub struct SimulateArgs {
 
 /// `sweep simulate`: one simulation of a case with the scalar reference integrator.
 pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
-    let (p, mut orders) = case::resolve_with_orders(args.case.as_deref(), &args.sets)?;
+    let (case, mut orders) = case::resolve_with_orders(args.case.as_deref(), &args.sets)?;
+    let (p, sim) = (&case.params, &case.simulation);
     if let Some(list) = &args.orders {
         orders = OrderList::parse(list).map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
     }
-    p.validate()?;
+    case.validate()?;
     anyhow::ensure!(args.every >= 1, "--every must be at least 1");
     let start = Instant::now();
     let outcome = match &args.out {
-        None => simulate_with(&p, &orders, None)?,
-        Some(dir) => simulate_to_dir(&p, &orders, dir, args.every)?,
+        None => simulate_with(p, sim, &orders, None)?,
+        Some(dir) => simulate_to_dir(&case, &orders, dir, args.every)?,
     };
     let wall = start.elapsed().as_secs_f64();
-    let j = measures_json(&p, &outcome, &orders);
+    let j = measures_json(p, &outcome, &orders);
     if let Some(dir) = &args.out {
         write_atomically(&dir.join("measures.json"), &serde_json::to_vec_pretty(&j)?)?;
     }
@@ -61,8 +62,8 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
         writeln!(out, "{}", serde_json::to_string(&j)?)?;
         return Ok(());
     }
-    if p.periodic_steady_state != 0.0 {
-        let period = Period::of(&p)?;
+    if sim.periodic() {
+        let period = Period::of(p, sim.dt_s)?;
         writeln!(
             out,
             "driveline simulation: {} rpm, {} N·m, periodic steady state (T_p = {} s, dt {:e} s, {} steps per period)",
@@ -74,10 +75,10 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
             "driveline simulation: {} rpm, {} N·m, dt {:e} s, settle {} s, window {} s ({} steps)",
             p.speed_rpm,
             p.torque_nm,
-            p.dt_s,
-            p.settle_s,
-            p.window_s,
-            p.settle_steps() + p.window_steps()
+            sim.dt_s,
+            sim.settle_s,
+            sim.window_s,
+            sim.settle_steps() + sim.window_steps()
         )?;
     }
     match outcome.measures {
@@ -90,7 +91,7 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
     }
     if let Some(a) = &outcome.orders {
         if !orders.is_empty() {
-            print_orders(&mut out, &p, &orders, a)?;
+            print_orders(&mut out, p, &orders, a)?;
         }
     }
     let info = &outcome.info;
@@ -104,14 +105,14 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
             } else {
                 "inf".to_string()
             },
-            p.steady_tol
+            sim.steady_tol
         )?;
     }
     if let Some(n) = info.settle_periods {
         writeln!(
             out,
             "  {:<26} {:>14}    (max_settle_periods {})",
-            "settle_periods", n, p.max_settle_periods
+            "settle_periods", n, sim.max_settle_periods
         )?;
     }
     writeln!(out, "  {:<26} {:>14.6e} s", "dt_used_s", info.dt_used_s)?;
@@ -130,10 +131,10 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
             out,
             "warning: no periodic steady state within max_settle_periods = {}: the measures are \
              those of the last window (raise max_settle_periods or steady_tol)",
-            p.max_settle_periods
+            sim.max_settle_periods
         )?;
     }
-    print_joint_rule(&mut out, &p)?;
+    print_joint_rule(&mut out, p)?;
     writeln!(out, "wall time {wall:.3} s")?;
     if let Some(dir) = &args.out {
         writeln!(

@@ -133,17 +133,19 @@ use drivesweep_ga::{
 };
 use drivesweep_model::batch::{simulate_batch, BatchOptions, SetOutcome};
 use drivesweep_model::lanes::SimdWidth;
-use drivesweep_model::params::{self, Kind, ParamSpec};
-use drivesweep_model::{Measures, ModelError, Params, Status, MEASURE_NAMES, MEASURE_UNITS};
+use drivesweep_model::params::{self, Kind, ParamSpec, SIMULATION_NAMES};
+use drivesweep_model::{
+    Case, Measures, ModelError, Params, Simulation, Status, MEASURE_NAMES, MEASURE_UNITS,
+};
 use parquet::arrow::ArrowWriter;
 use serde_json::{json, Map, Value};
 
 use crate::dataset::layout::{points_dir, staging_path, GENERATIONS_FILE};
 use crate::progress::Progress;
 use crate::study::names::{at, locate_in, locate_key, with_location};
-// the simulation parameters shared by every set of a batch: set under `simulation`, never
-// design variables, base or operating-point overrides
-use crate::study::sweep_file::SIMULATION_KEYS;
+// the simulation setting shared by every set of a batch (`SIMULATION_NAMES`): set under
+// `simulation`, never design variables, base or operating-point overrides
+use crate::study::simulation::simulation_json;
 
 /// The four design variables of the paper's Table 5, searched over their design ranges when a
 /// configuration names none.
@@ -808,7 +810,12 @@ mod tests {
         assert_eq!(plan.base.fluct_torque_nm, 4.0);
         let p = plan.parameter_set(&[0.11, 0.05], 1);
         assert_eq!(
-            (p.torque_nm, p.speed_rpm, p.backlash_mm, p.settle_s),
+            (
+                p.torque_nm,
+                p.speed_rpm,
+                p.backlash_mm,
+                plan.simulation.settle_s
+            ),
             (20.0, 1000.0, 0.11, 0.01)
         );
         match plan.optimiser {
@@ -948,7 +955,7 @@ mod tests {
             },
         };
         let unsettled = [sim(Status::NotSettled, Some(measures))];
-        let message = failure_message(&unsettled, &plan.base).unwrap();
+        let message = failure_message(&unsettled, &plan.simulation).unwrap();
         assert!(
             message.contains("not settled")
                 && message.contains("max_settle_periods = 40")
@@ -969,7 +976,7 @@ mod tests {
             sim(Status::NotSettled, Some(measures)),
             sim(Status::Diverged, None),
         ];
-        let message = failure_message(&both, &plan.base).unwrap();
+        let message = failure_message(&both, &plan.simulation).unwrap();
         assert!(
             message.contains("diverged at operating point 1"),
             "{message}"
@@ -982,7 +989,7 @@ mod tests {
             Some(message),
         );
         assert_eq!(e.status, CandidateStatus::Diverged);
-        assert!(failure_message(&[sim(Status::Ok, Some(measures))], &plan.base).is_none());
+        assert!(failure_message(&[sim(Status::Ok, Some(measures))], &plan.simulation).is_none());
     }
 
     #[test]
@@ -993,10 +1000,10 @@ mod tests {
         .unwrap();
         assert_eq!(
             (
-                plan.base.periodic_steady_state,
-                plan.base.steady_tol,
-                plan.base.max_settle_periods,
-                plan.base.window_periods
+                plan.simulation.periodic_steady_state,
+                plan.simulation.steady_tol,
+                plan.simulation.max_settle_periods,
+                plan.simulation.window_periods
             ),
             (1.0, 1.0e-7, 50.0, 2.0)
         );
@@ -1004,7 +1011,7 @@ mod tests {
         assert_eq!(sim["periodic_steady_state"], true);
         assert_eq!(sim["max_settle_periods"], 50);
         let plan = parse("simulation: {periodic_steady_state: 0}\n").unwrap();
-        assert_eq!(plan.base.periodic_steady_state, 0.0);
+        assert_eq!(plan.simulation.periodic_steady_state, 0.0);
         for (text, needles) in [
             (
                 "simulation: {steady_tol: 0}\n",

@@ -91,8 +91,10 @@ pub struct Plan {
     pub combine: Combine,
     /// Relative tolerance on the fitness that defines `converged_at_generation`.
     pub convergence_tolerance: f64,
-    /// The base parameter set (defaults, `base`, `simulation`): the baseline design.
+    /// The base parameter set (the model's defaults, then `base`): the baseline design.
     pub base: Params,
+    /// The simulation setting every candidate at every operating point shares.
+    pub simulation: Simulation,
     /// The `base` overrides as written.
     pub base_overrides: Vec<(String, f64)>,
     /// Operating points (at least one).
@@ -155,10 +157,10 @@ fn check_numbers(raw: &RawConfig, text: &str) -> Result<(), String> {
             ));
         }
     }
-    for (key, v) in raw.simulation.clone().unwrap_or_default().given() {
+    for (spec, v) in raw.simulation.clone().unwrap_or_default().given() {
         numbers.push((
-            format!("simulation.{key}"),
-            locate_in(text, "simulation", key),
+            format!("simulation.{}", spec.name),
+            locate_in(text, "simulation", spec.name),
             v,
         ));
     }
@@ -257,7 +259,7 @@ impl Plan {
         let mut base = Params::default();
         let base_overrides = raw.base.clone().unwrap_or_default().values;
         for (n, v) in &base_overrides {
-            if SIMULATION_KEYS.contains(&n.as_str()) {
+            if SIMULATION_NAMES.contains(&n.as_str()) {
                 return Err(fail(at(
                     format!("base.{n}: set the simulation under `simulation`, not `base`"),
                     locate_in(text, "base", n),
@@ -265,9 +267,10 @@ impl Plan {
             }
             base.set(n, *v).map_err(|e| fail(format!("base: {e}")))?;
         }
-        let sim = raw.simulation.clone().unwrap_or_default();
-        for (n, v) in sim.given() {
-            base.set(n, v).map_err(|e| {
+        let mut simulation = Simulation::default();
+        for (spec, v) in raw.simulation.clone().unwrap_or_default().given() {
+            let n = spec.name;
+            simulation.set(n, v).map_err(|e| {
                 fail(at(
                     format!("simulation.{n}: {e}"),
                     locate_in(text, "simulation", n),
@@ -309,7 +312,7 @@ impl Plan {
         };
         for (k, op) in operating_points.iter().enumerate() {
             for (n, _) in &op.overrides {
-                if SIMULATION_KEYS.contains(&n.as_str()) {
+                if SIMULATION_NAMES.contains(&n.as_str()) {
                     return Err(fail(at(
                         format!(
                             "{op_section}[{k}].{n}: every operating point shares one simulation; set it under `simulation`"
@@ -338,7 +341,7 @@ impl Plan {
         for (spec, bounds) in raw_variables {
             let n = spec.name;
             let here = || locate_in(text, "variables", n);
-            if SIMULATION_KEYS.contains(&n) {
+            if spec.is_simulation() {
                 return Err(fail(at(
                     format!(
                         "variables.{n}: the simulation setting cannot be a design variable (one setting per batch)"
@@ -550,6 +553,7 @@ impl Plan {
             objectives,
             combine: raw.combine.unwrap_or(Combine::Mean),
             base,
+            simulation,
             base_overrides,
             operating_points,
         };
@@ -647,7 +651,7 @@ impl Plan {
     fn check_designs(&self, text: &str, op_section: &str) -> Result<(), String> {
         let baseline = self.baseline_design();
         for k in 0..self.operating_points.len() {
-            if let Err(e) = self.parameter_set(&baseline, k).validate() {
+            if let Err(e) = self.parameter_set(&baseline, k).validate(&self.simulation) {
                 let context = if self.operating_points[k].overrides.is_empty() {
                     "baseline design".to_string()
                 } else {
@@ -676,7 +680,7 @@ impl Plan {
         ));
         for (j, which, design) in &trials {
             for k in 0..self.operating_points.len() {
-                let Err(e) = self.parameter_set(design, k).validate() else {
+                let Err(e) = self.parameter_set(design, k).validate(&self.simulation) else {
                     continue;
                 };
                 let op = if self.operating_points.len() > 1 {
@@ -733,24 +737,34 @@ impl Plan {
 
     /// The baseline design: the base parameter set's value of each variable.
     pub fn baseline_design(&self) -> Vec<f64> {
-        self.variables
-            .iter()
-            .map(|v| (v.spec.get)(&self.base))
-            .collect()
+        self.variables.iter().map(|v| self.value_of(v)).collect()
+    }
+
+    /// The base parameter set's value of variable `v`.
+    fn value_of(&self, v: &Variable) -> f64 {
+        v.spec.get(&self.base_case())
+    }
+
+    /// The base parameter set with the simulation setting.
+    fn base_case(&self) -> Case {
+        Case {
+            params: self.base,
+            simulation: self.simulation,
+        }
     }
 
     /// The parameter set of `design` (one value per variable) at operating point `k`: the
     /// base, then the operating point's overrides, then the design variables.
     pub fn parameter_set(&self, design: &[f64], k: usize) -> Params {
-        let mut p = self.base;
+        let mut case = self.base_case();
         for (n, v) in &self.operating_points[k].overrides {
             let spec = params::spec(n).expect("checked while parsing");
-            (spec.set)(&mut p, *v);
+            spec.set_unchecked(&mut case, *v);
         }
         for (v, &x) in self.variables.iter().zip(design) {
-            (v.spec.set)(&mut p, x);
+            v.spec.set_unchecked(&mut case, x);
         }
-        p
+        case.params
     }
 
     /// The resolved configuration as JSON (recorded in `best.json` and the Parquet metadata).
@@ -808,7 +822,7 @@ impl Plan {
                             "unit": v.spec.unit,
                             "min": v.lower,
                             "max": v.upper,
-                            "baseline": (v.spec.get)(&self.base),
+                            "baseline": self.value_of(v),
                         })
                     })
                     .collect(),
@@ -844,18 +858,7 @@ impl Plan {
                     .collect(),
             ),
         );
-        out.insert(
-            "simulation".into(),
-            json!({
-                "dt_s": self.base.dt_s,
-                "settle_s": self.base.settle_s,
-                "window_s": self.base.window_s,
-                "periodic_steady_state": self.base.periodic_steady_state != 0.0,
-                "steady_tol": self.base.steady_tol,
-                "max_settle_periods": self.base.max_settle_periods as u64,
-                "window_periods": self.base.window_periods as u64,
-            }),
-        );
+        out.insert("simulation".into(), simulation_json(&self.simulation));
         out.insert(
             "operating_points".into(),
             Value::Array(

@@ -73,8 +73,8 @@ pub struct Failure {
 
 /// Why a candidate simulated at every operating point (`sims`, in order) failed, or `None`
 /// when every simulation is `ok`: the operating points where it diverged, and those where it
-/// did not settle (with their `steady_error` and the setting of `base`).
-pub(super) fn failure_message(sims: &[SetOutcome], base: &Params) -> Option<String> {
+/// did not settle (with their `steady_error` and the setting `sim`).
+pub(super) fn failure_message(sims: &[SetOutcome], sim: &Simulation) -> Option<String> {
     let at = |status: Status| -> Vec<String> {
         sims.iter()
             .enumerate()
@@ -106,8 +106,8 @@ pub(super) fn failure_message(sims: &[SetOutcome], base: &Params) -> Option<Stri
         problems.push(format!(
             "not settled (no periodic steady state within max_settle_periods = {}, steady_tol = \
              {:e}) at operating point {}",
-            base.max_settle_periods,
-            base.steady_tol,
+            sim.max_settle_periods,
+            sim.steady_tol,
             unsettled.join(", ")
         ));
     }
@@ -221,7 +221,7 @@ impl<'a> DrivelineProblem<'a> {
             match candidate_sets
                 .iter()
                 .enumerate()
-                .find_map(|(k, p)| p.validate().err().map(|e| (k, e)))
+                .find_map(|(k, p)| p.validate(&self.plan.simulation).err().map(|e| (k, e)))
             {
                 Some((k, e)) => invalid[c] = Some(format!("operating point {k}: {e}")),
                 None => sets.extend(candidate_sets),
@@ -230,7 +230,7 @@ impl<'a> DrivelineProblem<'a> {
         let outcomes = if sets.is_empty() {
             Vec::new()
         } else {
-            simulate_batch(&sets, &self.options)
+            simulate_batch(&sets, &self.plan.simulation, &self.options)
                 .map_err(|(index, source)| OptimizeError::Simulation { index, source })?
         };
         self.simulations += sets.len();
@@ -241,7 +241,7 @@ impl<'a> DrivelineProblem<'a> {
                 Some(m) => Err(m),
                 None => {
                     let sims: Vec<SetOutcome> = next.by_ref().take(n_ops).collect();
-                    let message = failure_message(&sims, &self.plan.base);
+                    let message = failure_message(&sims, &self.plan.simulation);
                     let per_op: Vec<PointOutcome> =
                         sims.iter().map(|o| (Some(o.status), o.measures)).collect();
                     Ok((per_op, message))

@@ -15,14 +15,15 @@
 
 use std::path::{Component, Path, PathBuf};
 
-use drivesweep_model::params::{self, Kind};
-use drivesweep_model::{Order, OrderList, Params, Period};
+use drivesweep_model::params::{self, Kind, ParamSpec, SIMULATION_NAMES};
+use drivesweep_model::{Case, Order, OrderList, Params, Period, Simulation};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 
 use crate::study::names::{at, locate_in, locate_key};
-use crate::study::sweep_file::{Design, Distribution, SweepFile, SIMULATION_KEYS};
+use crate::study::simulation::simulation_json;
+use crate::study::sweep_file::{Design, Distribution, SweepFile};
 
 mod factorial;
 mod latin_hypercube;
@@ -102,8 +103,11 @@ pub struct Plan {
     pub name: String,
     /// Seed of the random designs.
     pub seed: u64,
-    /// The base parameter set (defaults, then `base`, then `simulation`).
+    /// The base parameter set (the model's defaults, then `base`).
     pub base: Params,
+    /// The simulation setting every point shares (the model's defaults, then a setting given
+    /// in `base`, then `simulation`).
+    pub simulation: Simulation,
     /// Varied parameters, in file order.
     pub variables: Vec<Variable>,
     /// The shaft orders every point measures (the file's `orders`, else the default list).
@@ -124,6 +128,8 @@ pub struct Plan {
     /// periodic mode).
     pub unused_keys: Vec<&'static str>,
     generator: Generator,
+    /// The parameter of each variable, in [`Plan::variables`] order.
+    specs: Vec<&'static ParamSpec>,
     /// Ranges (lo, hi) of the Sobol / Latin-hypercube variables.
     ranges: Vec<(f64, f64)>,
     /// The checks whose cost grows with the number of points (the scan of a Monte Carlo
@@ -176,25 +182,27 @@ impl Plan {
             path: path.to_string(),
             message,
         };
-        let mut base = Params::default();
+        let mut case = Case::default();
         for (name, v) in &file.base.values {
-            base.set(name, *v).map_err(|e| err(format!("base: {e}")))?;
+            case.set(name, *v).map_err(|e| err(format!("base: {e}")))?;
         }
-        for (name, v) in file.simulation.given() {
-            let spec = params::lookup(name).expect("simulation parameter");
+        for (spec, v) in file.simulation.given() {
             spec.check(v)
-                .map_err(|e| err(format!("simulation.{name}: {e}")))?;
-            base.set(name, v).expect("checked");
+                .map_err(|e| err(format!("simulation.{}: {e}", spec.name)))?;
+            spec.set_unchecked(&mut case, v);
         }
-        base.validate()
+        case.validate()
             .map_err(|e| err(format!("the base parameter set: {e}")))?;
+        let Case {
+            params: base,
+            simulation,
+        } = case;
         // settle_s and window_s given but not used: say so (`sweep plan`, `sweep run`)
-        let unused_keys: Vec<&'static str> = if base.periodic_steady_state != 0.0 {
+        let unused_keys: Vec<&'static str> = if simulation.periodic() {
             ["settle_s", "window_s"]
                 .into_iter()
                 .filter(|k| {
-                    file.simulation.given().iter().any(|(n, _)| n == k)
-                        || file.base.values.iter().any(|(n, _)| n == k)
+                    file.simulation.gives(k) || file.base.values.iter().any(|(n, _)| n == k)
                 })
                 .collect()
         } else {
@@ -210,12 +218,12 @@ impl Plan {
             )));
         }
         for v in &variables {
-            if SIMULATION_KEYS.contains(&v.name.as_str()) {
+            if SIMULATION_NAMES.contains(&v.name.as_str()) {
                 return Err(err(format!(
                     "design variable `{}`: the simulation setting cannot vary within a sweep \
                      (every point shares one {}); set it under `simulation`",
                     v.name,
-                    SIMULATION_KEYS.join(", ")
+                    SIMULATION_NAMES.join(", ")
                 )));
             }
             let spec = params::lookup(&v.name).map_err(|e| err(e.to_string()))?;
@@ -282,7 +290,7 @@ impl Plan {
             }
             (None, None) => PathBuf::from("results").join(&file.name),
         };
-        check_steps(&base, &file.text).map_err(err)?;
+        check_steps(&base, &simulation, &file.text).map_err(err)?;
         if base.runup_rate_rpm_per_s > 0.0 || variables.iter().any(|v| v.name.starts_with("runup_"))
         {
             return Err(err(
@@ -300,10 +308,15 @@ impl Plan {
                 locate_in(&file.text, "base", "orders"),
             )));
         }
+        let specs = variables
+            .iter()
+            .map(|v| params::lookup(&v.name).map_err(|e| err(e.to_string())))
+            .collect::<Result<Vec<_>, _>>()?;
         let mut plan = Plan {
             name: file.name.clone(),
             seed: file.seed,
             base,
+            simulation,
             variables,
             orders: file.orders.map(|o| o.0).unwrap_or_default(),
             design_kind,
@@ -314,6 +327,7 @@ impl Plan {
             resolved: Value::Null,
             unused_keys,
             generator,
+            specs,
             ranges,
             deferred: points > max_points,
         };
@@ -380,19 +394,24 @@ impl Plan {
         }
     }
 
-    /// The parameter set of point `i`. A value the parameter does not allow (which a checked
-    /// plan does not produce) is set as it is, so that the model's validation of the set
-    /// refuses it (status `invalid`) instead of a panic here.
+    /// The parameter set of point `i`.
     pub fn params_at(&self, i: u64) -> Params {
-        let mut p = self.base;
-        for (v, x) in self.variables.iter().zip(self.point(i)) {
-            if p.set(&v.name, x).is_err() {
-                if let Some(spec) = params::spec(&v.name) {
-                    (spec.set)(&mut p, x);
-                }
-            }
+        self.params_of(&self.point(i))
+    }
+
+    /// The parameter set whose variables take `values` (a [`Plan::point`]), through each
+    /// variable's parameter resolved once by [`Plan::resolve`]. A value the parameter does not
+    /// allow (which a checked plan does not produce) is set as it is, so that the model's
+    /// validation of the set refuses it (status `invalid`) instead of a panic here.
+    pub fn params_of(&self, values: &[f64]) -> Params {
+        let mut case = Case {
+            params: self.base,
+            simulation: self.simulation,
+        };
+        for (spec, x) in self.specs.iter().zip(values) {
+            spec.set_unchecked(&mut case, *x);
         }
-        p
+        case.params
     }
 
     /// Number of part files.
@@ -429,14 +448,14 @@ impl Plan {
 
     /// Whether the points are measured on the periodic steady state (else the fixed mode).
     pub fn periodic(&self) -> bool {
-        self.base.periodic_steady_state != 0.0
+        self.simulation.periodic()
     }
 
     /// The period of the base parameter set (periodic mode; `None` in the fixed mode). Points
     /// that vary `speed_rpm` or `fluct_order` have periods of their own.
     pub fn base_period(&self) -> Option<Period> {
         if self.periodic() {
-            Period::of(&self.base).ok()
+            Period::of(&self.base, self.simulation.dt_s).ok()
         } else {
             None
         }
@@ -450,13 +469,13 @@ impl Plan {
     pub fn steps_per_point(&self) -> u64 {
         match self.base_period() {
             Some(period) => {
-                let settle = EXPECTED_SETTLE_PERIODS.min(self.base.max_settle_periods as u64);
+                let settle = EXPECTED_SETTLE_PERIODS.min(self.simulation.max_settle_periods as u64);
                 settle
-                    .saturating_add(self.base.window_periods as u64)
+                    .saturating_add(self.simulation.window_periods as u64)
                     .saturating_mul(period.steps)
             }
             None if self.periodic() => 0,
-            None => fixed_steps(&self.base).map_or(u64::MAX, |(s, w)| s + w),
+            None => fixed_steps(&self.simulation).map_or(u64::MAX, |(s, w)| s + w),
         }
     }
 
@@ -479,7 +498,12 @@ impl Plan {
     /// the drawn extremes standing for the infinite ends of unbounded laws.
     fn check_proportional(&self) -> Result<Vec<(f64, f64)>, String> {
         if self.periodic() {
-            check_periods(&self.base, &self.variables, &self.generator)?;
+            check_periods(
+                &self.base,
+                self.simulation.dt_s,
+                &self.variables,
+                &self.generator,
+            )?;
         }
         let mut ranges: Vec<(f64, f64)> = self.variables.iter().map(|v| (v.min, v.max)).collect();
         if matches!(self.generator, Generator::MonteCarlo(_)) {
@@ -550,7 +574,7 @@ impl Plan {
                 .iter()
                 .zip(&corner)
                 .try_for_each(|(v, x)| p.set(&v.name, *x));
-            if let Err(e) = set.and_then(|()| p.validate()) {
+            if let Err(e) = set.and_then(|()| p.validate(&self.simulation)) {
                 let at: Vec<String> = self
                     .variables
                     .iter()
@@ -593,15 +617,7 @@ impl Plan {
             "seed": self.seed,
             "engine_version": env!("CARGO_PKG_VERSION"),
             "base": base,
-            "simulation": {
-                "dt_s": self.base.dt_s,
-                "settle_s": self.base.settle_s,
-                "window_s": self.base.window_s,
-                "periodic_steady_state": self.periodic(),
-                "steady_tol": self.base.steady_tol,
-                "max_settle_periods": self.base.max_settle_periods as u64,
-                "window_periods": self.base.window_periods as u64,
-            },
+            "simulation": simulation_json(&self.simulation),
             "orders": self.orders.orders().iter().map(|o| o.text()).collect::<Vec<_>>(),
             "design": serde_json::to_value(&file.design).unwrap_or(Value::Null),
             "design_kind": self.design_kind,
@@ -624,6 +640,7 @@ impl Plan {
 /// over a range of orders would almost never draw one.
 fn check_periods(
     base: &Params,
+    dt_s: f64,
     variables: &[Variable],
     generator: &Generator,
 ) -> Result<(), String> {
@@ -642,7 +659,8 @@ fn check_periods(
     for x in (0..levels[k].len()).map(|j| levels[k].get(j)) {
         let mut p = *base;
         p.fluct_order = x;
-        Period::of(&p).map_err(|e| format!("design variable `fluct_order` reaches {x}: {e}"))?;
+        Period::of(&p, dt_s)
+            .map_err(|e| format!("design variable `fluct_order` reaches {x}: {e}"))?;
     }
     Ok(())
 }
@@ -675,55 +693,55 @@ fn check_output_dir(dir: &Path) -> Result<(), String> {
 
 /// Settling and window steps of the fixed mode, `None` when they do not fit
 /// [`MAX_STEPS_PER_POINT`] together (the model's counts, computed with checked conversion).
-fn fixed_steps(p: &Params) -> Option<(u64, u64)> {
+fn fixed_steps(sim: &Simulation) -> Option<(u64, u64)> {
     let count = |t: f64| {
-        let n = (t / p.dt_s).round();
+        let n = (t / sim.dt_s).round();
         (n.is_finite() && n >= 0.0 && n <= MAX_STEPS_PER_POINT as f64).then_some(n as u64)
     };
-    let (s, w) = (count(p.settle_s)?, count(p.window_s)?);
+    let (s, w) = (count(sim.settle_s)?, count(sim.window_s)?);
     (s.checked_add(w)? <= MAX_STEPS_PER_POINT).then_some((s, w))
 }
 
 /// The RK4 steps a point may take must fit [`MAX_STEPS_PER_POINT`]: in the fixed mode
 /// (settle_s + window_s) / dt_s, in the periodic mode (max_settle_periods + window_periods)
 /// periods of the base speed. `text` (the sweep file) locates the key.
-fn check_steps(base: &Params, text: &str) -> Result<(), String> {
+fn check_steps(base: &Params, sim: &Simulation, text: &str) -> Result<(), String> {
     let max = MAX_STEPS_PER_POINT;
-    if base.periodic_steady_state == 0.0 {
-        if fixed_steps(base).is_some() {
+    if !sim.periodic() {
+        if fixed_steps(sim).is_some() {
             return Ok(());
         }
-        let key = if base.settle_s >= base.window_s {
+        let key = if sim.settle_s >= sim.window_s {
             "settle_s"
         } else {
             "window_s"
         };
         let value = if key == "settle_s" {
-            base.settle_s
+            sim.settle_s
         } else {
-            base.window_s
+            sim.window_s
         };
         return Err(at(
             format!(
                 "simulation.{key}: {value} s is {:e} RK4 steps at dt_s = {:e} s, more than the \
                  {max} (2^53) a point may take (allowed: settle_s + window_s ≤ {:e} s at this dt_s)",
-                (value / base.dt_s).round(),
-                base.dt_s,
-                max as f64 * base.dt_s
+                (value / sim.dt_s).round(),
+                sim.dt_s,
+                max as f64 * sim.dt_s
             ),
             locate_in(text, "simulation", key).or_else(|| locate_key(text, key)),
         ));
     }
-    let Ok(period) = Period::of(base) else {
+    let Ok(period) = Period::of(base, sim.dt_s) else {
         // the period's own error is reported by the checks of the designs' points
         return Ok(());
     };
-    let periods = base.max_settle_periods + base.window_periods;
+    let periods = sim.max_settle_periods + sim.window_periods;
     let steps = periods * period.steps as f64;
     if steps.is_finite() && steps <= max as f64 {
         return Ok(());
     }
-    let key = if base.max_settle_periods >= base.window_periods {
+    let key = if sim.max_settle_periods >= sim.window_periods {
         "max_settle_periods"
     } else {
         "window_periods"
@@ -859,20 +877,21 @@ mod tests {
         // Regression: `settle_s: 1.0e30` was shown as "99 RK4 steps" (the model's own range
         // check now refuses it first; the plan's check stands on its own).
         let text = "name: t\nsimulation: {dt_s: 1.0e-5, settle_s: 1.0e30}\n";
-        let mut p = Params {
+        let p = Params::default();
+        let mut sim = Simulation {
             periodic_steady_state: 0.0,
-            ..Params::default()
+            ..Simulation::default()
         };
-        p.settle_s = 1.0e30;
-        let e = check_steps(&p, text).unwrap_err();
+        sim.settle_s = 1.0e30;
+        let e = check_steps(&p, &sim, text).unwrap_err();
         assert!(
             e.contains("simulation.settle_s") && e.contains("2^53") && e.contains("line 2"),
             "{e}"
         );
-        assert_eq!(fixed_steps(&p), None);
-        p.settle_s = 0.01;
-        assert!(check_steps(&p, text).is_ok());
-        assert_eq!(fixed_steps(&p).map(|(s, _)| s), Some(1000));
+        assert_eq!(fixed_steps(&sim), None);
+        sim.settle_s = 0.01;
+        assert!(check_steps(&p, &sim, text).is_ok());
+        assert_eq!(fixed_steps(&sim).map(|(s, _)| s), Some(1000));
     }
 
     #[test]

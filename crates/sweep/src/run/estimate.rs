@@ -18,7 +18,7 @@
 use std::time::Instant;
 
 use drivesweep_model::batch::{simulate_validated, BatchOptions, Setting};
-use drivesweep_model::{Params, Period, Status};
+use drivesweep_model::{Params, Period, Simulation, Status};
 use rayon::prelude::*;
 
 use crate::plan::Plan;
@@ -71,7 +71,7 @@ pub fn estimate_seconds(plan: &Plan, threads: usize) -> anyhow::Result<Estimate>
         let sets: Vec<Params> = ids
             .par_iter()
             .map(|&i| plan.params_at(i))
-            .filter(|p| p.validate().is_ok())
+            .filter(|p| p.validate(&plan.simulation).is_ok())
             .collect();
         let build_per_point = t0.elapsed().as_secs_f64() / ids.len() as f64;
         anyhow::ensure!(
@@ -88,7 +88,7 @@ pub fn estimate_seconds(plan: &Plan, threads: usize) -> anyhow::Result<Estimate>
         } else {
             (plan.steps_per_point() as f64, 0)
         };
-        let rate = raw_rate(&sets);
+        let rate = raw_rate(&sets, &plan.simulation);
         let per_point = build_per_point + steps_per_point / rate;
         Ok(Estimate {
             seconds: per_point * plan.points as f64,
@@ -103,31 +103,25 @@ pub fn estimate_seconds(plan: &Plan, threads: usize) -> anyhow::Result<Estimate>
 /// [`CALIBRATION_SETTLE_PERIODS`]; a point unsettled at the cap is charged the periods it
 /// would still take up to `max_settle_periods`.
 fn periodic_steps(plan: &Plan, sample: &[Params], threads: usize) -> f64 {
-    let max_settle = plan.base.max_settle_periods;
+    let max_settle = plan.simulation.max_settle_periods;
     let cap = (CALIBRATION_SETTLE_PERIODS as f64).min(max_settle);
-    let capped: Vec<Params> = sample
-        .iter()
-        .map(|p| {
-            let mut p = *p;
-            p.max_settle_periods = cap;
-            p
-        })
-        .collect();
-    let mut base = plan.base;
-    base.max_settle_periods = cap;
+    let capped = Simulation {
+        max_settle_periods: cap,
+        ..plan.simulation
+    };
     // one rayon task per thread, so the sample runs on every thread
     let options = BatchOptions {
         chunk_sets: sample.len().div_ceil(threads).max(1),
         ..BatchOptions::default()
     };
-    let outcomes = simulate_validated(&capped, &Setting::of(&base), &options);
+    let outcomes = simulate_validated(sample, &Setting::of(&capped), &options);
     let total: f64 = outcomes
         .iter()
         .zip(sample)
         .map(|(o, p)| {
             let mut steps = o.info.set_steps as f64;
             if o.status == Status::NotSettled && cap < max_settle {
-                let per_period = Period::of(p).map_or(0, |x| x.steps) as f64;
+                let per_period = Period::of(p, capped.dt_s).map_or(0, |x| x.steps) as f64;
                 steps += (max_settle - cap) * per_period;
             }
             steps
@@ -136,22 +130,18 @@ fn periodic_steps(plan: &Plan, sample: &[Params], threads: usize) -> f64 {
     total / sample.len() as f64
 }
 
-/// Raw RK4 set-steps per second of the batch path on `sets` (fixed mode, every step in the
-/// window), on the current rayon pool.
-fn raw_rate(sets: &[Params]) -> f64 {
-    let short: Vec<Params> = sets
-        .iter()
-        .map(|p| {
-            let mut p = *p;
-            p.periodic_steady_state = 0.0;
-            p.settle_s = 0.0;
-            p.window_s = RATE_STEPS as f64 * p.dt_s;
-            p
-        })
-        .collect();
-    let setting = Setting::of(&short[0]);
+/// Raw RK4 set-steps per second of the batch path on `sets` at the step of `sim` (fixed mode,
+/// every step in the window), on the current rayon pool.
+fn raw_rate(sets: &[Params], sim: &Simulation) -> f64 {
+    let short = Simulation {
+        periodic_steady_state: 0.0,
+        settle_s: 0.0,
+        window_s: RATE_STEPS as f64 * sim.dt_s,
+        ..*sim
+    };
+    let setting = Setting::of(&short);
     let t = Instant::now();
-    let out = simulate_validated(&short, &setting, &BatchOptions::default());
+    let out = simulate_validated(sets, &setting, &BatchOptions::default());
     let seconds = t.elapsed().as_secs_f64();
     let steps: u64 = out.iter().map(|o| o.info.set_steps).sum();
     std::hint::black_box(out);

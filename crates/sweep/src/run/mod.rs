@@ -479,7 +479,10 @@ pub fn run_plan(
              `not_settled`: steady_error above steady_tol = {:e}); their measures, those of the \
              last window, are written but left out of figures and Sobol indices; raise \
              max_settle_periods or steady_tol",
-            summary.not_settled, summary.points, plan.base.max_settle_periods, plan.base.steady_tol
+            summary.not_settled,
+            summary.points,
+            plan.simulation.max_settle_periods,
+            plan.simulation.steady_tol
         ));
     }
     Ok(summary)
@@ -542,8 +545,8 @@ fn simulate_points(plan: &Plan, a: u64, b: u64) -> Vec<Row> {
         .into_par_iter()
         .map(|i| {
             let values = plan.point(i);
-            let p = plan.params_at(i);
-            let ok = p.validate().is_ok();
+            let p = plan.params_of(&values);
+            let ok = p.validate(&plan.simulation).is_ok();
             (values, p, ok)
         })
         .collect();
@@ -552,7 +555,7 @@ fn simulate_points(plan: &Plan, a: u64, b: u64) -> Vec<Row> {
         .filter(|(_, _, ok)| *ok)
         .map(|(_, p, _)| *p)
         .collect();
-    let setting = Setting::of(&plan.base);
+    let setting = Setting::of(&plan.simulation);
     let options = BatchOptions {
         orders: plan.orders,
         ..BatchOptions::default()

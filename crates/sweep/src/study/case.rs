@@ -18,7 +18,7 @@ use std::fmt;
 use std::path::Path;
 
 use drivesweep_model::params::{self, Kind};
-use drivesweep_model::{OrderList, Params};
+use drivesweep_model::{Case, OrderList};
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::Deserialize;
 
@@ -262,8 +262,9 @@ pub fn parse_set(arg: &str) -> Result<(String, f64), CaseError> {
     Ok((name.to_string(), v))
 }
 
-/// The parameter set of a case: defaults, then the file's values, then the `--set` ones.
-pub fn resolve(file: Option<&Path>, sets: &[String]) -> Result<Params, CaseError> {
+/// A case (its parameter set and simulation setting): the model's defaults, then the file's
+/// values, then the `--set` ones.
+pub fn resolve(file: Option<&Path>, sets: &[String]) -> Result<Case, CaseError> {
     resolve_with_orders(file, sets).map(|(p, _)| p)
 }
 
@@ -271,8 +272,8 @@ pub fn resolve(file: Option<&Path>, sets: &[String]) -> Result<Params, CaseError
 pub fn resolve_with_orders(
     file: Option<&Path>,
     sets: &[String],
-) -> Result<(Params, OrderList), CaseError> {
-    let mut p = Params::default();
+) -> Result<(Case, OrderList), CaseError> {
+    let mut p = Case::default();
     let mut orders = OrderList::default();
     if let Some(path) = file {
         let shown = path.display().to_string();

@@ -15,6 +15,7 @@ use std::path::Path;
 pub mod case;
 pub mod names;
 pub mod optimization_file;
+pub mod simulation;
 pub mod sweep_file;
 
 /// Largest study file read \[bytes\] (16 MiB; the largest example is a few kB).

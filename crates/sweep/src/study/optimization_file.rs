@@ -105,7 +105,7 @@ pub struct RawConfig {
 /// `simulation` as written: the keys of a sweep file's `simulation` block (`dt_s` \[s\],
 /// `periodic_steady_state`, `steady_tol`, `max_settle_periods`, `window_periods`, and for the
 /// fixed mode `settle_s`, `window_s` \[s\]).
-pub type RawSimulation = crate::study::sweep_file::Simulation;
+pub type RawSimulation = crate::study::simulation::SimulationBlock;
 
 /// `operators` as written: the optimisers' tuning knobs (see [`PaperGa`](drivesweep_ga::PaperGa) and [`Nsga2`](drivesweep_ga::Nsga2)).
 #[derive(Debug, Clone, Default, Deserialize)]

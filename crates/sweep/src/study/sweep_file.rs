@@ -23,8 +23,11 @@ use std::path::Path;
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
+use drivesweep_model::params::SIMULATION_NAMES;
+
 use crate::study::case::{CaseFile, OrdersValue};
 use crate::study::names::{at, check_folder_name, closest, locate_in, locate_key, with_location};
+use crate::study::simulation::SimulationBlock;
 use crate::study::{check_text, kind_hint, read_text, unclosed_flow, FileKind};
 
 /// Default refusal limit on the number of points of a design.
@@ -44,7 +47,7 @@ pub struct SweepFile {
     pub base: CaseFile,
     /// Time step and how the measured orbit is reached, shared by every point.
     #[serde(default)]
-    pub simulation: Simulation,
+    pub simulation: SimulationBlock,
     /// The shaft orders whose amplitudes every point reports (`orders: [1, 2, mesh]`; default
     /// 1, 2, 4, fluct, mesh, 2mesh).
     #[serde(default)]
@@ -62,91 +65,6 @@ pub struct SweepFile {
     /// later stages.
     #[serde(skip)]
     pub text: String,
-}
-
-/// The simulation setting of a sweep, shared by every point (none of it can be a design
-/// variable); each field overrides the parameter of the same name (see `sweep params`).
-#[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct Simulation {
-    /// RK4 step \[s\] (the periodic mode uses the largest step not above it that divides the
-    /// period).
-    pub dt_s: Option<f64>,
-    /// Fixed mode only: settling time before the window \[s\].
-    pub settle_s: Option<f64>,
-    /// Fixed mode only: measurement window \[s\].
-    pub window_s: Option<f64>,
-    /// 1 (or `true`, the default) = measure on the periodic steady state; 0 (`false`) = the
-    /// fixed mode, `settle_s` then `window_s`.
-    #[serde(default, deserialize_with = "optional_flag")]
-    pub periodic_steady_state: Option<f64>,
-    /// Periodic mode: a point is settled when its `steady_error` is at most this \[-\].
-    pub steady_tol: Option<f64>,
-    /// Periodic mode: periods allowed before the window (a whole number ≥ 1).
-    pub max_settle_periods: Option<f64>,
-    /// Periodic mode: whole periods in the measurement window (≥ 1).
-    pub window_periods: Option<f64>,
-}
-
-impl Simulation {
-    /// Every given field as (parameter name, value), in the order above.
-    pub fn given(&self) -> Vec<(&'static str, f64)> {
-        [
-            ("dt_s", self.dt_s),
-            ("settle_s", self.settle_s),
-            ("window_s", self.window_s),
-            ("periodic_steady_state", self.periodic_steady_state),
-            ("steady_tol", self.steady_tol),
-            ("max_settle_periods", self.max_settle_periods),
-            ("window_periods", self.window_periods),
-        ]
-        .into_iter()
-        .filter_map(|(n, v)| v.map(|v| (n, v)))
-        .collect()
-    }
-}
-
-/// The parameters that make up the simulation setting: shared by every point of a batch, so
-/// never design variables (nor, in an optimisation, base or operating-point overrides).
-pub const SIMULATION_KEYS: [&str; 7] = [
-    "dt_s",
-    "settle_s",
-    "window_s",
-    "periodic_steady_state",
-    "steady_tol",
-    "max_settle_periods",
-    "window_periods",
-];
-
-/// Deserializes an optional flag written as `true`/`false` or a number (checked later against
-/// the parameter's range, so `0.5` is refused with the parameter's name).
-pub fn optional_flag<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
-    struct V;
-    impl Visitor<'_> for V {
-        type Value = Option<f64>;
-        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-            f.write_str("true/false or 0/1")
-        }
-        fn visit_bool<E: de::Error>(self, v: bool) -> Result<Option<f64>, E> {
-            Ok(Some(f64::from(u8::from(v))))
-        }
-        fn visit_f64<E: de::Error>(self, v: f64) -> Result<Option<f64>, E> {
-            Ok(Some(v))
-        }
-        fn visit_i64<E: de::Error>(self, v: i64) -> Result<Option<f64>, E> {
-            Ok(Some(v as f64))
-        }
-        fn visit_u64<E: de::Error>(self, v: u64) -> Result<Option<f64>, E> {
-            Ok(Some(v as f64))
-        }
-        fn visit_unit<E: de::Error>(self) -> Result<Option<f64>, E> {
-            Ok(None)
-        }
-        fn visit_none<E: de::Error>(self) -> Result<Option<f64>, E> {
-            Ok(None)
-        }
-    }
-    d.deserialize_any(V)
 }
 
 /// Output options.
@@ -329,7 +247,7 @@ impl<'de, V: Deserialize<'de>> Deserialize<'de> for Ordered<V> {
     }
 }
 
-/// Every key a sweep file may contain besides [`SIMULATION_KEYS`], for "did you mean"
+/// Every key a sweep file may contain besides [`SIMULATION_NAMES`], for "did you mean"
 /// suggestions.
 const KNOWN_KEYS: &[&str] = &[
     "name",
@@ -418,13 +336,13 @@ impl SweepFile {
                 format!("; `{name}` allows {}", s.allowed())
             })
         };
-        for (key, v) in self.simulation.given() {
+        for (spec, v) in self.simulation.given() {
             numbers.push((
-                format!("simulation.{key}"),
+                format!("simulation.{}", spec.name),
                 "simulation".into(),
-                key,
+                spec.name,
                 v,
-                allowed(key),
+                allowed(spec.name),
             ));
         }
         let mut var = |design: &str, name: &str, key: &'static str, v: f64, of_param: bool| {
@@ -520,7 +438,7 @@ fn explain(text: &str, message: &str) -> String {
                 .map(|e| e.split('`').skip(1).step_by(2).collect())
                 .unwrap_or_default();
             let pool: Vec<&str> = if listed.is_empty() {
-                KNOWN_KEYS.iter().chain(&SIMULATION_KEYS).copied().collect()
+                KNOWN_KEYS.iter().chain(SIMULATION_NAMES).copied().collect()
             } else {
                 listed
             };
@@ -568,7 +486,7 @@ output: {dir: results/small}
         assert_eq!(f.name, "small");
         assert_eq!(f.seed, 7);
         assert_eq!(f.base.values.len(), 2);
-        assert_eq!(f.simulation.window_s, Some(0.05));
+        assert_eq!(f.simulation.value("window_s"), Some(0.05));
         let Design::FullFactorial(v) = &f.design else {
             panic!("full factorial expected")
         };
