@@ -10,12 +10,13 @@
 use std::path::{Path, PathBuf};
 
 use drivesweep_model::orders::Order;
-use drivesweep_sweep::analysis::campbell::{Campbell, OrderLine};
+use drivesweep_sweep::analysis::campbell::{Campbell, ModeLine, OrderLine};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::plot::{axis_ticks, viridis, PALETTE};
+use crate::style::{axis_ticks, viridis, PALETTE};
 
 /// Figure size in pixels (PNG) and user units (SVG).
 pub const CAMPBELL_SIZE: (u32, u32) = (1100, 1000);
@@ -31,6 +32,9 @@ const LABEL_FONT: u32 = 13;
 
 /// Width of the room right of a panel for the mode labels \[px\].
 const LABEL_ROOM: u32 = 250;
+
+/// A panel's chart: shaft speed \[rpm\] across, frequency \[Hz\] up.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// The response drawn on the crossings: the signal's name and unit (the values are in
 /// [`drivesweep_sweep::analysis::campbell::CriticalSpeed::response`]).
@@ -209,6 +213,47 @@ where
         .label_style(("sans-serif", 13))
         .light_line_style(BLACK.mix(0.04))
         .draw()?;
+    speed_marks(&mut c, d, fmax)?;
+    // modes: flat lines
+    let modes: Vec<_> = d.modes.iter().filter(|m| m.frequency_hz <= fmax).collect();
+    for m in &modes {
+        c.draw_series(std::iter::once(PathElement::new(
+            vec![(0.0, m.frequency_hz), (hi, m.frequency_hz)],
+            BLACK.mix(0.55).stroke_width(1),
+        )))?;
+    }
+    order_lines(&mut c, d, fmax)?;
+    let rmax = critical_speeds(&mut c, d, fmax, response)?;
+    mode_labels(&c, root, &modes, hi, fmax)?;
+    if let (Some(r), true) = (response, rmax > 0.0) {
+        c.draw_series(std::iter::once(Text::new(
+            format!(
+                "largest dot: {} {}",
+                if (1e-2..1e4).contains(&rmax) {
+                    format!("{rmax:.3}")
+                } else {
+                    format!("{rmax:.3e}")
+                },
+                r.unit
+            ),
+            (hi * 0.01, fmax * 0.98),
+            TextStyle::from(("sans-serif", 12).into_font()).pos(Pos::new(HPos::Left, VPos::Top)),
+        )))?;
+    }
+    Ok(())
+}
+
+/// The speeds marked on a panel: the range below LO (not searched) shaded, and the operating
+/// speed \[rpm\] dashed, with its ±[`BAND`] band shaded and labelled.
+fn speed_marks<DB: DrawingBackend>(
+    c: &mut Chart<'_, DB>,
+    d: &Campbell,
+    fmax: f64,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let hi = d.range.hi_rpm;
     // below LO: not searched
     if d.range.lo_rpm > 0.0 {
         c.draw_series(std::iter::once(Rectangle::new(
@@ -242,15 +287,20 @@ where
             )))?;
         }
     }
-    // modes: flat lines
-    let modes: Vec<_> = d.modes.iter().filter(|m| m.frequency_hz <= fmax).collect();
-    for m in &modes {
-        c.draw_series(std::iter::once(PathElement::new(
-            vec![(0.0, m.frequency_hz), (hi, m.frequency_hz)],
-            BLACK.mix(0.55).stroke_width(1),
-        )))?;
-    }
-    // order lines from the origin; lines of equal value drawn once, labelled together
+    Ok(())
+}
+
+/// The order lines of a panel, from the origin to the top or the right edge: f = k·rpm/60
+/// \[Hz\]; lines of equal value k drawn once, labelled together (`2× = fluct (2×)`).
+fn order_lines<DB: DrawingBackend>(
+    c: &mut Chart<'_, DB>,
+    d: &Campbell,
+    fmax: f64,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let hi = d.range.hi_rpm;
     let mut groups: Vec<(f64, Vec<String>)> = Vec::new();
     for o in d.orders.iter().filter(|o| o.value > 0.0) {
         match groups.iter_mut().find(|g| g.0 == o.value) {
@@ -284,7 +334,21 @@ where
                 .pos(Pos::new(HPos::Right, VPos::Bottom)),
         )))?;
     }
-    // critical speeds
+    Ok(())
+}
+
+/// A dot at every critical speed of a panel: sized and coloured by its response when
+/// `response` is given (an open circle where there is none), black otherwise. Returns the
+/// largest finite response, in the response's unit (0 when there is none).
+fn critical_speeds<DB: DrawingBackend>(
+    c: &mut Chart<'_, DB>,
+    d: &Campbell,
+    fmax: f64,
+    response: Option<ResponseLegend<'_>>,
+) -> anyhow::Result<f64>
+where
+    DB::ErrorType: 'static,
+{
     let rmax = d
         .critical
         .iter()
@@ -309,7 +373,21 @@ where
             }
         }
     }
-    // mode labels at the right edge, staggered when closer than the font height
+    Ok(rmax)
+}
+
+/// The labels of the panel's `modes` right of the plot, drawn on `root` (absolute pixels),
+/// each joined to its line; staggered ([`stagger`]) when closer than the font height.
+fn mode_labels<DB: DrawingBackend>(
+    c: &Chart<'_, DB>,
+    root: &DrawingArea<DB, Shift>,
+    modes: &[&ModeLine],
+    hi: f64,
+    fmax: f64,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
     let x_edge = c.backend_coord(&(hi, 0.0)).0;
     let top = c.backend_coord(&(hi, fmax)).1;
     let want: Vec<i32> = modes
@@ -335,21 +413,6 @@ where
             (x_edge + 11, y),
             style.clone(),
         ))?;
-    }
-    if let (Some(r), true) = (response, rmax > 0.0) {
-        c.draw_series(std::iter::once(Text::new(
-            format!(
-                "largest dot: {} {}",
-                if (1e-2..1e4).contains(&rmax) {
-                    format!("{rmax:.3}")
-                } else {
-                    format!("{rmax:.3e}")
-                },
-                r.unit
-            ),
-            (hi * 0.01, fmax * 0.98),
-            TextStyle::from(("sans-serif", 12).into_font()).pos(Pos::new(HPos::Left, VPos::Top)),
-        )))?;
     }
     Ok(())
 }

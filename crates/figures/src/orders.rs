@@ -18,7 +18,7 @@ use serde_json::Value;
 
 use crate::campbell::ResponseLegend;
 use crate::figure;
-use crate::plot::{axis_ticks, tick, viridis, PALETTE};
+use crate::style::{axis_ticks, range, tick, viridis, PALETTE};
 
 /// A critical speed to mark on an order cut: its speed \[rpm\], the order it belongs to (a
 /// multiple of the shaft speed) and its label (e.g. `2× · driveline torsion 2, 47.1 Hz`).
@@ -66,7 +66,7 @@ pub fn order_cuts(
     cuts: &[Cut],
     marks: &[Mark],
 ) -> anyhow::Result<Vec<PathBuf>> {
-    let (x0, x1) = crate::plot::range(rpm.iter().copied());
+    let (x0, x1) = range(rpm.iter().copied());
     let (mut y0, y1) =
         log_extent(cuts.iter().flat_map(|c| c.values.iter().copied())).unwrap_or((1e-12, 1.0));
     y0 = y0.max(y1 * 1e-8);

@@ -23,135 +23,14 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde_json::Value;
 
+use crate::figure;
+use crate::style::{axis_ticks, extent, range, tick, viridis, PALETTE};
+
 /// Largest number of points in a scatter-matrix (a deterministic subsample of the rest).
 pub const SCATTER_POINTS: u64 = 5_000;
 
 /// Figure size in pixels (PNG) and user units (SVG).
 pub const SIZE: (u32, u32) = (1000, 700);
-
-/// Draws one figure twice, to `DIR/STEM.png` and `DIR/STEM.svg`: `figure!(dir, stem, size,
-/// |root| { ... })` where the body draws on `root` (a `DrawingArea`) and evaluates to
-/// `anyhow::Result<()>`. Returns `anyhow::Result<Vec<PathBuf>>` of the two files.
-#[macro_export]
-macro_rules! figure {
-    ($dir:expr, $stem:expr, $size:expr, |$root:ident| $body:block) => {{
-        let dir: &std::path::Path = $dir;
-        let png = dir.join(format!("{}.png", $stem));
-        let svg = dir.join(format!("{}.svg", $stem));
-        let result: anyhow::Result<Vec<std::path::PathBuf>> = (|| {
-            {
-                let $root = plotters::prelude::BitMapBackend::new(&png, $size).into_drawing_area();
-                $root.fill(&plotters::prelude::WHITE)?;
-                let r: anyhow::Result<()> = $body;
-                r?;
-                $root.present()?;
-            }
-            {
-                let $root = plotters::prelude::SVGBackend::new(&svg, $size).into_drawing_area();
-                $root.fill(&plotters::prelude::WHITE)?;
-                let r: anyhow::Result<()> = $body;
-                r?;
-                $root.present()?;
-            }
-            Ok(vec![png.clone(), svg.clone()])
-        })();
-        anyhow::Context::with_context(result, || format!("cannot draw {}", png.display()))
-    }};
-}
-
-/// (lo, hi) of the finite values, padded by 5 % of the span; widened to ±5 % of the value
-/// when flat, that is when the values agree to one part in a million (a variation below
-/// that is rounding, not an effect worth a twelve-digit axis).
-pub fn range(values: impl IntoIterator<Item = f64>) -> (f64, f64) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for v in values {
-        if v.is_finite() {
-            lo = lo.min(v);
-            hi = hi.max(v);
-        }
-    }
-    if !lo.is_finite() {
-        return (0.0, 1.0);
-    }
-    let pad = if hi - lo > 1e-6 * lo.abs().max(hi.abs()) {
-        0.05 * (hi - lo)
-    } else if lo != 0.0 {
-        0.05 * lo.abs()
-    } else {
-        1.0
-    };
-    (lo - pad, hi + pad)
-}
-
-/// Tick labels with few significant digits, scientific when small or large.
-pub fn tick(v: &f64) -> String {
-    let a = v.abs();
-    if a == 0.0 {
-        "0".into()
-    } else if !(1e-3..1e5).contains(&a) {
-        format!("{v:.2e}")
-    } else {
-        let s = format!("{v:.4}");
-        let s = s.trim_end_matches('0').trim_end_matches('.');
-        s.to_string()
-    }
-}
-
-/// (min, max) of the finite values, `None` when there is none.
-pub fn extent(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
-    values
-        .into_iter()
-        .filter(|v| v.is_finite())
-        .fold(None, |acc, v| match acc {
-            None => Some((v, v)),
-            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
-        })
-}
-
-/// Tick-label formatter for an axis spanning `lo..hi`: as many digits as the tick spacing
-/// (about a tenth of the span) needs, and exactly `0` for a tick that is zero up to rounding
-/// (plotters places ticks by repeated addition, so a zero tick can arrive as `-1.1e-16`).
-pub fn axis_ticks(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
-    let span = (hi - lo).abs();
-    let step = if span > 0.0 && span.is_finite() {
-        span / 10.0
-    } else if lo != 0.0 && lo.is_finite() {
-        lo.abs() / 10.0
-    } else {
-        0.1
-    };
-    // the power of ten of the spacing's leading digit
-    let step_exp = step.log10().floor() as i32;
-    let mag = lo.abs().max(hi.abs());
-    let scientific = !(1e-3..1e5).contains(&mag);
-    move |v: &f64| {
-        let v = *v;
-        if !v.is_finite() {
-            return format!("{v}");
-        }
-        if v.abs() < 1e-6 * step {
-            return "0".into();
-        }
-        if scientific {
-            let digits = (v.abs().log10().floor() as i32 - step_exp).clamp(0, 12) as usize;
-            let s = format!("{v:.digits$e}");
-            match s.split_once('e') {
-                Some((m, e)) if m.contains('.') => {
-                    format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.'))
-                }
-                _ => s,
-            }
-        } else {
-            let decimals = (-step_exp).clamp(0, 12) as usize;
-            let s = format!("{v:.decimals$}");
-            if s.contains('.') {
-                s.trim_end_matches('0').trim_end_matches('.').to_string()
-            } else {
-                s
-            }
-        }
-    }
-}
 
 /// Writes every figure of `dir` into `dir/figures/`; returns the files written.
 pub fn plot(dir: &Path, measure: Option<&str>) -> anyhow::Result<Vec<PathBuf>> {
@@ -165,16 +44,6 @@ pub fn plot(dir: &Path, measure: Option<&str>) -> anyhow::Result<Vec<PathBuf>> {
         ResultKind::Optimization => plot_optimization(dir, &figures),
     }
 }
-
-/// Colours of successive series (and of successive orders in the order figures).
-pub const PALETTE: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(23, 190, 207),
-];
 
 /// One time history: name, unit, (t, value) samples.
 struct Trace {
@@ -348,28 +217,6 @@ fn plot_simulation(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>> {
         Ok(())
     })?);
     Ok(out)
-}
-
-/// Viridis colour map at u in [0, 1] (piecewise linear between five stops).
-pub fn viridis(u: f64) -> RGBColor {
-    const STOPS: [(f64, f64, f64); 5] = [
-        (68.0, 1.0, 84.0),
-        (59.0, 82.0, 139.0),
-        (33.0, 145.0, 140.0),
-        (94.0, 201.0, 98.0),
-        (253.0, 231.0, 37.0),
-    ];
-    let u = if u.is_finite() {
-        u.clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let x = u * (STOPS.len() - 1) as f64;
-    let i = (x.floor() as usize).min(STOPS.len() - 2);
-    let f = x - i as f64;
-    let (a, b) = (STOPS[i], STOPS[i + 1]);
-    let l = |p: f64, q: f64| (p + (q - p) * f).round() as u8;
-    RGBColor(l(a.0, b.0), l(a.1, b.1), l(a.2, b.2))
 }
 
 /// Grid shape (rows, cols) for `n` panels.
@@ -653,10 +500,22 @@ fn scatter_matrix(
 /// the Pareto front of NSGA-II.
 fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>> {
     let best = read_json(&dir.join("best.json"))?;
+    let mut out = fitness_figure(dir, figures, &best)?;
+    out.extend(baseline_figure(figures, &best)?);
+    let pareto = dir.join("pareto.parquet");
+    if pareto.is_file() {
+        out.extend(pareto_figure(dir, figures, &pareto)?);
+    }
+    Ok(out)
+}
+
+/// Fig. 12 of an optimisation folder, `fitness.{png,svg}`: the best and the mean fitness of
+/// each generation (relative to the baseline \[-\]) against the generation, from
+/// `DIR/points/generations.parquet`; `best` is `DIR/best.json` (its `algorithm` in the title).
+fn fitness_figure(dir: &Path, figures: &Path, best: &Value) -> anyhow::Result<Vec<PathBuf>> {
     let algorithm = best["algorithm"].as_str().unwrap_or("?").to_string();
     let hist = fitness_history(&points_dir(dir).join(GENERATIONS_FILE))?;
-    let mut out = Vec::new();
-    out.extend(figure!(figures, "fitness", SIZE, |root| {
+    figure!(figures, "fitness", SIZE, |root| {
         let finite = |v: f64| v.is_finite();
         let (x0, x1) = range(hist.iter().map(|h| h.0));
         let (y0, y1) = range(hist.iter().flat_map(|h| [h.1, h.2]).filter(|v| finite(*v)));
@@ -695,8 +554,13 @@ fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>>
             .label_font(("sans-serif", 14))
             .draw()?;
         Ok(())
-    })?);
-    // baseline against optimum, every measure relative to its baseline value
+    })
+}
+
+/// Fig. 13 of an optimisation folder, `baseline-vs-optimum.{png,svg}`: at each operating point
+/// of `best` (`DIR/best.json`), every measure of the optimum and of the baseline divided by its
+/// baseline value \[-\], one panel per operating point.
+fn baseline_figure(figures: &Path, best: &Value) -> anyhow::Result<Vec<PathBuf>> {
     let ops = best["baseline"]["measures"]
         .as_array()
         .cloned()
@@ -718,23 +582,27 @@ fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>>
         })
         .collect();
     let n_ops = ratios.len().max(1);
-    out.extend(figure!(figures, "baseline-vs-optimum", (1100, 520 * n_ops as u32), |root| {
-        for (k, area) in root.split_evenly((n_ops, 1)).iter().enumerate() {
-            let Some(r) = ratios.get(k) else { continue };
-            let xmax = r.iter().map(|x| x.1).fold(1.0f64, f64::max) * 1.7;
-            let n = r.len().max(1) as f64;
-            let op = match ops[k]["operating_point"].as_object() {
-                Some(m) => m
-                    .iter()
-                    .map(|(name, v)| match v.as_f64() {
-                        Some(x) => format!("{name} = {}", tick(&x)),
-                        None => format!("{name} = {v}"),
-                    })
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                None => ops[k]["operating_point"].to_string(),
-            };
-            let mut c = ChartBuilder::on(area)
+    figure!(
+        figures,
+        "baseline-vs-optimum",
+        (1100, 520 * n_ops as u32),
+        |root| {
+            for (k, area) in root.split_evenly((n_ops, 1)).iter().enumerate() {
+                let Some(r) = ratios.get(k) else { continue };
+                let xmax = r.iter().map(|x| x.1).fold(1.0f64, f64::max) * 1.7;
+                let n = r.len().max(1) as f64;
+                let op = match ops[k]["operating_point"].as_object() {
+                    Some(m) => m
+                        .iter()
+                        .map(|(name, v)| match v.as_f64() {
+                            Some(x) => format!("{name} = {}", tick(&x)),
+                            None => format!("{name} = {v}"),
+                        })
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    None => ops[k]["operating_point"].to_string(),
+                };
+                let mut c = ChartBuilder::on(area)
                 .caption(
                     format!("Baseline (grey) and optimum (blue), each measure / its baseline; operating point {op}"),
                     ("sans-serif", 15),
@@ -743,141 +611,114 @@ fn plot_optimization(dir: &Path, figures: &Path) -> anyhow::Result<Vec<PathBuf>>
                 .x_label_area_size(40)
                 .y_label_area_size(10)
                 .build_cartesian_2d(0.0..xmax, 0.0..n)?;
-            c.configure_mesh()
-                .disable_y_mesh()
-                .x_desc("value / baseline [-]")
-                .y_label_formatter(&|_| String::new())
-                .x_label_formatter(&axis_ticks(0.0, xmax))
-                .label_style(("sans-serif", 12))
-                .draw()?;
-            let style = TextStyle::from(("sans-serif", 12).into_font())
-                .pos(Pos::new(HPos::Left, VPos::Center));
-            for (i, e) in r.iter().enumerate() {
-                let y = n - 1.0 - i as f64;
-                c.draw_series(std::iter::once(Rectangle::new(
-                    [(0.0, y + 0.52), (1.0, y + 0.9)],
-                    RGBColor(160, 160, 160).filled(),
-                )))?;
-                c.draw_series(std::iter::once(Rectangle::new(
-                    [(0.0, y + 0.1), (e.1, y + 0.48)],
-                    PALETTE[0].filled(),
-                )))?;
-                c.draw_series(std::iter::once(Text::new(
-                    format!(
-                        "{} {} → {} {} ({:+.1} %)",
-                        names[e.0],
-                        tick(&e.2),
-                        tick(&e.3),
-                        drivesweep_model::MEASURE_UNITS[e.0],
-                        100.0 * (e.1 - 1.0)
-                    ),
-                    (e.1.max(1.0) + 0.02 * xmax, y + 0.5),
-                    style.clone(),
-                )))?;
-            }
-        }
-        Ok(())
-    })?);
-    let pareto = dir.join("pareto.parquet");
-    if pareto.is_file() {
-        let (obj, front) = objective_rows(&pareto)?;
-        let (_, all) = objective_rows(&points_dir(dir).join(GENERATIONS_FILE))?;
-        let pairs: Vec<(usize, usize)> = (0..obj.len())
-            .flat_map(|a| (a + 1..obj.len()).map(move |b| (a, b)))
-            .collect();
-        if !pairs.is_empty() {
-            // each pair twice: every member of every generation, then the front close up
-            let rows = pairs.len();
-            out.extend(figure!(
-                figures,
-                "pareto",
-                (1000, (420 * rows as u32).max(460) + 56),
-                |root| {
-                    let root = root.titled(
-                        "NSGA-II: final Pareto front (red) and every member of every generation (grey)",
-                        ("sans-serif", 16),
-                    )?;
-                    let root = root.titled(
-                        "left: all members; right: close up on the front (objectives relative to the baseline)",
-                        ("sans-serif", 12),
-                    )?;
-                    let panels = root.split_evenly((rows, 2));
-                    for (k, &(a, b)) in pairs.iter().enumerate() {
-                        let fin = |r: &&Vec<f64>| r[a].is_finite() && r[b].is_finite();
-                        for zoom in [false, true] {
-                            let area = &panels[2 * k + usize::from(zoom)];
-                            let shown = || {
-                                let source: Box<dyn Iterator<Item = &Vec<f64>>> = if zoom {
-                                    Box::new(front.iter())
-                                } else {
-                                    Box::new(all.iter().chain(&front))
-                                };
-                                source.filter(fin)
-                            };
-                            let (x0, x1) = range(shown().map(|r| r[a]));
-                            let (y0, y1) = range(shown().map(|r| r[b]));
-                            let inside = |r: &&Vec<f64>| {
-                                (x0..=x1).contains(&r[a]) && (y0..=y1).contains(&r[b])
-                            };
-                            let mut c = ChartBuilder::on(area)
-                                .margin(8)
-                                .x_label_area_size(36)
-                                .y_label_area_size(60)
-                                .build_cartesian_2d(x0..x1, y0..y1)?;
-                            c.configure_mesh()
-                                .x_desc(format!("{} [-]", obj[a]))
-                                .y_desc(format!("{} [-]", obj[b]))
-                                .x_label_formatter(&axis_ticks(x0, x1))
-                                .y_label_formatter(&axis_ticks(y0, y1))
-                                .label_style(("sans-serif", 11))
-                                .draw()?;
-                            c.draw_series(all.iter().filter(fin).filter(inside).map(|r| {
-                                Circle::new((r[a], r[b]), 2, RGBColor(170, 170, 170).filled())
-                            }))?;
-                            c.draw_series(
-                                front
-                                    .iter()
-                                    .filter(fin)
-                                    .map(|r| Circle::new((r[a], r[b]), 4, PALETTE[1].filled())),
-                            )?;
-                        }
-                    }
-                    Ok(())
+                c.configure_mesh()
+                    .disable_y_mesh()
+                    .x_desc("value / baseline [-]")
+                    .y_label_formatter(&|_| String::new())
+                    .x_label_formatter(&axis_ticks(0.0, xmax))
+                    .label_style(("sans-serif", 12))
+                    .draw()?;
+                let style = TextStyle::from(("sans-serif", 12).into_font())
+                    .pos(Pos::new(HPos::Left, VPos::Center));
+                for (i, e) in r.iter().enumerate() {
+                    let y = n - 1.0 - i as f64;
+                    c.draw_series(std::iter::once(Rectangle::new(
+                        [(0.0, y + 0.52), (1.0, y + 0.9)],
+                        RGBColor(160, 160, 160).filled(),
+                    )))?;
+                    c.draw_series(std::iter::once(Rectangle::new(
+                        [(0.0, y + 0.1), (e.1, y + 0.48)],
+                        PALETTE[0].filled(),
+                    )))?;
+                    c.draw_series(std::iter::once(Text::new(
+                        format!(
+                            "{} {} → {} {} ({:+.1} %)",
+                            names[e.0],
+                            tick(&e.2),
+                            tick(&e.3),
+                            drivesweep_model::MEASURE_UNITS[e.0],
+                            100.0 * (e.1 - 1.0)
+                        ),
+                        (e.1.max(1.0) + 0.02 * xmax, y + 0.5),
+                        style.clone(),
+                    )))?;
                 }
-            )?);
+            }
+            Ok(())
         }
-    }
-    Ok(out)
+    )
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_rounding_residue_at_zero_is_labelled_zero() {
-        let f = axis_ticks(-0.6, 0.6);
-        assert_eq!(f(&-1.11e-16), "0");
-        assert_eq!(f(&0.2), "0.2");
-        assert_eq!(f(&-0.4), "-0.4");
+/// The NSGA-II figure, `pareto.{png,svg}`: for each pair of objectives (relative to the
+/// baseline \[-\]) the final front of `pareto` (`DIR/pareto.parquet`) over every member of every
+/// generation, and the front close up; no figure (an empty list) with fewer than two objectives.
+fn pareto_figure(dir: &Path, figures: &Path, pareto: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let (obj, front) = objective_rows(pareto)?;
+    let (_, all) = objective_rows(&points_dir(dir).join(GENERATIONS_FILE))?;
+    let pairs: Vec<(usize, usize)> = (0..obj.len())
+        .flat_map(|a| (a + 1..obj.len()).map(move |b| (a, b)))
+        .collect();
+    if pairs.is_empty() {
+        return Ok(Vec::new());
     }
-
-    #[test]
-    fn labels_carry_the_digits_the_spacing_needs() {
-        // a narrow band far from zero: the third decimal matters
-        let f = axis_ticks(-4.566, -4.534);
-        assert_eq!(f(&-4.535), "-4.535");
-        assert_eq!(f(&-4.54), "-4.54");
-        // large values: no spurious decimals
-        let f = axis_ticks(4150.0, 4420.0);
-        assert_eq!(f(&4200.0), "4200");
-        // small values in scientific notation, distinct at the spacing
-        let f = axis_ticks(4.80e-8, 4.90e-8);
-        assert_eq!(f(&4.85e-8), "4.85e-8");
-        assert_ne!(f(&4.84e-8), f(&4.85e-8));
-        assert_eq!(f(&4.8e-8), "4.8e-8");
-        // a flat axis still gets a usable format
-        let f = axis_ticks(2.0, 2.0);
-        assert_eq!(f(&2.0), "2");
-    }
+    // each pair twice: every member of every generation, then the front close up
+    let rows = pairs.len();
+    figure!(
+        figures,
+        "pareto",
+        (1000, (420 * rows as u32).max(460) + 56),
+        |root| {
+            let root = root.titled(
+                "NSGA-II: final Pareto front (red) and every member of every generation (grey)",
+                ("sans-serif", 16),
+            )?;
+            let root = root.titled(
+                "left: all members; right: close up on the front (objectives relative to the baseline)",
+                ("sans-serif", 12),
+            )?;
+            let panels = root.split_evenly((rows, 2));
+            for (k, &(a, b)) in pairs.iter().enumerate() {
+                let fin = |r: &&Vec<f64>| r[a].is_finite() && r[b].is_finite();
+                for zoom in [false, true] {
+                    let area = &panels[2 * k + usize::from(zoom)];
+                    let shown = || {
+                        let source: Box<dyn Iterator<Item = &Vec<f64>>> = if zoom {
+                            Box::new(front.iter())
+                        } else {
+                            Box::new(all.iter().chain(&front))
+                        };
+                        source.filter(fin)
+                    };
+                    let (x0, x1) = range(shown().map(|r| r[a]));
+                    let (y0, y1) = range(shown().map(|r| r[b]));
+                    let inside =
+                        |r: &&Vec<f64>| (x0..=x1).contains(&r[a]) && (y0..=y1).contains(&r[b]);
+                    let mut c = ChartBuilder::on(area)
+                        .margin(8)
+                        .x_label_area_size(36)
+                        .y_label_area_size(60)
+                        .build_cartesian_2d(x0..x1, y0..y1)?;
+                    c.configure_mesh()
+                        .x_desc(format!("{} [-]", obj[a]))
+                        .y_desc(format!("{} [-]", obj[b]))
+                        .x_label_formatter(&axis_ticks(x0, x1))
+                        .y_label_formatter(&axis_ticks(y0, y1))
+                        .label_style(("sans-serif", 11))
+                        .draw()?;
+                    c.draw_series(
+                        all.iter().filter(fin).filter(inside).map(|r| {
+                            Circle::new((r[a], r[b]), 2, RGBColor(170, 170, 170).filled())
+                        }),
+                    )?;
+                    c.draw_series(
+                        front
+                            .iter()
+                            .filter(fin)
+                            .map(|r| Circle::new((r[a], r[b]), 4, PALETTE[1].filled())),
+                    )?;
+                }
+            }
+            Ok(())
+        }
+    )
 }
