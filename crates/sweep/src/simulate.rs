@@ -1,5 +1,6 @@
 //! One case through the scalar reference integrator: its measures as JSON, its parameters as
-//! JSON, and the time series of a run written to `DIR/timeseries.parquet`.
+//! JSON, and the folder of `sweep simulate --out DIR` written ([`simulate_to_dir`]:
+//! `DIR/timeseries.parquet` and `DIR/measures.json`), so that the front ends only call this.
 
 use std::path::Path;
 
@@ -9,7 +10,7 @@ use drivesweep_model::joints::{joint_check, JOINT_MEASURE_NAMES};
 use drivesweep_model::{OrderList, Outcome, Params, MEASURE_NAMES, N_DOF, PARAMS};
 use serde_json::{json, Map, Value};
 
-use crate::dataset::write::F64TableWriter;
+use crate::dataset::write::{write_atomically, F64TableWriter};
 
 /// The measures of an outcome as one JSON object: the section-10 names, numbers (null when
 /// diverged; the model guarantees every other status carries finite measures, so a number is
@@ -95,16 +96,31 @@ pub fn timeseries_columns() -> Vec<(String, String)> {
     cols
 }
 
-/// Simulates `p` (validated) with the scalar reference, measuring `orders`, writing every
-/// `every`-th step of the time series to `DIR/timeseries.parquet` ([`timeseries_columns`]);
-/// returns the outcome.
+/// The `sweep simulate --out DIR` folder: simulates `p` (validated) with the scalar reference,
+/// measuring `orders`, and writes `DIR/timeseries.parquet` (every `every`-th step,
+/// [`timeseries_columns`]) and `DIR/measures.json` ([`measures_json`], pretty-printed, written
+/// atomically), creating `DIR` if needed. Returns the outcome and its measures JSON.
 pub fn simulate_to_dir(
     p: &Params,
     orders: &OrderList,
     dir: &Path,
     every: u64,
-) -> anyhow::Result<Outcome> {
+) -> anyhow::Result<(Outcome, Value)> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let outcome = simulate_with_timeseries(p, orders, dir, every)?;
+    let j = measures_json(p, &outcome, orders);
+    write_atomically(&dir.join("measures.json"), &serde_json::to_vec_pretty(&j)?)?;
+    Ok((outcome, j))
+}
+
+/// Simulates `p` with the scalar reference, measuring `orders`, writing every `every`-th step
+/// of the time series to `DIR/timeseries.parquet` (`DIR` exists); returns the outcome.
+fn simulate_with_timeseries(
+    p: &Params,
+    orders: &OrderList,
+    dir: &Path,
+    every: u64,
+) -> anyhow::Result<Outcome> {
     let config = params_json(p).to_string();
     let metadata = vec![
         (

@@ -7,7 +7,6 @@ use std::time::Instant;
 use drivesweep_model::integrate::simulate_with;
 use drivesweep_model::orders::{OrderAmplitudes, SIGNALS};
 use drivesweep_model::{Derived, OrderList, Params, Period, Status, MEASURE_NAMES, MEASURE_UNITS};
-use drivesweep_sweep::dataset::write::write_atomically;
 use drivesweep_sweep::simulate::{measures_json, simulate_to_dir};
 use drivesweep_sweep::study::case;
 
@@ -47,15 +46,16 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
     p.validate()?;
     anyhow::ensure!(args.every >= 1, "--every must be at least 1");
     let start = Instant::now();
-    let outcome = match &args.out {
-        None => simulate_with(&p, &orders, None)?,
+    let (outcome, j) = match &args.out {
+        None => {
+            let outcome = simulate_with(&p, &orders, None)?;
+            let j = measures_json(&p, &outcome, &orders);
+            (outcome, j)
+        }
+        // the engine writes the folder: timeseries.parquet and measures.json
         Some(dir) => simulate_to_dir(&p, &orders, dir, args.every)?,
     };
     let wall = start.elapsed().as_secs_f64();
-    let j = measures_json(&p, &outcome, &orders);
-    if let Some(dir) = &args.out {
-        write_atomically(&dir.join("measures.json"), &serde_json::to_vec_pretty(&j)?)?;
-    }
     let mut out = std::io::stdout().lock();
     if args.json {
         writeln!(out, "{}", serde_json::to_string(&j)?)?;
