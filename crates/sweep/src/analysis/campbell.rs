@@ -14,20 +14,19 @@
 //! - [`attach_response`]: the order amplitude of a speed-sweep dataset at each critical speed.
 //! - [`write_critical_speeds`]: `critical_speeds.parquet`, a unit on every column.
 
-use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{anyhow, bail, Context};
 use arrow::array::{ArrayRef, Float64Array, RecordBatch, StringArray, UInt64Array};
-use arrow::datatypes::{DataType, Field, Schema};
+use arrow::datatypes::DataType;
 use drivesweep_model::modes::Modes;
 use drivesweep_model::orders::{column_name, signal_index, Order, OrderList, SIGNALS};
 use drivesweep_model::params::Params;
-use parquet::arrow::ArrowWriter;
 
-use crate::dataset::read::{f64_col, for_each_dataset_batch, get, part_files, str_col};
-use crate::dataset::write::{write_atomically, writer_properties};
+use crate::dataset::layout::part_files;
+use crate::dataset::read::{f64_col, for_each_dataset_batch, get, str_col};
+use crate::dataset::sink::{unit_field, write_table, Table};
 
 /// Most speeds a [`SpeedRange`] may hold.
 pub const MAX_SPEEDS: usize = 100_000;
@@ -431,17 +430,14 @@ pub fn nearest_within_step(sorted: &[f64], rpm: f64) -> Option<usize> {
 /// Writes the table of critical speeds to `path` (`critical_speeds.parquet`): mode (uint64), label, frequency_hz
 /// \[Hz\], order (text), order_value \[-\], rpm \[rpm\], and `response` (in `response_unit`)
 /// when given; each column's unit in its Arrow field metadata `unit`, the file's metadata
-/// `metadata`; written through a temporary file renamed when complete.
+/// `metadata`; written to `<path>.partial`, flushed to disk and renamed when complete.
 pub fn write_critical_speeds(
     path: &Path,
     critical: &[CriticalSpeed],
     response_unit: Option<&str>,
     metadata: &[(String, String)],
 ) -> anyhow::Result<()> {
-    let field = |name: &str, t: DataType, nullable: bool, unit: &str| {
-        Field::new(name, t, nullable)
-            .with_metadata(HashMap::from([("unit".to_string(), unit.to_string())]))
-    };
+    let field = unit_field;
     let mut fields = vec![
         field("mode", DataType::UInt64, false, "-"),
         field("label", DataType::Utf8, false, "-"),
@@ -476,16 +472,10 @@ pub fn write_critical_speeds(
             critical.iter().map(|c| c.response).collect::<Vec<_>>(),
         )));
     }
-    let schema = Arc::new(Schema::new(fields));
-    let batch = RecordBatch::try_new(schema.clone(), arrays)?;
-    let mut bytes = Vec::new();
-    {
-        let props = writer_properties(metadata, None);
-        let mut w = ArrowWriter::try_new(&mut bytes, schema, Some(props))?;
-        w.write(&batch)?;
-        w.close()?;
-    }
-    write_atomically(path, &bytes)
+    let table = Table::new(fields, metadata).metadata_in_file_only();
+    let batch = RecordBatch::try_new(table.schema()?, arrays)?;
+    write_table(path, &table, &batch)?;
+    Ok(())
 }
 
 #[cfg(test)]

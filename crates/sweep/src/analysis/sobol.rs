@@ -27,15 +27,16 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context};
 use arrow::array::{ArrayRef, Float64Array, StringArray, UInt64Array};
-use arrow::datatypes::{DataType, Field, Schema};
+use arrow::datatypes::DataType;
 use arrow::record_batch::RecordBatch;
 use drivesweep_model::MEASURE_NAMES;
-use parquet::arrow::ArrowWriter;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
+use crate::dataset::layout::part_files;
 use crate::dataset::read::{self as read, f64_col, get, u64_col};
+use crate::dataset::sink::{unit_field, write_table, Table};
 
 /// Bootstrap resamples unless told otherwise.
 pub const DEFAULT_RESAMPLES: usize = 1000;
@@ -340,7 +341,7 @@ pub fn sensitivity(args: &SensitivityOptions) -> anyhow::Result<Sensitivity> {
     let d = vars.len();
     let stride = d as u64 + 2;
     let total = n * stride;
-    let parts = read::part_files(dir)?;
+    let parts = part_files(dir)?;
     if parts.is_empty() {
         bail!("{}: no points/part-*.parquet files", dir.display());
     }
@@ -389,7 +390,9 @@ pub fn sensitivity(args: &SensitivityOptions) -> anyhow::Result<Sensitivity> {
     })
 }
 
-/// Writes `sensitivity.parquet`: one row per (measure, variable).
+/// Writes `sensitivity.parquet`: one row per (measure, variable); every column dimensionless
+/// (unit `-`), the estimators and the bootstrap's options in the file's metadata
+/// `drivesweep.sensitivity`.
 fn write_parquet(
     path: &Path,
     results: &[MeasureSensitivity],
@@ -418,16 +421,17 @@ fn write_parquet(
         }
     }
     let names = ["S1", "S1_lo", "S1_hi", "ST", "ST_lo", "ST_hi"];
+    // every column is dimensionless: names, indices (fractions of the variance), block counts
     let mut fields = vec![
-        Field::new("measure", DataType::Utf8, false),
-        Field::new("variable", DataType::Utf8, false),
+        unit_field("measure", DataType::Utf8, false, "-"),
+        unit_field("variable", DataType::Utf8, false, "-"),
     ];
     fields.extend(
         names
             .iter()
-            .map(|n| Field::new(*n, DataType::Float64, true)),
+            .map(|n| unit_field(n, DataType::Float64, true, "-")),
     );
-    fields.push(Field::new("blocks", DataType::UInt64, false));
+    fields.push(unit_field("blocks", DataType::UInt64, false, "-"));
     let mut arrays: Vec<ArrayRef> = vec![
         Arc::new(StringArray::from(measure)),
         Arc::new(StringArray::from(variable)),
@@ -436,24 +440,18 @@ fn write_parquet(
         arrays.push(Arc::new(Float64Array::from(c)));
     }
     arrays.push(Arc::new(UInt64Array::from(blocks)));
-    let mut meta = std::collections::HashMap::new();
-    meta.insert(
+    let metadata = [(
         "drivesweep.sensitivity".to_string(),
         format!(
             "first order: Saltelli 2010; total: Jansen 1999; percentile bootstrap over blocks, \
              {} resamples, level {}, seed {}",
             args.resamples, args.level, args.seed
         ),
-    );
-    let schema = Arc::new(Schema::new(fields).with_metadata(meta));
-    let batch = RecordBatch::try_new(schema.clone(), arrays)?;
-    let partial = path.with_extension("parquet.partial");
-    let file = std::fs::File::create(&partial)
-        .with_context(|| format!("cannot create {}", partial.display()))?;
-    let mut w = ArrowWriter::try_new(file, schema, None)?;
-    w.write(&batch)?;
-    w.close()?;
-    std::fs::rename(&partial, path).with_context(|| format!("cannot write {}", path.display()))?;
+    )];
+    let table = Table::new(fields, &metadata);
+    let batch = RecordBatch::try_new(table.schema()?, arrays)?;
+    write_table(path, &table, &batch)
+        .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
 }
 

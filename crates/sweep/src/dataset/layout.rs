@@ -15,9 +15,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{anyhow, bail};
-
-use super::read::part_files;
+use anyhow::{anyhow, bail, Context};
 
 /// The folder of a result folder that holds its rows, and nothing else.
 pub const POINTS_DIR: &str = "points";
@@ -37,6 +35,31 @@ pub fn points_dir(dir: &Path) -> PathBuf {
 /// outside the points folder, on the same filesystem (so the rename into it is atomic).
 pub fn staging_path(dir: &Path, name: &str) -> PathBuf {
     dir.join(format!("{name}.partial"))
+}
+
+/// The complete part files of the sweep dataset in `dir` (`dir/points/part-*.parquet`), sorted
+/// by name; none when `dir/points` does not exist. An error for a folder of the flat layout,
+/// saying how to convert it.
+pub fn part_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    refuse_flat_layout(dir)?;
+    let points = points_dir(dir);
+    if !points.is_dir() {
+        if !dir.is_dir() {
+            anyhow::bail!("{} is not a folder", dir.display());
+        }
+        return Ok(Vec::new());
+    }
+    let mut parts: Vec<PathBuf> = std::fs::read_dir(&points)
+        .with_context(|| format!("cannot read {}", points.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+        })
+        .collect();
+    parts.sort();
+    Ok(parts)
 }
 
 /// An error when `dir` was written by the flat layout of drivesweep 0.1 (part files or

@@ -1,7 +1,10 @@
 //! Result folders on disk: what a folder holds and which files derive from it ([`layout`]),
-//! Parquet tables with a unit on every column ([`write`](mod@write)), and the one reader of them
-//! ([`read`]).
+//! Parquet tables with a unit on every column ([`write`](mod@write), on the crate's one table
+//! writer, `sink`, which alone completes a file atomically; a sweep's part files through it,
+//! `part`), and the one reader of them ([`read`]).
 
 pub mod layout;
+pub(crate) mod part;
 pub mod read;
+pub(crate) mod sink;
 pub mod write;

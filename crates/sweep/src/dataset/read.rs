@@ -2,40 +2,17 @@
 //! typed columns by name, and the JSON and YAML files written beside them.
 
 use std::fs::File;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{anyhow, Context};
 use arrow::array::{Array, Float64Array, RecordBatch, StringArray, UInt64Array};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde_json::Value;
 
+use super::layout::part_files;
+
 /// Rows per record batch when streaming a dataset.
 pub const BATCH_ROWS: usize = 65_536;
-
-/// The complete part files of the sweep dataset in `dir` (`dir/points/part-*.parquet`, see
-/// [`layout`](super::layout)), sorted by name; none when `dir/points` does not exist. An
-/// error for a folder of the flat layout, saying how to convert it.
-pub fn part_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    super::layout::refuse_flat_layout(dir)?;
-    let points = super::layout::points_dir(dir);
-    if !points.is_dir() {
-        if !dir.is_dir() {
-            anyhow::bail!("{} is not a folder", dir.display());
-        }
-        return Ok(Vec::new());
-    }
-    let mut parts: Vec<PathBuf> = std::fs::read_dir(&points)
-        .with_context(|| format!("cannot read {}", points.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
-        })
-        .collect();
-    parts.sort();
-    Ok(parts)
-}
 
 /// Streams the record batches of a Parquet file to `f`.
 pub fn for_each_batch(

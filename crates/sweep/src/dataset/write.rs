@@ -1,20 +1,16 @@
-//! Writing float64 tables to Parquet, each column with its unit in the Arrow field metadata,
-//! through a temporary name that is renamed only when the file is complete.
+//! Files written whole or not at all: bytes through a temporary name ([`write_atomically`]),
+//! and float64 tables to Parquet, each column with its unit in the Arrow field metadata
+//! ([`F64TableWriter`], on the crate's one table writer).
 
-use std::collections::HashMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use anyhow::Context;
-
 use arrow::array::{ArrayRef, Float64Array};
-use arrow::datatypes::{DataType, Field, Schema};
+use arrow::datatypes::{DataType, Field};
 use arrow::record_batch::RecordBatch;
-use parquet::arrow::ArrowWriter;
-use parquet::basic::Compression;
-use parquet::file::metadata::KeyValue;
-use parquet::file::properties::WriterProperties;
+
+use super::sink::{partial_path, sync_parent, unit_field, Table, TableSink};
 
 /// Writes `bytes` to `path` through a temporary name in the same folder, flushed to disk
 /// before it is renamed (and the folder after), so `path` holds either its old content or
@@ -55,17 +51,6 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     sync_parent(path)
 }
 
-/// Flushes to disk the folder entry of `path` (so a rename into that folder survives a crash).
-pub fn sync_parent(path: &Path) -> anyhow::Result<()> {
-    let parent = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    File::open(parent)
-        .and_then(|d| d.sync_all())
-        .with_context(|| format!("cannot flush the folder {} to disk", parent.display()))
-}
-
 /// Whether an I/O error says the filesystem is full (or a file-size limit is reached).
 pub fn is_out_of_space(e: &std::io::Error) -> bool {
     matches!(
@@ -93,44 +78,15 @@ pub fn human_bytes(bytes: u64) -> String {
 /// Rows buffered before a row group is written.
 pub const ROWS_PER_BATCH: usize = 16_384;
 
-/// `<path>.partial`: where a file is written until it is complete.
-pub fn partial_path(path: &Path) -> PathBuf {
-    let mut partial = path.as_os_str().to_owned();
-    partial.push(".partial");
-    PathBuf::from(partial)
-}
-
-/// Writer properties of every drivesweep Parquet file: Snappy compression, `metadata` as the
-/// file's key–value metadata, and row groups of at most `max_rows` rows when given.
-pub fn writer_properties(
-    metadata: &[(String, String)],
-    max_rows: Option<usize>,
-) -> WriterProperties {
-    let mut b = WriterProperties::builder()
-        .set_compression(Compression::SNAPPY)
-        .set_key_value_metadata(Some(
-            metadata
-                .iter()
-                .map(|(k, v)| KeyValue::new(k.clone(), v.clone()))
-                .collect(),
-        ));
-    if max_rows.is_some() {
-        b = b.set_max_row_group_row_count(max_rows);
-    }
-    b.build()
-}
-
 /// A Parquet file of float64 columns, written in row groups as rows arrive.
 ///
 /// The data go to `<path>.partial`; [`F64TableWriter::finish`] closes the file and renames it
-/// to `path`. A writer dropped unfinished removes its partial file, so no incomplete file is
-/// ever left under the final name.
+/// to `path` (through the crate's one table writer, which flushes it to disk first). A writer
+/// dropped unfinished removes its partial file, so no incomplete file is ever left under the
+/// final name.
 pub struct F64TableWriter {
-    writer: Option<ArrowWriter<File>>,
-    schema: Arc<Schema>,
+    sink: TableSink,
     columns: Vec<Vec<f64>>,
-    partial: PathBuf,
-    path: PathBuf,
     rows: u64,
 }
 
@@ -144,30 +100,12 @@ impl F64TableWriter {
     ) -> anyhow::Result<Self> {
         let fields: Vec<Field> = columns
             .iter()
-            .map(|(name, unit)| {
-                Field::new(name, DataType::Float64, false)
-                    .with_metadata(HashMap::from([("unit".to_string(), unit.clone())]))
-            })
+            .map(|(name, unit)| unit_field(name, DataType::Float64, false, unit))
             .collect();
-        let schema = Arc::new(
-            Schema::new(fields).with_metadata(
-                metadata
-                    .iter()
-                    .cloned()
-                    .collect::<HashMap<String, String>>(),
-            ),
-        );
-        let partial = partial_path(path);
-        let file = File::create(&partial)
-            .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", partial.display()))?;
-        let props = writer_properties(metadata, None);
-        let writer = ArrowWriter::try_new(file, schema.clone(), Some(props))?;
+        let sink = TableSink::begin(path, &partial_path(path), &Table::new(fields, metadata))?;
         Ok(Self {
-            writer: Some(writer),
-            schema,
+            sink,
             columns: vec![Vec::with_capacity(ROWS_PER_BATCH); columns.len()],
-            partial,
-            path: path.to_path_buf(),
             rows: 0,
         })
     }
@@ -200,9 +138,8 @@ impl F64TableWriter {
             .iter_mut()
             .map(|c| Arc::new(Float64Array::from(std::mem::take(c))) as ArrayRef)
             .collect();
-        let batch = RecordBatch::try_new(self.schema.clone(), arrays)?;
-        self.writer.as_mut().expect("open writer").write(&batch)?;
-        Ok(())
+        let batch = RecordBatch::try_new(self.sink.schema().clone(), arrays)?;
+        self.sink.write_batch(&batch)
     }
 
     /// Rows written so far.
@@ -210,26 +147,10 @@ impl F64TableWriter {
         self.rows
     }
 
-    /// Writes the last row group, closes the file and renames it to its final name.
+    /// Writes the last row group, closes the file, flushes it to disk and renames it to its
+    /// final name.
     pub fn finish(mut self) -> anyhow::Result<PathBuf> {
         self.flush()?;
-        let writer = self.writer.take().expect("open writer");
-        writer.close()?;
-        std::fs::rename(&self.partial, &self.path).map_err(|e| {
-            anyhow::anyhow!(
-                "cannot rename {} to {}: {e}",
-                self.partial.display(),
-                self.path.display()
-            )
-        })?;
-        Ok(self.path.clone())
-    }
-}
-
-impl Drop for F64TableWriter {
-    fn drop(&mut self) {
-        if self.writer.is_some() {
-            let _ = std::fs::remove_file(&self.partial);
-        }
+        Ok(self.sink.finish()?.path)
     }
 }

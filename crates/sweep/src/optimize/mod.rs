@@ -117,7 +117,6 @@
 //! once per generation; `--quiet` silences it. A short summary goes to stdout.
 
 use std::collections::{HashMap, HashSet};
-use std::fs::File;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -125,7 +124,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use arrow::array::{ArrayRef, Float64Array, StringArray, UInt64Array};
-use arrow::datatypes::{DataType, Field, Schema};
+use arrow::datatypes::DataType;
 use arrow::record_batch::RecordBatch;
 use drivesweep_ga::{
     GaError, MutationParents, Nsga2, Nsga2Generation, Origin, PaperGa, PaperGeneration, Problem,
@@ -135,7 +134,6 @@ use drivesweep_model::batch::{simulate_batch, BatchOptions, SetOutcome};
 use drivesweep_model::lanes::SimdWidth;
 use drivesweep_model::params::{self, Kind, ParamSpec};
 use drivesweep_model::{Measures, ModelError, Params, Status, MEASURE_NAMES, MEASURE_UNITS};
-use parquet::arrow::ArrowWriter;
 use serde_json::{json, Map, Value};
 
 use crate::dataset::layout::{points_dir, staging_path, GENERATIONS_FILE};
@@ -633,7 +631,7 @@ pub fn optimize(
             }
             write_table(
                 &pareto_path,
-                &crate::dataset::write::partial_path(&pareto_path),
+                &crate::dataset::sink::partial_path(&pareto_path),
                 candidate_columns(&plan, &rows, &["point"]),
                 &metadata,
             )?;

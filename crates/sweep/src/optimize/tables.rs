@@ -2,6 +2,7 @@
 //! every column.
 
 use super::*;
+use crate::dataset::sink::{unit_field, Table, TableSink};
 
 /// The values of one column.
 pub(crate) enum ColumnData {
@@ -36,36 +37,15 @@ pub(crate) fn write_table(
             ColumnData::F64(v) => (DataType::Float64, true, Arc::new(Float64Array::from(v))),
             ColumnData::Str(v) => (DataType::Utf8, false, Arc::new(StringArray::from(v))),
         };
-        fields.push(
-            Field::new(&c.name, data_type, nullable)
-                .with_metadata(HashMap::from([("unit".to_string(), c.unit)])),
-        );
+        fields.push(unit_field(&c.name, data_type, nullable, &c.unit));
         arrays.push(array);
     }
-    let schema = Arc::new(
-        Schema::new(fields).with_metadata(
-            metadata
-                .iter()
-                .cloned()
-                .collect::<HashMap<String, String>>(),
-        ),
-    );
-    let batch = RecordBatch::try_new(schema.clone(), arrays)?;
-    let file =
-        File::create(partial).with_context(|| format!("cannot create {}", partial.display()))?;
-    let props = crate::dataset::write::writer_properties(metadata, None);
-    let written = (|| -> anyhow::Result<()> {
-        let mut writer = ArrowWriter::try_new(file, schema, Some(props))?;
-        writer.write(&batch)?;
-        writer.close()?;
-        Ok(())
-    })();
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(partial);
-        return Err(e.context(format!("cannot write {}", partial.display())));
-    }
-    std::fs::rename(partial, path)
-        .with_context(|| format!("cannot rename {} to {}", partial.display(), path.display()))?;
+    let table = Table::new(fields, metadata);
+    let batch = RecordBatch::try_new(table.schema()?, arrays)?;
+    let mut sink = TableSink::begin(path, partial, &table)?;
+    sink.write_batch(&batch)
+        .and_then(|()| sink.finish())
+        .with_context(|| format!("cannot write {}", partial.display()))?;
     Ok(())
 }
 

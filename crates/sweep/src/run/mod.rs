@@ -17,7 +17,6 @@
 //! contiguous slices of the parts: the parts are the same files whoever writes them, so the
 //! union of all shards is the unsharded run, row for row.
 
-use std::collections::HashMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -26,18 +25,19 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use arrow::array::{ArrayRef, Float64Builder, UInt64Builder};
-use arrow::datatypes::{DataType, Field, Schema};
+use arrow::datatypes::{DataType, Field, SchemaRef};
 use arrow::record_batch::RecordBatch;
 use drivesweep_model::batch::{simulate_validated, BatchOptions, SetOutcome, Setting};
 use drivesweep_model::joints::{joint_check, JOINT_MEASURE_NAMES, JOINT_MEASURE_UNITS};
 use drivesweep_model::lanes::SimdWidth;
 use drivesweep_model::{Params, MEASURE_NAMES, MEASURE_UNITS};
-use parquet::arrow::ArrowWriter;
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::dataset::layout::{points_dir, staging_path, SUCCESS_FILE};
-use crate::dataset::write::{human_bytes, is_out_of_space, sync_parent, write_atomically};
+use crate::dataset::layout::{points_dir, SUCCESS_FILE};
+use crate::dataset::part::PartWriter;
+use crate::dataset::sink::unit_field;
+use crate::dataset::write::write_atomically;
 use crate::plan::Plan;
 use crate::progress::Progress;
 use crate::study::sweep_file::SweepFile;
@@ -50,7 +50,7 @@ pub mod table;
 
 pub use estimate::{estimate_seconds, Estimate};
 use lock::FolderLock;
-use record::{HashingFile, PartRecord};
+use record::PartRecord;
 
 /// Points handed to the batch integrator at a time (then written as one row batch).
 pub const CHUNK_POINTS: u64 = 2048;
@@ -311,15 +311,10 @@ fn mark_complete(plan: &Plan, dir: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Runs a plan on the current rayon pool.
-pub fn run_plan(
-    plan: &Plan,
-    opts: &RunOptions,
-    progress: &mut dyn Progress,
-) -> anyhow::Result<Summary> {
-    let start = Instant::now();
-    let yaml = resolved_yaml(plan)?;
-    let (first, end) = match opts.shard {
+/// The parts `[first, end)` a run of `plan` writes: its shard's (`shard` = (I, N), at most one
+/// shard per part), or every part.
+fn run_parts(plan: &Plan, shard: Option<(u64, u64)>) -> anyhow::Result<(u64, u64)> {
+    Ok(match shard {
         Some((i, n)) => {
             let parts = plan.parts();
             anyhow::ensure!(
@@ -334,7 +329,18 @@ pub fn run_plan(
             plan.shard_parts(i, n)
         }
         None => (0, plan.parts()),
-    };
+    })
+}
+
+/// Runs a plan on the current rayon pool.
+pub fn run_plan(
+    plan: &Plan,
+    opts: &RunOptions,
+    progress: &mut dyn Progress,
+) -> anyhow::Result<Summary> {
+    let start = Instant::now();
+    let yaml = resolved_yaml(plan)?;
+    let (first, end) = run_parts(plan, opts.shard)?;
     let dir = &plan.output_dir;
     if dir.exists() {
         anyhow::ensure!(
@@ -410,32 +416,20 @@ pub fn run_plan(
                 )),
             }
         }
-        let mut w = PartWriter::create(dir, &name, plan, &yaml, [a, b], part_bytes)?;
-        let mut i = a;
-        while i < b {
-            if stopped() {
-                // dropping the writer removes its partial file
-                drop(w);
-                return Err(Interrupted.into());
-            }
-            let j = (i + CHUNK_POINTS).min(b);
-            let rows = simulate_points(plan, i, j);
-            for r in &rows {
-                match r.outcome {
-                    Some(o) => {
-                        all.add_status(o.status.as_str());
-                        all.add_steps(o.info.set_steps);
-                        summary.set_steps += o.info.set_steps;
-                    }
-                    None => all.add_status("invalid"),
-                }
-            }
-            w.push(&rows)?;
-            progress.advance(j - i);
-            simulated += j - i;
-            i = j;
-        }
-        part_bytes = Some(w.finish()?);
+        let steps = &mut summary.set_steps;
+        let bytes = write_part(
+            plan,
+            &yaml,
+            &name,
+            [a, b],
+            part_bytes,
+            &stopped,
+            &mut all,
+            steps,
+            progress,
+        )?;
+        part_bytes = Some(bytes);
+        simulated += b - a;
         summary.parts_written += 1;
     }
     mark_complete(plan, dir)?;
@@ -460,6 +454,12 @@ pub fn run_plan(
         &plan.output_dir.join(name),
         &serde_json::to_vec_pretty(&summary_json(plan, &summary, opts, (first, end)))?,
     )?;
+    warn_of_statuses(plan, &summary, progress);
+    Ok(summary)
+}
+
+/// Warns of the points of a run whose status is not `ok` (refused, implausible, not settled).
+fn warn_of_statuses(plan: &Plan, summary: &Summary, progress: &mut dyn Progress) {
     if summary.invalid > 0 {
         progress.warning(&format!(
             "{} points were refused by the model's validation (status `invalid`)",
@@ -482,7 +482,6 @@ pub fn run_plan(
             summary.not_settled, summary.points, plan.base.max_settle_periods, plan.base.steady_tol
         ));
     }
-    Ok(summary)
 }
 
 /// The `summary.json` (or shard summary) of a run of parts `[first, end)`.
@@ -608,177 +607,117 @@ pub fn part_columns(plan: &Plan) -> Vec<(String, String)> {
     cols
 }
 
-/// A part file being written (under `DIR/<name>.partial` until [`PartWriter::finish`] renames
-/// it to `DIR/points/<name>`).
-struct PartWriter {
-    writer: Option<ArrowWriter<HashingFile>>,
-    schema: Arc<Schema>,
-    partial: PathBuf,
-    path: PathBuf,
-    /// The result folder (`DIR`), where the completion records live.
-    dir: PathBuf,
-    points: [u64; 2],
-    /// The size of a part of this sweep already written \[bytes\], if any (for the space a
-    /// part needs when the disk is full).
-    known_bytes: Option<u64>,
-    /// Number of order-amplitude columns.
+/// The fields of a part file of `plan`: `point_id`, the variables (each with its unit in the
+/// field metadata `unit`) and the outcome fields ([`table::outcome_fields`]).
+fn part_fields(plan: &Plan) -> Vec<Field> {
+    let mut fields = vec![Field::new("point_id", DataType::UInt64, false)];
+    for v in &plan.variables {
+        fields.push(unit_field(&v.name, DataType::Float64, false, v.unit));
+    }
+    fields.extend(table::outcome_fields(&plan.orders, &plan.order_values()));
+    fields
+}
+
+/// The key–value metadata of every part of `plan`: the resolved configuration `yaml`, the
+/// engine version, the seed and the sweep's name.
+fn part_metadata(plan: &Plan, yaml: &str) -> [(String, String); 4] {
+    [
+        ("drivesweep.config".to_string(), yaml.to_string()),
+        (
+            "drivesweep.engine_version".to_string(),
+            env!("CARGO_PKG_VERSION").to_string(),
+        ),
+        ("drivesweep.seed".to_string(), plan.seed.to_string()),
+        ("drivesweep.name".to_string(), plan.name.clone()),
+    ]
+}
+
+/// The record batch of `rows` in a part of schema `schema` ([`part_fields`]), with
+/// `order_columns` order-amplitude columns.
+fn part_batch(
+    schema: &SchemaRef,
+    rows: &[Row],
     order_columns: usize,
+) -> anyhow::Result<RecordBatch> {
+    let n = rows.len();
+    let mut id = UInt64Builder::with_capacity(n);
+    let nv = rows.first().map_or(0, |r| r.values.len());
+    let mut vars: Vec<Float64Builder> = (0..nv).map(|_| Float64Builder::with_capacity(n)).collect();
+    for r in rows {
+        id.append_value(r.id);
+        for (b, v) in vars.iter_mut().zip(&r.values) {
+            b.append_value(*v);
+        }
+    }
+    let mut arrays: Vec<ArrayRef> = vec![Arc::new(id.finish())];
+    arrays.extend(vars.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
+    let outcomes: Vec<_> = rows.iter().map(|r| (r.outcome, r.joints)).collect();
+    arrays.extend(table::outcome_arrays(&outcomes, order_columns));
+    Ok(RecordBatch::try_new(schema.clone(), arrays)?)
 }
 
-impl PartWriter {
-    fn create(
-        dir: &Path,
-        name: &str,
-        plan: &Plan,
-        yaml: &str,
-        points: [u64; 2],
-        known_bytes: Option<u64>,
-    ) -> anyhow::Result<Self> {
-        let unit = table::unit_metadata;
-        let mut fields = vec![Field::new("point_id", DataType::UInt64, false)];
-        for v in &plan.variables {
-            fields.push(Field::new(&v.name, DataType::Float64, false).with_metadata(unit(v.unit)));
+/// Simulates the points `[a, b)` of the part `name` of `plan` and writes it in `dir`, chunk by
+/// chunk, then records it ([`PartRecord`]) and renames it into `dir/points`; returns its size
+/// \[bytes\]. Adds its rows to `all` and their RK4 steps to `set_steps`. `known_bytes` is the
+/// size of a part already written, if any; [`Interrupted`] (the partial file removed) when
+/// `stopped` says so between chunks.
+fn write_part(
+    plan: &Plan,
+    yaml: &str,
+    name: &str,
+    [a, b]: [u64; 2],
+    known_bytes: Option<u64>,
+    stopped: &dyn Fn() -> bool,
+    all: &mut Counts,
+    set_steps: &mut u64,
+    progress: &mut dyn Progress,
+) -> anyhow::Result<u64> {
+    let dir = &plan.output_dir;
+    // Row groups of one chunk: the writer holds at most one chunk's rows in memory.
+    let mut w = PartWriter::create(
+        dir,
+        name,
+        part_fields(plan),
+        &part_metadata(plan, yaml),
+        CHUNK_POINTS as usize,
+        b - a,
+        known_bytes,
+    )?;
+    let order_columns = plan.orders.columns().len();
+    let mut i = a;
+    while i < b {
+        if stopped() {
+            // dropping the writer removes its partial file
+            drop(w);
+            return Err(Interrupted.into());
         }
-        fields.extend(table::outcome_fields(&plan.orders, &plan.order_values()));
-        let meta = [
-            ("drivesweep.config".to_string(), yaml.to_string()),
-            (
-                "drivesweep.engine_version".to_string(),
-                env!("CARGO_PKG_VERSION").to_string(),
-            ),
-            ("drivesweep.seed".to_string(), plan.seed.to_string()),
-            ("drivesweep.name".to_string(), plan.name.clone()),
-        ];
-        let schema = Arc::new(
-            Schema::new(fields)
-                .with_metadata(meta.iter().cloned().collect::<HashMap<String, String>>()),
-        );
-        let partial = staging_path(dir, name);
-        let path = points_dir(dir).join(name);
-        let file = File::create(&partial)
-            .with_context(|| format!("cannot create {}", partial.display()))?;
-        // Row groups of one chunk: the writer holds at most one chunk's rows in memory.
-        let props = crate::dataset::write::writer_properties(&meta, Some(CHUNK_POINTS as usize));
-        let mut w = Self {
-            writer: None,
-            schema: schema.clone(),
-            partial,
-            path,
-            dir: dir.to_path_buf(),
-            points,
-            known_bytes,
-            order_columns: plan.orders.columns().len(),
-        };
-        let writer = ArrowWriter::try_new(HashingFile::new(file), schema, Some(props))
-            .map_err(|e| w.failed(e))?;
-        w.writer = Some(writer);
-        Ok(w)
-    }
-
-    /// The error of a failed write: removes the partial file, and names it, with the space a
-    /// part needs when the filesystem is full.
-    fn failed(&mut self, e: impl Into<anyhow::Error>) -> anyhow::Error {
-        self.writer = None;
-        let _ = std::fs::remove_file(&self.partial);
-        let e: anyhow::Error = e.into();
-        let full = e.chain().any(|c| {
-            c.downcast_ref::<std::io::Error>()
-                .is_some_and(is_out_of_space)
-                || c.to_string().contains("No space left on device")
-                || c.to_string().contains("File too large")
-        });
-        let space = if full {
-            // the part's columns as float64, when no part has been written yet
-            let rows = self.points[1] - self.points[0];
-            let cols = self.schema.fields().len() as u64;
-            let need = self.known_bytes.unwrap_or(rows * cols * 8);
-            format!(
-                "; the filesystem is full: a part of this sweep needs about {} free, then \
-                 `--resume` continues",
-                human_bytes(need)
-            )
-        } else {
-            String::new()
-        };
-        // the chain without a cause that repeats the message above it
-        let mut why: Vec<String> = Vec::new();
-        for c in e.chain().map(|c| c.to_string()) {
-            if !why.last().is_some_and(|w| w.contains(&c)) {
-                why.push(c);
+        let j = (i + CHUNK_POINTS).min(b);
+        let rows = simulate_points(plan, i, j);
+        for r in &rows {
+            match r.outcome {
+                Some(o) => {
+                    all.add_status(o.status.as_str());
+                    all.add_steps(o.info.set_steps);
+                    *set_steps += o.info.set_steps;
+                }
+                None => all.add_status("invalid"),
             }
         }
-        anyhow::anyhow!(
-            "cannot write the part {} (removed): {}{space}",
-            self.partial.display(),
-            why.join(": ")
-        )
+        let batch = part_batch(w.schema(), &rows, order_columns)?;
+        w.push(&batch)?;
+        progress.advance(j - i);
+        i = j;
     }
-
-    fn push(&mut self, rows: &[Row]) -> anyhow::Result<()> {
-        let n = rows.len();
-        let mut id = UInt64Builder::with_capacity(n);
-        let nv = rows.first().map_or(0, |r| r.values.len());
-        let mut vars: Vec<Float64Builder> =
-            (0..nv).map(|_| Float64Builder::with_capacity(n)).collect();
-        for r in rows {
-            id.append_value(r.id);
-            for (b, v) in vars.iter_mut().zip(&r.values) {
-                b.append_value(*v);
-            }
-        }
-        let mut arrays: Vec<ArrayRef> = vec![Arc::new(id.finish())];
-        arrays.extend(vars.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
-        let outcomes: Vec<_> = rows.iter().map(|r| (r.outcome, r.joints)).collect();
-        arrays.extend(table::outcome_arrays(&outcomes, self.order_columns));
-        let batch = RecordBatch::try_new(self.schema.clone(), arrays)?;
-        let written = match self.writer.as_mut() {
-            Some(w) => w.write(&batch),
-            None => return Err(anyhow::anyhow!("{} is closed", self.partial.display())),
-        };
-        written.map_err(|e| self.failed(e))
-    }
-
-    /// Closes the part, flushes it to disk, records it ([`PartRecord`]) and renames it to its
-    /// final name (then flushes the folder); returns its size \[bytes\].
-    fn finish(mut self) -> anyhow::Result<u64> {
-        let Some(writer) = self.writer.take() else {
-            return Err(anyhow::anyhow!("{} is closed", self.partial.display()));
-        };
-        let (bytes, xxh64) = match writer.into_inner() {
-            Ok(file) => file.sync_and_finish().map_err(|e| self.failed(e))?,
-            Err(e) => return Err(self.failed(e)),
-        };
-        let dir = self.dir.as_path();
-        let record = PartRecord {
-            part: self
-                .path
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default(),
-            points: self.points,
-            rows: self.points[1] - self.points[0],
+    w.finish(|bytes, xxh64| {
+        PartRecord {
+            part: name.to_string(),
+            points: [a, b],
+            rows: b - a,
             bytes,
-            xxh64,
-        };
-        if let Err(e) = record.write(dir) {
-            return Err(self.failed(e));
+            xxh64: xxh64.to_string(),
         }
-        if let Err(e) = std::fs::rename(&self.partial, &self.path) {
-            let e =
-                anyhow::anyhow!(e).context(format!("cannot rename it to {}", self.path.display()));
-            return Err(self.failed(e));
-        }
-        sync_parent(&self.path)?;
-        Ok(bytes)
-    }
-}
-
-impl Drop for PartWriter {
-    fn drop(&mut self) {
-        if self.writer.is_some() {
-            let _ = std::fs::remove_file(&self.partial);
-        }
-    }
+        .write(dir)
+    })
 }
 
 /// Whether the part `name` at `path` of the points `[a, b)` may be kept: its bytes match

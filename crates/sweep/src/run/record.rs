@@ -10,7 +10,7 @@
 
 use std::fs::File;
 use std::hash::Hasher;
-use std::io::{Read, Write};
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -73,43 +73,6 @@ impl PartRecord {
     }
 }
 
-/// A file that hashes (XXH64) and counts the bytes written to it.
-pub struct HashingFile {
-    file: File,
-    hasher: XxHash64,
-    bytes: u64,
-}
-
-impl HashingFile {
-    /// Wraps `file`, which must be empty.
-    pub fn new(file: File) -> Self {
-        Self {
-            file,
-            hasher: XxHash64::with_seed(0),
-            bytes: 0,
-        }
-    }
-
-    /// Flushes the file to disk and returns (bytes written, their XXH64 as 16 hex digits).
-    pub fn sync_and_finish(self) -> std::io::Result<(u64, String)> {
-        self.file.sync_all()?;
-        Ok((self.bytes, format!("{:016x}", self.hasher.finish())))
-    }
-}
-
-impl Write for HashingFile {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.file.write(buf)?;
-        self.hasher.write(&buf[..n]);
-        self.bytes += n as u64;
-        Ok(n)
-    }
-
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.file.flush()
-    }
-}
-
 /// Size \[bytes\] and XXH64 (16 hex digits) of the file at `path`.
 pub fn hash_file(path: &Path) -> std::io::Result<(u64, String)> {
     let mut file = File::open(path)?;
@@ -160,6 +123,8 @@ pub fn damage(path: &Path, expected: Option<&PartRecord>, points: [u64; 2]) -> O
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dataset::sink::HashingFile;
+    use std::io::Write;
 
     #[test]
     fn the_streamed_hash_is_the_hash_of_the_file() {
