@@ -143,6 +143,7 @@ use crate::progress::Progress;
 use crate::study::names::{at, locate_in, locate_key, with_location};
 // the simulation setting shared by every set of a batch (`SIMULATION_NAMES`): set under
 // `simulation`, never design variables, base or operating-point overrides
+use crate::study::output::{check_output_dir, check_replaceable};
 use crate::study::simulation::simulation_json;
 
 /// The four design variables of the paper's Table 5, searched over their design ranges when a
@@ -231,6 +232,20 @@ pub struct FailureCounts {
     pub invalid: usize,
 }
 
+impl FailureCounts {
+    /// The counts of `failures`, by status.
+    fn of(failures: &[Failure]) -> Self {
+        let count =
+            |status: CandidateStatus| failures.iter().filter(|f| f.status == status).count();
+        Self {
+            not_settled: count(CandidateStatus::NotSettled),
+            diverged: count(CandidateStatus::Diverged),
+            implausible: count(CandidateStatus::Implausible),
+            invalid: count(CandidateStatus::Invalid),
+        }
+    }
+}
+
 /// What a finished optimisation found and wrote: everything its summary shows.
 #[derive(Debug, Clone)]
 pub struct Optimization {
@@ -284,28 +299,6 @@ struct RunSummary {
     rows: Vec<Member>,
     /// NSGA-II's final front.
     pareto: Option<Vec<Vec<f64>>>,
-}
-
-/// Refuses an output path that is a file, or a non-empty folder without `--force`.
-fn check_output_dir(out: &Path, force: bool) -> anyhow::Result<()> {
-    if !out.exists() {
-        return Ok(());
-    }
-    anyhow::ensure!(
-        out.is_dir(),
-        "output path {} exists and is not a directory",
-        out.display()
-    );
-    let non_empty = std::fs::read_dir(out)
-        .with_context(|| format!("cannot read output directory {}", out.display()))?
-        .next()
-        .is_some();
-    anyhow::ensure!(
-        !non_empty || force,
-        "output directory {} is not empty: choose another with --out DIR, or pass --force to replace the files of an earlier run",
-        out.display()
-    );
-    Ok(())
 }
 
 /// A float as JSON: a number, or null when not finite.
@@ -541,44 +534,16 @@ fn run_nsga2(
     })
 }
 
-/// `sweep optimize`: resolve the configuration, evaluate the baseline, run the optimiser (one
-/// batch per generation), and write `generations.parquet`, `best.json` and, for NSGA-II,
-/// `pareto.parquet`.
-pub fn optimize(
-    config: &Path,
-    opts: &OptimizeOptions,
-    progress: &mut dyn Progress,
-) -> anyhow::Result<Optimization> {
-    let plan = Plan::read(config)?;
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| Path::new("results").join(&plan.name));
-    check_output_dir(&out, opts.force)?;
-
-    let start = Instant::now();
-    let mut problem = DrivelineProblem::new(&plan)?;
-    {
-        progress.line(&format!(
-            "optimising {} variable(s) on {} operating point(s) with {}: baseline evaluated in {:.1} s",
-            plan.variables.len(),
-            plan.operating_points.len(),
-            match plan.optimiser {
-                Optimiser::Paper(_) => "the paper's GA",
-                Optimiser::Nsga2(_) => "NSGA-II",
-            },
-            start.elapsed().as_secs_f64()
-        ));
-    }
-    let summary = match &plan.optimiser {
-        Optimiser::Paper(ga) => run_paper(ga, &mut problem, progress, start)?,
-        Optimiser::Nsga2(ga) => run_nsga2(ga, &mut problem, progress, start)?,
-    };
-    let wall_time_s = start.elapsed().as_secs_f64();
-
-    // Output.
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let config = plan.config_json();
+/// Writes `points/generations.parquet` (every candidate of every generation) and, for NSGA-II,
+/// `pareto.parquet` (its final front; a stale one removed otherwise), and removes what an
+/// earlier run derived from the files they replace. Returns each row's (generation, fitness).
+fn write_tables(
+    plan: &Plan,
+    summary: &RunSummary,
+    problem: &DrivelineProblem,
+    out: &Path,
+    config: &Value,
+) -> anyhow::Result<Vec<(u64, f64)>> {
     let metadata = vec![
         (
             "drivesweep.version".to_string(),
@@ -608,13 +573,13 @@ pub fn optimize(
             origin: m.origin,
         });
     }
-    let points = points_dir(&out);
+    let points = points_dir(out);
     std::fs::create_dir_all(&points)
         .with_context(|| format!("cannot create {}", points.display()))?;
     write_table(
         &points.join(GENERATIONS_FILE),
-        &staging_path(&out, GENERATIONS_FILE),
-        candidate_columns(&plan, &rows, &["generation", "candidate"]),
+        &staging_path(out, GENERATIONS_FILE),
+        candidate_columns(plan, &rows, &["generation", "candidate"]),
         &metadata,
     )?;
     let pareto_path = out.join("pareto.parquet");
@@ -634,7 +599,7 @@ pub fn optimize(
             write_table(
                 &pareto_path,
                 &crate::dataset::sink::partial_path(&pareto_path),
-                candidate_columns(&plan, &rows, &["point"]),
+                candidate_columns(plan, &rows, &["point"]),
                 &metadata,
             )?;
         }
@@ -644,26 +609,35 @@ pub fn optimize(
     }
     // figures and a report of the run these files replace, and the table of an earlier run
     // of the flat layout (drivesweep 0.1), which `--force` replaces too
-    crate::dataset::layout::remove_derived_outputs(&out)?;
+    crate::dataset::layout::remove_derived_outputs(out)?;
     let flat = out.join(GENERATIONS_FILE);
     if flat.is_file() {
         std::fs::remove_file(&flat)
             .with_context(|| format!("cannot remove stale {}", flat.display()))?;
     }
 
-    let converged_at = summary.best.as_ref().and_then(|(_, best)| {
-        converged_generation(
-            rows.iter().map(|r| (r.generation, r.evaluation.fitness)),
-            best.fitness,
-            plan.convergence_tolerance,
-        )
-    });
+    Ok(rows
+        .iter()
+        .map(|r| (r.generation, r.evaluation.fitness))
+        .collect())
+}
+
+/// The report `best.json` holds: the baseline and the best design with their evaluations,
+/// the reductions (overall and per operating point), the run's counts and times, the failed
+/// candidates and the resolved configuration; `run` is (configuration, wall time \[s\],
+/// generation of convergence).
+fn best_json(
+    plan: &Plan,
+    summary: &RunSummary,
+    problem: &DrivelineProblem,
+    (config, wall_time_s, converged_at): (Value, f64, Option<usize>),
+) -> Value {
     let baseline_design = plan.baseline_design();
     let baseline = problem.baseline_evaluation();
     let best_json = summary
         .best
         .as_ref()
-        .map_or(Value::Null, |(x, e)| design_json(&plan, x, e));
+        .map_or(Value::Null, |(x, e)| design_json(plan, x, e));
     let mut reduction_percent = Map::new();
     let mut by_op: Vec<Value> = Vec::new();
     if let Some((_, e)) = &summary.best {
@@ -700,10 +674,10 @@ pub fn optimize(
             })
         })
         .collect();
-    let report = json!({
+    json!({
         "name": plan.name,
         "algorithm": plan.optimiser.algorithm().as_str(),
-        "baseline": design_json(&plan, &baseline_design, baseline),
+        "baseline": design_json(plan, &baseline_design, baseline),
         "best": best_json,
         "reduction_percent": reduction_percent,
         "reduction_percent_by_operating_point": by_op,
@@ -717,7 +691,63 @@ pub fn optimize(
         "failed_candidates": failed,
         "config": config,
         "engine_version": env!("CARGO_PKG_VERSION"),
+    })
+}
+
+/// `sweep optimize`: resolve the configuration, evaluate the baseline, run the optimiser (one
+/// batch per generation), and write `generations.parquet`, `best.json` and, for NSGA-II,
+/// `pareto.parquet`.
+pub fn optimize(
+    config: &Path,
+    opts: &OptimizeOptions,
+    progress: &mut dyn Progress,
+) -> anyhow::Result<Optimization> {
+    let plan = Plan::read(config)?;
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("results").join(&plan.name));
+    check_output_dir(&out).map_err(|m| anyhow::anyhow!("output folder {}: {m}", out.display()))?;
+    check_replaceable(&out, opts.force)?;
+
+    let start = Instant::now();
+    let mut problem = DrivelineProblem::new(&plan)?;
+    {
+        progress.line(&format!(
+            "optimising {} variable(s) on {} operating point(s) with {}: baseline evaluated in {:.1} s",
+            plan.variables.len(),
+            plan.operating_points.len(),
+            match plan.optimiser {
+                Optimiser::Paper(_) => "the paper's GA",
+                Optimiser::Nsga2(_) => "NSGA-II",
+            },
+            start.elapsed().as_secs_f64()
+        ));
+    }
+    let summary = match &plan.optimiser {
+        Optimiser::Paper(ga) => run_paper(ga, &mut problem, progress, start)?,
+        Optimiser::Nsga2(ga) => run_nsga2(ga, &mut problem, progress, start)?,
+    };
+    let wall_time_s = start.elapsed().as_secs_f64();
+
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let config = plan.config_json();
+    let fitness = write_tables(&plan, &summary, &problem, &out, &config)?;
+    let converged_at = summary.best.as_ref().and_then(|(_, best)| {
+        converged_generation(
+            fitness.into_iter(),
+            best.fitness,
+            plan.convergence_tolerance,
+        )
     });
+    let baseline_design = plan.baseline_design();
+    let baseline = problem.baseline_evaluation();
+    let report = best_json(
+        &plan,
+        &summary,
+        &problem,
+        (config, wall_time_s, converged_at),
+    );
     let best_path = out.join("best.json");
     let tmp = out.join("best.json.partial");
     std::fs::write(&tmp, serde_json::to_vec_pretty(&report)?)
@@ -725,19 +755,7 @@ pub fn optimize(
     std::fs::rename(&tmp, &best_path)
         .with_context(|| format!("cannot rename to {}", best_path.display()))?;
 
-    let failed_of = |status: CandidateStatus| {
-        problem
-            .failures
-            .iter()
-            .filter(|f| f.status == status)
-            .count()
-    };
-    let failures = FailureCounts {
-        not_settled: failed_of(CandidateStatus::NotSettled),
-        diverged: failed_of(CandidateStatus::Diverged),
-        implausible: failed_of(CandidateStatus::Implausible),
-        invalid: failed_of(CandidateStatus::Invalid),
-    };
+    let failures = FailureCounts::of(&problem.failures);
     let files = [
         Some("points/generations.parquet"),
         summary.pareto.as_ref().map(|_| "pareto.parquet"),

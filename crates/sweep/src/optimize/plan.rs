@@ -101,6 +101,307 @@ pub struct Plan {
     pub operating_points: Vec<OperatingPoint>,
 }
 
+/// Parameter overrides as written: (name, value in the parameter's unit).
+type Overrides = Vec<(String, f64)>;
+
+/// The base parameter set (the model's defaults, then `base`: physical parameters only) with
+/// the `base` overrides as written, and the simulation setting (the model's, then `simulation`).
+fn resolve_base(raw: &RawConfig, text: &str) -> Result<(Params, Overrides, Simulation), String> {
+    let fail = |message: String| message;
+    let mut base = Params::default();
+    let base_overrides = raw.base.clone().unwrap_or_default().values;
+    for (n, v) in &base_overrides {
+        if SIMULATION_NAMES.contains(&n.as_str()) {
+            return Err(fail(at(
+                format!("base.{n}: set the simulation under `simulation`, not `base`"),
+                locate_in(text, "base", n),
+            )));
+        }
+        base.set(n, *v).map_err(|e| fail(format!("base: {e}")))?;
+    }
+    let mut simulation = Simulation::default();
+    for (spec, v) in raw.simulation.clone().unwrap_or_default().given() {
+        let n = spec.name;
+        simulation.set(n, v).map_err(|e| {
+            fail(at(
+                format!("simulation.{n}: {e}"),
+                locate_in(text, "simulation", n),
+            ))
+        })?;
+    }
+    Ok((base, base_overrides, simulation))
+}
+
+/// The operating points (at least one; none of them sets the simulation) and the section that
+/// names them (`operating_point` or `operating_points`).
+fn resolve_operating_points(
+    raw: &RawConfig,
+    text: &str,
+) -> Result<(Vec<OperatingPoint>, &'static str), String> {
+    let fail = |message: String| message;
+    let operating_points: Vec<OperatingPoint> = match (&raw.operating_point, &raw.operating_points)
+    {
+        (Some(_), Some(_)) => {
+            return Err(fail(at(
+                "operating_point and operating_points: give one of them, not both".to_string(),
+                locate_key(text, "operating_point"),
+            )))
+        }
+        (Some(op), None) => vec![OperatingPoint {
+            overrides: op.values.clone(),
+        }],
+        (None, Some(ops)) if ops.is_empty() => {
+            return Err(fail(at(
+                "operating_points: the list is empty".to_string(),
+                locate_key(text, "operating_points"),
+            )))
+        }
+        (None, Some(ops)) => ops
+            .iter()
+            .map(|op| OperatingPoint {
+                overrides: op.values.clone(),
+            })
+            .collect(),
+        (None, None) => vec![OperatingPoint::default()],
+    };
+    let op_section = if raw.operating_point.is_some() {
+        "operating_point"
+    } else {
+        "operating_points"
+    };
+    for (k, op) in operating_points.iter().enumerate() {
+        for (n, _) in &op.overrides {
+            if SIMULATION_NAMES.contains(&n.as_str()) {
+                return Err(fail(at(
+                    format!(
+                        "{op_section}[{k}].{n}: every operating point shares one simulation; set it under `simulation`"
+                    ),
+                    locate_in(text, op_section, n),
+                )));
+            }
+        }
+    }
+    Ok((operating_points, op_section))
+}
+
+/// The design variables: real-valued physical parameters not set by an operating point, each
+/// with finite bounds inside its allowed range (the paper's design range when none is given).
+fn resolve_variables(
+    raw: &RawConfig,
+    text: &str,
+    operating_points: &[OperatingPoint],
+) -> Result<Vec<Variable>, String> {
+    let fail = |message: String| message;
+    let raw_variables: Vec<(&'static ParamSpec, Option<[f64; 2]>)> = match &raw.variables {
+        Some(NamedMap(v)) if !v.is_empty() => v.iter().map(|(n, b)| (n.0, *b)).collect(),
+        Some(_) => {
+            return Err(fail(at(
+                "variables: no design variable given".to_string(),
+                locate_key(text, "variables"),
+            )))
+        }
+        None => DEFAULT_VARIABLES
+            .iter()
+            .map(|n| (params::spec(n).expect("a model parameter"), None))
+            .collect(),
+    };
+    let mut variables = Vec::with_capacity(raw_variables.len());
+    for (spec, bounds) in raw_variables {
+        let n = spec.name;
+        let here = || locate_in(text, "variables", n);
+        if spec.is_simulation() {
+            return Err(fail(at(
+                format!(
+                    "variables.{n}: the simulation setting cannot be a design variable (one setting per batch)"
+                ),
+                here(),
+            )));
+        }
+        if matches!(spec.kind, Kind::Flag | Kind::Integer) {
+            return Err(fail(at(
+                format!(
+                    "variables.{n}: only real-valued parameters can be design variables (`{n}` is {})",
+                    if spec.kind == Kind::Flag { "a flag" } else { "a whole number" }
+                ),
+                here(),
+            )));
+        }
+        if let Some(k) = operating_points
+            .iter()
+            .position(|op| op.overrides.iter().any(|(o, _)| o == n))
+        {
+            return Err(fail(at(
+                format!(
+                    "variables.{n}: also set by operating point {k}; a design variable cannot vary with the operating point"
+                ),
+                here(),
+            )));
+        }
+        let [lower, upper] = match bounds.or(spec.design_range.map(|(a, b)| [a, b])) {
+            Some(b) => b,
+            None => {
+                return Err(fail(at(
+                    format!(
+                        "variables.{n}: the paper gives no design range for `{n}`; give [min, max] in {}",
+                        spec.unit
+                    ),
+                    here(),
+                )))
+            }
+        };
+        if !(lower.is_finite() && upper.is_finite() && lower < upper) {
+            return Err(fail(at(
+                format!("variables.{n}: bounds [{lower}, {upper}] must be finite with min < max"),
+                here(),
+            )));
+        }
+        for (which, v) in [("lower", lower), ("upper", upper)] {
+            if spec.check(v).is_err() {
+                return Err(fail(at(
+                    format!(
+                        "variables.{n}: {which} bound {v} {} is outside the parameter's allowed range {}",
+                        spec.unit,
+                        spec.allowed()
+                    ),
+                    here(),
+                )));
+            }
+        }
+        variables.push(Variable { spec, lower, upper });
+    }
+    Ok(variables)
+}
+
+/// The objectives with their weights (> 0, normalised to sum 1); the defaults when none.
+fn resolve_objectives(raw: &RawConfig, text: &str) -> Result<Vec<Objective>, String> {
+    let fail = |message: String| message;
+    let raw_objectives: Vec<(usize, f64)> = match &raw.objectives {
+        Some(NamedMap(o)) if !o.is_empty() => {
+            let mut list = Vec::with_capacity(o.len());
+            for (m, w) in o {
+                let w = w.unwrap_or(1.0);
+                if !(w.is_finite() && w > 0.0) {
+                    return Err(fail(at(
+                        format!("objectives.{m}: weight {w} is not allowed: a finite number > 0"),
+                        locate_in(text, "objectives", &m.to_string()),
+                    )));
+                }
+                list.push((m.0, w));
+            }
+            list
+        }
+        Some(_) => {
+            return Err(fail(at(
+                "objectives: no objective given".to_string(),
+                locate_key(text, "objectives"),
+            )))
+        }
+        None => DEFAULT_OBJECTIVES
+            .iter()
+            .map(|m| {
+                (
+                    MEASURE_NAMES
+                        .iter()
+                        .position(|n| n == m)
+                        .expect("a measure"),
+                    1.0,
+                )
+            })
+            .collect(),
+    };
+    let total: f64 = raw_objectives.iter().map(|(_, w)| w).sum();
+    let objectives = raw_objectives
+        .into_iter()
+        .map(|(index, weight)| Objective {
+            index,
+            measure: MEASURE_NAMES[index],
+            unit: MEASURE_UNITS[index],
+            weight,
+            normalised_weight: weight / total,
+        })
+        .collect();
+    Ok(objectives)
+}
+
+/// The optimiser and its settings: the file's, else the defaults of `drivesweep-ga` (the paper
+/// GA's mutated count scaled to the population); paper-only keys refused for NSGA-II.
+fn resolve_optimiser(raw: &RawConfig, text: &str) -> Result<Optimiser, String> {
+    let fail = |message: String| message;
+    let algorithm = raw.algorithm.unwrap_or(Algorithm::Paper);
+    let ops = raw.operators.clone().unwrap_or_default();
+    let optimiser = match algorithm {
+        Algorithm::Paper => {
+            let d = PaperGa::default();
+            let population = raw.population.unwrap_or(d.population);
+            let elite_count = ops.elite_count.unwrap_or(d.elite_count);
+            // The crate's default, 6 of 20, as a share of any population.
+            let mutated_default = ((population as f64 * d.mutated_count as f64
+                / d.population as f64)
+                .round() as usize)
+                .min(population.saturating_sub(elite_count.saturating_add(2)));
+            Optimiser::Paper(PaperGa {
+                population,
+                max_generations: raw.generations.unwrap_or(d.max_generations),
+                stall_generations: raw.stall_generations.unwrap_or(d.stall_generations),
+                stall_tolerance: raw.stall_tolerance.unwrap_or(d.stall_tolerance),
+                elite_count,
+                mutated_count: ops.mutated_count.unwrap_or(mutated_default),
+                crossover_eta: ops.crossover_eta.unwrap_or(d.crossover_eta),
+                crossover_probability: ops.crossover_probability.unwrap_or(d.crossover_probability),
+                mutation_parents: match ops.mutation_parents {
+                    None => d.mutation_parents,
+                    Some(RawMutationParents::Tournament) => MutationParents::Tournament,
+                    Some(RawMutationParents::Worst) => MutationParents::Worst,
+                },
+                mutation_eta: ops.mutation_eta.unwrap_or(d.mutation_eta),
+                mutation_probability: ops.mutation_probability.unwrap_or(d.mutation_probability),
+                seed: raw.seed.unwrap_or(d.seed),
+            })
+        }
+        Algorithm::Nsga2 => {
+            let paper_only = [
+                ("stall_generations", None, raw.stall_generations.is_some()),
+                ("stall_tolerance", None, raw.stall_tolerance.is_some()),
+                ("elite_count", Some("operators"), ops.elite_count.is_some()),
+                (
+                    "mutated_count",
+                    Some("operators"),
+                    ops.mutated_count.is_some(),
+                ),
+                (
+                    "mutation_parents",
+                    Some("operators"),
+                    ops.mutation_parents.is_some(),
+                ),
+            ];
+            if let Some((key, section, _)) = paper_only.iter().find(|(_, _, given)| *given) {
+                let location = match section {
+                    Some(s) => locate_in(text, s, key),
+                    None => locate_key(text, key),
+                };
+                return Err(fail(at(
+                    format!(
+                        "{}{key}: applies to `algorithm: paper` only (NSGA-II runs all `generations`)",
+                        section.map_or(String::new(), |s| format!("{s}."))
+                    ),
+                    location,
+                )));
+            }
+            let d = Nsga2::default();
+            Optimiser::Nsga2(Nsga2 {
+                population: raw.population.unwrap_or(d.population),
+                max_generations: raw.generations.unwrap_or(d.max_generations),
+                crossover_eta: ops.crossover_eta.unwrap_or(d.crossover_eta),
+                crossover_probability: ops.crossover_probability.unwrap_or(d.crossover_probability),
+                mutation_eta: ops.mutation_eta.unwrap_or(d.mutation_eta),
+                mutation_probability: ops.mutation_probability.unwrap_or(d.mutation_probability),
+                seed: raw.seed.unwrap_or(d.seed),
+            })
+        }
+    };
+    Ok(optimiser)
+}
+
 /// A stand-in problem that stops at the first evaluation: running an optimiser on it checks
 /// the optimiser's configuration (which is checked before any evaluation) without simulating.
 struct ConfigProbe {
@@ -255,286 +556,11 @@ impl Plan {
         }
         check_numbers(&raw, text).map_err(&fail)?;
 
-        // Base and simulation.
-        let mut base = Params::default();
-        let base_overrides = raw.base.clone().unwrap_or_default().values;
-        for (n, v) in &base_overrides {
-            if SIMULATION_NAMES.contains(&n.as_str()) {
-                return Err(fail(at(
-                    format!("base.{n}: set the simulation under `simulation`, not `base`"),
-                    locate_in(text, "base", n),
-                )));
-            }
-            base.set(n, *v).map_err(|e| fail(format!("base: {e}")))?;
-        }
-        let mut simulation = Simulation::default();
-        for (spec, v) in raw.simulation.clone().unwrap_or_default().given() {
-            let n = spec.name;
-            simulation.set(n, v).map_err(|e| {
-                fail(at(
-                    format!("simulation.{n}: {e}"),
-                    locate_in(text, "simulation", n),
-                ))
-            })?;
-        }
-
-        // Operating points.
-        let operating_points: Vec<OperatingPoint> =
-            match (&raw.operating_point, &raw.operating_points) {
-                (Some(_), Some(_)) => {
-                    return Err(fail(at(
-                        "operating_point and operating_points: give one of them, not both"
-                            .to_string(),
-                        locate_key(text, "operating_point"),
-                    )))
-                }
-                (Some(op), None) => vec![OperatingPoint {
-                    overrides: op.values.clone(),
-                }],
-                (None, Some(ops)) if ops.is_empty() => {
-                    return Err(fail(at(
-                        "operating_points: the list is empty".to_string(),
-                        locate_key(text, "operating_points"),
-                    )))
-                }
-                (None, Some(ops)) => ops
-                    .iter()
-                    .map(|op| OperatingPoint {
-                        overrides: op.values.clone(),
-                    })
-                    .collect(),
-                (None, None) => vec![OperatingPoint::default()],
-            };
-        let op_section = if raw.operating_point.is_some() {
-            "operating_point"
-        } else {
-            "operating_points"
-        };
-        for (k, op) in operating_points.iter().enumerate() {
-            for (n, _) in &op.overrides {
-                if SIMULATION_NAMES.contains(&n.as_str()) {
-                    return Err(fail(at(
-                        format!(
-                            "{op_section}[{k}].{n}: every operating point shares one simulation; set it under `simulation`"
-                        ),
-                        locate_in(text, op_section, n),
-                    )));
-                }
-            }
-        }
-
-        // Variables.
-        let raw_variables: Vec<(&'static ParamSpec, Option<[f64; 2]>)> = match &raw.variables {
-            Some(NamedMap(v)) if !v.is_empty() => v.iter().map(|(n, b)| (n.0, *b)).collect(),
-            Some(_) => {
-                return Err(fail(at(
-                    "variables: no design variable given".to_string(),
-                    locate_key(text, "variables"),
-                )))
-            }
-            None => DEFAULT_VARIABLES
-                .iter()
-                .map(|n| (params::spec(n).expect("a model parameter"), None))
-                .collect(),
-        };
-        let mut variables = Vec::with_capacity(raw_variables.len());
-        for (spec, bounds) in raw_variables {
-            let n = spec.name;
-            let here = || locate_in(text, "variables", n);
-            if spec.is_simulation() {
-                return Err(fail(at(
-                    format!(
-                        "variables.{n}: the simulation setting cannot be a design variable (one setting per batch)"
-                    ),
-                    here(),
-                )));
-            }
-            if matches!(spec.kind, Kind::Flag | Kind::Integer) {
-                return Err(fail(at(
-                    format!(
-                        "variables.{n}: only real-valued parameters can be design variables (`{n}` is {})",
-                        if spec.kind == Kind::Flag { "a flag" } else { "a whole number" }
-                    ),
-                    here(),
-                )));
-            }
-            if let Some(k) = operating_points
-                .iter()
-                .position(|op| op.overrides.iter().any(|(o, _)| o == n))
-            {
-                return Err(fail(at(
-                    format!(
-                        "variables.{n}: also set by operating point {k}; a design variable cannot vary with the operating point"
-                    ),
-                    here(),
-                )));
-            }
-            let [lower, upper] = match bounds.or(spec.design_range.map(|(a, b)| [a, b])) {
-                Some(b) => b,
-                None => {
-                    return Err(fail(at(
-                        format!(
-                            "variables.{n}: the paper gives no design range for `{n}`; give [min, max] in {}",
-                            spec.unit
-                        ),
-                        here(),
-                    )))
-                }
-            };
-            if !(lower.is_finite() && upper.is_finite() && lower < upper) {
-                return Err(fail(at(
-                    format!(
-                        "variables.{n}: bounds [{lower}, {upper}] must be finite with min < max"
-                    ),
-                    here(),
-                )));
-            }
-            for (which, v) in [("lower", lower), ("upper", upper)] {
-                if spec.check(v).is_err() {
-                    return Err(fail(at(
-                        format!(
-                            "variables.{n}: {which} bound {v} {} is outside the parameter's allowed range {}",
-                            spec.unit,
-                            spec.allowed()
-                        ),
-                        here(),
-                    )));
-                }
-            }
-            variables.push(Variable { spec, lower, upper });
-        }
-
-        // Objectives.
-        let raw_objectives: Vec<(usize, f64)> = match &raw.objectives {
-            Some(NamedMap(o)) if !o.is_empty() => {
-                let mut list = Vec::with_capacity(o.len());
-                for (m, w) in o {
-                    let w = w.unwrap_or(1.0);
-                    if !(w.is_finite() && w > 0.0) {
-                        return Err(fail(at(
-                            format!(
-                                "objectives.{m}: weight {w} is not allowed: a finite number > 0"
-                            ),
-                            locate_in(text, "objectives", &m.to_string()),
-                        )));
-                    }
-                    list.push((m.0, w));
-                }
-                list
-            }
-            Some(_) => {
-                return Err(fail(at(
-                    "objectives: no objective given".to_string(),
-                    locate_key(text, "objectives"),
-                )))
-            }
-            None => DEFAULT_OBJECTIVES
-                .iter()
-                .map(|m| {
-                    (
-                        MEASURE_NAMES
-                            .iter()
-                            .position(|n| n == m)
-                            .expect("a measure"),
-                        1.0,
-                    )
-                })
-                .collect(),
-        };
-        let total: f64 = raw_objectives.iter().map(|(_, w)| w).sum();
-        let objectives = raw_objectives
-            .into_iter()
-            .map(|(index, weight)| Objective {
-                index,
-                measure: MEASURE_NAMES[index],
-                unit: MEASURE_UNITS[index],
-                weight,
-                normalised_weight: weight / total,
-            })
-            .collect();
-
-        // The optimiser.
-        let algorithm = raw.algorithm.unwrap_or(Algorithm::Paper);
-        let ops = raw.operators.clone().unwrap_or_default();
-        let optimiser = match algorithm {
-            Algorithm::Paper => {
-                let d = PaperGa::default();
-                let population = raw.population.unwrap_or(d.population);
-                let elite_count = ops.elite_count.unwrap_or(d.elite_count);
-                // The crate's default, 6 of 20, as a share of any population.
-                let mutated_default = ((population as f64 * d.mutated_count as f64
-                    / d.population as f64)
-                    .round() as usize)
-                    .min(population.saturating_sub(elite_count.saturating_add(2)));
-                Optimiser::Paper(PaperGa {
-                    population,
-                    max_generations: raw.generations.unwrap_or(d.max_generations),
-                    stall_generations: raw.stall_generations.unwrap_or(d.stall_generations),
-                    stall_tolerance: raw.stall_tolerance.unwrap_or(d.stall_tolerance),
-                    elite_count,
-                    mutated_count: ops.mutated_count.unwrap_or(mutated_default),
-                    crossover_eta: ops.crossover_eta.unwrap_or(d.crossover_eta),
-                    crossover_probability: ops
-                        .crossover_probability
-                        .unwrap_or(d.crossover_probability),
-                    mutation_parents: match ops.mutation_parents {
-                        None => d.mutation_parents,
-                        Some(RawMutationParents::Tournament) => MutationParents::Tournament,
-                        Some(RawMutationParents::Worst) => MutationParents::Worst,
-                    },
-                    mutation_eta: ops.mutation_eta.unwrap_or(d.mutation_eta),
-                    mutation_probability: ops
-                        .mutation_probability
-                        .unwrap_or(d.mutation_probability),
-                    seed: raw.seed.unwrap_or(d.seed),
-                })
-            }
-            Algorithm::Nsga2 => {
-                let paper_only = [
-                    ("stall_generations", None, raw.stall_generations.is_some()),
-                    ("stall_tolerance", None, raw.stall_tolerance.is_some()),
-                    ("elite_count", Some("operators"), ops.elite_count.is_some()),
-                    (
-                        "mutated_count",
-                        Some("operators"),
-                        ops.mutated_count.is_some(),
-                    ),
-                    (
-                        "mutation_parents",
-                        Some("operators"),
-                        ops.mutation_parents.is_some(),
-                    ),
-                ];
-                if let Some((key, section, _)) = paper_only.iter().find(|(_, _, given)| *given) {
-                    let location = match section {
-                        Some(s) => locate_in(text, s, key),
-                        None => locate_key(text, key),
-                    };
-                    return Err(fail(at(
-                        format!(
-                            "{}{key}: applies to `algorithm: paper` only (NSGA-II runs all `generations`)",
-                            section.map_or(String::new(), |s| format!("{s}."))
-                        ),
-                        location,
-                    )));
-                }
-                let d = Nsga2::default();
-                Optimiser::Nsga2(Nsga2 {
-                    population: raw.population.unwrap_or(d.population),
-                    max_generations: raw.generations.unwrap_or(d.max_generations),
-                    crossover_eta: ops.crossover_eta.unwrap_or(d.crossover_eta),
-                    crossover_probability: ops
-                        .crossover_probability
-                        .unwrap_or(d.crossover_probability),
-                    mutation_eta: ops.mutation_eta.unwrap_or(d.mutation_eta),
-                    mutation_probability: ops
-                        .mutation_probability
-                        .unwrap_or(d.mutation_probability),
-                    seed: raw.seed.unwrap_or(d.seed),
-                })
-            }
-        };
-
+        let (base, base_overrides, simulation) = resolve_base(&raw, text).map_err(&fail)?;
+        let (operating_points, op_section) = resolve_operating_points(&raw, text).map_err(&fail)?;
+        let variables = resolve_variables(&raw, text, &operating_points).map_err(&fail)?;
+        let objectives = resolve_objectives(&raw, text).map_err(&fail)?;
+        let optimiser = resolve_optimiser(&raw, text).map_err(&fail)?;
         let convergence_tolerance = raw.convergence_tolerance.unwrap_or(1e-3);
         if !(convergence_tolerance.is_finite() && convergence_tolerance >= 0.0) {
             return Err(fail(at(

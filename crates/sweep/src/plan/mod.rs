@@ -13,7 +13,7 @@
 //! - `latin_hypercube.rs`: Latin hypercube, shuffled strata jittered per point;
 //! - `sobol.rs`: the Sobol sequence (and Saltelli's arrangement), direct from the index.
 
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 use drivesweep_model::params::{self, Kind, ParamSpec, SIMULATION_NAMES};
 use drivesweep_model::{Case, Order, OrderList, Params, Period, Simulation};
@@ -22,6 +22,7 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 
 use crate::study::names::{at, locate_in, locate_key};
+use crate::study::output::check_output_dir;
 use crate::study::simulation::simulation_json;
 use crate::study::sweep_file::{Design, Distribution, SweepFile};
 
@@ -217,51 +218,7 @@ impl Plan {
                  may have even with --force (allowed: 1 to {ABSOLUTE_MAX_POINTS} points)"
             )));
         }
-        for v in &variables {
-            if SIMULATION_NAMES.contains(&v.name.as_str()) {
-                return Err(err(format!(
-                    "design variable `{}`: the simulation setting cannot vary within a sweep \
-                     (every point shares one {}); set it under `simulation`",
-                    v.name,
-                    SIMULATION_NAMES.join(", ")
-                )));
-            }
-            let spec = params::lookup(&v.name).map_err(|e| err(e.to_string()))?;
-            let whole = spec.kind == Kind::Flag || spec.kind == Kind::Integer;
-            if whole && design_kind != "full_factorial" {
-                return Err(err(at(
-                    format!(
-                        "design variable `{}` takes whole values ({}), but a {design_kind} design \
-                         draws continuous values; vary it in a full_factorial design \
-                         (`values: [...]`, or `{{min, max, levels}}` with whole levels)",
-                        v.name,
-                        spec.allowed()
-                    ),
-                    locate_in(&file.text, "design", &v.name),
-                )));
-            }
-            if whole {
-                for x in [v.min, v.max] {
-                    if x.fract() != 0.0 {
-                        return Err(err(format!(
-                            "design variable `{}` takes whole values ({}), but its design reaches {x}",
-                            v.name,
-                            spec.allowed()
-                        )));
-                    }
-                }
-            }
-            // Unbounded ends of Monte Carlo laws are checked on the points drawn
-            // (`check_extremes`).
-            for x in [v.min, v.max].into_iter().filter(|x| x.is_finite()) {
-                spec.check(x).map_err(|e| {
-                    err(format!(
-                        "design variable `{}` reaches {x}, outside what the model allows: {e}",
-                        v.name
-                    ))
-                })?;
-            }
-        }
+        check_variables(file, &variables, design_kind).map_err(err)?;
         let max_points = file
             .limits
             .max_points
@@ -273,23 +230,7 @@ impl Plan {
                 locate_in(&file.text, "output", "part_points"),
             )));
         }
-        let output_dir = match (out, &file.output.dir) {
-            (Some(o), _) => {
-                check_output_dir(o).map_err(|m| err(format!("--out {}: {m}", o.display())))?;
-                o.to_path_buf()
-            }
-            (None, Some(d)) => {
-                let dir = PathBuf::from(d);
-                check_output_dir(&dir).map_err(|m| {
-                    err(at(
-                        format!("output.dir: `{d}`: {m}"),
-                        locate_in(&file.text, "output", "dir"),
-                    ))
-                })?;
-                dir
-            }
-            (None, None) => PathBuf::from("results").join(&file.name),
-        };
+        let output_dir = output_dir(file, out).map_err(err)?;
         check_steps(&base, &simulation, &file.text).map_err(err)?;
         if base.runup_rate_rpm_per_s > 0.0 || variables.iter().any(|v| v.name.starts_with("runup_"))
         {
@@ -635,6 +576,87 @@ impl Plan {
     }
 }
 
+/// Checks the design's variables against the model: none of the simulation setting, whole
+/// values only in a full factorial (and whole at both ends), and both ends within each
+/// parameter's allowed range (an unbounded Monte Carlo law is checked on its draws later).
+fn check_variables(
+    file: &SweepFile,
+    variables: &[Variable],
+    design_kind: &str,
+) -> Result<(), String> {
+    let err = |message: String| message;
+    for v in variables {
+        if SIMULATION_NAMES.contains(&v.name.as_str()) {
+            return Err(err(format!(
+                "design variable `{}`: the simulation setting cannot vary within a sweep \
+                 (every point shares one {}); set it under `simulation`",
+                v.name,
+                SIMULATION_NAMES.join(", ")
+            )));
+        }
+        let spec = params::lookup(&v.name).map_err(|e| err(e.to_string()))?;
+        let whole = spec.kind == Kind::Flag || spec.kind == Kind::Integer;
+        if whole && design_kind != "full_factorial" {
+            return Err(err(at(
+                format!(
+                    "design variable `{}` takes whole values ({}), but a {design_kind} design \
+                     draws continuous values; vary it in a full_factorial design \
+                     (`values: [...]`, or `{{min, max, levels}}` with whole levels)",
+                    v.name,
+                    spec.allowed()
+                ),
+                locate_in(&file.text, "design", &v.name),
+            )));
+        }
+        if whole {
+            for x in [v.min, v.max] {
+                if x.fract() != 0.0 {
+                    return Err(err(format!(
+                        "design variable `{}` takes whole values ({}), but its design reaches {x}",
+                        v.name,
+                        spec.allowed()
+                    )));
+                }
+            }
+        }
+        // Unbounded ends of Monte Carlo laws are checked on the points drawn
+        // (`check_extremes`).
+        for x in [v.min, v.max].into_iter().filter(|x| x.is_finite()) {
+            spec.check(x).map_err(|e| {
+                err(format!(
+                    "design variable `{}` reaches {x}, outside what the model allows: {e}",
+                    v.name
+                ))
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// The output folder: `--out` (`out`), else the file's `output.dir`, else `results/<name>`;
+/// a given one must pass [`check_output_dir`].
+fn output_dir(file: &SweepFile, out: Option<&Path>) -> Result<PathBuf, String> {
+    let err = |message: String| message;
+    let dir = match (out, &file.output.dir) {
+        (Some(o), _) => {
+            check_output_dir(o).map_err(|m| err(format!("--out {}: {m}", o.display())))?;
+            o.to_path_buf()
+        }
+        (None, Some(d)) => {
+            let dir = PathBuf::from(d);
+            check_output_dir(&dir).map_err(|m| {
+                err(at(
+                    format!("output.dir: `{d}`: {m}"),
+                    locate_in(&file.text, "output", "dir"),
+                ))
+            })?;
+            dir
+        }
+        (None, None) => PathBuf::from("results").join(&file.name),
+    };
+    Ok(dir)
+}
+
 /// In the periodic mode every point needs a common period: a design varying `fluct_order`
 /// must list orders that have one (a full factorial's levels, each checked); a random design
 /// over a range of orders would almost never draw one.
@@ -661,32 +683,6 @@ fn check_periods(
         p.fluct_order = x;
         Period::of(&p, dt_s)
             .map_err(|e| format!("design variable `fluct_order` reaches {x}: {e}"))?;
-    }
-    Ok(())
-}
-
-/// An output folder may be anywhere, but not the filesystem root, not an empty path, and not
-/// an existing file or anything else that is not a folder.
-fn check_output_dir(dir: &Path) -> Result<(), String> {
-    let allowed = "allowed: a folder path other than the filesystem root";
-    if dir.as_os_str().is_empty() {
-        return Err(format!("the output folder is empty ({allowed})"));
-    }
-    let lexically_root = dir.has_root()
-        && dir.components().all(|c| {
-            matches!(
-                c,
-                Component::RootDir | Component::Prefix(_) | Component::CurDir
-            )
-        });
-    let resolves_to_root = std::fs::canonicalize(dir).is_ok_and(|c| c.parent().is_none());
-    if lexically_root || resolves_to_root {
-        return Err(format!(
-            "the filesystem root cannot be an output folder ({allowed})"
-        ));
-    }
-    if dir.exists() && !dir.is_dir() {
-        return Err(format!("exists and is not a folder ({allowed})"));
     }
     Ok(())
 }

@@ -15,6 +15,7 @@ use std::path::Path;
 pub mod case;
 pub mod names;
 pub mod optimization_file;
+pub mod output;
 pub mod simulation;
 pub mod sweep_file;
 
