@@ -6,7 +6,8 @@
 //! program takes, so a notebook gets the numbers and the messages of the command line:
 //! parameters resolve through [`case::resolve_with_orders`] (the `--set NAME=VALUE` strings
 //! the package builds from keyword arguments), one case through the scalar reference and
-//! [`measures_json`], a batch through [`simulate_validated`] as `sweep run` does, sweeps
+//! [`measures_json`], a batch of named columns through [`simulate_columns`] (the batch
+//! integrator, as `sweep run` runs its points, into one Arrow table with units), sweeps
 //! through [`drivesweep_sweep::run::run`]. Results cross as JSON text (read by `json.loads`:
 //! the numbers of `sweep … --json`, bit for bit) or, for tables, as an Arrow table that
 //! leaves Rust through the Arrow PyCapsule interface. An error is a `ValueError` carrying the
@@ -18,17 +19,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use arrow::array::{ArrayRef, Float64Array, RecordBatch};
-use arrow::datatypes::{DataType, Field, Schema};
-use drivesweep_model::batch::{simulate_validated, validate_batch, BatchOptions, Setting};
 use drivesweep_model::integrate::simulate_with;
-use drivesweep_model::joints::joint_check;
-use drivesweep_model::params::{self, Kind};
-use drivesweep_model::{
-    modes, Case, ModelError, OrderList, Params, Simulation, MEASURE_NAMES, MEASURE_UNITS, PARAMS,
-};
+use drivesweep_model::params::Kind;
+use drivesweep_model::{modes, Case, OrderList, MEASURE_NAMES, MEASURE_UNITS, PARAMS};
+use drivesweep_sweep::batch::simulate_columns;
 use drivesweep_sweep::progress::Progress;
-use drivesweep_sweep::run::table::{outcome_arrays, outcome_fields, unit_metadata};
 use drivesweep_sweep::run::{self, RunOptions};
 use drivesweep_sweep::simulate::{self as engine, measures_json, param_spec_json};
 use drivesweep_sweep::study::case;
@@ -36,7 +31,6 @@ use numpy::PyReadonlyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3_arrow::PyTable;
-use rayon::prelude::*;
 use serde_json::{json, Value};
 
 /// An engine error as Python's `ValueError`, with the text `sweep` prints after `error: `.
@@ -127,156 +121,8 @@ fn modes_json(sets: Vec<String>, case_file: Option<PathBuf>) -> PyResult<String>
     to_text(&j)
 }
 
-/// The cases of a batch: the defaults, each row overridden by the named columns (parameters
-/// or simulation settings). Errors name the column (an unknown name with the closest known
-/// ones) or the row and the parameter (a value out of its range, a null where none is
-/// allowed).
-fn batch_cases(names: &[String], columns: &[&[f64]]) -> anyhow::Result<Vec<Case>> {
-    anyhow::ensure!(
-        names.len() == columns.len(),
-        "{} names for {} columns",
-        names.len(),
-        columns.len()
-    );
-    let rows = columns.first().map_or(0, |c| c.len());
-    let mut specs = Vec::with_capacity(names.len());
-    for (k, (name, col)) in names.iter().zip(columns).enumerate() {
-        let spec = params::lookup(name).map_err(|e| anyhow::anyhow!("column `{name}`: {e}"))?;
-        anyhow::ensure!(!names[..k].contains(name), "column `{name}` given twice");
-        anyhow::ensure!(
-            col.len() == rows,
-            "column `{name}` has {} rows, column `{}` {rows}",
-            col.len(),
-            names[0]
-        );
-        specs.push(spec);
-    }
-    let mut sets = vec![Case::default(); rows];
-    for (spec, col) in specs.iter().zip(columns) {
-        for (i, (p, &v)) in sets.iter_mut().zip(col.iter()).enumerate() {
-            if v.is_nan() && spec.kind != Kind::Optional {
-                anyhow::bail!(
-                    "row {i}: parameter `{}` cannot be null: allowed {}",
-                    spec.name,
-                    spec.allowed()
-                );
-            }
-            spec.check(v).map_err(|e| anyhow::anyhow!("row {i}: {e}"))?;
-            spec.set_unchecked(p, v);
-        }
-    }
-    Ok(sets)
-}
-
-/// Validates every row with its own simulation setting, and checks that they all share the
-/// first row's (a batch runs one setting): the error names the first bad row by index.
-fn validate_rows(cases: &[Case]) -> Result<Setting, (usize, ModelError)> {
-    // the batch's own checks of each set (its validation; a run-up is refused there), in
-    // parallel; the first bad row by index wins
-    let checks: Vec<Result<(), ModelError>> = cases
-        .par_iter()
-        .map(|c| {
-            validate_batch(std::slice::from_ref(&c.params), &c.simulation)
-                .map(|_| ())
-                .map_err(|(_, e)| e)
-        })
-        .collect();
-    let first = cases.first().map(|c| Setting::of(&c.simulation));
-    for (i, (case, check)) in cases.iter().zip(checks).enumerate() {
-        check.map_err(|e| (i, e))?;
-        if Some(Setting::of(&case.simulation)) != first {
-            let f = first.expect("non-empty");
-            return Err((
-                i,
-                ModelError::InvalidParameter {
-                    name: "dt_s".into(),
-                    value: case.simulation.dt_s,
-                    allowed: format!(
-                        "one simulation setting for the whole batch: {} as in set 0",
-                        f.describe()
-                    ),
-                },
-            ));
-        }
-    }
-    Ok(first.unwrap_or_else(|| Setting::of(&Simulation::default())))
-}
-
-/// The batch's table: the input columns, then [`outcome_fields`] (measures, orders, joints,
-/// info, status), every float column with its unit.
-fn batch_table(
-    names: &[String],
-    columns: &[&[f64]],
-    orders: Option<Vec<String>>,
-    threads: Option<usize>,
-) -> anyhow::Result<RecordBatch> {
-    let cases = batch_cases(names, columns)?;
-    let sets: Vec<Params> = cases.iter().map(|c| c.params).collect();
-    let orders = match orders {
-        Some(texts) => OrderList::parse(&texts).map_err(|e| anyhow::anyhow!("orders: {e}"))?,
-        None => OrderList::default(),
-    };
-    let simulate = || -> anyhow::Result<Vec<_>> {
-        let setting = validate_rows(&cases).map_err(|(i, e)| anyhow::anyhow!("row {i}: {e}"))?;
-        let options = BatchOptions {
-            orders,
-            ..BatchOptions::default()
-        };
-        Ok(simulate_validated(&sets, &setting, &options))
-    };
-    let outcomes = match threads {
-        Some(n) => {
-            anyhow::ensure!(n >= 1, "threads must be at least 1");
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build()?
-                .install(simulate)?
-        }
-        None => simulate()?,
-    };
-    // an order's value in the metadata when every row has the same one (as in a dataset)
-    let order_values: Vec<Option<f64>> = orders
-        .orders()
-        .iter()
-        .map(|o| {
-            let mut values = sets
-                .iter()
-                .map(|p| o.value_of(p.fluct_order, p.pinion_teeth));
-            let first = values.next()?;
-            values.all(|v| v == first).then_some(first)
-        })
-        .collect();
-    let mut fields: Vec<Field> = names
-        .iter()
-        .map(|n| {
-            let unit = params::spec(n).map_or("-", |s| s.unit);
-            Field::new(n, DataType::Float64, false).with_metadata(unit_metadata(unit))
-        })
-        .collect();
-    fields.extend(outcome_fields(&orders, &order_values));
-    let rows: Vec<_> = outcomes
-        .into_iter()
-        .zip(&sets)
-        .map(|(o, p)| (Some(o), Some(joint_check(p).measures())))
-        .collect();
-    let mut arrays: Vec<ArrayRef> = columns
-        .iter()
-        .map(|c| Arc::new(Float64Array::from(c.to_vec())) as ArrayRef)
-        .collect();
-    arrays.extend(outcome_arrays(&rows, orders.columns().len()));
-    let schema = Schema::new(fields).with_metadata(
-        [(
-            "drivesweep.engine_version".to_string(),
-            drivesweep_model::VERSION.to_string(),
-        )]
-        .into_iter()
-        .collect::<std::collections::HashMap<String, String>>(),
-    );
-    Ok(RecordBatch::try_new(Arc::new(schema), arrays)?)
-}
-
 /// Simulates one parameter set per row on the batch integrator (the GIL released) and
-/// returns the Arrow table of [`batch_table`].
+/// returns the Arrow table of [`simulate_columns`].
 #[pyfunction]
 #[pyo3(signature = (names, columns, orders=None, threads=None))]
 fn simulate_batch(
@@ -294,7 +140,7 @@ fn simulate_batch(
         })
         .collect::<PyResult<_>>()?;
     let batch = py
-        .detach(|| batch_table(&names, &views, orders, threads))
+        .detach(|| simulate_columns(&names, &views, orders.as_deref(), threads))
         .map_err(value_error)?;
     let schema = batch.schema();
     PyTable::try_new(vec![batch], schema)

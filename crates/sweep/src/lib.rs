@@ -12,6 +12,8 @@
 //!   the dataset; resume and shards; Slurm job arrays ([`run::slurm`]).
 //! - [`optimize`]: the driveline problem on `drivesweep-ga` (the paper's GA, NSGA-II).
 //! - [`simulate`]: one case through the scalar reference: its measures, its time series.
+//! - [`batch`]: a batch given as named parameter columns, one set per row, through the batch
+//!   integrator into one Arrow table with units (the Python package's `simulate_batch`).
 //! - [`dataset`]: the folder layout, the Parquet writer with units, the one reader.
 //! - [`analysis`]: numbers from results — main effects, Sobol indices, spectra.
 //! - [`bench`](mod@bench): the batch integrator's throughput against the scalar reference.
@@ -20,6 +22,7 @@
 //! study file → `study` → `plan` → `run` / `optimize` → `dataset` → `analysis` → (figures).
 
 pub mod analysis;
+pub mod batch;
 pub mod bench;
 pub mod dataset;
 pub mod optimize;
