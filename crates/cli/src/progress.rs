@@ -4,7 +4,7 @@
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
-use drivesweep_sweep::progress::Progress;
+use drivesweep_sweep::Progress;
 
 /// The `sweep` program's [`Progress`]: points as a bar (or plain lines when stderr is not a
 /// terminal), lines and notes on stderr unless quiet, warnings always.

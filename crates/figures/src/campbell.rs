@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 
 use drivesweep_model::orders::Order;
-use drivesweep_sweep::analysis::campbell::{Campbell, ModeLine, OrderLine};
+use drivesweep_sweep::{Campbell, ModeLine, OrderLine};
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -37,7 +37,7 @@ const LABEL_ROOM: u32 = 250;
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// The response drawn on the crossings: the signal's name and unit (the values are in
-/// [`drivesweep_sweep::analysis::campbell::CriticalSpeed::response`]).
+/// [`drivesweep_sweep::CriticalSpeed::response`]).
 #[derive(Debug, Clone, Copy)]
 pub struct ResponseLegend<'a> {
     /// Signal name, e.g. `support_accel_y`.

@@ -19,7 +19,7 @@
 //! Imports point one way: report → plot → orders → campbell, and every drawing module →
 //! style, which imports none of them.
 //!
-//! result folder → `drivesweep_sweep::dataset::read` / `analysis` → [`plot`] → [`report`].
+//! result folder → `drivesweep_sweep` (its reader and analysis) → [`plot`] → [`report`].
 
 pub mod campbell;
 pub mod orders;

@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::bail;
 use drivesweep_model::{Order, OrderList};
-use drivesweep_sweep::analysis::campbell::{attach_response, campbell, Campbell, SpeedRange};
-use drivesweep_sweep::analysis::order_tracking::track;
-use drivesweep_sweep::dataset::read::{
+use drivesweep_sweep::track;
+use drivesweep_sweep::{attach_response, campbell, Campbell, SpeedRange};
+use drivesweep_sweep::{
     base_params, f64_col, for_each_dataset_batch, get, order_columns, read_sweep_yaml,
     read_timeseries, OrderColumn,
 };

@@ -11,12 +11,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Context};
-use drivesweep_sweep::analysis::main_effects::{
-    aggregate_sweep, check_measure, MainEffect, SweepAggregate, BINS,
-};
-use drivesweep_sweep::analysis::spectrum::amplitude_spectrum;
-use drivesweep_sweep::dataset::layout::{detect, label, points_dir, ResultKind, GENERATIONS_FILE};
-use drivesweep_sweep::dataset::read::{
+use drivesweep_sweep::amplitude_spectrum;
+use drivesweep_sweep::{aggregate_sweep, check_measure, MainEffect, SweepAggregate, BINS};
+use drivesweep_sweep::{detect, label, points_dir, ResultKind, GENERATIONS_FILE};
+use drivesweep_sweep::{
     fitness_history, objective_rows, read_json, read_timeseries, timeseries_params,
 };
 use plotters::prelude::*;

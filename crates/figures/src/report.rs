@@ -10,12 +10,12 @@ use anyhow::Context;
 use base64::Engine as _;
 use serde_json::Value;
 
-use drivesweep_sweep::analysis::main_effects::{check_measure, sweep_variables};
-use drivesweep_sweep::dataset::layout::{detect, label, measure_unit, ResultKind};
-use drivesweep_sweep::dataset::read::{
+use drivesweep_sweep::write_atomically;
+use drivesweep_sweep::{check_measure, sweep_variables};
+use drivesweep_sweep::{detect, label, measure_unit, ResultKind};
+use drivesweep_sweep::{
     f64_col, for_each_dataset_batch, get, read_json, read_sweep_yaml, str_col, u64_col,
 };
-use drivesweep_sweep::dataset::write::write_atomically;
 
 use crate::plot;
 

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use drivesweep_sweep::analysis::sobol::MeasureSensitivity;
+use drivesweep_sweep::MeasureSensitivity;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 

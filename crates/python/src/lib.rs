@@ -22,11 +22,11 @@ use std::time::Duration;
 use drivesweep_model::integrate::simulate_with;
 use drivesweep_model::params::Kind;
 use drivesweep_model::{modes, Case, OrderList, MEASURE_NAMES, MEASURE_UNITS, PARAMS};
-use drivesweep_sweep::batch::simulate_columns;
-use drivesweep_sweep::progress::Progress;
+use drivesweep_sweep::case;
 use drivesweep_sweep::run::{self, RunOptions};
 use drivesweep_sweep::simulate::{self as engine, measures_json, param_spec_json};
-use drivesweep_sweep::study::case;
+use drivesweep_sweep::simulate_columns;
+use drivesweep_sweep::Progress;
 use numpy::PyReadonlyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -227,7 +227,7 @@ fn run_json(
         };
         let mut progress = Collect::default();
         run::run(&path, &opts, &mut progress)?;
-        let summary = drivesweep_sweep::dataset::read::read_json(&dir.join("summary.json"))?;
+        let summary = drivesweep_sweep::read_json(&dir.join("summary.json"))?;
         Ok(json!({
             "dir": dir.display().to_string(),
             "summary": summary,
@@ -278,7 +278,7 @@ fn bench_json(py: Python<'_>, sets: usize, steps: u64, threads: Option<usize>) -
 /// message `sweep plot` gives, the commands that convert it included.
 #[pyfunction]
 fn check_layout(dir: PathBuf) -> PyResult<()> {
-    drivesweep_sweep::dataset::layout::refuse_flat_layout(&dir).map_err(value_error)
+    drivesweep_sweep::refuse_flat_layout(&dir).map_err(value_error)
 }
 
 /// The extension module `drivesweep._drivesweep`.

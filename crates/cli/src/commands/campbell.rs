@@ -8,12 +8,12 @@ use anyhow::{anyhow, Context};
 use drivesweep_figures::campbell::{campbell_figure, ResponseLegend, BAND};
 use drivesweep_model::modes;
 use drivesweep_model::orders::OrderList;
-use drivesweep_sweep::analysis::campbell::{
+use drivesweep_sweep::case;
+use drivesweep_sweep::simulate::params_json;
+use drivesweep_sweep::{
     attach_response, campbell, write_critical_speeds, Campbell, Response, SpeedRange,
     DEFAULT_SPEEDS,
 };
-use drivesweep_sweep::simulate::params_json;
-use drivesweep_sweep::study::case;
 
 /// Options of `sweep campbell` (the field docs are its `--help`).
 #[derive(Debug, Clone, clap::Args)]

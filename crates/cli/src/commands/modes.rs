@@ -4,8 +4,8 @@ use std::io::Write;
 use std::path::Path;
 
 use drivesweep_model::modes::{self, Modes};
+use drivesweep_sweep::case;
 use drivesweep_sweep::simulate::modes_json;
-use drivesweep_sweep::study::case;
 
 /// `sweep modes`: linearised natural frequencies and the RK4 stability bound.
 pub fn modes(case: Option<&Path>, sets: &[String], as_json: bool) -> anyhow::Result<()> {

@@ -4,7 +4,7 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use drivesweep_sweep::dataset::layout::label;
+use drivesweep_sweep::label;
 use drivesweep_sweep::optimize::{self, Optimization, OptimizeOptions};
 
 use crate::progress::Terminal;

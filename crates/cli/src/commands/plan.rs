@@ -92,7 +92,7 @@ pub fn plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::
         stdout,
         "output: {} (the rows in {}: {parts} part file{} of up to {} points, at most about {:.1} MB)",
         plan.output_dir.display(),
-        drivesweep_sweep::dataset::layout::points_dir(&plan.output_dir).display(),
+        drivesweep_sweep::points_dir(&plan.output_dir).display(),
         if parts == 1 { "" } else { "s" },
         plan.part_points,
         plan.points as f64 * row_bytes as f64 / 1e6

@@ -3,10 +3,8 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use drivesweep_sweep::analysis::sobol::{
-    sensitivity, MeasureSensitivity, SensitivityOptions, DEFAULT_RESAMPLES,
-};
-use drivesweep_sweep::dataset::layout::measure_unit;
+use drivesweep_sweep::measure_unit;
+use drivesweep_sweep::{sensitivity, MeasureSensitivity, SensitivityOptions, DEFAULT_RESAMPLES};
 
 /// Options of `sweep sensitivity` (the field docs are its `--help`).
 #[derive(Debug, Clone, clap::Args)]

@@ -7,8 +7,8 @@ use std::time::Instant;
 use drivesweep_model::integrate::simulate_with;
 use drivesweep_model::orders::{OrderAmplitudes, SIGNALS};
 use drivesweep_model::{Derived, OrderList, Params, Period, Status, MEASURE_NAMES, MEASURE_UNITS};
+use drivesweep_sweep::case;
 use drivesweep_sweep::simulate::{measures_json, simulate_to_dir};
-use drivesweep_sweep::study::case;
 
 /// Options of `sweep simulate` (the field docs are its `--help`).
 #[derive(Debug, Clone, clap::Args)]

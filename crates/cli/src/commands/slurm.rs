@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use drivesweep_sweep::run::slurm::{self, SlurmOptions};
+use drivesweep_sweep::slurm::{self, SlurmOptions};
 
 /// Options of `sweep slurm` (the field docs are its `--help`).
 #[derive(Debug, Clone, clap::Args)]
