@@ -464,6 +464,195 @@ struct LaneWork {
     cost: u64,
 }
 
+impl LaneWork {
+    /// A lane with no point.
+    #[inline(always)]
+    fn idle() -> Self {
+        LaneWork {
+            point: None,
+            solver: None,
+            steps: u64::MAX,
+            k: 0,
+            window_left: 0,
+            cost: 0,
+        }
+    }
+
+    /// Where the lane's point goes after the period that ended in `end` with `measures`: the
+    /// start of its next period, `true` when that period opens a fresh measuring window (a new
+    /// search step), or `None` when the point is finished.
+    #[inline(always)]
+    fn next_start(
+        &mut self,
+        end: State<f64>,
+        measures: &Measures,
+        options: &SteadyOptions,
+    ) -> Option<(State<f64>, bool)> {
+        let solver = self.solver.as_mut().expect("a busy lane has a solver");
+        if self.window_left > 0 {
+            self.window_left -= 1;
+            (self.window_left > 0).then_some((end, false))
+        } else {
+            match solver.after_period(&end, measures) {
+                Next::Period(x) => Some((x, true)),
+                Next::Finish if options.window_periods > 1 => {
+                    self.window_left = options.window_periods - 1;
+                    Some((end, false))
+                }
+                Next::Finish => None,
+            }
+        }
+    }
+}
+
+/// The lane vectors of a periodic group: each lane's constants, state, step, step count, order
+/// rotation and accumulators.
+struct Group<V: Lanes> {
+    d: Derived<V>,
+    y: State<V>,
+    dt: V,
+    /// Steps done in the current period, as a float (t = kf·dt).
+    kf: V,
+    rot: Rotation<V>,
+    acc: MeasureAccumulator<V>,
+    oacc: OrderAccumulator<V>,
+    k1: State<V>,
+}
+
+impl<V: Lanes> Group<V> {
+    /// Integrates every lane `run` steps, accumulating the measures and freezing a lane whose
+    /// state stops being sound. Returns the mask of lanes that stayed sound.
+    #[inline(always)]
+    fn advance(&mut self, run: u64) -> V::Mask {
+        let mut finite_all = V::splat(0.0).is_finite();
+        let sys = Driveline(&self.d);
+        for _ in 0..run {
+            let t = self.kf * self.dt;
+            let y_n = self.y;
+            let aux = rk4_step(&sys, t, self.dt, &mut self.y, &mut self.k1);
+            self.acc
+                .add(t, &y_n, &self.k1, &aux, self.d.omega, self.d.half_backlash);
+            self.oacc
+                .add(&self.rot, t, &y_n, &self.k1, &aux, self.d.omega);
+            self.kf += V::splat(1.0);
+            let finite = state_is_sound(&self.d, &self.y, &self.k1);
+            if !V::mask_all(finite) {
+                finite_all = V::mask_and(finite_all, finite);
+                // a diverged lane stops where it is; it is reported below
+                for i in 0..N_STATE {
+                    self.y[i] = V::select(finite, self.y[i], y_n[i]);
+                }
+            }
+        }
+        finite_all
+    }
+
+    /// Writes the state `y0` into lane `l`.
+    #[inline(always)]
+    fn set_state_lane(&mut self, l: usize, y0: &State<f64>) {
+        for (slot, &v) in self.y.iter_mut().zip(y0) {
+            slot.set_lane(l, v);
+        }
+    }
+}
+
+/// The chunk a periodic group works through, and where its outcomes go.
+struct Queue<'a> {
+    sets: &'a [Derived<f64>],
+    periods: &'a [Period],
+    options: &'a SteadyOptions,
+    orders: &'a OrderList,
+    out: &'a mut [SetOutcome],
+    /// The next point to load.
+    next_point: usize,
+}
+
+impl Queue<'_> {
+    /// Loads the next point of the queue into lane `l` (or leaves it idle).
+    #[inline(always)]
+    fn load<V: Lanes>(&mut self, l: usize, lane: &mut LaneWork, g: &mut Group<V>) {
+        if self.next_point >= self.sets.len() {
+            lane.point = None;
+            lane.solver = None;
+            lane.steps = u64::MAX;
+            return;
+        }
+        let (sets, periods) = (self.sets, self.periods);
+        let i = self.next_point;
+        self.next_point += 1;
+        sets[i].write_lane(&mut g.d, |slot, v| slot.set_lane(l, v));
+        let y0 = initial_state(&sets[i]);
+        g.set_state_lane(l, &y0);
+        g.dt.set_lane(l, periods[i].dt_s);
+        write_rotation(
+            &mut g.rot,
+            l,
+            &self.orders.rotation(&sets[i], periods[i].dt_s),
+        );
+        *lane = LaneWork {
+            point: Some(i),
+            solver: Some(SteadySolver::new(&sets[i], &periods[i], &y0, *self.options)),
+            steps: periods[i].steps,
+            k: 0,
+            window_left: 0,
+            cost: 0,
+        };
+    }
+
+    /// Reports `lane`'s point `point` diverged, `lane.k` steps into its current period.
+    #[inline(always)]
+    fn diverged(&mut self, point: usize, lane: &mut LaneWork) {
+        lane.cost += lane.k;
+        let solver = lane.solver.as_ref().expect("a busy lane has a solver");
+        self.out[point] = SetOutcome {
+            status: Status::Diverged,
+            measures: None,
+            orders: None,
+            info: solver.info(&self.periods[point], lane.cost),
+        };
+    }
+
+    /// Ends the period lane `l`'s point `point` has just completed: either restarts the lane on
+    /// the point's next period (clearing its lane of `refresh` when that period opens a fresh
+    /// window) or reports the point. Returns whether the point is done.
+    #[inline(always)]
+    fn end_period<V: Lanes>(
+        &mut self,
+        l: usize,
+        point: usize,
+        lane: &mut LaneWork,
+        g: &mut Group<V>,
+        refresh: &mut V::Mask,
+    ) -> bool {
+        lane.cost += lane.steps;
+        let mut end: State<f64> = std::array::from_fn(|i| g.y[i].lane(l));
+        self.periods[point].unwind(&mut end);
+        let measures = g.acc.finish_with(|v| v.lane(l));
+        match lane.next_start(end, &measures, self.options) {
+            Some((x, fresh_window)) => {
+                g.set_state_lane(l, &x);
+                if fresh_window {
+                    V::mask_set_lane(refresh, l, false);
+                }
+                lane.k = 0;
+                g.kf.set_lane(l, 0.0);
+                false
+            }
+            None => {
+                let solver = lane.solver.as_ref().expect("a busy lane has a solver");
+                let (status, measures) = classify(&self.sets[point], solver.status(), measures);
+                self.out[point] = SetOutcome {
+                    status,
+                    orders: measures.map(|_| g.oacc.finish_with(self.orders.len(), |v| v.lane(l))),
+                    measures,
+                    info: solver.info(&self.periods[point], lane.cost),
+                };
+                true
+            }
+        }
+    }
+}
+
 /// The lane-group work queue of [`simulate_periodic_chunk`].
 #[inline(always)]
 fn periodic_queue<V: Lanes>(
@@ -473,62 +662,32 @@ fn periodic_queue<V: Lanes>(
     orders: &OrderList,
     out: &mut [SetOutcome],
 ) {
-    let (mut d, mut y) = pack_group::<V>(&sets[..sets.len().min(V::LANES)]);
-    let mut dt = V::splat(0.0);
-    let mut kf = V::splat(0.0);
-    let mut acc = MeasureAccumulator::<V>::new();
-    let mut oacc = OrderAccumulator::<V>::new();
-    let mut rot = Rotation {
-        cos: [V::splat(1.0); MAX_ORDERS],
-        sin: [V::splat(0.0); MAX_ORDERS],
-        n: orders.len(),
+    let (d, y) = pack_group::<V>(&sets[..sets.len().min(V::LANES)]);
+    let mut g = Group {
+        d,
+        y,
+        dt: V::splat(0.0),
+        kf: V::splat(0.0),
+        rot: Rotation {
+            cos: [V::splat(1.0); MAX_ORDERS],
+            sin: [V::splat(0.0); MAX_ORDERS],
+            n: orders.len(),
+        },
+        acc: MeasureAccumulator::<V>::new(),
+        oacc: OrderAccumulator::<V>::new(),
+        k1: [V::splat(0.0); N_STATE],
     };
-    let mut k1 = [V::splat(0.0); N_STATE];
-    let mut next_point = 0usize;
-    let mut lanes: Vec<LaneWork> = (0..V::LANES)
-        .map(|_| LaneWork {
-            point: None,
-            solver: None,
-            steps: u64::MAX,
-            k: 0,
-            window_left: 0,
-            cost: 0,
-        })
-        .collect();
-    // Loads the next point of the queue into lane `l` (or leaves it idle).
-    let load = |l: usize,
-                lane: &mut LaneWork,
-                next_point: &mut usize,
-                d: &mut Derived<V>,
-                y: &mut State<V>,
-                dt: &mut V,
-                rot: &mut Rotation<V>| {
-        if *next_point >= sets.len() {
-            lane.point = None;
-            lane.solver = None;
-            lane.steps = u64::MAX;
-            return;
-        }
-        let i = *next_point;
-        *next_point += 1;
-        sets[i].write_lane(d, |slot, v| slot.set_lane(l, v));
-        let y0 = initial_state(&sets[i]);
-        for (slot, v) in y.iter_mut().zip(y0) {
-            slot.set_lane(l, v);
-        }
-        dt.set_lane(l, periods[i].dt_s);
-        write_rotation(rot, l, &orders.rotation(&sets[i], periods[i].dt_s));
-        *lane = LaneWork {
-            point: Some(i),
-            solver: Some(SteadySolver::new(&sets[i], &periods[i], &y0, *options)),
-            steps: periods[i].steps,
-            k: 0,
-            window_left: 0,
-            cost: 0,
-        };
+    let mut queue = Queue {
+        sets,
+        periods,
+        options,
+        orders,
+        out,
+        next_point: 0,
     };
+    let mut lanes: Vec<LaneWork> = (0..V::LANES).map(|_| LaneWork::idle()).collect();
     for (l, lane) in lanes.iter_mut().enumerate() {
-        load(l, lane, &mut next_point, &mut d, &mut y, &mut dt, &mut rot);
+        queue.load(l, lane, &mut g);
     }
     while lanes.iter().any(|l| l.point.is_some()) {
         // Steps until the next lane ends a period.
@@ -538,26 +697,7 @@ fn periodic_queue<V: Lanes>(
             .min()
             .unwrap_or(1)
             .max(1);
-        let mut finite_all = V::splat(0.0).is_finite();
-        {
-            let sys = Driveline(&d);
-            for _ in 0..run {
-                let t = kf * dt;
-                let y_n = y;
-                let aux = rk4_step(&sys, t, dt, &mut y, &mut k1);
-                acc.add(t, &y_n, &k1, &aux, d.omega, d.half_backlash);
-                oacc.add(&rot, t, &y_n, &k1, &aux, d.omega);
-                kf += V::splat(1.0);
-                let finite = state_is_sound(&d, &y, &k1);
-                if !V::mask_all(finite) {
-                    finite_all = V::mask_and(finite_all, finite);
-                    // a diverged lane stops where it is; it is reported below
-                    for i in 0..N_STATE {
-                        y[i] = V::select(finite, y[i], y_n[i]);
-                    }
-                }
-            }
-        }
+        let finite_all = g.advance(run);
         for lane in lanes.iter_mut() {
             if lane.point.is_some() {
                 lane.k += run;
@@ -572,67 +712,20 @@ fn periodic_queue<V: Lanes>(
                 continue;
             }
             let done = if diverged {
-                lane.cost += lane.k;
-                let solver = lane.solver.as_ref().expect("a busy lane has a solver");
-                out[point] = SetOutcome {
-                    status: Status::Diverged,
-                    measures: None,
-                    orders: None,
-                    info: solver.info(&periods[point], lane.cost),
-                };
+                queue.diverged(point, lane);
                 true
             } else {
-                lane.cost += lane.steps;
-                let mut end: State<f64> = std::array::from_fn(|i| y[i].lane(l));
-                periods[point].unwind(&mut end);
-                let measures = acc.finish_with(|v| v.lane(l));
-                let solver = lane.solver.as_mut().expect("a busy lane has a solver");
-                let start = if lane.window_left > 0 {
-                    lane.window_left -= 1;
-                    (lane.window_left > 0).then_some((end, false))
-                } else {
-                    match solver.after_period(&end, &measures) {
-                        Next::Period(x) => Some((x, true)),
-                        Next::Finish if options.window_periods > 1 => {
-                            lane.window_left = options.window_periods - 1;
-                            Some((end, false))
-                        }
-                        Next::Finish => None,
-                    }
-                };
-                match start {
-                    Some((x, fresh_window)) => {
-                        for (slot, v) in y.iter_mut().zip(x) {
-                            slot.set_lane(l, v);
-                        }
-                        if fresh_window {
-                            V::mask_set_lane(&mut refresh, l, false);
-                        }
-                        lane.k = 0;
-                        kf.set_lane(l, 0.0);
-                        false
-                    }
-                    None => {
-                        let (status, measures) = classify(&sets[point], solver.status(), measures);
-                        out[point] = SetOutcome {
-                            status,
-                            orders: measures.map(|_| oacc.finish_with(orders.len(), |v| v.lane(l))),
-                            measures,
-                            info: solver.info(&periods[point], lane.cost),
-                        };
-                        true
-                    }
-                }
+                queue.end_period(l, point, lane, &mut g, &mut refresh)
             };
             if done {
-                load(l, lane, &mut next_point, &mut d, &mut y, &mut dt, &mut rot);
+                queue.load(l, lane, &mut g);
                 V::mask_set_lane(&mut refresh, l, false);
                 lane.k = 0;
-                kf.set_lane(l, 0.0);
+                g.kf.set_lane(l, 0.0);
             }
         }
-        acc.reset_lanes(refresh);
-        oacc.reset_lanes(refresh);
+        g.acc.reset_lanes(refresh);
+        g.oacc.reset_lanes(refresh);
     }
 }
 
