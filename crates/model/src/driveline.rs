@@ -362,41 +362,61 @@ impl MeshGeometry {
     }
 }
 
-impl Derived<f64> {
-    /// The constants of the equations for one parameter set. `p` should have passed
-    /// [`Params::validate`].
-    pub fn new(p: &Params) -> Self {
-        let mm = 1e-3;
-        let (k1, k2) = if p.stiffness_from_geometry != 0.0 {
-            let g = p.shear_modulus_gpa * 1e9;
-            let (dd, d) = (p.tube_outer_diameter_mm * mm, p.tube_inner_diameter_mm * mm);
-            (
-                tube_stiffness(g, dd, d, p.intermediate_shaft_length_mm * mm),
-                tube_stiffness(g, dd, d, p.main_shaft_length_mm * mm),
-            )
-        } else {
-            (p.k1_nm_per_rad, p.k2_nm_per_rad)
-        };
-        let (k3, k4, k5) = (p.k3_nm_per_rad, p.k4_nm_per_rad, p.k5_nm_per_rad);
-        let [c1, c2, c3, c4, c5] = if p.shaft_damping_ratio.is_nan() {
-            [
-                p.c1_nms_per_rad,
-                p.c2_nms_per_rad,
-                p.c3_nms_per_rad,
-                p.c4_nms_per_rad,
-                p.c5_nms_per_rad,
-            ]
-        } else {
-            let r = p.shaft_damping_ratio;
-            [
-                damping_from_ratio(r, k1, p.j1_kgm2, p.j2_kgm2),
-                damping_from_ratio(r, k2, p.j3_kgm2, p.j4_kgm2),
-                damping_from_ratio(r, k3, p.j5_kgm2, p.j6_kgm2),
-                damping_from_ratio(r, k4, p.j7_kgm2, p.j8_kgm2),
-                damping_from_ratio(r, k5, p.j7_kgm2, p.j9_kgm2),
-            ]
-        };
-        let ratio = p.gear_teeth / p.pinion_teeth;
+/// Millimetres to metres.
+const MM: f64 = 1e-3;
+
+/// The shaft stiffnesses k1..k5 \[N·m/rad\]: k1 and k2 from the tube geometry when
+/// `stiffness_from_geometry` is set, else as given.
+fn shaft_stiffness(p: &Params) -> [f64; 5] {
+    let (k1, k2) = if p.stiffness_from_geometry != 0.0 {
+        let g = p.shear_modulus_gpa * 1e9;
+        let (dd, d) = (p.tube_outer_diameter_mm * MM, p.tube_inner_diameter_mm * MM);
+        (
+            tube_stiffness(g, dd, d, p.intermediate_shaft_length_mm * MM),
+            tube_stiffness(g, dd, d, p.main_shaft_length_mm * MM),
+        )
+    } else {
+        (p.k1_nm_per_rad, p.k2_nm_per_rad)
+    };
+    [k1, k2, p.k3_nm_per_rad, p.k4_nm_per_rad, p.k5_nm_per_rad]
+}
+
+/// The shaft dampings c1..c5 \[N·m·s/rad\] of stiffnesses `k`: as given, or from
+/// `shaft_damping_ratio` when it is set.
+fn shaft_damping(p: &Params, [k1, k2, k3, k4, k5]: [f64; 5]) -> [f64; 5] {
+    if p.shaft_damping_ratio.is_nan() {
+        [
+            p.c1_nms_per_rad,
+            p.c2_nms_per_rad,
+            p.c3_nms_per_rad,
+            p.c4_nms_per_rad,
+            p.c5_nms_per_rad,
+        ]
+    } else {
+        let r = p.shaft_damping_ratio;
+        [
+            damping_from_ratio(r, k1, p.j1_kgm2, p.j2_kgm2),
+            damping_from_ratio(r, k2, p.j3_kgm2, p.j4_kgm2),
+            damping_from_ratio(r, k3, p.j5_kgm2, p.j6_kgm2),
+            damping_from_ratio(r, k4, p.j7_kgm2, p.j8_kgm2),
+            damping_from_ratio(r, k5, p.j7_kgm2, p.j9_kgm2),
+        ]
+    }
+}
+
+/// The drive's constants: the reference speed, the run-up ramp and the governor's gains.
+struct Drive {
+    omega: f64,
+    ramp_accel: f64,
+    ramp_duration_s: f64,
+    omega_max: f64,
+    kp: f64,
+    ki: f64,
+}
+
+impl Drive {
+    /// The drive of `p`, whose gear ratio is `ratio` = N2/N1.
+    fn new(p: &Params, ratio: f64) -> Self {
         let rpm = std::f64::consts::TAU / 60.0;
         let runup = p.runup_rate_rpm_per_s > 0.0;
         // a run-up starts at its start speed (the reference Ω of the initial state and the
@@ -415,14 +435,96 @@ impl Derived<f64> {
             + p.j6_kgm2
             + (p.j7_kgm2 + p.j8_kgm2 + p.j9_kgm2) / (ratio * ratio);
         let wc = std::f64::consts::TAU * p.governor_bandwidth_hz;
-        let mesh = MeshGeometry::new(p);
-        let km = p.mesh_stiffness_n_per_m;
-        let (mp, mg) = (p.pinion_mass_kg, p.gear_mass_kg);
+        Self {
+            omega,
+            ramp_accel: if runup {
+                p.runup_rate_rpm_per_s * rpm
+            } else {
+                0.0
+            },
+            ramp_duration_s: if runup {
+                (p.runup_end_rpm - p.runup_start_rpm) / p.runup_rate_rpm_per_s
+            } else {
+                0.0
+            },
+            omega_max: if runup { p.runup_end_rpm * rpm } else { omega },
+            kp: 2.0 * p.governor_damping_ratio * wc * j_eq,
+            ki: wc * wc * j_eq,
+        }
+    }
+}
+
+/// The support's constants: its series stiffness \[N/m\] and the inverse lever lengths
+/// \[1/m\] about it.
+struct Support {
+    ks: f64,
+    inv_l1: f64,
+    inv_l2: f64,
+    inv_l3: f64,
+}
+
+impl Support {
+    fn new(p: &Params) -> Self {
         let ks = {
             let (kb, kbush) = (p.bracket_stiffness_n_per_mm, p.bushing_stiffness_n_per_mm);
             kb * kbush / (kb + kbush) * 1e3
         };
-        let s = p.support_span_mm * mm;
+        let s = p.support_span_mm * MM;
+        Self {
+            ks,
+            inv_l1: 1.0 / (p.intermediate_shaft_length_mm * MM - s),
+            inv_l2: 1.0 / s,
+            inv_l3: 1.0 / (p.main_shaft_length_mm * MM + s),
+        }
+    }
+}
+
+/// The mesh's harmonics: stiffness ripple and transmission error, amplitudes and phases, and
+/// how many of each are non-zero.
+struct MeshHarmonics {
+    ripple_amp: [f64; HARMONICS],
+    ripple_cos_phase: [f64; HARMONICS],
+    ripple_sin_phase: [f64; HARMONICS],
+    te_amp: [f64; HARMONICS],
+    te_cos_phase: [f64; HARMONICS],
+    te_sin_phase: [f64; HARMONICS],
+    n_ripple: usize,
+    n_te: usize,
+}
+
+impl MeshHarmonics {
+    fn new(p: &Params) -> Self {
+        let ripple_amp = p.mesh_ripple_amps();
+        let ripple_phase = p.mesh_ripple_phases_deg().map(f64::to_radians);
+        let te_amp = p.te_amps_um().map(|e| e * 1e-6);
+        let te_phase = p.te_phases_deg().map(f64::to_radians);
+        let highest = |a: &[f64; HARMONICS]| a.iter().rposition(|&v| v != 0.0).map_or(0, |i| i + 1);
+        Self {
+            ripple_amp,
+            ripple_cos_phase: ripple_phase.map(f64::cos),
+            ripple_sin_phase: ripple_phase.map(f64::sin),
+            te_amp,
+            te_cos_phase: te_phase.map(f64::cos),
+            te_sin_phase: te_phase.map(f64::sin),
+            n_ripple: highest(&ripple_amp),
+            n_te: highest(&te_amp),
+        }
+    }
+}
+
+impl Derived<f64> {
+    /// The constants of the equations for one parameter set. `p` should have passed
+    /// [`Params::validate`].
+    pub fn new(p: &Params) -> Self {
+        let k = shaft_stiffness(p);
+        let [k1, k2, k3, k4, k5] = k;
+        let [c1, c2, c3, c4, c5] = shaft_damping(p, k);
+        let ratio = p.gear_teeth / p.pinion_teeth;
+        let drive = Drive::new(p, ratio);
+        let mesh = MeshGeometry::new(p);
+        let km = p.mesh_stiffness_n_per_m;
+        let (mp, mg) = (p.pinion_mass_kg, p.gear_mass_kg);
+        let support = Support::new(p);
         let (a1, a2, a3) = (
             p.alpha1_deg.to_radians(),
             p.alpha2_deg.to_radians(),
@@ -433,11 +535,7 @@ impl Derived<f64> {
             p.joint2_phase_deg.to_radians(),
             p.joint3_phase_deg.to_radians(),
         );
-        let ripple_amp = p.mesh_ripple_amps();
-        let ripple_phase = p.mesh_ripple_phases_deg().map(f64::to_radians);
-        let te_amp = p.te_amps_um().map(|e| e * 1e-6);
-        let te_phase = p.te_phases_deg().map(f64::to_radians);
-        let highest = |a: &[f64; HARMONICS]| a.iter().rposition(|&v| v != 0.0).map_or(0, |i| i + 1);
+        let h = MeshHarmonics::new(p);
         Derived {
             j_fw: p.flywheel_inertia_kgm2,
             j1: p.j1_kgm2,
@@ -476,25 +574,17 @@ impl Derived<f64> {
             cos_phi3: phi3.cos(),
             sin_phi3: phi3.sin(),
             cardan_velocity_terms: 1.0,
-            omega,
+            omega: drive.omega,
             t0: p.torque_nm,
             ta: p.fluct_torque_nm,
-            ramp_accel: if runup {
-                p.runup_rate_rpm_per_s * rpm
-            } else {
-                0.0
-            },
-            ramp_duration_s: if runup {
-                (p.runup_end_rpm - p.runup_start_rpm) / p.runup_rate_rpm_per_s
-            } else {
-                0.0
-            },
-            omega_max: if runup { p.runup_end_rpm * rpm } else { omega },
-            fluct_omega: p.fluct_order * omega,
+            ramp_accel: drive.ramp_accel,
+            ramp_duration_s: drive.ramp_duration_s,
+            omega_max: drive.omega_max,
+            fluct_omega: p.fluct_order * drive.omega,
             fluct_order: p.fluct_order,
             fluct_phase: p.fluct_phase_deg.to_radians(),
-            kp: 2.0 * p.governor_damping_ratio * wc * j_eq,
-            ki: wc * wc * j_eq,
+            kp: drive.kp,
+            ki: drive.ki,
             brake_torque: p.torque_nm * ratio / 2.0,
             nx: mesh.n[0],
             ny: mesh.n[1],
@@ -505,7 +595,7 @@ impl Derived<f64> {
             n1: p.pinion_teeth,
             km,
             cm: 2.0 * p.mesh_damping_ratio * (km / (1.0 / mp + 1.0 / mg)).sqrt(),
-            half_backlash: p.backlash_mm * mm / 2.0,
+            half_backlash: p.backlash_mm * MM / 2.0,
             damping_in_backlash: p.mesh_damping_in_backlash,
             inv_mp: 1.0 / mp,
             inv_mg: 1.0 / mg,
@@ -522,20 +612,20 @@ impl Derived<f64> {
             cgy: p.gear_bearing_cy_ns_per_m,
             cgz: p.gear_bearing_cz_ns_per_m,
             inv_mm: 1.0 / p.support_mass_kg,
-            ks,
+            ks: support.ks,
             cy: p.support_damping_y_ns_per_m,
             cz: p.support_damping_z_ns_per_m,
-            inv_l1: 1.0 / (p.intermediate_shaft_length_mm * mm - s),
-            inv_l2: 1.0 / s,
-            inv_l3: 1.0 / (p.main_shaft_length_mm * mm + s),
-            ripple_amp,
-            ripple_cos_phase: ripple_phase.map(f64::cos),
-            ripple_sin_phase: ripple_phase.map(f64::sin),
-            te_amp,
-            te_cos_phase: te_phase.map(f64::cos),
-            te_sin_phase: te_phase.map(f64::sin),
-            n_ripple: highest(&ripple_amp),
-            n_te: highest(&te_amp),
+            inv_l1: support.inv_l1,
+            inv_l2: support.inv_l2,
+            inv_l3: support.inv_l3,
+            ripple_amp: h.ripple_amp,
+            ripple_cos_phase: h.ripple_cos_phase,
+            ripple_sin_phase: h.ripple_sin_phase,
+            te_amp: h.te_amp,
+            te_cos_phase: h.te_cos_phase,
+            te_sin_phase: h.te_sin_phase,
+            n_ripple: h.n_ripple,
+            n_te: h.n_te,
         }
     }
 }
