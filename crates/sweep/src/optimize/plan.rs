@@ -4,6 +4,7 @@
 use super::*;
 
 use crate::study::names::check_folder_name;
+use crate::study::numbers::Numbers;
 use crate::study::{check_text, kind_hint, read_text, unclosed_flow, FileKind};
 
 /// The most candidates a run may evaluate, population × generations (10⁷): every generation
@@ -430,19 +431,10 @@ impl Problem for ConfigProbe {
 /// Every number of the file is finite: `Err` names the first that is not (its key, what is
 /// allowed, its line and column), before any of them reaches arithmetic.
 fn check_numbers(raw: &RawConfig, text: &str) -> Result<(), String> {
-    /// A number of the file: its key, where it is written (line, column), its value.
-    type Number = (String, Option<(usize, usize)>, f64);
     let ops = raw.operators.clone().unwrap_or_default();
-    let mut numbers: Vec<Number> = Vec::new();
-    let top = [
-        ("stall_tolerance", raw.stall_tolerance),
-        ("convergence_tolerance", raw.convergence_tolerance),
-    ];
-    for (key, v) in top {
-        if let Some(v) = v {
-            numbers.push((key.to_string(), locate_key(text, key), v));
-        }
-    }
+    let mut numbers = Numbers::new();
+    numbers.top("stall_tolerance", raw.stall_tolerance);
+    numbers.top("convergence_tolerance", raw.convergence_tolerance);
     let operators = [
         ("crossover_eta", ops.crossover_eta),
         ("crossover_probability", ops.crossover_probability),
@@ -451,47 +443,41 @@ fn check_numbers(raw: &RawConfig, text: &str) -> Result<(), String> {
     ];
     for (key, v) in operators {
         if let Some(v) = v {
-            numbers.push((
+            numbers.within(
                 format!("operators.{key}"),
-                locate_in(text, "operators", key),
+                "operators",
+                key,
                 v,
-            ));
+                String::new(),
+            );
         }
     }
-    for (spec, v) in raw.simulation.clone().unwrap_or_default().given() {
-        numbers.push((
-            format!("simulation.{}", spec.name),
-            locate_in(text, "simulation", spec.name),
-            v,
-        ));
-    }
+    numbers.simulation(&raw.simulation.clone().unwrap_or_default(), false);
     for (n, bounds) in raw.variables.iter().flat_map(|v| v.0.iter()) {
         for v in bounds.iter().flatten() {
             let name = n.0.name;
-            numbers.push((
+            numbers.within(
                 format!("variables.{name}"),
-                locate_in(text, "variables", name),
+                "variables",
+                name,
                 *v,
-            ));
+                String::new(),
+            );
         }
     }
     for (m, w) in raw.objectives.iter().flat_map(|o| o.0.iter()) {
         if let Some(w) = w {
-            let name = m.to_string();
-            numbers.push((
+            let name = MEASURE_NAMES[m.0];
+            numbers.within(
                 format!("objectives.{name}"),
-                locate_in(text, "objectives", &name),
+                "objectives",
+                name,
                 *w,
-            ));
+                String::new(),
+            );
         }
     }
-    match numbers.into_iter().find(|n| !n.2.is_finite()) {
-        Some((field, location, v)) => Err(at(
-            format!("{field}: {v} is not allowed (allowed: a finite number)"),
-            location,
-        )),
-        None => Ok(()),
-    }
+    numbers.check(text)
 }
 
 impl Plan {

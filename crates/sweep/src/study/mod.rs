@@ -14,6 +14,7 @@ use std::path::Path;
 
 pub mod case;
 pub mod names;
+pub mod numbers;
 pub mod optimization_file;
 pub mod output;
 pub mod simulation;

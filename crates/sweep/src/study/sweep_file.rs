@@ -26,7 +26,8 @@ use serde::{Deserialize, Serialize};
 use drivesweep_model::params::SIMULATION_NAMES;
 
 use crate::study::case::{CaseFile, OrdersValue};
-use crate::study::names::{at, check_folder_name, closest, locate_in, locate_key, with_location};
+use crate::study::names::{at, check_folder_name, closest, locate_key, with_location};
+use crate::study::numbers::{parameter_range, Numbers};
 use crate::study::simulation::SimulationBlock;
 use crate::study::{check_text, kind_hint, read_text, unclosed_flow, FileKind};
 
@@ -329,34 +330,21 @@ impl SweepFile {
     /// Every number of the file is finite: `Err` names the first that is not (its key, what
     /// is allowed, its line and column), before any of them reaches arithmetic.
     fn check_numbers(&self, text: &str) -> Result<(), String> {
-        // (path of the key, section to locate it in, key, value, what the key allows)
-        let mut numbers: Vec<(String, String, &'static str, f64, String)> = Vec::new();
-        let allowed = |name: &str| {
-            drivesweep_model::params::spec(name).map_or(String::new(), |s| {
-                format!("; `{name}` allows {}", s.allowed())
-            })
-        };
-        for (spec, v) in self.simulation.given() {
-            numbers.push((
-                format!("simulation.{}", spec.name),
-                "simulation".into(),
-                spec.name,
-                v,
-                allowed(spec.name),
-            ));
-        }
+        let mut numbers = Numbers::new();
+        numbers.simulation(&self.simulation, true);
         let mut var = |design: &str, name: &str, key: &'static str, v: f64, of_param: bool| {
-            numbers.push((
+            let allowed = if of_param {
+                parameter_range(name)
+            } else {
+                String::new()
+            };
+            numbers.within(
                 format!("design.{design}.{name}.{key}"),
-                name.to_string(),
+                name,
                 key,
                 v,
-                if of_param {
-                    allowed(name)
-                } else {
-                    String::new()
-                },
-            ));
+                allowed,
+            );
         };
         match &self.design {
             Design::FullFactorial(vars) => {
@@ -414,13 +402,7 @@ impl SweepFile {
                 }
             }
         }
-        match numbers.into_iter().find(|n| !n.3.is_finite()) {
-            Some((field, section, key, v, allowed)) => Err(at(
-                format!("{field}: {v} is not allowed (allowed: a finite number{allowed})"),
-                locate_in(text, &section, key),
-            )),
-            None => Ok(()),
-        }
+        numbers.check(text)
     }
 }
 
