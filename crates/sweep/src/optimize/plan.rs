@@ -5,7 +5,7 @@ use super::*;
 
 use crate::study::names::check_folder_name;
 use crate::study::numbers::Numbers;
-use crate::study::{check_text, kind_hint, read_text, unclosed_flow, FileKind};
+use crate::study::{check_text, parse_yaml, read_text, FileKind};
 
 /// The most candidates a run may evaluate, population × generations (10⁷): every generation
 /// is kept in memory for `generations.parquet` (about 200 bytes a candidate, so 2 GB).
@@ -502,18 +502,14 @@ impl Plan {
             path: path.to_string(),
             message,
         };
-        check_text(text).map_err(fail)?;
         let raw: RawConfig = if is_blank_yaml(text) {
+            check_text(text).map_err(fail)?;
             RawConfig::default()
         } else {
-            serde_norway::from_str(text).map_err(|e| {
-                let message = unclosed_flow(text)
-                    .unwrap_or_else(|| with_location(text, &suggest_known(&e.to_string())));
-                fail(match kind_hint(text, FileKind::Optimization) {
-                    Some(hint) => format!("{message}; {hint}"),
-                    None => message,
-                })
-            })?
+            parse_yaml(text, FileKind::Optimization, |m| {
+                with_location(text, &suggest_known(m))
+            })
+            .map_err(fail)?
         };
         Self::resolve(raw, text, path, default_name)
     }

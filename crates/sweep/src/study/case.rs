@@ -23,7 +23,7 @@ use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::Deserialize;
 
 use crate::study::names::with_location;
-use crate::study::{check_text, kind_hint, read_text, unclosed_flow, FileKind};
+use crate::study::{parse_yaml, read_text, FileKind};
 
 /// What can be wrong with a case.
 #[derive(Debug, thiserror::Error)]
@@ -210,15 +210,7 @@ impl CaseFile {
             path: path.to_string(),
             message,
         };
-        check_text(text).map_err(fail)?;
-        serde_norway::from_str(text).map_err(|e| {
-            let message =
-                unclosed_flow(text).unwrap_or_else(|| with_location(text, &e.to_string()));
-            fail(match kind_hint(text, FileKind::Case) {
-                Some(hint) => format!("{message}; {hint}"),
-                None => message,
-            })
-        })
+        parse_yaml(text, FileKind::Case, |m| with_location(text, m)).map_err(fail)
     }
 
     /// Reads and parses a case file.

@@ -20,6 +20,26 @@ pub mod output;
 pub mod simulation;
 pub mod sweep_file;
 
+/// Parses a study file's text as `T`, after [`check_text`]: when the parser fails, an unclosed
+/// or mismatched bracket is named ([`unclosed_flow`]), else `explain` turns the parser's
+/// message into the reader's (its location, the closest known key), and the kind of file the
+/// text looks like is hinted when it is not `kind` ([`kind_hint`]). The one parsing path of
+/// case, sweep and optimisation files.
+pub fn parse_yaml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    kind: FileKind,
+    explain: impl Fn(&str) -> String,
+) -> Result<T, String> {
+    check_text(text)?;
+    serde_norway::from_str(text).map_err(|e| {
+        let message = unclosed_flow(text).unwrap_or_else(|| explain(&e.to_string()));
+        match kind_hint(text, kind) {
+            Some(hint) => format!("{message}; {hint}"),
+            None => message,
+        }
+    })
+}
+
 /// Largest study file read \[bytes\] (16 MiB; the largest example is a few kB).
 pub const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
 

@@ -29,7 +29,7 @@ use crate::study::case::{CaseFile, OrdersValue};
 use crate::study::names::{at, check_folder_name, closest, locate_key, with_location};
 use crate::study::numbers::{parameter_range, Numbers};
 use crate::study::simulation::SimulationBlock;
-use crate::study::{check_text, kind_hint, read_text, unclosed_flow, FileKind};
+use crate::study::{parse_yaml, read_text, FileKind};
 
 /// Default refusal limit on the number of points of a design.
 pub const DEFAULT_MAX_POINTS: u64 = 100_000_000;
@@ -303,14 +303,8 @@ impl SweepFile {
             path: path.to_string(),
             message,
         };
-        check_text(text).map_err(fail)?;
-        let mut file: SweepFile = serde_norway::from_str(text).map_err(|e| {
-            let message = unclosed_flow(text).unwrap_or_else(|| explain(text, &e.to_string()));
-            fail(match kind_hint(text, FileKind::Sweep) {
-                Some(hint) => format!("{message}; {hint}"),
-                None => message,
-            })
-        })?;
+        let mut file: SweepFile =
+            parse_yaml(text, FileKind::Sweep, |m| explain(text, m)).map_err(fail)?;
         check_folder_name(&file.name).map_err(|m| fail(at(m, locate_key(text, "name"))))?;
         file.check_numbers(text).map_err(fail)?;
         file.text = text.to_string();
