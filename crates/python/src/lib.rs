@@ -154,7 +154,7 @@ fn plan_json(path: PathBuf, out: Option<PathBuf>) -> PyResult<String> {
     let variables: Vec<Value> = plan
         .variables
         .iter()
-        .map(|v| json!({"name": v.name, "unit": v.unit, "min": v.min, "max": v.max, "law": v.law}))
+        .map(|v| json!({"name": v.name(), "unit": v.unit(), "min": v.min, "max": v.max, "law": v.law}))
         .collect();
     let period = plan.base_period().map(|p| {
         json!({"period_s": p.period_s, "dt_s": p.dt_s, "steps": p.steps, "revolutions": p.revolutions})

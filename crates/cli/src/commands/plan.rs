@@ -22,7 +22,11 @@ pub fn plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::
         writeln!(
             stdout,
             "  {:<28} [{}, {}] {}  ({})",
-            v.name, v.min, v.max, v.unit, v.law
+            v.name(),
+            v.min,
+            v.max,
+            v.unit(),
+            v.law
         )?;
     }
     let steps = plan.steps_per_point();

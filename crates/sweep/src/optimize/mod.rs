@@ -797,7 +797,7 @@ mod tests {
         let names: Vec<&str> = plan.variables.iter().map(|v| v.spec.name).collect();
         assert_eq!(names, DEFAULT_VARIABLES);
         assert_eq!(
-            (plan.variables[1].lower, plan.variables[1].upper),
+            (plan.variables[1].min, plan.variables[1].max),
             (40.0, 120.0)
         );
         let objectives: Vec<&str> = plan.objectives.iter().map(|o| o.measure).collect();
@@ -821,7 +821,7 @@ mod tests {
         .unwrap();
         assert_eq!(plan.name, "run1");
         assert_eq!(plan.combine, Combine::Worst);
-        assert_eq!(plan.variables[1].lower, 0.03);
+        assert_eq!(plan.variables[1].min, 0.03);
         assert_eq!(plan.objectives[0].normalised_weight, 2.0 / 3.0);
         assert_eq!(plan.base.fluct_torque_nm, 4.0);
         let p = plan.parameter_set(&[0.11, 0.05], 1);

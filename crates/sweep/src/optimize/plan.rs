@@ -11,16 +11,9 @@ use crate::study::{check_text, parse_yaml, read_text, FileKind};
 /// is kept in memory for `generations.parquet` (about 200 bytes a candidate, so 2 GB).
 pub const MAX_CANDIDATES: u64 = 10_000_000;
 
-/// A design variable: a real-valued model parameter and the interval searched.
-#[derive(Debug, Clone, Copy)]
-pub struct Variable {
-    /// The parameter.
-    pub spec: &'static ParamSpec,
-    /// Lower bound, in the parameter's unit.
-    pub lower: f64,
-    /// Upper bound, in the parameter's unit.
-    pub upper: f64,
-}
+/// A design variable (the study's one type): a real-valued model parameter and the interval
+/// [min, max] the optimiser searches.
+pub use crate::study::variable::Variable;
 
 /// An objective: a response measure and its weight.
 #[derive(Debug, Clone, Copy)]
@@ -268,7 +261,12 @@ fn resolve_variables(
                 )));
             }
         }
-        variables.push(Variable { spec, lower, upper });
+        variables.push(Variable {
+            spec,
+            min: lower,
+            max: upper,
+            law: "searched by the optimiser".into(),
+        });
     }
     Ok(variables)
 }
@@ -618,7 +616,7 @@ impl Plan {
     /// evaluation (every setting is checked before it).
     fn check_optimiser(&self, text: &str) -> Result<(), String> {
         let mut probe = ConfigProbe {
-            bounds: self.variables.iter().map(|v| (v.lower, v.upper)).collect(),
+            bounds: self.variables.iter().map(|v| (v.min, v.max)).collect(),
             n_objectives: self.n_objectives(),
         };
         let outcome = match &self.optimiser {
@@ -670,7 +668,7 @@ impl Plan {
         }
         let mut trials: Vec<(Option<usize>, &str, Vec<f64>)> = Vec::new();
         for (j, v) in self.variables.iter().enumerate() {
-            for (which, bound) in [("lower", v.lower), ("upper", v.upper)] {
+            for (which, bound) in [("lower", v.min), ("upper", v.max)] {
                 let mut design = baseline.clone();
                 design[j] = bound;
                 trials.push((Some(j), which, design));
@@ -679,12 +677,12 @@ impl Plan {
         trials.push((
             None,
             "lower",
-            self.variables.iter().map(|v| v.lower).collect(),
+            self.variables.iter().map(|v| v.min).collect(),
         ));
         trials.push((
             None,
             "upper",
-            self.variables.iter().map(|v| v.upper).collect(),
+            self.variables.iter().map(|v| v.max).collect(),
         ));
         for (j, which, design) in &trials {
             for k in 0..self.operating_points.len() {
@@ -700,7 +698,7 @@ impl Plan {
                     Some(j) => {
                         let v = &self.variables[*j];
                         let n = v.spec.name;
-                        let value = if *which == "lower" { v.lower } else { v.upper };
+                        let value = if *which == "lower" { v.min } else { v.max };
                         at(
                             format!(
                                 "variables.{n}: the {which} bound {value} {} gives an invalid design{op}: {e}",
@@ -828,8 +826,8 @@ impl Plan {
                         json!({
                             "name": v.spec.name,
                             "unit": v.spec.unit,
-                            "min": v.lower,
-                            "max": v.upper,
+                            "min": v.min,
+                            "max": v.max,
                             "baseline": self.value_of(v),
                         })
                     })

@@ -326,11 +326,7 @@ impl Problem for DrivelineProblem<'_> {
     type Error = OptimizeError;
 
     fn bounds(&self) -> Vec<(f64, f64)> {
-        self.plan
-            .variables
-            .iter()
-            .map(|v| (v.lower, v.upper))
-            .collect()
+        self.plan.variables.iter().map(|v| (v.min, v.max)).collect()
     }
 
     fn n_objectives(&self) -> usize {

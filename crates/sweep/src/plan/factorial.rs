@@ -6,7 +6,7 @@ use drivesweep_model::params::{self, Kind};
 
 use crate::study::sweep_file::{Levels, Ordered};
 
-use super::{no_vars, unit, Generator, Resolved, Variable};
+use super::{no_vars, spec_of, Generator, Resolved, Variable};
 
 /// The levels of one variable, never expanded into a list: evenly spaced ones are computed
 /// from their index, so a level count costs nothing before the size limit is checked.
@@ -73,8 +73,7 @@ pub(super) fn resolve(vars: &Ordered<Levels>) -> Result<Resolved, String> {
         })?;
         let (lo, hi) = list.extremes();
         variables.push(Variable {
-            name: name.clone(),
-            unit: unit(name),
+            spec: spec_of(name)?,
             min: lo,
             max: hi,
             law: format!("{} levels", list.len()),

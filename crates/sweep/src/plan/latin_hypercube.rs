@@ -9,7 +9,9 @@ use rand::RngExt;
 
 use crate::study::sweep_file::{RandomDesign, Range};
 
-use super::{interval, no_vars, point_rng, unit, Generator, Resolved, Variable, MAX_DESIGN_BYTES};
+use super::{
+    interval, no_vars, point_rng, spec_of, Generator, Resolved, Variable, MAX_DESIGN_BYTES,
+};
 
 /// The strata permutations, one per variable, drawn on first use: resolving a plan (and
 /// refusing it for its size) never allocates them.
@@ -40,8 +42,7 @@ pub(super) fn resolve(lhs: &RandomDesign<Range>) -> Result<Resolved, String> {
     for (name, r) in &lhs.variables.0 {
         interval("latin_hypercube variable", name, r.min, r.max)?;
         variables.push(Variable {
-            name: name.clone(),
-            unit: unit(name),
+            spec: spec_of(name)?,
             min: r.min,
             max: r.max,
             law: "Latin hypercube strata".into(),

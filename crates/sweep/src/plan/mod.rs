@@ -62,20 +62,7 @@ pub struct PlanError {
     pub message: String,
 }
 
-/// One varied parameter.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Variable {
-    /// Canonical parameter name.
-    pub name: String,
-    /// Its unit.
-    pub unit: &'static str,
-    /// Smallest value the design can give it.
-    pub min: f64,
-    /// Largest value the design can give it.
-    pub max: f64,
-    /// How it varies, in words (for `sweep plan`).
-    pub law: String,
-}
+pub use crate::study::variable::Variable;
 
 /// How points are generated from their index.
 #[derive(Debug, Clone)]
@@ -129,8 +116,6 @@ pub struct Plan {
     /// periodic mode).
     pub unused_keys: Vec<&'static str>,
     generator: Generator,
-    /// The parameter of each variable, in [`Plan::variables`] order.
-    specs: Vec<&'static ParamSpec>,
     /// Ranges (lo, hi) of the Sobol / Latin-hypercube variables.
     ranges: Vec<(f64, f64)>,
     /// The checks whose cost grows with the number of points (the scan of a Monte Carlo
@@ -156,9 +141,9 @@ fn point_rng(seed: u64, i: u64, salt: u64) -> ChaCha8Rng {
 /// ranges (lo, hi) of the Sobol / Latin-hypercube variables (empty for the others).
 type Resolved = (&'static str, Generator, Vec<Variable>, u64, Vec<(f64, f64)>);
 
-/// The unit of parameter `n` (empty when unknown).
-fn unit(n: &str) -> &'static str {
-    params::spec(n).map(|s| s.unit).unwrap_or("")
+/// The parameter called `n` (a design's names are checked when the file is read).
+fn spec_of(n: &str) -> Result<&'static ParamSpec, String> {
+    params::lookup(n).map_err(|e| e.to_string())
 }
 
 /// A design variable's range must be finite and ordered.
@@ -232,7 +217,8 @@ impl Plan {
         }
         let output_dir = output_dir(file, out).map_err(err)?;
         check_steps(&base, &simulation, &file.text).map_err(err)?;
-        if base.runup_rate_rpm_per_s > 0.0 || variables.iter().any(|v| v.name.starts_with("runup_"))
+        if base.runup_rate_rpm_per_s > 0.0
+            || variables.iter().any(|v| v.name().starts_with("runup_"))
         {
             return Err(err(
                 "runup_rate_rpm_per_s: a run-up is one transient of `sweep simulate` (a case file \
@@ -249,10 +235,6 @@ impl Plan {
                 locate_in(&file.text, "base", "orders"),
             )));
         }
-        let specs = variables
-            .iter()
-            .map(|v| params::lookup(&v.name).map_err(|e| err(e.to_string())))
-            .collect::<Result<Vec<_>, _>>()?;
         let mut plan = Plan {
             name: file.name.clone(),
             seed: file.seed,
@@ -268,7 +250,6 @@ impl Plan {
             resolved: Value::Null,
             unused_keys,
             generator,
-            specs,
             ranges,
             deferred: points > max_points,
         };
@@ -349,8 +330,8 @@ impl Plan {
             params: self.base,
             simulation: self.simulation,
         };
-        for (spec, x) in self.specs.iter().zip(values) {
-            spec.set_unchecked(&mut case, *x);
+        for (v, x) in self.variables.iter().zip(values) {
+            v.spec.set_unchecked(&mut case, *x);
         }
         case.params
     }
@@ -426,7 +407,7 @@ impl Plan {
         self.variables
             .iter()
             .map(|v| {
-                let base = self.base.get(&v.name).unwrap_or(f64::NAN);
+                let base = self.base.get(v.name()).unwrap_or(f64::NAN);
                 let pick = |x: f64| if x.is_finite() { x } else { base };
                 (pick(v.min), pick(v.max))
             })
@@ -464,9 +445,9 @@ impl Plan {
                     ranges[k] = (lo[k], hi[k]);
                 }
                 for x in [lo[k], hi[k]] {
-                    params::lookup(&v.name)
+                    params::lookup(v.name())
                         .and_then(|spec| spec.check(x))
-                        .map_err(|e| format!("design variable `{}` draws {x}: {e}", v.name))?;
+                        .map_err(|e| format!("design variable `{}` draws {x}: {e}", v.name()))?;
                 }
             }
         }
@@ -496,7 +477,7 @@ impl Plan {
             let basev: Vec<f64> = self
                 .variables
                 .iter()
-                .map(|v| self.base.get(&v.name).unwrap_or(f64::NAN))
+                .map(|v| self.base.get(v.name()).unwrap_or(f64::NAN))
                 .collect();
             let mut c = Vec::new();
             for (k, &(lo, hi)) in ranges.iter().enumerate().take(d) {
@@ -514,13 +495,13 @@ impl Plan {
                 .variables
                 .iter()
                 .zip(&corner)
-                .try_for_each(|(v, x)| p.set(&v.name, *x));
+                .try_for_each(|(v, x)| p.set(v.name(), *x));
             if let Err(e) = set.and_then(|()| p.validate(&self.simulation)) {
                 let at: Vec<String> = self
                     .variables
                     .iter()
                     .zip(&corner)
-                    .map(|(v, x)| format!("{} = {x}", v.name))
+                    .map(|(v, x)| format!("{} = {x}", v.name()))
                     .collect();
                 return Err(format!(
                     "the design reaches an invalid parameter set at {}: {e}",
@@ -535,7 +516,7 @@ impl Plan {
     /// every point (a number, or `fluct`/`mesh` while `fluct_order`/`pinion_teeth` are not
     /// varied), `None` otherwise.
     pub fn order_values(&self) -> Vec<Option<f64>> {
-        let varied = |name: &str| self.variables.iter().any(|v| v.name == name);
+        let varied = |name: &str| self.variables.iter().any(|v| v.name() == name);
         self.orders
             .orders()
             .iter()
@@ -564,7 +545,7 @@ impl Plan {
             "design_kind": self.design_kind,
             "points": self.points,
             "variables": self.variables.iter().map(|v| json!({
-                "name": v.name, "unit": v.unit, "min": v.min, "max": v.max, "law": v.law,
+                "name": v.name(), "unit": v.unit(), "min": v.min, "max": v.max, "law": v.law,
             })).collect::<Vec<_>>(),
             "output": {
                 "dir": self.output_dir.display().to_string(),
@@ -586,15 +567,15 @@ fn check_variables(
 ) -> Result<(), String> {
     let err = |message: String| message;
     for v in variables {
-        if SIMULATION_NAMES.contains(&v.name.as_str()) {
+        if SIMULATION_NAMES.contains(&v.name()) {
             return Err(err(format!(
                 "design variable `{}`: the simulation setting cannot vary within a sweep \
                  (every point shares one {}); set it under `simulation`",
-                v.name,
+                v.name(),
                 SIMULATION_NAMES.join(", ")
             )));
         }
-        let spec = params::lookup(&v.name).map_err(|e| err(e.to_string()))?;
+        let spec = params::lookup(v.name()).map_err(|e| err(e.to_string()))?;
         let whole = spec.kind == Kind::Flag || spec.kind == Kind::Integer;
         if whole && design_kind != "full_factorial" {
             return Err(err(at(
@@ -602,10 +583,10 @@ fn check_variables(
                     "design variable `{}` takes whole values ({}), but a {design_kind} design \
                      draws continuous values; vary it in a full_factorial design \
                      (`values: [...]`, or `{{min, max, levels}}` with whole levels)",
-                    v.name,
+                    v.name(),
                     spec.allowed()
                 ),
-                locate_in(&file.text, "design", &v.name),
+                locate_in(&file.text, "design", v.name()),
             )));
         }
         if whole {
@@ -613,7 +594,7 @@ fn check_variables(
                 if x.fract() != 0.0 {
                     return Err(err(format!(
                         "design variable `{}` takes whole values ({}), but its design reaches {x}",
-                        v.name,
+                        v.name(),
                         spec.allowed()
                     )));
                 }
@@ -625,7 +606,7 @@ fn check_variables(
             spec.check(x).map_err(|e| {
                 err(format!(
                     "design variable `{}` reaches {x}, outside what the model allows: {e}",
-                    v.name
+                    v.name()
                 ))
             })?;
         }
@@ -666,7 +647,7 @@ fn check_periods(
     variables: &[Variable],
     generator: &Generator,
 ) -> Result<(), String> {
-    let Some(k) = variables.iter().position(|v| v.name == "fluct_order") else {
+    let Some(k) = variables.iter().position(|v| v.name() == "fluct_order") else {
         return Ok(());
     };
     let Generator::Factorial(levels) = generator else {

@@ -8,7 +8,7 @@ use rand_distr::{Distribution as _, LogNormal, Normal, Triangular};
 
 use crate::study::sweep_file::{Distribution, RandomDesign};
 
-use super::{no_vars, point_rng, unit, Generator, Resolved, Variable};
+use super::{no_vars, point_rng, spec_of, Generator, Resolved, Variable};
 
 /// Draws allowed per truncated sample before the truncation is declared too narrow.
 const MAX_REJECTIONS: u32 = 10_000;
@@ -26,8 +26,7 @@ pub(super) fn resolve(mc: &RandomDesign<Distribution>) -> Result<Resolved, Strin
     for (name, d) in &mc.variables.0 {
         let (lo, hi, law) = support(name, d)?;
         variables.push(Variable {
-            name: name.clone(),
-            unit: unit(name),
+            spec: spec_of(name)?,
             min: lo,
             max: hi,
             law,

@@ -6,7 +6,7 @@
 
 use crate::study::sweep_file::SobolDesign;
 
-use super::{interval, no_vars, unit, Generator, Resolved, Variable};
+use super::{interval, no_vars, spec_of, Generator, Resolved, Variable};
 
 /// The Sobol design's generator, variables, size and ranges.
 pub(super) fn resolve(s: &SobolDesign) -> Result<Resolved, String> {
@@ -27,8 +27,7 @@ pub(super) fn resolve(s: &SobolDesign) -> Result<Resolved, String> {
     for (name, r) in &s.variables.0 {
         interval("sobol variable", name, r.min, r.max)?;
         variables.push(Variable {
-            name: name.clone(),
-            unit: unit(name),
+            spec: spec_of(name)?,
             min: r.min,
             max: r.max,
             law: if s.saltelli {

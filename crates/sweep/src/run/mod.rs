@@ -592,7 +592,7 @@ pub const INFO_COLUMNS: [(&str, &str); 4] = [
 pub fn part_columns(plan: &Plan) -> Vec<(String, String)> {
     let mut cols = vec![("point_id".to_string(), "-".to_string())];
     for v in &plan.variables {
-        cols.push((v.name.clone(), v.unit.to_string()));
+        cols.push((v.name().to_string(), v.unit().to_string()));
     }
     for (n, u) in MEASURE_NAMES.iter().zip(MEASURE_UNITS) {
         cols.push((n.to_string(), u.to_string()));
@@ -615,7 +615,7 @@ pub fn part_columns(plan: &Plan) -> Vec<(String, String)> {
 fn part_fields(plan: &Plan) -> Vec<Field> {
     let mut fields = vec![Field::new("point_id", DataType::UInt64, false)];
     for v in &plan.variables {
-        fields.push(unit_field(&v.name, DataType::Float64, false, v.unit));
+        fields.push(unit_field(v.name(), DataType::Float64, false, v.unit()));
     }
     fields.extend(table::outcome_fields(&plan.orders, &plan.order_values()));
     fields

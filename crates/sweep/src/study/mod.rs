@@ -19,6 +19,7 @@ pub mod optimization_file;
 pub mod output;
 pub mod simulation;
 pub mod sweep_file;
+pub mod variable;
 
 /// Parses a study file's text as `T`, after [`check_text`]: when the parser fails, an unclosed
 /// or mismatched bracket is named ([`unclosed_flow`]), else `explain` turns the parser's
