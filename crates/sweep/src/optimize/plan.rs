@@ -3,6 +3,7 @@
 
 use super::*;
 
+use crate::study::case::{base_case, overrides_json, BaseError};
 use crate::study::names::check_folder_name;
 use crate::study::numbers::Numbers;
 use crate::study::{check_text, parse_yaml, read_text, FileKind};
@@ -101,29 +102,26 @@ type Overrides = Vec<(String, f64)>;
 /// The base parameter set (the model's defaults, then `base`: physical parameters only) with
 /// the `base` overrides as written, and the simulation setting (the model's, then `simulation`).
 fn resolve_base(raw: &RawConfig, text: &str) -> Result<(Params, Overrides, Simulation), String> {
-    let fail = |message: String| message;
-    let mut base = Params::default();
     let base_overrides = raw.base.clone().unwrap_or_default().values;
-    for (n, v) in &base_overrides {
-        if SIMULATION_NAMES.contains(&n.as_str()) {
-            return Err(fail(at(
+    let no_setting = |n: &str| {
+        if SIMULATION_NAMES.contains(&n) {
+            return Err(at(
                 format!("base.{n}: set the simulation under `simulation`, not `base`"),
                 locate_in(text, "base", n),
-            )));
+            ));
         }
-        base.set(n, *v).map_err(|e| fail(format!("base: {e}")))?;
-    }
-    let mut simulation = Simulation::default();
-    for (spec, v) in raw.simulation.clone().unwrap_or_default().given() {
-        let n = spec.name;
-        simulation.set(n, v).map_err(|e| {
-            fail(at(
-                format!("simulation.{n}: {e}"),
-                locate_in(text, "simulation", n),
-            ))
-        })?;
-    }
-    Ok((base, base_overrides, simulation))
+        Ok(())
+    };
+    let block = raw.simulation.clone().unwrap_or_default();
+    let case = base_case(&base_overrides, &block, no_setting).map_err(|e| match e {
+        BaseError::Refused(m) => m,
+        BaseError::Base(e) => format!("base: {e}"),
+        BaseError::Simulation(spec, e) => at(
+            format!("simulation.{}: {e}", spec.name),
+            locate_in(text, "simulation", spec.name),
+        ),
+    })?;
+    Ok((case.params, base_overrides, case.simulation))
 }
 
 /// The operating points (at least one; none of them sets the simulation) and the section that
@@ -823,13 +821,9 @@ impl Plan {
                 self.variables
                     .iter()
                     .map(|v| {
-                        json!({
-                            "name": v.spec.name,
-                            "unit": v.spec.unit,
-                            "min": v.min,
-                            "max": v.max,
-                            "baseline": self.value_of(v),
-                        })
+                        let mut m = v.json();
+                        m.insert("baseline".into(), json!(self.value_of(v)));
+                        Value::Object(m)
                     })
                     .collect(),
             ),
@@ -855,15 +849,7 @@ impl Plan {
             "convergence_tolerance".into(),
             json!(self.convergence_tolerance),
         );
-        out.insert(
-            "base".into(),
-            Value::Object(
-                self.base_overrides
-                    .iter()
-                    .map(|(n, v)| (n.clone(), json!(v)))
-                    .collect(),
-            ),
-        );
+        out.insert("base".into(), overrides_json(&self.base_overrides));
         out.insert("simulation".into(), simulation_json(&self.simulation));
         out.insert(
             "operating_points".into(),

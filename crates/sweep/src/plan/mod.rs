@@ -21,6 +21,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
 
+use crate::study::case::{base_case, overrides_json, BaseError};
 use crate::study::names::{at, locate_in, locate_key};
 use crate::study::output::check_output_dir;
 use crate::study::simulation::simulation_json;
@@ -168,15 +169,13 @@ impl Plan {
             path: path.to_string(),
             message,
         };
-        let mut case = Case::default();
-        for (name, v) in &file.base.values {
-            case.set(name, *v).map_err(|e| err(format!("base: {e}")))?;
-        }
-        for (spec, v) in file.simulation.given() {
-            spec.check(v)
-                .map_err(|e| err(format!("simulation.{}: {e}", spec.name)))?;
-            spec.set_unchecked(&mut case, v);
-        }
+        let case = base_case(&file.base.values, &file.simulation, |_| Ok(())).map_err(|e| {
+            err(match e {
+                BaseError::Refused(m) => m,
+                BaseError::Base(e) => format!("base: {e}"),
+                BaseError::Simulation(spec, e) => format!("simulation.{}: {e}", spec.name),
+            })
+        })?;
         case.validate()
             .map_err(|e| err(format!("the base parameter set: {e}")))?;
         let Case {
@@ -530,23 +529,21 @@ impl Plan {
 
     /// The resolved configuration as JSON.
     fn resolved_json(&self, file: &SweepFile, max_points: u64) -> Value {
-        let mut base = serde_json::Map::new();
-        for (n, v) in &file.base.values {
-            base.insert(n.clone(), json!(v));
-        }
         json!({
             "name": self.name,
             "seed": self.seed,
             "engine_version": env!("CARGO_PKG_VERSION"),
-            "base": base,
+            "base": overrides_json(&file.base.values),
             "simulation": simulation_json(&self.simulation),
             "orders": self.orders.orders().iter().map(|o| o.text()).collect::<Vec<_>>(),
             "design": serde_json::to_value(&file.design).unwrap_or(Value::Null),
             "design_kind": self.design_kind,
             "points": self.points,
-            "variables": self.variables.iter().map(|v| json!({
-                "name": v.name(), "unit": v.unit(), "min": v.min, "max": v.max, "law": v.law,
-            })).collect::<Vec<_>>(),
+            "variables": self.variables.iter().map(|v| {
+                let mut m = v.json();
+                m.insert("law".into(), json!(v.law));
+                Value::Object(m)
+            }).collect::<Vec<_>>(),
             "output": {
                 "dir": self.output_dir.display().to_string(),
                 "part_points": self.part_points,

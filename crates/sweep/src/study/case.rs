@@ -17,12 +17,14 @@
 use std::fmt;
 use std::path::Path;
 
+use drivesweep_model::params::ParamSpec;
 use drivesweep_model::params::{self, Kind};
-use drivesweep_model::{Case, OrderList};
+use drivesweep_model::{Case, ModelError, OrderList};
 use serde::de::{self, Deserializer, MapAccess, Visitor};
 use serde::Deserialize;
 
 use crate::study::names::with_location;
+use crate::study::simulation::SimulationBlock;
 use crate::study::{parse_yaml, read_text, FileKind};
 
 /// What can be wrong with a case.
@@ -286,6 +288,50 @@ pub fn resolve_with_orders(
         })?;
     }
     Ok((p, orders))
+}
+
+/// Parameter overrides as a study's resolved configuration records them (`base`): name →
+/// value, in file order.
+pub fn overrides_json(values: &[(String, f64)]) -> serde_json::Value {
+    serde_json::Value::Object(
+        values
+            .iter()
+            .map(|(n, v)| (n.clone(), serde_json::json!(v)))
+            .collect(),
+    )
+}
+
+/// Why a study's base case was refused (see [`base_case`]).
+#[derive(Debug)]
+pub enum BaseError {
+    /// The study's own rule refused a `base` key (its message, located).
+    Refused(String),
+    /// A `base` value the model refuses (unknown name, out of range).
+    Base(ModelError),
+    /// A `simulation` value outside its setting's range.
+    Simulation(&'static ParamSpec, ModelError),
+}
+
+/// The base case of a study, resolved the one way every study does: the model's defaults,
+/// then each `base` override in file order (after `allow`, the study's own rule for the key,
+/// e.g. an optimisation's base holds no simulation setting), then each setting of the
+/// `simulation` block, every value checked against its range. The checks that involve several
+/// values are the caller's (`Case::validate`, at each operating point of an optimisation).
+pub fn base_case(
+    base: &[(String, f64)],
+    simulation: &SimulationBlock,
+    allow: impl Fn(&str) -> Result<(), String>,
+) -> Result<Case, BaseError> {
+    let mut case = Case::default();
+    for (name, v) in base {
+        allow(name).map_err(BaseError::Refused)?;
+        case.set(name, *v).map_err(BaseError::Base)?;
+    }
+    for (spec, v) in simulation.given() {
+        spec.check(v).map_err(|e| BaseError::Simulation(spec, e))?;
+        spec.set_unchecked(&mut case, v);
+    }
+    Ok(case)
 }
 
 #[cfg(test)]

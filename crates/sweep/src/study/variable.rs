@@ -2,6 +2,7 @@
 //! model, resolved once from its name, and the range the study gives it.
 
 use drivesweep_model::params::ParamSpec;
+use serde_json::{json, Map, Value};
 
 /// One varied parameter: the values a study gives it lie in [`Variable::min`, `Variable::max`]
 /// in the parameter's unit.
@@ -27,6 +28,17 @@ impl Variable {
     /// The parameter's unit.
     pub fn unit(&self) -> &'static str {
         self.spec.unit
+    }
+
+    /// The variable as a study's resolved configuration records it: `name`, `unit`, `min`,
+    /// `max` (a sweep adds its `law`, an optimisation the `baseline` value).
+    pub fn json(&self) -> Map<String, Value> {
+        let mut m = Map::new();
+        m.insert("name".into(), json!(self.name()));
+        m.insert("unit".into(), json!(self.unit()));
+        m.insert("min".into(), json!(self.min));
+        m.insert("max".into(), json!(self.max));
+        m
     }
 }
 
