@@ -389,8 +389,8 @@ fn factorial_two_way_means_equal_a_direct_group_by() {
         "shaft_damping_ratio",
     ];
     let m = "reducer_torsion_deg";
-    let mi = drivesweep_sweep::analysis::main_effects::check_measure(m).unwrap();
-    let agg = drivesweep_sweep::analysis::main_effects::aggregate_sweep(&out, 1000, mi).unwrap();
+    let mi = drivesweep_sweep::check_measure(m).unwrap();
+    let agg = drivesweep_sweep::aggregate_sweep(&out, 1000, mi).unwrap();
     let data = rows(&out, &vars, m);
     assert_eq!(data.len(), 12);
     assert_eq!(agg.rows, 12);

@@ -610,9 +610,8 @@ design:
     assert_eq!(summary["not_settled"], unsettled.len());
     assert_eq!(summary["ok"], settled);
     // the figures' aggregation takes the measures of ok rows only
-    let mi =
-        drivesweep_sweep::analysis::main_effects::check_measure("reducer_torsion_deg").unwrap();
-    let agg = drivesweep_sweep::analysis::main_effects::aggregate_sweep(&out, 100, mi).unwrap();
+    let mi = drivesweep_sweep::check_measure("reducer_torsion_deg").unwrap();
+    let agg = drivesweep_sweep::aggregate_sweep(&out, 100, mi).unwrap();
     assert_eq!((agg.rows, agg.ok), (6, settled));
     assert_eq!(agg.not_settled, unsettled.len() as u64);
     for s in &agg.sample {

@@ -27,16 +27,21 @@
 //! The front ends call the engine at its root: the entry points below are re-exported here,
 //! so the CLI, the figures and the Python package name no room deeper than one level.
 
-pub mod analysis;
-pub mod batch;
+// The docs are also the maintainers' map of the rooms, most of them private now (the front
+// ends call the root API below): their links to private items resolve under
+// `cargo doc --document-private-items`.
+#![allow(rustdoc::private_intra_doc_links)]
+
+mod analysis;
+mod batch;
 pub mod bench;
-pub mod dataset;
+mod dataset;
 pub mod optimize;
 pub mod plan;
-pub mod progress;
+mod progress;
 pub mod run;
 pub mod simulate;
-pub mod study;
+mod study;
 
 pub use analysis::campbell::{
     attach_response, campbell, write_critical_speeds, Campbell, CriticalSpeed, ModeLine, OrderLine,
@@ -58,6 +63,7 @@ pub use dataset::read::{
     u64_col, OrderColumn,
 };
 pub use dataset::write::write_atomically;
-pub use progress::Progress;
+pub use progress::{Progress, Silent};
 pub use run::slurm;
 pub use study::case;
+pub use study::sweep_file::SweepFile;

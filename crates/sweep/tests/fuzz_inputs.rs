@@ -27,10 +27,10 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, AtomicU8, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+use drivesweep_sweep::case;
 use drivesweep_sweep::optimize;
 use drivesweep_sweep::plan::Plan;
-use drivesweep_sweep::study::case;
-use drivesweep_sweep::study::sweep_file::SweepFile;
+use drivesweep_sweep::SweepFile;
 use fuzz::{Generator, Input, Kind};
 
 /// Inputs of a run.

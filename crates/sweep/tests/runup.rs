@@ -6,7 +6,7 @@ use drivesweep_model::driveline::idx::{THETA1, YM};
 use drivesweep_model::integrate::simulate_with;
 use drivesweep_model::orders::{signal_index, Order, OrderList};
 use drivesweep_model::{simulate, Params, Simulation, Status, N_DOF};
-use drivesweep_sweep::analysis::order_tracking::track;
+use drivesweep_sweep::track;
 
 /// Order 2 of the support acceleration y'' and of the mesh force, tracked through a run-up of
 /// `rate` rpm/s from 1000 to 2000 rpm: (block rpm, support, mesh force).

@@ -29,7 +29,7 @@ use crate::dataset::read::{f64_col, for_each_dataset_batch, get, str_col};
 use crate::dataset::sink::{unit_field, write_table, Table};
 
 /// Most speeds a [`SpeedRange`] may hold.
-pub const MAX_SPEEDS: usize = 100_000;
+pub(crate) const MAX_SPEEDS: usize = 100_000;
 
 /// The default speed range, `500:4000:10` \[rpm\].
 pub const DEFAULT_SPEEDS: &str = "500:4000:10";
@@ -224,7 +224,7 @@ pub fn campbell(p: &Params, m: &Modes, orders: &OrderList, range: SpeedRange) ->
 
 /// Every crossing rpm = 60·f/k of an order line with a mode inside `range`, sorted by speed.
 /// An order of value 0 (a `fluct_order` of 0: no ripple) crosses nothing.
-pub fn critical_speeds(
+pub(crate) fn critical_speeds(
     modes: &[ModeLine],
     orders: &[OrderLine],
     range: SpeedRange,
@@ -411,7 +411,7 @@ pub fn attach_response(
 /// Index of the speed of `sorted` (ascending, at least two, distinct) nearest `rpm`, when it is
 /// within one step: the spacing of the two speeds around `rpm`, or of the two end speeds
 /// outside them.
-pub fn nearest_within_step(sorted: &[f64], rpm: f64) -> Option<usize> {
+pub(crate) fn nearest_within_step(sorted: &[f64], rpm: f64) -> Option<usize> {
     let n = sorted.len();
     if n < 2 || !rpm.is_finite() {
         return None;

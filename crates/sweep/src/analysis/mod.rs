@@ -3,8 +3,8 @@
 //! a sweep ([`main_effects`]), Sobol indices of a Saltelli sweep ([`sobol`]), amplitude spectra
 //! ([`spectrum`]), computed order tracking of a run-up ([`order_tracking`]).
 
-pub mod campbell;
-pub mod main_effects;
-pub mod order_tracking;
-pub mod sobol;
-pub mod spectrum;
+pub(crate) mod campbell;
+pub(crate) mod main_effects;
+pub(crate) mod order_tracking;
+pub(crate) mod sobol;
+pub(crate) mod spectrum;

@@ -8,7 +8,7 @@
 //! amplitude along the block from leaking into the neighbouring orders.
 
 /// Samples per shaft revolution after resampling (orders up to 64 resolved).
-pub const SAMPLES_PER_REV: usize = 128;
+pub(crate) const SAMPLES_PER_REV: usize = 128;
 
 /// Order spectra of a transient, block by block.
 #[derive(Debug, Clone, PartialEq)]

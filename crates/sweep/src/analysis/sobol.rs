@@ -43,11 +43,11 @@ pub const DEFAULT_RESAMPLES: usize = 1000;
 
 /// Fewest bootstrap resamples accepted: below this the percentile bounds rest on a handful
 /// of values (at 95 %, 100 resamples leave 2.5 on each side of the interval).
-pub const MIN_RESAMPLES: usize = 100;
+pub(crate) const MIN_RESAMPLES: usize = 100;
 
 /// Most bootstrap resamples accepted: each measure keeps 2·d values per resample (16 bytes
 /// per variable), so a million resamples of six variables is about 100 MB per measure.
-pub const MAX_RESAMPLES: usize = 1_000_000;
+pub(crate) const MAX_RESAMPLES: usize = 1_000_000;
 
 /// A Sobol-index estimate asked with an option outside its allowed range (found before any
 /// file is read).
@@ -67,7 +67,7 @@ pub enum SensitivityError {
 
 /// Checks the bootstrap's options: `level` in the open interval (0, 1) (NaN refused),
 /// `resamples` within [`MIN_RESAMPLES`]–[`MAX_RESAMPLES`].
-pub fn check_bootstrap(resamples: usize, level: f64) -> Result<(), SensitivityError> {
+pub(crate) fn check_bootstrap(resamples: usize, level: f64) -> Result<(), SensitivityError> {
     if !(level > 0.0 && level < 1.0) {
         return Err(SensitivityError::InvalidOption {
             name: "level",
@@ -123,7 +123,7 @@ pub struct MeasureSensitivity {
 
 /// Saltelli-2010 first-order (on centred f) and Jansen total indices from f(A), f(B) and
 /// f(A_B^i) (`fab[i]`), all over the same N rows. `None` when the variance is zero or N = 0.
-pub fn sobol_indices(fa: &[f64], fb: &[f64], fab: &[Vec<f64>]) -> Option<Vec<Indices>> {
+pub(crate) fn sobol_indices(fa: &[f64], fb: &[f64], fab: &[Vec<f64>]) -> Option<Vec<Indices>> {
     let rows: Vec<usize> = (0..fa.len()).collect();
     indices_over(fa, fb, fab, &rows)
 }
@@ -179,7 +179,7 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
 /// `resamples` resamples of the rows ([`MIN_RESAMPLES`]–[`MAX_RESAMPLES`]), drawn from a
 /// ChaCha8 stream seeded by `seed`. `Ok(None)` when the measure has no indices (see
 /// [`sobol_indices`]); an error when an option is outside its range ([`check_bootstrap`]).
-pub fn sobol_indices_ci(
+pub(crate) fn sobol_indices_ci(
     fa: &[f64],
     fb: &[f64],
     fab: &[Vec<f64>],
@@ -233,7 +233,7 @@ pub fn sobol_indices_ci(
 /// Splits the values of one measure over the N·(d+2) points of a Saltelli design into
 /// f(A), f(B) and f(A_B^i), dropping every block j with a non-finite value (a diverged or
 /// missing point); returns them and the number of blocks dropped.
-pub fn saltelli_blocks(
+pub(crate) fn saltelli_blocks(
     values: &[f64],
     n: usize,
     d: usize,
@@ -278,7 +278,7 @@ impl SensitivityOptions {
 }
 
 /// The Saltelli layout of a dataset from its `sweep.yaml`: (N, variable names and units).
-pub fn saltelli_layout(dir: &Path) -> anyhow::Result<(u64, Vec<(String, String)>)> {
+pub(crate) fn saltelli_layout(dir: &Path) -> anyhow::Result<(u64, Vec<(String, String)>)> {
     let cfg = read::read_sweep_yaml(dir)?;
     let kind = cfg["design_kind"].as_str().unwrap_or("?");
     if kind != "sobol" {

@@ -18,10 +18,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{anyhow, bail, Context};
 
 /// The folder of a result folder that holds its rows, and nothing else.
-pub const POINTS_DIR: &str = "points";
+pub(crate) const POINTS_DIR: &str = "points";
 
 /// The empty file written into `DIR/points` when every part of a sweep is there.
-pub const SUCCESS_FILE: &str = "_SUCCESS";
+pub(crate) const SUCCESS_FILE: &str = "_SUCCESS";
 
 /// Where the table of an optimisation's evaluated designs lies, inside [`POINTS_DIR`].
 pub const GENERATIONS_FILE: &str = "generations.parquet";
@@ -33,14 +33,14 @@ pub fn points_dir(dir: &Path) -> PathBuf {
 
 /// Where a file of `DIR/points` named `name` is written until complete: `DIR/<name>.partial`,
 /// outside the points folder, on the same filesystem (so the rename into it is atomic).
-pub fn staging_path(dir: &Path, name: &str) -> PathBuf {
+pub(crate) fn staging_path(dir: &Path, name: &str) -> PathBuf {
     dir.join(format!("{name}.partial"))
 }
 
 /// The complete part files of the sweep dataset in `dir` (`dir/points/part-*.parquet`), sorted
 /// by name; none when `dir/points` does not exist. An error for a folder of the flat layout,
 /// saying how to convert it.
-pub fn part_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+pub(crate) fn part_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     refuse_flat_layout(dir)?;
     let points = points_dir(dir);
     if !points.is_dir() {
@@ -154,7 +154,7 @@ pub fn measure_unit(name: &str) -> &'static str {
 /// in `dir` (`figures/*.png|svg`, `sensitivity.{parquet,png,svg}`, `report.html`), so that a run
 /// that replaces or extends those results leaves nothing describing the old ones. A file that
 /// is already gone is fine; `figures/` goes too when that leaves it empty.
-pub fn remove_derived_outputs(dir: &Path) -> anyhow::Result<()> {
+pub(crate) fn remove_derived_outputs(dir: &Path) -> anyhow::Result<()> {
     let remove = |p: &Path| match std::fs::remove_file(p) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
             Err(anyhow!("cannot remove stale {}: {e}", p.display()))

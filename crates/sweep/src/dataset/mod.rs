@@ -3,8 +3,8 @@
 //! writer, `sink`, which alone completes a file atomically; a sweep's part files through it,
 //! `part`), and the one reader of them ([`read`]).
 
-pub mod layout;
+pub(crate) mod layout;
 pub(crate) mod part;
-pub mod read;
+pub(crate) mod read;
 pub(crate) mod sink;
-pub mod write;
+pub(crate) mod write;

@@ -13,7 +13,7 @@ use super::write::{human_bytes, is_out_of_space};
 
 /// A part file being written (under `DIR/<name>.partial` until [`PartWriter::finish`] renames
 /// it to `DIR/points/<name>`).
-pub struct PartWriter {
+pub(crate) struct PartWriter {
     sink: TableSink,
     /// Rows the part will hold (for the space a part needs when the disk is full).
     rows: u64,
@@ -27,7 +27,7 @@ impl PartWriter {
     /// file's (and the Arrow schema's) key–value metadata, row groups of at most
     /// `row_group_rows` rows; `rows` is the number of rows it will hold and `known_bytes` the
     /// size of a part of the same sweep already written \[bytes\], if any.
-    pub fn create(
+    pub(crate) fn create(
         dir: &Path,
         name: &str,
         fields: Vec<Field>,
@@ -50,19 +50,19 @@ impl PartWriter {
     }
 
     /// The Arrow schema every batch of the part must have.
-    pub fn schema(&self) -> &arrow::datatypes::SchemaRef {
+    pub(crate) fn schema(&self) -> &arrow::datatypes::SchemaRef {
         self.sink.schema()
     }
 
     /// Writes one batch of rows; on failure the partial file is removed.
-    pub fn push(&mut self, batch: &RecordBatch) -> anyhow::Result<()> {
+    pub(crate) fn push(&mut self, batch: &RecordBatch) -> anyhow::Result<()> {
         self.sink.write_batch(batch).map_err(|e| self.failed(e))
     }
 
     /// Closes the part, flushes it to disk, calls `record` with its size \[bytes\] and XXH64
     /// (16 hex digits) and renames it to its final name (then flushes the folder); returns
     /// its size \[bytes\]. On failure the partial file is removed.
-    pub fn finish(
+    pub(crate) fn finish(
         self,
         record: impl FnOnce(u64, &str) -> anyhow::Result<()>,
     ) -> anyhow::Result<u64> {

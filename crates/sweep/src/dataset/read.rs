@@ -12,10 +12,10 @@ use serde_json::Value;
 use super::layout::part_files;
 
 /// Rows per record batch when streaming a dataset.
-pub const BATCH_ROWS: usize = 65_536;
+pub(crate) const BATCH_ROWS: usize = 65_536;
 
 /// Streams the record batches of a Parquet file to `f`.
-pub fn for_each_batch(
+pub(crate) fn for_each_batch(
     path: &Path,
     mut f: impl FnMut(&RecordBatch) -> anyhow::Result<()>,
 ) -> anyhow::Result<()> {
@@ -120,7 +120,7 @@ pub fn read_sweep_yaml(dir: &Path) -> anyhow::Result<Value> {
 }
 
 /// Time \[s\], the wanted columns, their units, and the run's parameters (file metadata).
-pub type TimeSeries = (Vec<f64>, Vec<Vec<f64>>, Vec<String>, Value);
+pub(crate) type TimeSeries = (Vec<f64>, Vec<Vec<f64>>, Vec<String>, Value);
 
 /// The run's parameters (name → value) from a `timeseries.parquet`'s file metadata, and the
 /// builder of a reader of its rows.

@@ -25,16 +25,16 @@ use parquet::file::properties::WriterProperties;
 use twox_hash::XxHash64;
 
 /// The field metadata key that holds a column's unit (`-` for a dimensionless one).
-pub const UNIT_KEY: &str = "unit";
+pub(crate) const UNIT_KEY: &str = "unit";
 
 /// A column `name` of type `data_type` whose field metadata holds its `unit`.
-pub fn unit_field(name: &str, data_type: DataType, nullable: bool, unit: &str) -> Field {
+pub(crate) fn unit_field(name: &str, data_type: DataType, nullable: bool, unit: &str) -> Field {
     Field::new(name, data_type, nullable)
         .with_metadata(HashMap::from([(UNIT_KEY.to_string(), unit.to_string())]))
 }
 
 /// `<path>.partial`: where a file is written until it is complete.
-pub fn partial_path(path: &Path) -> PathBuf {
+pub(crate) fn partial_path(path: &Path) -> PathBuf {
     let mut partial = path.as_os_str().to_owned();
     partial.push(".partial");
     PathBuf::from(partial)
@@ -44,7 +44,7 @@ pub fn partial_path(path: &Path) -> PathBuf {
 /// the file is whole under its final name, but the rename may not survive a crash.
 #[derive(Debug, thiserror::Error)]
 #[error("cannot flush the folder {} to disk", folder.display())]
-pub struct FolderNotFlushed {
+pub(crate) struct FolderNotFlushed {
     /// The folder.
     pub folder: PathBuf,
     /// Why.
@@ -54,7 +54,7 @@ pub struct FolderNotFlushed {
 
 /// Flushes to disk the folder entry of `path` (so a rename into that folder survives a crash);
 /// the error is a [`FolderNotFlushed`].
-pub fn sync_parent(path: &Path) -> anyhow::Result<()> {
+pub(crate) fn sync_parent(path: &Path) -> anyhow::Result<()> {
     let parent = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -72,7 +72,7 @@ pub fn sync_parent(path: &Path) -> anyhow::Result<()> {
 
 /// Writer properties of every drivesweep Parquet file: Snappy compression, `metadata` as the
 /// file's key–value metadata, and row groups of at most `max_rows` rows when given.
-pub fn writer_properties(
+pub(crate) fn writer_properties(
     metadata: &[(String, String)],
     max_rows: Option<usize>,
 ) -> WriterProperties {
@@ -92,7 +92,7 @@ pub fn writer_properties(
 
 /// What a table is, before its rows: its columns and its file's metadata.
 #[derive(Debug, Clone)]
-pub struct Table {
+pub(crate) struct Table {
     fields: Vec<Field>,
     metadata: Vec<(String, String)>,
     schema_metadata: bool,
@@ -103,7 +103,7 @@ impl Table {
     /// A table of the columns `fields` (made with [`unit_field`] where a column has a unit;
     /// every float column must have one); `metadata` is the file's key–value metadata, and
     /// the Arrow schema's metadata too.
-    pub fn new(fields: Vec<Field>, metadata: &[(String, String)]) -> Self {
+    pub(crate) fn new(fields: Vec<Field>, metadata: &[(String, String)]) -> Self {
         Self {
             fields,
             metadata: metadata.to_vec(),
@@ -114,19 +114,19 @@ impl Table {
 
     /// The same table with its metadata in the file's key–value metadata only, not in the
     /// Arrow schema (the form `critical_speeds.parquet` has always had).
-    pub fn metadata_in_file_only(mut self) -> Self {
+    pub(crate) fn metadata_in_file_only(mut self) -> Self {
         self.schema_metadata = false;
         self
     }
 
     /// The same table written in row groups of at most `rows` rows.
-    pub fn row_groups_of(mut self, rows: usize) -> Self {
+    pub(crate) fn row_groups_of(mut self, rows: usize) -> Self {
         self.max_row_group_rows = Some(rows);
         self
     }
 
     /// The Arrow schema of the table; an error naming a float column without a unit.
-    pub fn schema(&self) -> anyhow::Result<SchemaRef> {
+    pub(crate) fn schema(&self) -> anyhow::Result<SchemaRef> {
         if let Some(f) = self.fields.iter().find(|f| {
             matches!(f.data_type(), DataType::Float64 | DataType::Float32)
                 && !f.metadata().contains_key(UNIT_KEY)
@@ -147,7 +147,7 @@ impl Table {
 
 /// A finished table: where it lies and what was written.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Written {
+pub(crate) struct Written {
     /// Its final path.
     pub path: PathBuf,
     /// Rows written.
@@ -162,7 +162,7 @@ pub struct Written {
 /// ([`TableSink::write_batch`]) and finished ([`TableSink::finish`]). Until it is finished
 /// the data lie under its partial path; a sink dropped unfinished, or one whose write failed,
 /// removes that file, so no incomplete file is ever left under the final name.
-pub struct TableSink {
+pub(crate) struct TableSink {
     writer: Option<ArrowWriter<HashingFile>>,
     schema: SchemaRef,
     partial: PathBuf,
@@ -173,7 +173,7 @@ pub struct TableSink {
 impl TableSink {
     /// Begins the table `table` at `path`, written to `partial` (a path on the same
     /// filesystem, so the final rename is atomic) until it is finished.
-    pub fn begin(path: &Path, partial: &Path, table: &Table) -> anyhow::Result<Self> {
+    pub(crate) fn begin(path: &Path, partial: &Path, table: &Table) -> anyhow::Result<Self> {
         let schema = table.schema()?;
         let file = File::create(partial)
             .with_context(|| format!("cannot create {}", partial.display()))?;
@@ -195,18 +195,18 @@ impl TableSink {
     }
 
     /// The Arrow schema every batch must have.
-    pub fn schema(&self) -> &SchemaRef {
+    pub(crate) fn schema(&self) -> &SchemaRef {
         &self.schema
     }
 
     /// Where the data lie until the table is finished.
-    pub fn partial(&self) -> &Path {
+    pub(crate) fn partial(&self) -> &Path {
         &self.partial
     }
 
     /// Writes `batch`, which must have [`TableSink::schema`]. On failure the partial file is
     /// removed and the sink is closed.
-    pub fn write_batch(&mut self, batch: &RecordBatch) -> anyhow::Result<()> {
+    pub(crate) fn write_batch(&mut self, batch: &RecordBatch) -> anyhow::Result<()> {
         let Some(w) = self.writer.as_mut() else {
             anyhow::bail!("{} is closed", self.partial.display());
         };
@@ -229,14 +229,14 @@ impl TableSink {
     /// Closes the file, flushes it to disk, renames it to its final name and flushes the
     /// folder. An error before the rename removes the partial file; one after it (the folder
     /// not flushed) is a [`FolderNotFlushed`], the file whole under its final name.
-    pub fn finish(self) -> anyhow::Result<Written> {
+    pub(crate) fn finish(self) -> anyhow::Result<Written> {
         self.finish_with(|_| Ok(()))
     }
 
     /// [`TableSink::finish`], calling `before_rename` with what was written once the file is
     /// whole on disk and before it takes its final name (to record it, say); an error of
     /// `before_rename` removes the partial file.
-    pub fn finish_with(
+    pub(crate) fn finish_with(
         mut self,
         before_rename: impl FnOnce(&Written) -> anyhow::Result<()>,
     ) -> anyhow::Result<Written> {
@@ -289,12 +289,16 @@ impl Drop for TableSink {
 }
 
 /// Writes the one batch `batch` of `table` to `path` through [`partial_path`]`(path)`.
-pub fn write_table(path: &Path, table: &Table, batch: &RecordBatch) -> anyhow::Result<Written> {
+pub(crate) fn write_table(
+    path: &Path,
+    table: &Table,
+    batch: &RecordBatch,
+) -> anyhow::Result<Written> {
     write_table_via(path, &partial_path(path), table, batch)
 }
 
 /// Writes the one batch `batch` of `table` to `path` through `partial`.
-pub fn write_table_via(
+pub(crate) fn write_table_via(
     path: &Path,
     partial: &Path,
     table: &Table,
@@ -306,7 +310,7 @@ pub fn write_table_via(
 }
 
 /// A file that hashes (XXH64) and counts the bytes written to it.
-pub struct HashingFile {
+pub(crate) struct HashingFile {
     file: File,
     hasher: XxHash64,
     bytes: u64,
@@ -314,7 +318,7 @@ pub struct HashingFile {
 
 impl HashingFile {
     /// Wraps `file`, which must be empty.
-    pub fn new(file: File) -> Self {
+    pub(crate) fn new(file: File) -> Self {
         Self {
             file,
             hasher: XxHash64::with_seed(0),
@@ -323,7 +327,7 @@ impl HashingFile {
     }
 
     /// Flushes the file to disk and returns (bytes written, their XXH64 as 16 hex digits).
-    pub fn sync_and_finish(self) -> std::io::Result<(u64, String)> {
+    pub(crate) fn sync_and_finish(self) -> std::io::Result<(u64, String)> {
         self.file.sync_all()?;
         Ok((self.bytes, format!("{:016x}", self.hasher.finish())))
     }

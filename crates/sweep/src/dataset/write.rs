@@ -52,7 +52,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 }
 
 /// Whether an I/O error says the filesystem is full (or a file-size limit is reached).
-pub fn is_out_of_space(e: &std::io::Error) -> bool {
+pub(crate) fn is_out_of_space(e: &std::io::Error) -> bool {
     matches!(
         e.kind(),
         std::io::ErrorKind::StorageFull
@@ -62,7 +62,7 @@ pub fn is_out_of_space(e: &std::io::Error) -> bool {
 }
 
 /// `bytes` as a short human figure: `812 B`, `3.4 kB`, `27.1 MB`, `1.2 GB` (powers of 1000).
-pub fn human_bytes(bytes: u64) -> String {
+pub(crate) fn human_bytes(bytes: u64) -> String {
     let b = bytes as f64;
     if b < 1e3 {
         format!("{bytes} B")
@@ -76,7 +76,7 @@ pub fn human_bytes(bytes: u64) -> String {
 }
 
 /// Rows buffered before a row group is written.
-pub const ROWS_PER_BATCH: usize = 16_384;
+pub(crate) const ROWS_PER_BATCH: usize = 16_384;
 
 /// A Parquet file of float64 columns, written in row groups as rows arrive.
 ///
@@ -84,7 +84,7 @@ pub const ROWS_PER_BATCH: usize = 16_384;
 /// to `path` (through the crate's one table writer, which flushes it to disk first). A writer
 /// dropped unfinished removes its partial file, so no incomplete file is ever left under the
 /// final name.
-pub struct F64TableWriter {
+pub(crate) struct F64TableWriter {
     sink: TableSink,
     columns: Vec<Vec<f64>>,
     rows: u64,
@@ -93,7 +93,7 @@ pub struct F64TableWriter {
 impl F64TableWriter {
     /// Creates the writer: `columns` are (name, unit) pairs; `metadata` goes into the file's
     /// key–value metadata.
-    pub fn create(
+    pub(crate) fn create(
         path: &Path,
         columns: &[(String, String)],
         metadata: &[(String, String)],
@@ -111,7 +111,7 @@ impl F64TableWriter {
     }
 
     /// Appends one row (one value per column, in column order).
-    pub fn push_row(&mut self, row: impl IntoIterator<Item = f64>) -> anyhow::Result<()> {
+    pub(crate) fn push_row(&mut self, row: impl IntoIterator<Item = f64>) -> anyhow::Result<()> {
         let mut n = 0;
         for (col, v) in self.columns.iter_mut().zip(row) {
             col.push(v);
@@ -142,14 +142,9 @@ impl F64TableWriter {
         self.sink.write_batch(&batch)
     }
 
-    /// Rows written so far.
-    pub fn rows(&self) -> u64 {
-        self.rows
-    }
-
     /// Writes the last row group, closes the file, flushes it to disk and renames it to its
     /// final name.
-    pub fn finish(mut self) -> anyhow::Result<PathBuf> {
+    pub(crate) fn finish(mut self) -> anyhow::Result<PathBuf> {
         self.flush()?;
         Ok(self.sink.finish()?.path)
     }

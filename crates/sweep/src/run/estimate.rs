@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use crate::plan::Plan;
 
 /// Settling periods the periodic calibration allows a point (a point settles in 4–7).
-pub const CALIBRATION_SETTLE_PERIODS: u32 = 24;
+pub(super) const CALIBRATION_SETTLE_PERIODS: u32 = 24;
 
 /// Points of the periodic calibration per thread.
 const PERIODIC_POINTS_PER_THREAD: u64 = 16;

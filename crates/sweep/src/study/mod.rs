@@ -13,20 +13,20 @@ use std::io::Read;
 use std::path::Path;
 
 pub mod case;
-pub mod names;
-pub mod numbers;
-pub mod optimization_file;
-pub mod output;
-pub mod simulation;
-pub mod sweep_file;
-pub mod variable;
+pub(crate) mod names;
+pub(crate) mod numbers;
+pub(crate) mod optimization_file;
+pub(crate) mod output;
+pub(crate) mod simulation;
+pub(crate) mod sweep_file;
+pub(crate) mod variable;
 
 /// Parses a study file's text as `T`, after [`check_text`]: when the parser fails, an unclosed
 /// or mismatched bracket is named ([`unclosed_flow`]), else `explain` turns the parser's
 /// message into the reader's (its location, the closest known key), and the kind of file the
 /// text looks like is hinted when it is not `kind` ([`kind_hint`]). The one parsing path of
 /// case, sweep and optimisation files.
-pub fn parse_yaml<T: serde::de::DeserializeOwned>(
+pub(crate) fn parse_yaml<T: serde::de::DeserializeOwned>(
     text: &str,
     kind: FileKind,
     explain: impl Fn(&str) -> String,
@@ -42,15 +42,15 @@ pub fn parse_yaml<T: serde::de::DeserializeOwned>(
 }
 
 /// Largest study file read \[bytes\] (16 MiB; the largest example is a few kB).
-pub const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
+pub(crate) const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
 
 /// Deepest nesting of a study file: flow `[`/`{` and block indentation levels together (the
 /// deepest study file needs six).
-pub const MAX_NESTING: usize = 64;
+pub(crate) const MAX_NESTING: usize = 64;
 
 /// Reads a study file as UTF-8 text, refusing one larger than [`MAX_FILE_BYTES`] without
 /// reading more than that.
-pub fn read_text(path: &Path) -> std::io::Result<String> {
+pub(crate) fn read_text(path: &Path) -> std::io::Result<String> {
     let file = std::fs::File::open(path)?;
     let mut bytes = Vec::new();
     file.take(MAX_FILE_BYTES + 1).read_to_end(&mut bytes)?;
@@ -78,7 +78,7 @@ fn too_large_message() -> String {
 /// Checks a study file's text before it is parsed: at most [`MAX_FILE_BYTES`] long and at most
 /// [`MAX_NESTING`] levels deep (the message names the line and column where the limit is
 /// passed).
-pub fn check_text(text: &str) -> Result<(), String> {
+pub(crate) fn check_text(text: &str) -> Result<(), String> {
     if text.len() as u64 > MAX_FILE_BYTES {
         return Err(too_large_message());
     }
@@ -94,7 +94,7 @@ pub fn check_text(text: &str) -> Result<(), String> {
 /// An unclosed or mismatched flow bracket, as a message with its line and column (`None` when
 /// the brackets pair up). Used when the parser fails, whose own message may be a type error far
 /// from the missing bracket.
-pub fn unclosed_flow(text: &str) -> Option<String> {
+pub(crate) fn unclosed_flow(text: &str) -> Option<String> {
     let s = scan(text);
     if let Some((c, line, column, (oc, ol, ocol))) = s.mismatch {
         return Some(format!(
@@ -255,7 +255,7 @@ fn scan(text: &str) -> Scan {
 
 /// The kinds of study file, for [`kind_hint`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FileKind {
+pub(crate) enum FileKind {
     /// A sweep file (`sweep plan`, `sweep run`).
     Sweep,
     /// An optimisation file (`sweep optimize`).
@@ -305,7 +305,7 @@ fn top_level_keys(text: &str) -> Vec<(String, usize)> {
 /// When a file read as `expected` looks like another kind of study file, says so and which
 /// command reads it: "this looks like an optimisation file (`algorithm` at line 2): use `sweep
 /// optimize FILE`". `None` when it does not.
-pub fn kind_hint(text: &str, expected: FileKind) -> Option<String> {
+pub(crate) fn kind_hint(text: &str, expected: FileKind) -> Option<String> {
     let keys = top_level_keys(text);
     if keys.is_empty() {
         return None;

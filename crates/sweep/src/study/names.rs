@@ -4,7 +4,10 @@
 /// The candidate closest to `name`, if one is close enough to be a likely typo: the highest
 /// Jaro–Winkler similarity above 0.7 (which favours a shared beginning, so a name written
 /// without its unit finds the full one).
-pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+pub(crate) fn closest<'a>(
+    name: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
     candidates
         .into_iter()
         .map(|c| (strsim::jaro_winkler(name, c), c))
@@ -15,7 +18,7 @@ pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) ->
 
 /// Adds "at line L column C" to a deserialization message that has no location, finding the
 /// first key it names (the first `name` in backticks) in the text.
-pub fn with_location(text: &str, message: &str) -> String {
+pub(crate) fn with_location(text: &str, message: &str) -> String {
     if message.contains(" line ") {
         return message.to_string();
     }
@@ -29,7 +32,7 @@ pub fn with_location(text: &str, message: &str) -> String {
 /// Line and column (1-based) of the first place `key` is written as a mapping key. An empty
 /// key is found where it is written quoted (`"": 1` or `'': 1`). Each search step moves past
 /// the text it looked at, so locating always ends.
-pub fn locate_key(text: &str, key: &str) -> Option<(usize, usize)> {
+pub(crate) fn locate_key(text: &str, key: &str) -> Option<(usize, usize)> {
     if key.is_empty() {
         return ["\"\"", "''"]
             .into_iter()
@@ -75,12 +78,12 @@ fn locate_quoted_empty(text: &str, quoted: &str) -> Option<(usize, usize)> {
 }
 
 /// Longest run or sweep name, in characters.
-pub const MAX_NAME_CHARS: usize = 100;
+pub(crate) const MAX_NAME_CHARS: usize = 100;
 
 /// Checks that `name` (the `name` key of a study file) is one plain folder name, the run's
 /// folder under `results/`: 1 to [`MAX_NAME_CHARS`] letters, digits, `-`, `_` or `.`, not
 /// starting with `.` (so never `.`, `..`, a hidden folder, a path with `/` or `\`, or NUL).
-pub fn check_folder_name(name: &str) -> Result<(), String> {
+pub(crate) fn check_folder_name(name: &str) -> Result<(), String> {
     let ok = !name.is_empty()
         && name.chars().count() <= MAX_NAME_CHARS
         && !name.starts_with('.')
@@ -98,7 +101,7 @@ pub fn check_folder_name(name: &str) -> Result<(), String> {
 }
 
 /// Line and column of `key` written as a mapping key at or after the top-level `section` key.
-pub fn locate_in(text: &str, section: &str, key: &str) -> Option<(usize, usize)> {
+pub(crate) fn locate_in(text: &str, section: &str, key: &str) -> Option<(usize, usize)> {
     let (line, _) = locate_key(text, section)?;
     let rest: Vec<&str> = text.lines().skip(line - 1).collect();
     let (l, c) = locate_key(&rest.join("\n"), key)?;
@@ -106,7 +109,7 @@ pub fn locate_in(text: &str, section: &str, key: &str) -> Option<(usize, usize)>
 }
 
 /// `message` with " (at line L column C)" appended when the location is known.
-pub fn at(message: String, location: Option<(usize, usize)>) -> String {
+pub(crate) fn at(message: String, location: Option<(usize, usize)>) -> String {
     match location {
         Some((line, column)) => format!("{message} (at line {line} column {column})"),
         None => message,

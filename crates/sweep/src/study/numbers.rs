@@ -28,18 +28,18 @@ struct Number {
 
 /// The numbers of a study file, in the order they are reported.
 #[derive(Debug, Clone, Default)]
-pub struct Numbers {
+pub(crate) struct Numbers {
     list: Vec<Number>,
 }
 
 impl Numbers {
     /// No numbers yet.
-    pub fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Self::default()
     }
 
     /// A number at the top level, its field the key itself.
-    pub fn top(&mut self, key: &'static str, value: Option<f64>) {
+    pub(crate) fn top(&mut self, key: &'static str, value: Option<f64>) {
         if let Some(value) = value {
             self.list.push(Number {
                 field: key.to_string(),
@@ -52,7 +52,7 @@ impl Numbers {
 
     /// A number of field `field`, written as `key` inside `section`; `allowed` says what the
     /// field allows besides being finite (`; …`, or empty).
-    pub fn within(
+    pub(crate) fn within(
         &mut self,
         field: String,
         section: &str,
@@ -70,7 +70,7 @@ impl Numbers {
 
     /// The settings of a `simulation:` block, as `simulation.<name>`; with `ranges`, each names
     /// its setting's allowed range.
-    pub fn simulation(&mut self, block: &SimulationBlock, ranges: bool) {
+    pub(crate) fn simulation(&mut self, block: &SimulationBlock, ranges: bool) {
         for (spec, v) in block.given() {
             let allowed = if ranges {
                 parameter_range(spec.name)
@@ -88,7 +88,7 @@ impl Numbers {
     }
 
     /// `Err` naming the first number that is not finite, with its line and column in `text`.
-    pub fn check(self, text: &str) -> Result<(), String> {
+    pub(crate) fn check(self, text: &str) -> Result<(), String> {
         let Some(n) = self.list.into_iter().find(|n| !n.value.is_finite()) else {
             return Ok(());
         };
@@ -107,7 +107,7 @@ impl Numbers {
 }
 
 /// `; `name` allows …` for a model parameter or setting, empty for any other name.
-pub fn parameter_range(name: &str) -> String {
+pub(crate) fn parameter_range(name: &str) -> String {
     drivesweep_model::params::spec(name).map_or(String::new(), |s| {
         format!("; `{name}` allows {}", s.allowed())
     })

@@ -10,7 +10,7 @@ use anyhow::Context;
 
 /// An output folder may be anywhere, but not the filesystem root, not an empty path, and not
 /// an existing file or anything else that is not a folder.
-pub fn check_output_dir(dir: &Path) -> Result<(), String> {
+pub(crate) fn check_output_dir(dir: &Path) -> Result<(), String> {
     let allowed = "allowed: a folder path other than the filesystem root";
     if dir.as_os_str().is_empty() {
         return Err(format!("the output folder is empty ({allowed})"));
@@ -36,7 +36,7 @@ pub fn check_output_dir(dir: &Path) -> Result<(), String> {
 
 /// Refuses a folder that already holds files unless `force` (an optimisation's `--force`
 /// replaces the files of an earlier run), and a path that is not a folder.
-pub fn check_replaceable(out: &Path, force: bool) -> anyhow::Result<()> {
+pub(crate) fn check_replaceable(out: &Path, force: bool) -> anyhow::Result<()> {
     if !out.exists() {
         return Ok(());
     }

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 /// The simulation setting's entries of [`PARAMS`], in their order.
-pub fn specs() -> &'static [ParamSpec] {
+pub(crate) fn specs() -> &'static [ParamSpec] {
     &PARAMS[PARAMS.len() - SIMULATION_NAMES.len()..]
 }
 
@@ -86,7 +86,7 @@ impl<'de> Deserialize<'de> for Key {
 
 /// Deserializes an optional flag written as `true`/`false` or a number (checked later against
 /// the parameter's range, so `0.5` is refused with the parameter's name).
-pub fn optional_flag<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+pub(crate) fn optional_flag<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
     struct V;
     impl Visitor<'_> for V {
         type Value = Option<f64>;
@@ -165,7 +165,7 @@ impl Serialize for SimulationBlock {
 /// The resolved setting as a study's configuration records it (`sweep.yaml`, `best.json`):
 /// every setting by name, a flag as `true`/`false`, a count as a whole number, a time in
 /// seconds.
-pub fn simulation_json(sim: &Simulation) -> Value {
+pub(crate) fn simulation_json(sim: &Simulation) -> Value {
     let case = drivesweep_model::Case {
         simulation: *sim,
         ..Default::default()

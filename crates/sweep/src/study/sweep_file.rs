@@ -32,7 +32,7 @@ use crate::study::simulation::SimulationBlock;
 use crate::study::{parse_yaml, read_text, FileKind};
 
 /// Default refusal limit on the number of points of a design.
-pub const DEFAULT_MAX_POINTS: u64 = 100_000_000;
+pub(crate) const DEFAULT_MAX_POINTS: u64 = 100_000_000;
 
 /// A sweep file.
 #[derive(Debug, Clone, Deserialize)]
