@@ -116,35 +116,21 @@
 //! Progress (generation, best and mean fitness, failed candidates, elapsed time) goes to stderr
 //! once per generation; `--quiet` silences it. A short summary goes to stdout.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::Context;
-use arrow::array::{ArrayRef, Float64Array, StringArray, UInt64Array};
-use arrow::datatypes::DataType;
-use arrow::record_batch::RecordBatch;
-use drivesweep_ga::{
-    GaError, MutationParents, Nsga2, Nsga2Generation, Origin, PaperGa, PaperGeneration, Problem,
-    StopReason,
-};
-use drivesweep_model::batch::{simulate_batch, BatchOptions, SetOutcome};
-use drivesweep_model::lanes::SimdWidth;
-use drivesweep_model::params::{self, Kind, ParamSpec, SIMULATION_NAMES};
-use drivesweep_model::{
-    Case, Measures, ModelError, Params, Simulation, Status, MEASURE_NAMES, MEASURE_UNITS,
-};
+use drivesweep_ga::{Nsga2, Nsga2Generation, Origin, PaperGa, PaperGeneration, StopReason};
+use drivesweep_model::{ModelError, Status, MEASURE_NAMES};
 use serde_json::{json, Map, Value};
 
 use crate::dataset::layout::{points_dir, staging_path, GENERATIONS_FILE};
 use crate::progress::Progress;
-use crate::study::names::{at, locate_in, locate_key, with_location};
 // the simulation setting shared by every set of a batch (`SIMULATION_NAMES`): set under
 // `simulation`, never design variables, base or operating-point overrides
 use crate::study::output::{check_output_dir, check_replaceable};
-use crate::study::simulation::simulation_json;
 
 /// The four design variables of the paper's Table 5, searched over their design ranges when a
 /// configuration names none.
@@ -205,10 +191,14 @@ mod plan;
 mod problem;
 mod tables;
 
-pub use crate::study::optimization_file::*;
-pub use plan::*;
-pub use problem::*;
-use tables::*;
+pub use crate::study::optimization_file::{
+    Algorithm, Combine, MeasureName, NamedMap, ParamName, RawConfig, RawMutationParents,
+    RawOperators, RawSimulation,
+};
+pub use plan::{Objective, OperatingPoint, Optimiser, Plan, Variable, MAX_CANDIDATES};
+use problem::design_key;
+pub use problem::{CandidateStatus, DrivelineProblem, Evaluation, Failure, PointOutcome};
+use tables::{candidate_columns, write_table, Row};
 
 /// Options of an optimisation run.
 #[derive(Debug, Clone, Default)]
@@ -783,7 +773,10 @@ pub fn optimize(
 
 #[cfg(test)]
 mod tests {
+    use super::problem::failure_message;
     use super::*;
+    use drivesweep_ga::Problem;
+    use drivesweep_model::batch::SetOutcome;
 
     fn parse(text: &str) -> Result<Plan, String> {
         Plan::parse(text, "t.yaml", "t").map_err(|e| e.to_string())

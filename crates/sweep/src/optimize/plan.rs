@@ -1,11 +1,22 @@
 //! The optimisation file resolved into a validated [`Plan`]: variables, objectives, operating
 //! points and the optimiser, every name and bound checked before any simulation.
 
-use super::*;
+use std::path::Path;
 
+use drivesweep_ga::{GaError, MutationParents, Nsga2, PaperGa, Problem};
+use drivesweep_model::params::{self, Kind, ParamSpec, SIMULATION_NAMES};
+use drivesweep_model::{Case, Params, Simulation, MEASURE_NAMES, MEASURE_UNITS};
+use serde_json::{json, Map, Value};
+
+use super::{OptimizeError, DEFAULT_OBJECTIVES, DEFAULT_VARIABLES};
 use crate::study::case::{base_case, overrides_json, BaseError};
 use crate::study::names::check_folder_name;
+use crate::study::names::{at, locate_in, locate_key, with_location};
 use crate::study::numbers::Numbers;
+use crate::study::optimization_file::{
+    is_blank_yaml, suggest_known, Algorithm, Combine, NamedMap, RawConfig, RawMutationParents,
+};
+use crate::study::simulation::simulation_json;
 use crate::study::{check_text, parse_yaml, read_text, FileKind};
 
 /// The most candidates a run may evaluate, population × generations (10⁷): every generation

@@ -1,8 +1,15 @@
 //! The driveline as an optimisation problem for `drivesweep-ga`: a generation of candidates
 //! simulated as one batch at every operating point, fitness from the objectives.
 
-use super::*;
+use std::collections::HashMap;
 
+use drivesweep_ga::Problem;
+use drivesweep_model::batch::{simulate_batch, BatchOptions, SetOutcome};
+use drivesweep_model::lanes::SimdWidth;
+use drivesweep_model::{Measures, Params, Simulation, Status};
+
+use super::{Optimiser, OptimizeError, Plan};
+use crate::study::optimization_file::Combine;
 /// How a candidate's evaluation ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CandidateStatus {

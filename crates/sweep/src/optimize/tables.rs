@@ -1,8 +1,18 @@
 //! The Parquet tables of an optimisation: `generations.parquet` and `pareto.parquet`, a unit on
 //! every column.
 
-use super::*;
+use std::path::Path;
+use std::sync::Arc;
+
+use anyhow::Context;
+
+use arrow::array::{ArrayRef, Float64Array, StringArray, UInt64Array};
+use arrow::datatypes::DataType;
+use arrow::record_batch::RecordBatch;
+
+use super::{Evaluation, Objective, Plan};
 use crate::dataset::sink::{unit_field, Table, TableSink};
+use crate::study::optimization_file::Algorithm;
 
 /// The values of one column.
 pub(crate) enum ColumnData {
