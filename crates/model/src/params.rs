@@ -608,38 +608,37 @@ impl Case {
     }
 }
 
-/// The description of `name` when it is of the kind `simulation` asks for (a setting or a
-/// physical parameter), else the error a caller of the wrong type sees.
-fn lookup_in(name: &str, simulation: bool) -> Result<&'static ParamSpec, ModelError> {
-    let spec = lookup(name)?;
-    if spec.is_simulation() == simulation {
-        return Ok(spec);
-    }
-    Err(ModelError::WrongKind {
+/// The error of a caller of the wrong type: `name` is a simulation setting (`simulation`) or
+/// a physical parameter.
+fn wrong_kind(name: &str, simulation: bool) -> ModelError {
+    ModelError::WrongKind {
         name: name.to_string(),
-        simulation: spec.is_simulation(),
-    })
+        simulation,
+    }
 }
 
 impl Params {
     /// The value of the physical parameter called `name` (a simulation setting is not one:
     /// see [`Case::get`]).
     pub fn get(&self, name: &str) -> Result<f64, ModelError> {
-        match lookup_in(name, false)?.access {
+        match lookup(name)?.access {
             Access::Physics { get, .. } => Ok(get(self)),
-            Access::Simulation { .. } => unreachable!("checked by lookup_in"),
+            Access::Simulation { .. } => Err(wrong_kind(name, true)),
         }
     }
 
     /// Sets the physical parameter called `name`, checking its kind and range (not the checks
     /// that involve several parameters: see [`Params::validate`]).
     pub fn set(&mut self, name: &str, value: f64) -> Result<(), ModelError> {
-        let spec = lookup_in(name, false)?;
-        spec.check(value)?;
-        if let Access::Physics { set, .. } = spec.access {
-            set(self, value);
+        let spec = lookup(name)?;
+        match spec.access {
+            Access::Physics { set, .. } => {
+                spec.check(value)?;
+                set(self, value);
+                Ok(())
+            }
+            Access::Simulation { .. } => Err(wrong_kind(name, true)),
         }
-        Ok(())
     }
 
     /// Mesh-stiffness ripple amplitudes a_i, i = 1…[`HARMONICS`].
@@ -695,12 +694,15 @@ impl Params {
 impl Simulation {
     /// Sets the simulation setting called `name`, checking its kind and range.
     pub fn set(&mut self, name: &str, value: f64) -> Result<(), ModelError> {
-        let spec = lookup_in(name, true)?;
-        spec.check(value)?;
-        if let Access::Simulation { set, .. } = spec.access {
-            set(self, value);
+        let spec = lookup(name)?;
+        match spec.access {
+            Access::Simulation { set, .. } => {
+                spec.check(value)?;
+                set(self, value);
+                Ok(())
+            }
+            Access::Physics { .. } => Err(wrong_kind(name, false)),
         }
-        Ok(())
     }
 
     /// Whether points are measured on the periodic steady state (else the fixed mode).

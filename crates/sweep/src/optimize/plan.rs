@@ -141,23 +141,22 @@ fn resolve_operating_points(
     raw: &RawConfig,
     text: &str,
 ) -> Result<(Vec<OperatingPoint>, &'static str), String> {
-    let fail = |message: String| message;
     let operating_points: Vec<OperatingPoint> = match (&raw.operating_point, &raw.operating_points)
     {
         (Some(_), Some(_)) => {
-            return Err(fail(at(
+            return Err(at(
                 "operating_point and operating_points: give one of them, not both".to_string(),
                 locate_key(text, "operating_point"),
-            )))
+            ))
         }
         (Some(op), None) => vec![OperatingPoint {
             overrides: op.values.clone(),
         }],
         (None, Some(ops)) if ops.is_empty() => {
-            return Err(fail(at(
+            return Err(at(
                 "operating_points: the list is empty".to_string(),
                 locate_key(text, "operating_points"),
-            )))
+            ))
         }
         (None, Some(ops)) => ops
             .iter()
@@ -175,12 +174,12 @@ fn resolve_operating_points(
     for (k, op) in operating_points.iter().enumerate() {
         for (n, _) in &op.overrides {
             if SIMULATION_NAMES.contains(&n.as_str()) {
-                return Err(fail(at(
+                return Err(at(
                     format!(
                         "{op_section}[{k}].{n}: every operating point shares one simulation; set it under `simulation`"
                     ),
                     locate_in(text, op_section, n),
-                )));
+                ));
             }
         }
     }
@@ -194,14 +193,13 @@ fn resolve_variables(
     text: &str,
     operating_points: &[OperatingPoint],
 ) -> Result<Vec<Variable>, String> {
-    let fail = |message: String| message;
     let raw_variables: Vec<(&'static ParamSpec, Option<[f64; 2]>)> = match &raw.variables {
         Some(NamedMap(v)) if !v.is_empty() => v.iter().map(|(n, b)| (n.0, *b)).collect(),
         Some(_) => {
-            return Err(fail(at(
+            return Err(at(
                 "variables: no design variable given".to_string(),
                 locate_key(text, "variables"),
-            )))
+            ))
         }
         None => DEFAULT_VARIABLES
             .iter()
@@ -213,61 +211,61 @@ fn resolve_variables(
         let n = spec.name;
         let here = || locate_in(text, "variables", n);
         if spec.is_simulation() {
-            return Err(fail(at(
+            return Err(at(
                 format!(
                     "variables.{n}: the simulation setting cannot be a design variable (one setting per batch)"
                 ),
                 here(),
-            )));
+            ));
         }
         if matches!(spec.kind, Kind::Flag | Kind::Integer) {
-            return Err(fail(at(
+            return Err(at(
                 format!(
                     "variables.{n}: only real-valued parameters can be design variables (`{n}` is {})",
                     if spec.kind == Kind::Flag { "a flag" } else { "a whole number" }
                 ),
                 here(),
-            )));
+            ));
         }
         if let Some(k) = operating_points
             .iter()
             .position(|op| op.overrides.iter().any(|(o, _)| o == n))
         {
-            return Err(fail(at(
+            return Err(at(
                 format!(
                     "variables.{n}: also set by operating point {k}; a design variable cannot vary with the operating point"
                 ),
                 here(),
-            )));
+            ));
         }
         let [lower, upper] = match bounds.or(spec.design_range.map(|(a, b)| [a, b])) {
             Some(b) => b,
             None => {
-                return Err(fail(at(
+                return Err(at(
                     format!(
                         "variables.{n}: the paper gives no design range for `{n}`; give [min, max] in {}",
                         spec.unit
                     ),
                     here(),
-                )))
+                ))
             }
         };
         if !(lower.is_finite() && upper.is_finite() && lower < upper) {
-            return Err(fail(at(
+            return Err(at(
                 format!("variables.{n}: bounds [{lower}, {upper}] must be finite with min < max"),
                 here(),
-            )));
+            ));
         }
         for (which, v) in [("lower", lower), ("upper", upper)] {
             if spec.check(v).is_err() {
-                return Err(fail(at(
+                return Err(at(
                     format!(
                         "variables.{n}: {which} bound {v} {} is outside the parameter's allowed range {}",
                         spec.unit,
                         spec.allowed()
                     ),
                     here(),
-                )));
+                ));
             }
         }
         variables.push(Variable {
@@ -282,27 +280,26 @@ fn resolve_variables(
 
 /// The objectives with their weights (> 0, normalised to sum 1); the defaults when none.
 fn resolve_objectives(raw: &RawConfig, text: &str) -> Result<Vec<Objective>, String> {
-    let fail = |message: String| message;
     let raw_objectives: Vec<(usize, f64)> = match &raw.objectives {
         Some(NamedMap(o)) if !o.is_empty() => {
             let mut list = Vec::with_capacity(o.len());
             for (m, w) in o {
                 let w = w.unwrap_or(1.0);
                 if !(w.is_finite() && w > 0.0) {
-                    return Err(fail(at(
+                    return Err(at(
                         format!("objectives.{m}: weight {w} is not allowed: a finite number > 0"),
                         locate_in(text, "objectives", &m.to_string()),
-                    )));
+                    ));
                 }
                 list.push((m.0, w));
             }
             list
         }
         Some(_) => {
-            return Err(fail(at(
+            return Err(at(
                 "objectives: no objective given".to_string(),
                 locate_key(text, "objectives"),
-            )))
+            ))
         }
         None => DEFAULT_OBJECTIVES
             .iter()
@@ -334,7 +331,6 @@ fn resolve_objectives(raw: &RawConfig, text: &str) -> Result<Vec<Objective>, Str
 /// The optimiser and its settings: the file's, else the defaults of `drivesweep-ga` (the paper
 /// GA's mutated count scaled to the population); paper-only keys refused for NSGA-II.
 fn resolve_optimiser(raw: &RawConfig, text: &str) -> Result<Optimiser, String> {
-    let fail = |message: String| message;
     let algorithm = raw.algorithm.unwrap_or(Algorithm::Paper);
     let ops = raw.operators.clone().unwrap_or_default();
     let optimiser = match algorithm {
@@ -387,13 +383,13 @@ fn resolve_optimiser(raw: &RawConfig, text: &str) -> Result<Optimiser, String> {
                     Some(s) => locate_in(text, s, key),
                     None => locate_key(text, key),
                 };
-                return Err(fail(at(
+                return Err(at(
                     format!(
                         "{}{key}: applies to `algorithm: paper` only (NSGA-II runs all `generations`)",
                         section.map_or(String::new(), |s| format!("{s}."))
                     ),
                     location,
-                )));
+                ));
             }
             let d = Nsga2::default();
             Optimiser::Nsga2(Nsga2 {

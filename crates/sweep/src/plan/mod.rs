@@ -562,20 +562,19 @@ fn check_variables(
     variables: &[Variable],
     design_kind: &str,
 ) -> Result<(), String> {
-    let err = |message: String| message;
     for v in variables {
         if SIMULATION_NAMES.contains(&v.name()) {
-            return Err(err(format!(
+            return Err(format!(
                 "design variable `{}`: the simulation setting cannot vary within a sweep \
                  (every point shares one {}); set it under `simulation`",
                 v.name(),
                 SIMULATION_NAMES.join(", ")
-            )));
+            ));
         }
-        let spec = params::lookup(v.name()).map_err(|e| err(e.to_string()))?;
+        let spec = params::lookup(v.name()).map_err(|e| e.to_string())?;
         let whole = spec.kind == Kind::Flag || spec.kind == Kind::Integer;
         if whole && design_kind != "full_factorial" {
-            return Err(err(at(
+            return Err(at(
                 format!(
                     "design variable `{}` takes whole values ({}), but a {design_kind} design \
                      draws continuous values; vary it in a full_factorial design \
@@ -584,16 +583,16 @@ fn check_variables(
                     spec.allowed()
                 ),
                 locate_in(&file.text, "design", v.name()),
-            )));
+            ));
         }
         if whole {
             for x in [v.min, v.max] {
                 if x.fract() != 0.0 {
-                    return Err(err(format!(
+                    return Err(format!(
                         "design variable `{}` takes whole values ({}), but its design reaches {x}",
                         v.name(),
                         spec.allowed()
-                    )));
+                    ));
                 }
             }
         }
@@ -601,10 +600,10 @@ fn check_variables(
         // (`check_extremes`).
         for x in [v.min, v.max].into_iter().filter(|x| x.is_finite()) {
             spec.check(x).map_err(|e| {
-                err(format!(
+                format!(
                     "design variable `{}` reaches {x}, outside what the model allows: {e}",
                     v.name()
-                ))
+                )
             })?;
         }
     }
@@ -614,19 +613,18 @@ fn check_variables(
 /// The output folder: `--out` (`out`), else the file's `output.dir`, else `results/<name>`;
 /// a given one must pass [`check_output_dir`].
 fn output_dir(file: &SweepFile, out: Option<&Path>) -> Result<PathBuf, String> {
-    let err = |message: String| message;
     let dir = match (out, &file.output.dir) {
         (Some(o), _) => {
-            check_output_dir(o).map_err(|m| err(format!("--out {}: {m}", o.display())))?;
+            check_output_dir(o).map_err(|m| format!("--out {}: {m}", o.display()))?;
             o.to_path_buf()
         }
         (None, Some(d)) => {
             let dir = PathBuf::from(d);
             check_output_dir(&dir).map_err(|m| {
-                err(at(
+                at(
                     format!("output.dir: `{d}`: {m}"),
                     locate_in(&file.text, "output", "dir"),
-                ))
+                )
             })?;
             dir
         }
