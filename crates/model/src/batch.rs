@@ -315,7 +315,8 @@ fn run_group<V: Lanes>(
     let info = RunInfo::fixed(setting.dt_s, setting.settle_steps + setting.window_steps);
     for (l, o) in out.iter_mut().enumerate() {
         *o = if V::mask_lane(alive, l) {
-            let (status, measures) = classify(&sets[l], Status::Ok, acc.finish_with(|v| v.lane(l)));
+            let (status, measures) =
+                classify(&sets[l], Status::Transient, acc.finish_with(|v| v.lane(l)));
             SetOutcome {
                 status,
                 orders: measures.map(|_| oacc.finish_with(orders.len(), |v| v.lane(l))),

@@ -295,7 +295,7 @@ fn fixed_run<S: OdeSystem<f64, N_STATE, Aux = Aux<f64>>>(
             };
         }
     }
-    let (status, measures) = classify(d, Status::Ok, acc.measures.finish());
+    let (status, measures) = classify(d, Status::Transient, acc.measures.finish());
     Outcome {
         status,
         orders: measures.map(|_| acc.orders.finish(orders.len())),

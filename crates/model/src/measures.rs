@@ -25,33 +25,65 @@ pub const MEASURE_UNITS: [&str; 12] = [
     "°", "m", "m", "m/s²", "m/s²", "m/s²", "N", "N", "m", "-", "-", "rpm",
 ];
 
-/// Outcome of one simulation.
+/// Outcome of one simulation (docs/model.md §7c).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
-    /// Every state and every measure finite, the response within the plausibility limits
-    /// ([`Plausibility`]) and, in the periodic mode, the point settled.
+    /// Periodic mode: a verified steady state — every state and every measure finite, the
+    /// response within the plausibility limits ([`Plausibility`]), and the orbit (of
+    /// `period_multiple` shaft periods) reached within its `steady_error`.
     Ok,
-    /// Periodic mode: no steady state within `max_settle_periods` (or a subharmonic or
-    /// chaotic response); the measures are those of the last window.
+    /// Periodic mode: no steady state, and no other motion decided, within
+    /// `max_settle_periods`; the measures are those of the last window.
     NotSettled,
+    /// Periodic mode: the motion settles onto an invariant torus (an invariant closed curve
+    /// of the Poincaré map, docs/model.md §7c): bounded, regular, never repeating. The
+    /// measures are those of the last window.
+    QuasiPeriodic,
+    /// Periodic mode: the motion is chaotic by the 0-1 test on its Poincaré samples
+    /// (docs/model.md §7c). The measures are those of the last window.
+    Chaotic,
+    /// Fixed mode or a run-up: a time history of fixed length, not a steady state; the
+    /// measures describe its window (docs/model.md §7a).
+    Transient,
     /// A state or a measure became non-finite, or a state left the range the model is
     /// evaluated in ([`crate::rk4::state_is_sound`]); the measures are not defined.
     Diverged,
     /// Every measure finite, but the response exceeds the model's own scales
     /// ([`Plausibility`], docs/model.md §10b): the equations no longer describe a driveline.
-    /// The measures are still reported, as for `NotSettled`.
+    /// The measures are still reported. Only a steady state (`Ok`) or a transient is
+    /// relabelled so; a motion that did not settle keeps its own label.
     Implausible,
 }
 
 impl Status {
-    /// `"ok"`, `"not_settled"`, `"diverged"` or `"implausible"`, as written in output.
+    /// Every status, in the order datasets and summaries list them.
+    pub const ALL: [Status; 7] = [
+        Status::Ok,
+        Status::NotSettled,
+        Status::QuasiPeriodic,
+        Status::Chaotic,
+        Status::Transient,
+        Status::Implausible,
+        Status::Diverged,
+    ];
+
+    /// `"ok"`, `"not_settled"`, `"quasi_periodic"`, `"chaotic"`, `"transient"`,
+    /// `"diverged"` or `"implausible"`, as written in output.
     pub fn as_str(self) -> &'static str {
         match self {
             Status::Ok => "ok",
             Status::NotSettled => "not_settled",
+            Status::QuasiPeriodic => "quasi_periodic",
+            Status::Chaotic => "chaotic",
+            Status::Transient => "transient",
             Status::Diverged => "diverged",
             Status::Implausible => "implausible",
         }
+    }
+
+    /// Whether the measures describe a verified steady state (`ok`).
+    pub fn is_steady(self) -> bool {
+        self == Status::Ok
     }
 }
 
@@ -122,8 +154,9 @@ impl Plausibility {
 
 /// The status and measures a point reports, from the status its integration ended with and
 /// the measures of its window — the one rule of both the scalar and the batch paths:
-/// a non-finite measure makes the point `Diverged` (no measures); an `Ok` or `NotSettled`
-/// point whose measures break [`Plausibility`] becomes `Implausible` (measures kept).
+/// a non-finite measure makes the point `Diverged` (no measures); an `Ok` or `Transient`
+/// point whose measures break [`Plausibility`] becomes `Implausible` (measures kept); a
+/// motion that did not settle (`NotSettled`, `QuasiPeriodic`, `Chaotic`) keeps its label.
 pub fn classify(
     d: &Derived<f64>,
     status: Status,
@@ -132,7 +165,7 @@ pub fn classify(
     if status == Status::Diverged || !measures.to_array().iter().all(|v| v.is_finite()) {
         return (Status::Diverged, None);
     }
-    if !Plausibility::of(d).holds(&measures) {
+    if matches!(status, Status::Ok | Status::Transient) && !Plausibility::of(d).holds(&measures) {
         return (Status::Implausible, Some(measures));
     }
     (status, Some(measures))

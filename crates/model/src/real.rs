@@ -78,15 +78,17 @@ impl Real for f64 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        f64::sin_cos(self)
+        // The lanes' own kernels, not libm: a scalar run is then bitwise the run of the same
+        // point in a batch lane, so both paths make the same decisions (docs/model.md §7b).
+        crate::lanes::sin_cos_kernel(self)
     }
     #[inline(always)]
     fn sin(self) -> Self {
-        f64::sin(self)
+        crate::lanes::sin_kernel(self)
     }
     #[inline(always)]
     fn atan(self) -> Self {
-        f64::atan(self)
+        crate::lanes::atan_kernel(self)
     }
     #[inline(always)]
     fn abs(self) -> Self {

@@ -50,6 +50,11 @@ pub struct RunInfo {
     pub steady_error: Option<f64>,
     /// Periodic mode: periods integrated before the window; `None` in the fixed mode.
     pub settle_periods: Option<u32>,
+    /// Periodic mode, a steady state (`ok`, or `implausible` after it): shaft periods T_p of
+    /// the orbit the measures describe, n (1 for an ordinary point, n > 1 for a subharmonic of
+    /// n periods); `None` where no orbit was reached (fixed mode, run-ups, non-periodic
+    /// motion, divergence).
+    pub period_multiple: Option<u32>,
     /// The RK4 step used \[s\]: T_p/ceil(T_p/dt_s) in the periodic mode, dt_s in the fixed one.
     pub dt_used_s: f64,
     /// RK4 steps the point cost (settling and window).
@@ -62,6 +67,7 @@ impl RunInfo {
         Self {
             steady_error: None,
             settle_periods: None,
+            period_multiple: None,
             dt_used_s: dt_s,
             set_steps: steps,
         }
@@ -393,6 +399,7 @@ impl SteadySolver {
         RunInfo {
             steady_error: Some(self.error),
             settle_periods: Some(self.periods),
+            period_multiple: self.settled.then_some(1),
             dt_used_s: period.dt_s,
             set_steps,
         }

@@ -959,6 +959,7 @@ mod tests {
             info: RunInfo {
                 steady_error: Some(3.0e-4),
                 settle_periods: Some(40),
+                period_multiple: None,
                 dt_used_s: 1e-5,
                 set_steps: 41 * 4000,
             },
