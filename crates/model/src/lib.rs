@@ -39,6 +39,7 @@ pub mod joints;
 pub mod lanes;
 pub mod measures;
 pub mod modes;
+pub mod motion;
 pub mod orders;
 pub mod params;
 pub mod real;
