@@ -149,6 +149,9 @@ fn main() {
         );
         match next {
             Next::Period(n) => x = n,
+            // a subharmonic's window goes on from the period's end (this study compares
+            // single periods only)
+            Next::Extend => x = y,
             Next::Finish => break,
         }
     }

@@ -496,11 +496,13 @@ impl LaneWork {
         } else {
             match solver.after_period(&end, measures) {
                 Next::Period(x) => Some((x, true)),
-                Next::Finish if options.window_periods > 1 => {
-                    self.window_left = options.window_periods - 1;
-                    Some((end, false))
+                Next::Extend => Some((end, false)),
+                Next::Finish => {
+                    // the window's further (window_periods − 1)·n periods
+                    let more = (options.window_periods.max(1) - 1) * solver.window_len() as u32;
+                    self.window_left = more;
+                    (more > 0).then_some((end, false))
                 }
-                Next::Finish => None,
             }
         }
     }

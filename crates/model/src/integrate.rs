@@ -184,29 +184,38 @@ pub fn run_periodic(
     };
     let mut acc;
     let mut y;
-    loop {
+    'search: loop {
         acc = Window::new();
         y = x;
-        steps += period.steps;
-        if !integrate_period(d, period, &mut y, &mut acc, &rot, 0, None) {
-            return diverged(&solver, steps, y);
-        }
-        period.unwind(&mut y);
-        match solver.after_period(&y, &acc.measures.finish()) {
-            Next::Period(next) => x = next,
-            Next::Finish => break,
+        loop {
+            steps += period.steps;
+            if !integrate_period(d, period, &mut y, &mut acc, &rot, 0, None) {
+                return diverged(&solver, steps, y);
+            }
+            period.unwind(&mut y);
+            match solver.after_period(&y, &acc.measures.finish()) {
+                Next::Period(next) => {
+                    x = next;
+                    break;
+                }
+                Next::Extend => {}
+                Next::Finish => break 'search,
+            }
         }
     }
-    // The window: the period just measured, then window_periods − 1 more. An observer sees
-    // the whole window, so for one the first period is integrated again (bitwise the same,
-    // not counted in the cost).
+    // The window: the n periods just measured (n = 1 but for a subharmonic), then
+    // (window_periods − 1)·n more. An observer sees the whole window, so for one the first n
+    // periods are integrated again (bitwise the same, not counted in the cost).
+    let n = solver.window_len() as u64;
     if let Some(observe) = observe.as_mut() {
         acc = Window::new();
-        y = x;
-        integrate_period(d, period, &mut y, &mut acc, &rot, 0, Some(&mut **observe));
-        period.unwind(&mut y);
+        y = solver.window_start();
+        for w in 0..n {
+            integrate_period(d, period, &mut y, &mut acc, &rot, w, Some(&mut **observe));
+            period.unwind(&mut y);
+        }
     }
-    for w in 1..u64::from(options.window_periods.max(1)) {
+    for w in n..u64::from(options.window_periods.max(1)) * n {
         steps += period.steps;
         if !integrate_period(d, period, &mut y, &mut acc, &rot, w, observe.as_deref_mut()) {
             return diverged(&solver, steps, y);

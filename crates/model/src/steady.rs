@@ -243,6 +243,12 @@ impl Preconditioner {
     pub fn new(d: &Derived<f64>, period: &Period, y0: &State<f64>) -> Self {
         let a = averaged_jacobian(d, period, y0);
         let m = expm(&(&a * faer::Scale(period.period_s)));
+        Self::of_monodromy(&m)
+    }
+
+    /// (I − M)⁻¹ of a monodromy matrix `m` (N_STATE × N_STATE), with the row of η replaced
+    /// by the conservation of η + θ1.
+    pub fn of_monodromy(m: &Mat<f64>) -> Self {
         let mut b = Mat::<f64>::from_fn(N_STATE, N_STATE, |i, j| {
             f64::from(u8::from(i == j)) - m[(i, j)]
         });
@@ -304,53 +310,196 @@ impl SteadyOptions {
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Next {
-    /// Integrate one more period from this state (t = 0), measuring it.
+    /// Integrate one more period from this state (t = 0), opening a fresh window.
     Period(State<f64>),
-    /// The search is over; the window is the period just measured, continued plainly for
-    /// `window_periods − 1` more periods into the same measures.
+    /// Integrate one more period from the end state just handed in, adding it to the same
+    /// window (a window of a subharmonic spans its n periods).
+    Extend,
+    /// The search is over; the window is the [`SteadySolver::window_len`] periods just
+    /// measured, continued plainly for (`window_periods` − 1)·window_len more periods into the
+    /// same measures.
     Finish,
 }
 
+/// Largest period multiple n of a subharmonic orbit the solver looks for \[shaft periods T_p\].
+pub const MAX_PERIOD_MULTIPLE: usize = 16;
+
+/// Evaluations of the true monodromy matrix (N_STATE probe periods each) allowed per point.
+const MAX_MONODROMIES: u32 = 3;
+
+/// Plain periods after which a point that has not settled is first examined for
+/// quasi-periodic or chaotic motion, and the spacing of later examinations.
+pub const DECIDE_AFTER_PERIODS: u32 = 256;
+
+/// Poincaré samples the 0-1 test of a decision uses (the latest ones) \[periods\].
+pub const DECIDE_SAMPLES: usize = 192;
+
+/// 0-1 test: K at or above this is chaotic (docs/model.md §7c) \[-\].
+pub const CHAOS_K: f64 = 0.5;
+
+/// 0-1 test: K at or below this is regular motion (periodic or quasi-periodic) \[-\].
+pub const REGULAR_K: f64 = 0.3;
+
+/// A period-n orbit is recognised when ‖x_k − x_(k−n)‖ is at most this fraction of the
+/// orbit's spread max_m ‖x_k − x_(k−m)‖, at two successive sections \[-\].
+pub const PERIOD_MATCH: f64 = 1e-3;
+
+/// A Floquet multiplier beyond 1 by more than this makes a period-1 orbit unstable \[-\].
+const UNSTABLE_MARGIN: f64 = 1e-3;
+
+/// Where the search of one point is (a few per point: the probe's two states are kept inline).
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+enum Phase {
+    /// Newton-type steps x ← x + H·(P(x) − x); `exact` once H comes from the true monodromy.
+    Newton { exact: bool },
+    /// Finite-difference columns of the true monodromy about `base`, whose end state is
+    /// `base_end`: `col` is the column being integrated.
+    Probe {
+        base: State<f64>,
+        base_end: State<f64>,
+        col: usize,
+        columns: Box<[[f64; N_STATE]; N_STATE]>,
+    },
+    /// Plain settling x ← P^n(x) in windows of `n` periods, `count` periods into the current one.
+    Plain { n: usize, count: usize },
+}
+
+/// The Poincaré sections of the plain search: the last states at whole periods, for the
+/// period-n test, and one observable per period for the 0-1 test.
+#[derive(Debug, Clone, Default)]
+struct Sections {
+    /// The last 2·MAX_PERIOD_MULTIPLE + 1 section states, oldest first.
+    states: std::collections::VecDeque<State<f64>>,
+    /// θP' at each plain section \[rad/s\].
+    observable: Vec<f64>,
+}
+
+impl Sections {
+    fn push(&mut self, y: &State<f64>) {
+        if self.states.len() == 2 * MAX_PERIOD_MULTIPLE + 1 {
+            self.states.pop_front();
+        }
+        self.states.push_back(*y);
+        self.observable
+            .push(y[idx::THETA_P + crate::driveline::N_DOF]);
+    }
+
+    /// ‖x_(k−lag) − x_(k−lag−m)‖ for m = 1 … MAX_PERIOD_MULTIPLE (index m − 1), k the latest.
+    fn distances(&self, lag: usize) -> Option<[f64; MAX_PERIOD_MULTIPLE]> {
+        let len = self.states.len();
+        if len < MAX_PERIOD_MULTIPLE + 1 + lag {
+            return None;
+        }
+        let k = len - 1 - lag;
+        Some(std::array::from_fn(|i| {
+            let (a, b) = (&self.states[k], &self.states[k - i - 1]);
+            weighted_norm(&std::array::from_fn(|j| a[j] - b[j]))
+        }))
+    }
+
+    /// The smallest n ≥ 2 whose sections repeat (see [`PERIOD_MATCH`]) at the last two
+    /// sections, if any.
+    fn period_multiple(&self) -> Option<usize> {
+        let now = self.distances(0)?;
+        let before = self.distances(1)?;
+        let spread = now.iter().chain(&before).copied().fold(0.0, f64::max);
+        if spread.is_nan() || spread <= 0.0 {
+            return None;
+        }
+        // n = 1 is the ordinary orbit, settled by the windows' own estimate
+        if now[0] <= PERIOD_MATCH * spread {
+            return None;
+        }
+        (2..=MAX_PERIOD_MULTIPLE).find(|&n| {
+            now[n - 1] <= PERIOD_MATCH * spread && before[n - 1] <= PERIOD_MATCH * spread
+        })
+    }
+}
+
 /// The search for one point's orbit: fed the end state and measures of each period, it
-/// answers where to start the next one.
+/// answers where to start the next one (docs/model.md §7b, §7c).
 #[derive(Debug, Clone)]
 pub struct SteadySolver {
     pre: Preconditioner,
     options: SteadyOptions,
-    /// Start of the period being integrated.
+    phase: Phase,
+    /// Start of the window being integrated.
     x: State<f64>,
     /// Measures of the previous window.
     prev: Option<[f64; 12]>,
-    /// Relative changes d of the last two windows.
-    changes: [f64; 2],
-    /// The residual norm before the previous quasi-Newton step.
-    last_norm: Option<f64>,
-    /// Plain settling only (after a step that did not contract).
-    plain: bool,
-    /// Periods integrated so far (window periods excluded).
+    /// Relative measure changes d of the windows so far, latest last (up to [`HISTORY`]).
+    changes: Vec<f64>,
+    /// Weighted norms of the steps taken after each window, latest last (up to [`HISTORY`]).
+    steps: Vec<f64>,
+    /// Weighted norms of the residuals P(x) − x of each window, latest last (up to [`HISTORY`]).
+    residuals: Vec<f64>,
+    /// d_k/‖s_(k−1)‖ of the windows so far, latest last (up to [`HISTORY`]).
+    sensitivity: Vec<f64>,
+    /// The best point of the Newton-type search so far, and the step being tried from it.
+    anchor: Option<Anchor>,
+    /// Weighted residual norm at the base of the latest true monodromy.
+    monodromy_base_norm: f64,
+    /// Whether the latest true monodromy describes the orbit: its base was periodic to
+    /// [`TRUSTED_BASE_NORM`], or its first whole step cut the residual a hundredfold
+    /// (the linearisation held from the base to the orbit).
+    monodromy_trusted: bool,
+    /// The window being measured is the first whole step from a true monodromy's base.
+    first_step: bool,
+    /// True monodromies evaluated.
+    monodromies: u32,
+    /// Largest Floquet multiplier modulus of the latest true monodromy, the neutral one (η + θ1)
+    /// aside.
+    multiplier: Option<f64>,
+    /// Where plain settling starts should an orbit found by Newton steps prove unstable.
+    fallback: Option<State<f64>>,
+    /// Plain settling's sections.
+    sections: Sections,
+    /// Plain periods integrated.
+    plain_periods: u32,
+    /// Periods integrated so far (window periods excluded once finished).
     periods: u32,
     /// The estimate for the last window.
     error: f64,
-    /// Settled (error ≤ tol).
-    settled: bool,
+    /// How the search ended.
+    outcome: Option<Status>,
+    /// Periods of the final window.
+    window: usize,
 }
 
-/// The norm of a residual with each value scaled by a typical amplitude of its kind: angles
-/// 1e-6 rad, translations 1e-9 m, angular rates 1e-3 rad/s, translation rates 1e-6 m/s.
-fn weighted_norm(r: &State<f64>) -> f64 {
-    r.iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let scale = match i {
-                0..=6 | 30 => 1e-6,
-                7..=14 => 1e-9,
-                15..=21 => 1e-3,
-                _ => 1e-6,
-            };
-            (v / scale) * (v / scale)
-        })
-        .sum::<f64>()
-        .sqrt()
+/// The best point of a Newton-type search: its state, end state and residual norm, the step
+/// from it and the fraction λ of that step being tried.
+#[derive(Debug, Clone, Copy)]
+struct Anchor {
+    x: State<f64>,
+    end: State<f64>,
+    norm: f64,
+    step: State<f64>,
+    lambda: f64,
+}
+
+/// Reduction of the plain residual after which Newton steps with the true monodromy are tried.
+const NEAR_ORBIT_REDUCTION: f64 = 30.0;
+
+/// Weighted norm of a residual or step at the level of the integration's rounding (about
+/// 1e-10 rad, 1e-13 m): below it a step need not shrink further \[-\].
+const RESIDUAL_FLOOR: f64 = 1e-4;
+
+/// Smallest fraction of a Newton step tried before the step is given up.
+const MIN_LAMBDA: f64 = 1.0 / 16.0;
+
+/// A true monodromy's stability verdict is trusted when its base was periodic to this
+/// weighted residual norm (about 1e-5 rad, 1e-8 m) \[-\].
+const TRUSTED_BASE_NORM: f64 = 10.0;
+
+/// Windows of history the estimates look back over.
+const HISTORY: usize = 256;
+
+fn push_capped(v: &mut Vec<f64>, x: f64) {
+    if v.len() == HISTORY {
+        v.remove(0);
+    }
+    v.push(x);
 }
 
 impl SteadySolver {
@@ -359,14 +508,26 @@ impl SteadySolver {
         Self {
             pre: Preconditioner::new(d, period, y0),
             options,
+            phase: Phase::Newton { exact: false },
             x: *y0,
             prev: None,
-            changes: [f64::INFINITY; 2],
-            last_norm: None,
-            plain: false,
+            changes: Vec::new(),
+            steps: Vec::new(),
+            residuals: Vec::new(),
+            sensitivity: Vec::new(),
+            anchor: None,
+            monodromy_base_norm: f64::INFINITY,
+            monodromy_trusted: false,
+            first_step: false,
+            monodromies: 0,
+            multiplier: None,
+            fallback: None,
+            sections: Sections::default(),
+            plain_periods: 0,
             periods: 0,
             error: f64::INFINITY,
-            settled: false,
+            outcome: None,
+            window: 1,
         }
     }
 
@@ -380,18 +541,30 @@ impl SteadySolver {
         self.error
     }
 
-    /// Whether the last window is settled.
+    /// Whether the last window is a verified steady state.
     pub fn settled(&self) -> bool {
-        self.settled
+        self.outcome == Some(Status::Ok)
     }
 
-    /// The status of a point that ended without diverging: `ok` when settled.
+    /// Shaft periods in the window the search ended on (n of a period-n orbit).
+    pub fn window_len(&self) -> usize {
+        self.window
+    }
+
+    /// The start of the window being integrated (after [`Next::Finish`]: of the final window).
+    pub fn window_start(&self) -> State<f64> {
+        self.x
+    }
+
+    /// Largest Floquet multiplier modulus of the last true monodromy evaluated, the neutral
+    /// one aside \[-\]; `None` when none was evaluated.
+    pub fn multiplier(&self) -> Option<f64> {
+        self.multiplier
+    }
+
+    /// The status of a point that ended without diverging.
     pub fn status(&self) -> Status {
-        if self.settled {
-            Status::Ok
-        } else {
-            Status::NotSettled
-        }
+        self.outcome.unwrap_or(Status::NotSettled)
     }
 
     /// How the point's answer was reached, after `set_steps` RK4 steps of `period`'s step.
@@ -399,17 +572,241 @@ impl SteadySolver {
         RunInfo {
             steady_error: Some(self.error),
             settle_periods: Some(self.periods),
-            period_multiple: self.settled.then_some(1),
+            period_multiple: self.settled().then_some(self.window as u32),
             dt_used_s: period.dt_s,
             set_steps,
         }
     }
 
+    /// Ends the search with `status` on the window just measured.
+    fn finish(&mut self, status: Status) -> Next {
+        self.outcome = Some(status);
+        self.periods -= self.window as u32;
+        Next::Finish
+    }
+
     /// Takes the end state `y_end` (rigid rotation removed) and the measures of the period just
-    /// integrated from the last state handed out.
+    /// integrated from the last state handed out (for [`Next::Extend`], of the window so far).
     pub fn after_period(&mut self, y_end: &State<f64>, m: &Measures) -> Next {
-        let m = m.to_array();
         self.periods += 1;
+        match &mut self.phase {
+            Phase::Probe {
+                base,
+                base_end,
+                col,
+                columns,
+            } => {
+                let h = perturbation(*col);
+                for i in 0..N_STATE {
+                    columns[*col][i] = (y_end[i] - base_end[i]) / h;
+                }
+                *col += 1;
+                if *col < N_STATE {
+                    let mut next = *base;
+                    next[*col] += perturbation(*col);
+                    return Next::Period(next);
+                }
+                let (base, base_end) = (*base, *base_end);
+                let m = Mat::<f64>::from_fn(N_STATE, N_STATE, |i, j| columns[j][i]);
+                self.multiplier = largest_multiplier(&m);
+                self.pre = Preconditioner::of_monodromy(&m);
+                self.monodromies += 1;
+                self.phase = Phase::Newton { exact: true };
+                let residual: State<f64> = std::array::from_fn(|i| base_end[i] - base[i]);
+                let norm = weighted_norm(&residual);
+                self.monodromy_base_norm = norm;
+                self.monodromy_trusted = norm <= TRUSTED_BASE_NORM;
+                self.first_step = true;
+                let s = self.pre.step(&residual);
+                self.anchor = Some(Anchor {
+                    x: base,
+                    end: base_end,
+                    norm,
+                    step: s,
+                    lambda: 1.0,
+                });
+                // the step from the base replaces the one the last window had taken
+                self.steps.pop();
+                push_capped(&mut self.steps, weighted_norm(&s));
+                self.residuals.pop();
+                push_capped(&mut self.residuals, norm);
+                self.x = std::array::from_fn(|i| base[i] + s[i]);
+                Next::Period(self.x)
+            }
+            Phase::Newton { exact } => {
+                let exact = *exact;
+                let residual: State<f64> = std::array::from_fn(|i| y_end[i] - self.x[i]);
+                let norm = weighted_norm(&residual);
+                let s = self.pre.step(&residual);
+                self.record_window(m, norm, weighted_norm(&s));
+                self.error = self.newton_estimate();
+                if self.error <= self.options.tol {
+                    return self.accept_newton(exact, y_end);
+                }
+                if self.periods > self.options.max_settle_periods {
+                    return self.finish(Status::NotSettled);
+                }
+                // A step is kept when it shrinks the residual enough: to half for a whole step,
+                // by λ/2 for a fraction λ of one. Otherwise the linear model does not hold
+                // (tooth separation, a subharmonic): a step of the true monodromy is shortened;
+                // a step of the averaged one (or a step shortened to MIN_LAMBDA) gives way to the
+                // true monodromy about the best point, and once that too has failed, to plain
+                // settling.
+                if std::mem::take(&mut self.first_step) && norm <= 0.01 * self.monodromy_base_norm {
+                    self.monodromy_trusted = true;
+                }
+                let kept = match &self.anchor {
+                    None => true,
+                    Some(a) => {
+                        norm <= RESIDUAL_FLOOR
+                            || (norm.is_finite() && norm <= (1.0 - 0.5 * a.lambda) * a.norm)
+                    }
+                };
+                if kept {
+                    self.anchor = Some(Anchor {
+                        x: self.x,
+                        end: *y_end,
+                        norm,
+                        step: s,
+                        lambda: 1.0,
+                    });
+                    self.x = std::array::from_fn(|i| self.x[i] + s[i]);
+                    return Next::Period(self.x);
+                }
+                let mut a = self.anchor.expect("a step was taken from an anchor");
+                if self.fallback.is_none() {
+                    self.fallback = Some(if norm.is_finite() && norm < a.norm {
+                        *y_end
+                    } else {
+                        a.end
+                    });
+                }
+                if exact && a.lambda > MIN_LAMBDA {
+                    a.lambda *= 0.25;
+                    self.x = std::array::from_fn(|i| a.x[i] + a.lambda * a.step[i]);
+                    self.anchor = Some(a);
+                    return Next::Period(self.x);
+                }
+                // on from the better of the anchor and the point just measured
+                let best = if norm.is_finite() && norm < a.norm {
+                    *y_end
+                } else {
+                    a.end
+                };
+                self.start_plain(best)
+            }
+            Phase::Plain { n, count } => {
+                *count += 1;
+                self.plain_periods += 1;
+                self.sections.push(y_end);
+                if *count < *n {
+                    return Next::Extend;
+                }
+                let n_now = *n;
+                *count = 0;
+                let residual: State<f64> = std::array::from_fn(|i| y_end[i] - self.x[i]);
+                let norm = weighted_norm(&residual);
+                self.record_window(m, norm, norm);
+                self.error = self.plain_estimate();
+                if self.error <= self.options.tol {
+                    return self.finish(Status::Ok);
+                }
+                if self.periods > self.options.max_settle_periods {
+                    return self.finish(Status::NotSettled);
+                }
+                if let Some(status) = self.decide() {
+                    return self.finish(status);
+                }
+                if n_now == 1 && self.monodromies < MAX_MONODROMIES && self.near_orbit() {
+                    // close enough to the orbit for its linearisation: Newton steps
+                    return self.probe(self.x, *y_end);
+                }
+                if n_now == 1 {
+                    if let Some(n) = self.sections.period_multiple() {
+                        // windows of n periods from here: a fresh history
+                        self.phase = Phase::Plain { n, count: 0 };
+                        self.window = n;
+                        self.prev = None;
+                        self.changes.clear();
+                        self.steps.clear();
+                        self.residuals.clear();
+                        self.sensitivity.clear();
+                    }
+                }
+                self.x = *y_end;
+                Next::Period(self.x)
+            }
+        }
+    }
+
+    /// A Newton-type search reached its estimate. An orbit of the averaged preconditioner's
+    /// smooth search is kept; one found with the true monodromy is kept when that monodromy,
+    /// taken close to the orbit, shows it stable. Otherwise the monodromy is taken again about
+    /// the orbit, or, once no evaluation is left or the orbit is unstable, plain settling
+    /// (which reaches only stable motion) decides.
+    fn accept_newton(&mut self, exact: bool, y_end: &State<f64>) -> Next {
+        if !exact {
+            return self.finish(Status::Ok);
+        }
+        let trusted = self.monodromy_trusted;
+        match self.multiplier {
+            Some(mu) if trusted && mu <= 1.0 - UNSTABLE_MARGIN => return self.finish(Status::Ok),
+            Some(mu) if trusted && mu < 1.0 + UNSTABLE_MARGIN => {}
+            _ if !trusted && self.monodromies < MAX_MONODROMIES => {
+                return self.probe(self.x, *y_end);
+            }
+            _ => {}
+        }
+        let start = self.fallback.unwrap_or(*y_end);
+        self.error = f64::INFINITY;
+        self.start_plain(start)
+    }
+
+    /// Whether plain settling has come close enough to a period-1 orbit for Newton steps with
+    /// its true monodromy: the residual's envelope over the last 4 windows is below
+    /// 1/[`NEAR_ORBIT_REDUCTION`] of that over the first 4 of this stretch of plain settling.
+    fn near_orbit(&self) -> bool {
+        let k = self.steps.len();
+        if !(8..HISTORY).contains(&k) {
+            return false;
+        }
+        let first = self.steps[..4].iter().copied().fold(0.0, f64::max);
+        let last = self.steps[k - 4..].iter().copied().fold(0.0, f64::max);
+        last * NEAR_ORBIT_REDUCTION <= first
+    }
+
+    /// Starts the finite-difference columns of the true monodromy about `base`, whose end
+    /// state is `base_end`.
+    fn probe(&mut self, base: State<f64>, base_end: State<f64>) -> Next {
+        let mut next = base;
+        next[0] += perturbation(0);
+        self.phase = Phase::Probe {
+            base,
+            base_end,
+            col: 0,
+            columns: Box::new([[0.0; N_STATE]; N_STATE]),
+        };
+        Next::Period(next)
+    }
+
+    /// Switches to plain settling from `start`, with a fresh history.
+    fn start_plain(&mut self, start: State<f64>) -> Next {
+        self.phase = Phase::Plain { n: 1, count: 0 };
+        self.sections = Sections::default();
+        self.plain_periods = 0;
+        self.window = 1;
+        self.prev = None;
+        self.changes.clear();
+        self.steps.clear();
+        self.residuals.clear();
+        self.sensitivity.clear();
+        self.x = start;
+        Next::Period(start)
+    }
+
+    /// Records a window's measures `m`, the norm of its residual and of the step taken after it.
+    fn record_window(&mut self, m: &Measures, residual: f64, step: f64) {
+        let m = m.to_array();
         let change = match self.prev {
             None => f64::INFINITY,
             Some(prev) => STEADY_MEASURES
@@ -417,33 +814,139 @@ impl SteadySolver {
                 .map(|&i| relative_change(m[i], prev[i]))
                 .fold(0.0, f64::max),
         };
-        self.changes = [self.changes[1], change];
         self.prev = Some(m);
-        self.error = estimate(self.changes);
-        self.settled = self.error <= self.options.tol;
-        let residual: State<f64> = std::array::from_fn(|i| y_end[i] - self.x[i]);
-        let norm = weighted_norm(&residual);
-        if self.settled || self.periods > self.options.max_settle_periods {
-            // the window that was just measured started from x
-            self.periods -= 1;
-            return Next::Finish;
+        if let (Some(&before), true) = (self.steps.last(), change.is_finite()) {
+            push_capped(
+                &mut self.sensitivity,
+                if before > 0.0 { change / before } else { 0.0 },
+            );
         }
-        // A step must at least halve the residual; otherwise the linear model does not hold
-        // (tooth separation, a subharmonic) and the point goes on by plain settling.
-        if let Some(before) = self.last_norm {
-            if norm.is_nan() || norm >= 0.5 * before {
-                self.plain = true;
+        push_capped(&mut self.changes, change);
+        push_capped(&mut self.steps, step);
+        push_capped(&mut self.residuals, residual);
+    }
+
+    /// The estimate of a Newton-type search (docs/model.md §7b): trusted once the last two
+    /// residuals each shrank by half (or lie at rounding level), so that the distance to the
+    /// orbit is at most twice the latest step; then the larger of the measures' own estimate
+    /// and that distance mapped to the measures by their observed sensitivity.
+    fn newton_estimate(&self) -> f64 {
+        let k = self.residuals.len();
+        if k < 3 {
+            return f64::INFINITY;
+        }
+        let r = &self.residuals[k - 3..];
+        let shrank = |a: f64, b: f64| b <= 0.5 * a || b <= RESIDUAL_FLOOR;
+        if !(shrank(r[0], r[1]) && shrank(r[1], r[2])) {
+            return f64::INFINITY;
+        }
+        let (s1, s2) = (self.steps[k - 2], self.steps[k - 1]);
+        let c = self.changes.len();
+        let (before, last) = (self.changes[c - 2], self.changes[c - 1]);
+        let mut by_measures = estimate([before, last]);
+        if by_measures.is_infinite() && s1 <= RESIDUAL_FLOOR && s2 <= RESIDUAL_FLOOR {
+            // at rounding level the changes no longer contract: each bounds the error
+            by_measures = before.max(last);
+        }
+        let tail = &self.sensitivity[self.sensitivity.len().saturating_sub(2)..];
+        let sensitivity = tail.iter().copied().fold(0.0, f64::max);
+        by_measures.max(2.0 * sensitivity * s2)
+    }
+
+    /// The estimate of plain settling (docs/model.md §7b): the contraction ρ of the residual's
+    /// envelope over the last 2K windows, K = max(8, windows/4), bounds the distance to the
+    /// orbit by envelope/(1 − ρ), mapped to the measures by their largest observed
+    /// sensitivity; infinite while fewer than 2K windows exist or the envelope does not shrink.
+    fn plain_estimate(&self) -> f64 {
+        let k = self.steps.len();
+        let window = 8.max(k / 4);
+        if k < 2 * window {
+            return f64::INFINITY;
+        }
+        let envelope = |a: usize, b: usize| self.steps[a..b].iter().copied().fold(0.0, f64::max);
+        let now = envelope(k - window, k);
+        let before = envelope(k - 2 * window, k - window);
+        if now.is_nan() || now >= before {
+            return f64::INFINITY;
+        }
+        let rho = (now / before).powf(1.0 / window as f64);
+        let tail = &self.sensitivity[self.sensitivity.len().saturating_sub(window)..];
+        let sensitivity = tail.iter().copied().fold(0.0, f64::max);
+        let last = *self.changes.last().unwrap_or(&f64::INFINITY);
+        last.max(sensitivity * now / (1.0 - rho))
+    }
+
+    /// The motion of a point in plain settling that has not settled, decided once enough
+    /// sections exist (docs/model.md §7c): `Chaotic` when the 0-1 test's K ≥ [`CHAOS_K`],
+    /// `QuasiPeriodic` when K ≤ [`REGULAR_K`], no period-n orbit repeats and the residual no
+    /// longer shrinks; otherwise undecided (`None`).
+    fn decide(&self) -> Option<Status> {
+        let p = self.plain_periods;
+        if p < DECIDE_AFTER_PERIODS || (p - DECIDE_AFTER_PERIODS) % 64 >= self.window as u32 {
+            return None;
+        }
+        if self.window > 1 {
+            // a subharmonic being approached
+            return None;
+        }
+        let obs = &self.sections.observable;
+        let k = crate::motion::zero_one_k(&obs[obs.len() - DECIDE_SAMPLES..])?;
+        if k >= CHAOS_K {
+            return Some(Status::Chaotic);
+        }
+        if k <= REGULAR_K && self.sections.period_multiple().is_none() {
+            let n = self.steps.len();
+            let half = n / 2;
+            let envelope =
+                |a: usize, b: usize| self.steps[a..b].iter().copied().fold(0.0, f64::max);
+            // an invariant circle: the residual keeps its size
+            if n >= 32 && envelope(half, n) >= 0.5 * envelope(0, half) {
+                return Some(Status::QuasiPeriodic);
             }
         }
-        self.x = if self.plain {
-            *y_end
-        } else {
-            let s = self.pre.step(&residual);
-            self.last_norm = Some(norm);
-            std::array::from_fn(|i| self.x[i] + s[i])
-        };
-        Next::Period(self.x)
+        None
     }
+}
+
+/// The largest modulus of the eigenvalues of a monodromy matrix `m`, the one nearest 1 (the
+/// neutral multiplier of the conserved η + θ1) aside; `None` when the eigenvalues cannot be
+/// computed.
+pub fn largest_multiplier(m: &Mat<f64>) -> Option<f64> {
+    let values = m.eigenvalues().ok()?;
+    let neutral = values
+        .iter()
+        .enumerate()
+        .min_by(|a, b| {
+            let da = (a.1.re - 1.0).hypot(a.1.im);
+            let db = (b.1.re - 1.0).hypot(b.1.im);
+            da.total_cmp(&db)
+        })?
+        .0;
+    let largest = values
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i != neutral)
+        .map(|(_, v)| v.re.hypot(v.im))
+        .fold(0.0, f64::max);
+    largest.is_finite().then_some(largest)
+}
+
+/// The norm of a state difference with each value scaled by a typical amplitude of its kind:
+/// angles 1e-6 rad, translations 1e-9 m, angular rates 1e-3 rad/s, translation rates 1e-6 m/s.
+pub fn weighted_norm(r: &State<f64>) -> f64 {
+    r.iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let scale = match i {
+                0..=6 | 30 => 1e-6,
+                7..=14 => 1e-9,
+                15..=21 => 1e-3,
+                _ => 1e-6,
+            };
+            (v / scale) * (v / scale)
+        })
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// |a − b| / |a|, 0 when both are 0.
