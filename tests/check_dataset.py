@@ -8,7 +8,7 @@
   lies beside it; tests/check_readers.py runs every reader's one-liner);
 - columns: point_id (uint64), the varied parameters, every section-10 measure (float64), the
   order amplitudes of the sweep's `orders` (float64, `unit`, `signal`, `order` in their
-  metadata), the joint-angle rule's two excitations, how each answer was reached (steady_error, settle_periods, dt_used_s, set_steps), status
+  metadata), the joint-angle rule's two excitations, how each answer was reached (steady_error, settle_periods, period_multiple, dt_used_s, set_steps), status
   (string); every float column carries its unit in the field metadata;
 - the row count equals summary.json's points; the file metadata holds the configuration,
   the engine version and the seed;
@@ -30,7 +30,7 @@ MEASURES = [
     "mesh_force_mean_n", "mesh_force_amp_n", "dte_rms_m",
     "contact_loss_frac", "backside_contact_frac", "pinion_speed_fluct_rpm",
 ]
-STEADY = ["steady_error", "settle_periods", "dt_used_s", "set_steps"]
+STEADY = ["steady_error", "settle_periods", "period_multiple", "dt_used_s", "set_steps"]
 JOINTS = ["joint_torsional_accel_rad_s2", "joint_inertial_accel_rad_s2"]
 
 
@@ -66,7 +66,11 @@ def main(d: str, sweep: str) -> None:
     assert b"drivesweep.config" in meta and b"drivesweep.engine_version" in meta, meta.keys()
     assert meta[b"drivesweep.seed"].decode() == str(resolved["seed"])
 
-    row = df.filter(pl.col("status") == "ok").sort("point_id").row(-1, named=True)
+    # the rows an analysis reads: `ok` in the periodic mode, `transient` in the fixed one
+    fixed = resolved.get("simulation", {}).get("periodic_steady_state") is False
+    analysed = "transient" if fixed else "ok"
+    assert df.schema["period_multiple"] == pl.UInt32
+    row = df.filter(pl.col("status") == analysed).sort("point_id").row(-1, named=True)
     args = [sweep, "simulate", "--json", "--orders", ",".join(str(o) for o in resolved["orders"])]
     for k, v in resolved["base"].items():
         args += ["--set", f"{k}={v}"]
@@ -76,7 +80,8 @@ def main(d: str, sweep: str) -> None:
     for k in variables:
         args += ["--set", f"{k}={row[k]!r}"]
     ref = json.loads(subprocess.run(args, check=True, capture_output=True, text=True).stdout)
-    assert ref["status"] == row["status"] == "ok"
+    assert ref["status"] == row["status"] == analysed
+    assert ref["period_multiple"] == row["period_multiple"]
     worst = 0.0
     for m in MEASURES:
         a, b = row[m], ref[m]

@@ -63,7 +63,8 @@ def main():
         t = time.time()
         rust = run([SWEEP, "simulate", "--json", *FIXED, *sets(overrides)])
         py = run([sys.executable, "tools/reference/model.py", *sets(overrides)])
-        assert rust["status"] == py["status"] == "ok", (rust["status"], py["status"])
+        # the fixed mode (which the reference implements): a transient, never `ok`
+        assert rust["status"] == py["status"] == "transient", (rust["status"], py["status"])
         worst, where = 0.0, None
         for key in MEASURES:
             a, b = rust[key], py[key]

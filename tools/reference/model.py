@@ -585,7 +585,9 @@ def simulate(m):
     out["contact_loss_frac"] = sum(1 for x in x_n_s if abs(x) <= m.b) / N_w
     out["backside_contact_frac"] = sum(1 for x in x_n_s if x < -m.b) / N_w
     out["pinion_speed_fluct_rpm"] = half_p2p(speed_P) * 60.0 / (2.0 * math.pi)
-    out["status"] = "ok"
+    # the fixed mode's result is a time history of fixed length, not a steady state
+    # (docs/model.md §7b, §10)
+    out["status"] = "transient"
     return out
 
 

@@ -19,7 +19,13 @@ const FIXED: [&str; 6] = [
 ];
 
 /// The keys after the measures that say how the answer was reached.
-const INFO_KEYS: [&str; 4] = ["steady_error", "settle_periods", "dt_used_s", "set_steps"];
+const INFO_KEYS: [&str; 5] = [
+    "steady_error",
+    "settle_periods",
+    "period_multiple",
+    "dt_used_s",
+    "set_steps",
+];
 
 fn simulate_json(args: &[&str]) -> serde_json::Map<String, serde_json::Value> {
     let mut all = vec!["simulate", "--json"];
@@ -57,14 +63,18 @@ fn simulate_json_has_the_section_10_keys_and_how_they_were_reached() {
     assert!((0.0..=1e-6).contains(&error), "{error}");
     let periods = obj["settle_periods"].as_u64().unwrap();
     assert!((1..=50).contains(&periods), "{periods}");
+    // an ordinary orbit of one shaft period T_p
+    assert_eq!(obj["period_multiple"], 1);
     assert_eq!(obj["dt_used_s"].as_f64().unwrap(), 1e-5);
     // 1500 rpm: T_p = 0.04 s, 4000 steps per period; the window is one more period
     assert_eq!(obj["set_steps"].as_u64().unwrap(), (periods + 1) * 4000);
 
-    // the fixed mode: no steady-state error or periods, (settle_s + window_s)/dt_s steps
+    // the fixed mode: a transient, never `ok`; no steady-state error (null: not applicable),
+    // periods or orbit; (settle_s + window_s)/dt_s steps
     let obj = simulate_json(&FIXED);
-    assert_eq!(obj["status"], "ok");
+    assert_eq!(obj["status"], "transient");
     assert!(obj["steady_error"].is_null() && obj["settle_periods"].is_null());
+    assert!(obj["period_multiple"].is_null());
     assert_eq!(obj["dt_used_s"].as_f64().unwrap(), 1e-5);
     assert_eq!(obj["set_steps"].as_u64().unwrap(), 3000);
 
@@ -76,10 +86,12 @@ fn simulate_json_has_the_section_10_keys_and_how_they_were_reached() {
     }
     assert!(obj["steady_error"].as_f64().unwrap() > 1e-6);
     assert_eq!(obj["settle_periods"], 2);
-    // after one period no estimate exists: +inf, written as null (JSON has no infinity)
+    assert!(obj["period_multiple"].is_null());
+    // after one period no estimate exists: infinite, written "infinite" (JSON has no
+    // infinity, and null means "not applicable", as in the fixed mode)
     let obj = simulate_json(&["--set", "max_settle_periods=1"]);
     assert_eq!(obj["status"], "not_settled");
-    assert!(obj["steady_error"].is_null());
+    assert_eq!(obj["steady_error"], "infinite");
 }
 
 #[test]
@@ -140,7 +152,7 @@ fn simulate_out_writes_measures_and_timeseries_with_units() {
     args.extend(FIXED);
     ok(&sweep(&args));
     let m = read_json(&out.join("measures.json"));
-    assert_eq!(m["status"], "ok");
+    assert_eq!(m["status"], "transient");
     let reader =
         SerializedFileReader::new(File::open(out.join("timeseries.parquet")).unwrap()).unwrap();
     let meta = reader.metadata();
@@ -332,4 +344,79 @@ fn modes_and_params_run() {
     ] {
         assert!(text.contains(n), "{n}");
     }
+}
+
+#[test]
+fn a_runup_says_its_ramp_and_checks_the_joints_at_its_highest_speed() {
+    // One joint at 6°: the torsional excitation ω²·θ² is 270.6 rad/s² at 1500 rpm (passes
+    // the 300 rad/s² limit) and 481.0 rad/s² at 2000 rpm (fails); speed_rpm (1000), which a
+    // run-up ignores, would pass with 120 rad/s².
+    let args = [
+        "--set",
+        "periodic_steady_state=false",
+        "--set",
+        "speed_rpm=1000",
+        "--set",
+        "runup_start_rpm=1500",
+        "--set",
+        "runup_end_rpm=2000",
+        "--set",
+        "runup_rate_rpm_per_s=1000",
+        "--set",
+        "settle_s=0.05",
+        "--set",
+        "window_s=0.5",
+        "--set",
+        "alpha1_deg=6",
+        "--set",
+        "alpha2_deg=0",
+        "--set",
+        "alpha3_deg=0",
+        "--orders",
+        "2",
+    ];
+    let mut all = vec!["simulate"];
+    all.extend(args);
+    let text = ok(&sweep(&all));
+    assert!(
+        text.contains("run-up 1500 → 2000 rpm at 1000 rpm/s"),
+        "{text}"
+    );
+    // order 2: 50 Hz at the start speed, 66.7 Hz at the top
+    let line = |start: &str| {
+        text.lines()
+            .find(|l| l.trim_start().starts_with(start))
+            .unwrap_or_else(|| panic!("no line `{start}`: {text}"))
+            .to_string()
+    };
+    assert!(line("frequency at 1500 rpm").contains("50.0Hz"), "{text}");
+    assert!(line("frequency at 2000 rpm").contains("66.7Hz"), "{text}");
+    assert!(!text.contains("frequency at this speed"), "{text}");
+    let rule = line("torsional excitation");
+    assert!(rule.contains("481.") && rule.contains("FAIL"), "{rule}");
+    assert!(text.contains("highest speed 2000 rpm"), "{text}");
+    assert!(text.contains("transient"), "{text}");
+    let obj = simulate_json(&args);
+    assert_eq!(obj["status"], "transient");
+    assert_eq!(obj["joint_rule_ok"], false);
+    let t = obj["joint_torsional_accel_rad_s2"].as_f64().unwrap();
+    assert!((t - 481.03).abs() < 0.01, "{t}");
+    // the same joints at the start speed alone pass
+    let obj = simulate_json(&[
+        "--set",
+        "periodic_steady_state=false",
+        "--set",
+        "speed_rpm=1500",
+        "--set",
+        "settle_s=0.05",
+        "--set",
+        "window_s=0.05",
+        "--set",
+        "alpha1_deg=6",
+        "--set",
+        "alpha2_deg=0",
+        "--set",
+        "alpha3_deg=0",
+    ]);
+    assert_eq!(obj["joint_rule_ok"], true);
 }

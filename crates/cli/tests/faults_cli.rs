@@ -315,7 +315,8 @@ fn sigterm_stops_at_a_chunk_removes_the_partial_and_resume_completes() {
     let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["parts_kept"], complete as u64);
     assert_eq!(summary["points"], 120);
-    assert_eq!(summary["ok"], 120);
+    // the fixed mode: every point a transient
+    assert_eq!(summary["transient"], 120);
 }
 
 /// A tmpfs of `kib` KiB mounted at `dir`, when this machine lets the test mount one.

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use arrow::array::{Array, Float64Array, StringArray, UInt64Array};
+use arrow::array::{Array, Float64Array, StringArray, UInt32Array, UInt64Array};
 use common::{
     assert_clear_error, ok, read_json, read_table, s, stderr, sweep, sweep_command, sweep_out,
     u64_column, unit, write, SMALL,
@@ -51,6 +51,12 @@ fn read_dataset(dir: &Path) -> (Rows, Vec<arrow::datatypes::FieldRef>) {
                     } else {
                         a.value(r).to_string()
                     }
+                } else if let Some(a) = col.as_any().downcast_ref::<UInt32Array>() {
+                    if a.is_null(r) {
+                        "null".to_string()
+                    } else {
+                        a.value(r).to_string()
+                    }
                 } else {
                     panic!("unexpected column type {:?}", f.data_type())
                 };
@@ -70,7 +76,8 @@ fn f64_of(row: &[(String, String)], name: &str) -> f64 {
     f64::from_bits(u64::from_str_radix(v, 16).unwrap())
 }
 
-/// A column's value as written by [`read_dataset`] (`null`, a uint64, a status, or float bits).
+/// A column's value as written by [`read_dataset`] (`null`, a uint64 or uint32, a status, or
+/// float bits).
 fn raw_of<'a>(row: &'a [(String, String)], name: &str) -> &'a str {
     &row.iter()
         .find(|(n, _)| n == name)
@@ -83,9 +90,10 @@ fn u64_of(row: &[(String, String)], name: &str) -> u64 {
 }
 
 /// The columns after the measures, with their Arrow types and units.
-const INFO_COLUMNS: [(&str, arrow::datatypes::DataType, &str); 4] = [
+const INFO_COLUMNS: [(&str, arrow::datatypes::DataType, &str); 5] = [
     ("steady_error", arrow::datatypes::DataType::Float64, "-"),
     ("settle_periods", arrow::datatypes::DataType::UInt64, "-"),
+    ("period_multiple", arrow::datatypes::DataType::UInt32, "-"),
     ("dt_used_s", arrow::datatypes::DataType::Float64, "s"),
     ("set_steps", arrow::datatypes::DataType::UInt64, "-"),
 ];
@@ -135,6 +143,8 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
     for row in rows.values() {
         assert_eq!(raw_of(row, "status"), "ok");
         assert!(f64_of(row, "steady_error") <= 1e-6);
+        // smooth points: an ordinary orbit of one period
+        assert_eq!(u64_of(row, "period_multiple"), 1);
         let periods = u64_of(row, "settle_periods");
         // 1500 rpm: 4000 steps per period, settling and a one-period window
         assert_eq!(u64_of(row, "set_steps"), (periods + 1) * 4000);
@@ -156,7 +166,8 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
     assert_eq!(summary["mode"], "periodic_steady_state");
     assert_eq!(
         summary["status_counts"],
-        serde_json::json!({"ok": 6, "not_settled": 0, "implausible": 0, "diverged": 0, "invalid": 0})
+        serde_json::json!({"ok": 6, "not_settled": 0, "quasi_periodic": 0, "chaotic": 0,
+            "transient": 0, "implausible": 0, "diverged": 0, "invalid": 0})
     );
     // the cost from the points' own set_steps
     let steps: Vec<u64> = rows.values().map(|r| u64_of(r, "set_steps")).collect();
@@ -195,6 +206,7 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(j["set_steps"], u64_of(row, "set_steps"));
     assert_eq!(j["settle_periods"], u64_of(row, "settle_periods"));
+    assert_eq!(j["period_multiple"], u64_of(row, "period_multiple"));
     for m in MEASURE_NAMES {
         let (a, b) = (f64_of(row, m), j[m].as_f64().unwrap());
         let scale = a.abs().max(b.abs());
@@ -561,13 +573,16 @@ design:
         // steady_tol is the default 1e-6
         assert!(f64_of(row, "steady_error") > 1e-6);
         assert_eq!(u64_of(row, "settle_periods"), 2);
+        // no orbit reached
+        assert_eq!(raw_of(row, "period_multiple"), "null");
         assert_eq!(u64_of(row, "set_steps"), 3 * 4000);
     }
     let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["not_settled"], 4);
     assert_eq!(
         summary["status_counts"],
-        serde_json::json!({"ok": 0, "not_settled": 4, "implausible": 0, "diverged": 0, "invalid": 0})
+        serde_json::json!({"ok": 0, "not_settled": 4, "quasi_periodic": 0, "chaotic": 0,
+            "transient": 0, "implausible": 0, "diverged": 0, "invalid": 0})
     );
     assert_eq!(summary["mean_set_steps_per_point"], 12_000.0);
     assert_eq!(summary["max_set_steps_per_point"], 12_000);
@@ -612,7 +627,7 @@ design:
     // the figures' aggregation takes the measures of ok rows only
     let mi = drivesweep_sweep::check_measure("reducer_torsion_deg").unwrap();
     let agg = drivesweep_sweep::aggregate_sweep(&out, 100, mi).unwrap();
-    assert_eq!((agg.rows, agg.ok), (6, settled));
+    assert_eq!((agg.rows, agg.analysed), (6, settled));
     assert_eq!(agg.not_settled, unsettled.len() as u64);
     for s in &agg.sample {
         let is_unsettled = unsettled.contains(&s.point_id);
@@ -642,7 +657,7 @@ design:
 }
 
 #[test]
-fn the_fixed_mode_has_no_steady_state_columns_and_a_fixed_cost() {
+fn the_fixed_mode_is_transient_without_steady_state_columns_and_at_a_fixed_cost() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write(
         tmp.path(),
@@ -660,15 +675,28 @@ design:
     let (rows, _) = read_dataset(&out);
     assert_eq!(rows.len(), 4);
     for row in rows.values() {
-        assert_eq!(status_of(row), "ok");
+        // a time history of fixed length, not a steady state: `transient`, never `ok`
+        assert_eq!(status_of(row), "transient");
+        // not applicable (null), where an infinite estimate would be +inf
         assert_eq!(raw_of(row, "steady_error"), "null");
         assert_eq!(raw_of(row, "settle_periods"), "null");
+        assert_eq!(raw_of(row, "period_multiple"), "null");
         assert_eq!(f64_of(row, "dt_used_s"), 1e-5);
         // (settle_s + window_s)/dt_s
         assert_eq!(u64_of(row, "set_steps"), 2000);
     }
     let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["mode"], "fixed");
+    assert_eq!(
+        (&summary["ok"], &summary["transient"]),
+        (&serde_json::json!(0), &serde_json::json!(4))
+    );
+    assert_eq!(summary["status_counts"]["transient"], 4);
+    // and the analyses read its transient rows as a periodic study's ok ones
+    let mi = drivesweep_sweep::check_measure("reducer_torsion_deg").unwrap();
+    let agg = drivesweep_sweep::aggregate_sweep(&out, 100, mi).unwrap();
+    assert_eq!((agg.rows, agg.analysed, agg.unsettled()), (4, 4, 0));
+    assert!(agg.sample.iter().all(|s| s.measures[mi].is_finite()));
     assert_eq!(summary["steps_per_point"], 2000);
     assert_eq!(summary["mean_set_steps_per_point"], 2000.0);
     assert_eq!(summary["set_steps"], 8000);

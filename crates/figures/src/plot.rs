@@ -271,11 +271,13 @@ fn plot_sweep(dir: &Path, figures: &Path, measure: Option<&str>) -> anyhow::Resu
     let measure = measure.unwrap_or("reducer_torsion_deg");
     let mi = check_measure(measure)?;
     let agg = aggregate_sweep(dir, SCATTER_POINTS, mi)?;
-    if agg.not_settled > 0 {
+    if agg.unsettled() > 0 {
         eprintln!(
-            "note: {} of {} rows are `not_settled` (no periodic steady state within \
-             max_settle_periods); their measures are left out of the figures",
-            agg.not_settled, agg.rows
+            "note: {} of {} rows reached no periodic steady state ({}); their measures are left \
+             out of the figures",
+            agg.unsettled(),
+            agg.rows,
+            agg.unsettled_words()
         );
     }
     let names = drivesweep_model::MEASURE_NAMES;
@@ -406,10 +408,10 @@ fn scatter_matrix(
     } else {
         format!("{} points; diagonal: the measure itself", agg.sample.len())
     };
-    if agg.not_settled > 0 {
+    if agg.unsettled() > 0 {
         subtitle.push_str(&format!(
-            "; {} not-settled rows left out (grey)",
-            agg.not_settled
+            "; {} rows without a steady state left out (grey)",
+            agg.unsettled()
         ));
     }
     // the axis range of variable k: the sampled values, or the levels and their cells

@@ -251,12 +251,14 @@ struct TopPoints {
     any_tie: bool,
     /// Rows read.
     read: u64,
-    /// Rows with status `not_settled` (left out of the table).
-    not_settled: u64,
+    /// Rows that reached no periodic steady state, by status: `not_settled`,
+    /// `quasi_periodic`, `chaotic` (left out of the table).
+    unsettled: [(&'static str, u64); 3],
 }
 
-/// The `TOP` ok points with the smallest value of measure `mi`, in the order of [`Best`]
-/// (streamed, never all held); rows of any other status (`not_settled`, `diverged`,
+/// The `TOP` analysed points (`ok`, or `transient` in a fixed-mode sweep) with the smallest
+/// value of measure `mi`, in the order of [`Best`] (streamed, never all held); rows of any
+/// other status (`not_settled`, `quasi_periodic`, `chaotic`, `implausible`, `diverged`,
 /// `invalid`) are left out.
 fn top_points(dir: &Path, mi: usize) -> anyhow::Result<TopPoints> {
     let cfg = read_sweep_yaml(dir)?;
@@ -269,7 +271,9 @@ fn top_points(dir: &Path, mi: usize) -> anyhow::Result<TopPoints> {
             .expect("tie-breakers are measures")
     });
     let mut best = Best::default();
-    let (mut read, mut not_settled) = (0u64, 0u64);
+    let analysed = drivesweep_sweep::analysed_status(&cfg);
+    let mut read = 0u64;
+    let mut unsettled = [("not_settled", 0u64), ("quasi_periodic", 0), ("chaotic", 0)];
     for_each_dataset_batch(dir, "sweep report", |b| {
         let ids = u64_col(b, "point_id")?;
         let status = str_col(b, "status")?;
@@ -284,12 +288,13 @@ fn top_points(dir: &Path, mi: usize) -> anyhow::Result<TopPoints> {
         for r in 0..b.num_rows() {
             read += 1;
             match status.value(r) {
-                "ok" => {}
-                "not_settled" => {
-                    not_settled += 1;
+                s if s == analysed => {}
+                s => {
+                    if let Some(c) = unsettled.iter_mut().find(|(label, _)| *label == s) {
+                        c.1 += 1;
+                    }
                     continue;
                 }
-                _ => continue,
             }
             let v = get(mcols[mi], r);
             if !v.is_finite() {
@@ -330,7 +335,7 @@ fn top_points(dir: &Path, mi: usize) -> anyhow::Result<TopPoints> {
         ties_beyond: best.ties_beyond,
         any_tie,
         read,
-        not_settled,
+        unsettled,
     })
 }
 
@@ -491,13 +496,16 @@ pub fn report(dir: &Path, measure: Option<&str>) -> anyhow::Result<PathBuf> {
     }
     if kind == ResultKind::Sweep {
         let top = top_points(dir, mi)?;
-        if top.not_settled > 0 {
+        let unsettled: u64 = top.unsettled.iter().map(|(_, n)| n).sum();
+        if unsettled > 0 {
             let _ = writeln!(
                 html,
-                "<p><strong>{} of {} points did not settle</strong> (status <code>not_settled</code>: \
-                 no periodic steady state within <code>max_settle_periods</code>); their measures \
-                 are left out of the figures and of the table below.</p>",
-                top.not_settled, top.read
+                "<p><strong>{} of {} points did not settle</strong> onto a periodic steady state \
+                 within <code>max_settle_periods</code> ({}); their measures are left out of the \
+                 figures and of the table below.</p>",
+                unsettled,
+                top.read,
+                escape(&drivesweep_sweep::unsettled_words(&top.unsettled).replace('`', ""))
             );
         }
         let _ = writeln!(

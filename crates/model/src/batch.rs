@@ -29,8 +29,9 @@ use crate::steady::{Next, Period, RunInfo, SteadyOptions, SteadySolver};
 /// The outcome of one parameter set in a batch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SetOutcome {
-    /// `ok`, `not_settled` (periodic mode), `implausible`, or `diverged` when a state or a
-    /// measure became non-finite: the rule of [`classify`], as on the scalar path.
+    /// `ok`, `not_settled`, `quasi_periodic`, `chaotic` (periodic mode), `transient` (fixed
+    /// mode), `implausible`, or `diverged` when a state or a measure became non-finite: the
+    /// rule of [`classify`], as on the scalar path.
     pub status: Status,
     /// The section-10 measures; `None` when diverged.
     pub measures: Option<Measures>,

@@ -13,8 +13,9 @@ use crate::steady::{Next, Period, RunInfo, SteadyOptions, SteadySolver};
 /// What one scalar simulation returns.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Outcome {
-    /// `ok`, `not_settled` (periodic mode), `implausible` ([`crate::measures::Plausibility`]),
-    /// or `diverged` when a state or a measure became non-finite ([`classify`]).
+    /// `ok`, `not_settled`, `quasi_periodic`, `chaotic` (periodic mode), `transient` (fixed
+    /// mode and run-ups), `implausible` ([`crate::measures::Plausibility`]), or `diverged`
+    /// when a state or a measure became non-finite ([`classify`]).
     pub status: Status,
     /// The section-10 measures; `None` when the run diverged.
     pub measures: Option<Measures>,
@@ -230,8 +231,10 @@ pub fn run_scalar(d: &Derived<f64>, sim: &Simulation, observe: impl FnMut(&Sampl
 }
 
 /// [`run_scalar`] measuring `orders` (their phase from the window's first sample). A run-up
-/// (`ramp_accel` > 0) is stepped by [`Ramped`]; its section-10 measures and orders describe
-/// the whole ramp (read a run-up by its order tracking instead).
+/// (`ramp_accel` > 0) is stepped by [`Ramped`]; its torsion and speed fluctuation are measured
+/// about the ramp's own rigid rotation ([`Ramped::angle`], [`Ramped::omega`]; docs/model.md
+/// §10), its other measures and its orders describe the whole ramp (read a run-up by its
+/// order tracking).
 pub fn run_scalar_with(
     d: &Derived<f64>,
     sim: &Simulation,
@@ -243,15 +246,18 @@ pub fn run_scalar_with(
             d,
             start_s: sim.settle_s,
         };
-        fixed_run(&ramped, d, sim, orders, observe)
+        fixed_run(&ramped, Some(&ramped), d, sim, orders, observe)
     } else {
-        fixed_run(&Driveline(d), d, sim, orders, observe)
+        fixed_run(&Driveline(d), None, d, sim, orders, observe)
     }
 }
 
-/// The fixed-mode time loop of [`run_scalar_with`] over the system `sys`.
+/// The fixed-mode time loop of [`run_scalar_with`] over the system `sys`; `ramp` is the
+/// run-up's ramp, the rotation its torsion and speed fluctuation are measured about (`None`:
+/// the uniform rotation at Ω).
 fn fixed_run<S: OdeSystem<f64, N_STATE, Aux = Aux<f64>>>(
     sys: &S,
+    ramp: Option<&Ramped<'_>>,
     d: &Derived<f64>,
     sim: &Simulation,
     orders: &OrderList,
@@ -281,8 +287,16 @@ fn fixed_run<S: OdeSystem<f64, N_STATE, Aux = Aux<f64>>>(
             aux,
         });
         if n >= settle {
-            acc.measures
-                .add(t, &y_n, &k1, &aux, d.omega, d.half_backlash);
+            match ramp {
+                Some(r) => {
+                    let (angle, speed) = r.pinion_reference(t);
+                    acc.measures
+                        .add_about(angle, speed, &y_n, &k1, &aux, d.half_backlash)
+                }
+                None => acc
+                    .measures
+                    .add(t, &y_n, &k1, &aux, d.omega, d.half_backlash),
+            }
             acc.orders.add(&rot, t, &y_n, &k1, &aux, d.omega);
         }
         if !state_is_sound(d, &y, &k1) {

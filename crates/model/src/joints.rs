@@ -52,7 +52,8 @@ pub const JOINT_MEASURE_UNITS: [&str; 2] = ["rad/s²", "rad/s²"];
 /// The joint-angle design rule evaluated for one parameter set (see the module overview).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointCheck {
-    /// Shaft speed ω, the input speed of joint 1 (`speed_rpm`·2π/60) \[rad/s\].
+    /// Shaft speed ω, the input speed of joint 1 ([`checked_speed_rpm`]·2π/60: `speed_rpm`, or
+    /// a run-up's highest speed) \[rad/s\].
     pub shaft_speed_rad_s: f64,
     /// Effective angle θe of the three joints together, sqrt|Σ α_j²·e^{2iφ_j}| \[°\].
     pub effective_angle_deg: f64,
@@ -86,10 +87,22 @@ impl JointCheck {
     }
 }
 
+/// The shaft speed the joint-angle rule is checked at \[rpm\]: `speed_rpm`, or for a run-up
+/// (`runup_rate_rpm_per_s` > 0, which ignores `speed_rpm`) the highest speed it reaches, the
+/// larger of `runup_start_rpm` and `runup_end_rpm`: the excitations grow with ω².
+pub fn checked_speed_rpm(p: &Params) -> f64 {
+    if p.runup_rate_rpm_per_s > 0.0 {
+        p.runup_start_rpm.max(p.runup_end_rpm)
+    } else {
+        p.speed_rpm
+    }
+}
+
 /// Evaluates the joint-angle design rule for `p`: joint angles `alpha1_deg`–`alpha3_deg`,
-/// phases `joint1_phase_deg`–`joint3_phase_deg`, shaft speed `speed_rpm`.
+/// phases `joint1_phase_deg`–`joint3_phase_deg`, at the shaft speed [`checked_speed_rpm`]
+/// (`speed_rpm`, or a run-up's highest speed).
 pub fn joint_check(p: &Params) -> JointCheck {
-    let omega = p.speed_rpm * std::f64::consts::TAU / 60.0;
+    let omega = checked_speed_rpm(p) * std::f64::consts::TAU / 60.0;
     let alpha = [p.alpha1_deg, p.alpha2_deg, p.alpha3_deg].map(f64::to_radians);
     let phi = [p.joint1_phase_deg, p.joint2_phase_deg, p.joint3_phase_deg].map(f64::to_radians);
     // Joint j adds (α_j²/2)·cos 2(θ + φ_j) to the chain's velocity ratio (docs/model.md §2,
@@ -222,6 +235,31 @@ mod tests {
             joint_check(&params([3.0; 3], [0.0; 3], 0.0)).torsional_rad_s2,
             0.0
         );
+    }
+
+    #[test]
+    fn a_runup_is_checked_at_the_highest_speed_it_reaches() {
+        // One joint at 6°: ω²·θ² = 270.6 rad/s² at 1500 rpm (passes the 300 rad/s² limit),
+        // 481.0 rad/s² at 2000 rpm (fails). A run-up 1500 → 2000 rpm ignores speed_rpm (here
+        // 1000 rpm, where it would pass with 120 rad/s²) and must fail at its end speed.
+        let angle = (6.0f64).to_radians();
+        let at = |rpm: f64| (rpm * TAU / 60.0).powi(2) * angle * angle;
+        assert!(at(1500.0) < TORSIONAL_LIMIT_RAD_S2 && at(2000.0) > TORSIONAL_LIMIT_RAD_S2);
+        let start = joint_check(&params([6.0, 0.0, 0.0], [0.0; 3], 1500.0));
+        assert!(start.torsional_ok(), "{start:?}");
+        let mut runup = params([6.0, 0.0, 0.0], [0.0; 3], 1000.0);
+        runup.runup_start_rpm = 1500.0;
+        runup.runup_end_rpm = 2000.0;
+        runup.runup_rate_rpm_per_s = 250.0;
+        assert_eq!(checked_speed_rpm(&runup), 2000.0);
+        let c = joint_check(&runup);
+        assert!(close(c.torsional_rad_s2, at(2000.0), 1e-14), "{c:?}");
+        assert!(close(c.shaft_speed_rad_s, 2000.0 * TAU / 60.0, 1e-15));
+        assert!(!c.torsional_ok(), "{c:?}");
+        // no run-up: the rule is that of speed_rpm, whatever the run-up's speeds say
+        runup.runup_rate_rpm_per_s = 0.0;
+        assert_eq!(checked_speed_rpm(&runup), 1000.0);
+        assert!(joint_check(&runup).torsional_ok());
     }
 
     /// Peak over one revolution of |d²θ_out/dθ²|·ω² for the chain joint 1 → joint 2 →

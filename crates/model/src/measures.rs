@@ -339,8 +339,11 @@ impl<T: Real> MeasureAccumulator<T> {
         };
     }
 
-    /// Adds the sample at time `t` \[s\]: state `y`, its derivative `dy` and the mesh quantities
-    /// `aux`, all from the right-hand side at (t, y). `omega` is Ω [rad/s], `half_backlash` b \[m\].
+    /// Adds the sample at time `t` \[s\] of a run at the constant speed `omega` Ω \[rad/s\]:
+    /// state `y`, its derivative `dy` and the mesh quantities `aux`, all from the right-hand
+    /// side at (t, y); `half_backlash` is b \[m\]. The torsion is measured about the uniform
+    /// rotation Ω·t and the speed fluctuation is that of θP' itself (its half peak-to-peak is
+    /// that of θP' − Ω): [`Self::add_about`] with the reference angle Ω·t and speed 0.
     #[inline(always)]
     pub fn add(
         &mut self,
@@ -351,16 +354,34 @@ impl<T: Real> MeasureAccumulator<T> {
         omega: T,
         half_backlash: T,
     ) {
+        // θP' − 0 is θP' bitwise: the constant-speed measures are those of before
+        self.add_about(omega * t, T::splat(0.0), y, dy, aux, half_backlash);
+    }
+
+    /// Adds a sample measured about a reference rotation (docs/model.md §10): the torsion is
+    /// θP − `angle_ref` \[rad\] and the speed fluctuation θP' − `speed_ref` \[rad/s\], the
+    /// reference's angle and speed at the sample's time (a run-up's ramp, say); `y`, `dy`,
+    /// `aux` and `half_backlash` b \[m\] as for [`Self::add`].
+    #[inline(always)]
+    pub fn add_about(
+        &mut self,
+        angle_ref: T,
+        speed_ref: T,
+        y: &State<T>,
+        dy: &State<T>,
+        aux: &Aux<T>,
+        half_backlash: T,
+    ) {
         use idx::*;
         let one = T::splat(1.0);
         let zero = T::splat(0.0);
-        self.torsion.add(y[THETA_P] - omega * t);
+        self.torsion.add(y[THETA_P] - angle_ref);
         self.yp.add(y[YP]);
         self.zp.add(y[ZP]);
         self.yg.add(y[YG]);
         self.zg.add(y[ZG]);
         self.force.add(aux.mesh_force);
-        self.pinion_speed.add(y[THETA_P + N_DOF]);
+        self.pinion_speed.add(y[THETA_P + N_DOF] - speed_ref);
         let (ay, az) = (dy[YM + N_DOF], dy[ZM + N_DOF]);
         self.accel_y_peak = self.accel_y_peak.max(ay.abs());
         self.accel_z_peak = self.accel_z_peak.max(az.abs());

@@ -65,6 +65,103 @@ impl Ramped<'_> {
         let (into, past) = self.phases(t);
         d.omega * t + 0.5 * d.ramp_accel * into * into + d.ramp_accel * d.ramp_duration_s * past
     }
+
+    /// The pinion's quasi-static motion on the ramp at `t` \[s\]: its angle \[rad\] and speed
+    /// \[rad/s\] when the driveline follows the ramp without vibrating (docs/model.md §4b,
+    /// §10), the reference its torsion and speed fluctuation are measured about:
+    ///
+    /// - the rigid rotation the governor gives the whole driveline (inertia J_eq, §4):
+    ///   θ_ref − e, e the governor's lag, J_eq·e'' + Kp·e' + Ki·e = J_eq·Ω'(t) from rest, so
+    ///   the rigid acceleration is α = (Kp·e' + Ki·e)/J_eq (e → a/ω_c² on the ramp, 0 after);
+    /// - less the shafts' wind-up under the torque that accelerates what lies beyond them,
+    ///   α·(D1/k1 + D2/k2 + D3/k3), D3 = J6 + (J7 + J8 + J9)/i², D2 = J4 + J5 + D3,
+    ///   D1 = J2 + J3 + D2 (the brakes' torque is constant; the Cardan ratios taken as 1).
+    ///
+    /// Without a ramp (or before it) this is the uniform rotation Ω·t at Ω.
+    pub fn pinion_reference(&self, t: f64) -> (f64, f64) {
+        let d = self.d;
+        let ratio = d.lambda_p / d.lambda_g;
+        let d3 =
+            1.0 / d.inv_j6 + (1.0 / d.inv_j7 + 1.0 / d.inv_j8 + 1.0 / d.inv_j9) * ratio * ratio;
+        let d2 = d.j4 + d.j5 + d3;
+        let d1 = d.j2 + d.j3 + d2;
+        let j_eq = d.j_fw + d.j1 + d1;
+        let compliance = d1 / d.k1 + d2 / d.k2 + d3 / d.k3;
+        let lag = GovernorLag {
+            wc2: d.ki / j_eq,
+            two_zeta_wc: d.kp / j_eq,
+        };
+        // the acceleration a switches on at the ramp's start and off at its end
+        let on = t - self.start_s;
+        let off = on - d.ramp_duration_s;
+        let (e_on, de_on) = lag.step(on);
+        let (e_off, de_off) = lag.step(off);
+        let e = d.ramp_accel * (e_on - e_off);
+        let de = d.ramp_accel * (de_on - de_off);
+        let ramp_accel = if on > 0.0 && off <= 0.0 {
+            d.ramp_accel
+        } else {
+            0.0
+        };
+        let (c, w2) = (lag.two_zeta_wc, lag.wc2);
+        let alpha = c * de + w2 * e;
+        // α' = c·e'' + ω_c²·e', e'' = Ω' − α
+        let dalpha = c * (ramp_accel - alpha) + w2 * de;
+        (
+            self.angle(t) - e - compliance * alpha,
+            self.omega(t) - de - compliance * dalpha,
+        )
+    }
+}
+
+/// The rigid driveline's governor lag, e'' + 2ζ_c·ω_c·e' + ω_c²·e = u(τ), u a unit step at
+/// τ = 0 (docs/model.md §4b).
+struct GovernorLag {
+    /// ω_c² = Ki/J_eq \[1/s²\].
+    wc2: f64,
+    /// 2ζ_c·ω_c = Kp/J_eq \[1/s\].
+    two_zeta_wc: f64,
+}
+
+impl GovernorLag {
+    /// (e, e') at τ \[s\] after the step, per unit of acceleration \[s², s\]; (0, 0) before it.
+    /// The homogeneous solution is exp(A·τ) of A = [[0, 1], [−ω_c², −2ζ_c·ω_c]], written as
+    /// e^{μτ}·(C·I + S·(A − μI)) with μ = −ζ_c·ω_c, δ² = μ² − ω_c², C = cosh δτ and
+    /// S = sinh(δτ)/δ (cos and sin/|δ| for δ² < 0), so every damping ratio, critical and
+    /// overdamped included, takes one formula; ω_c = 0 (no governor) leaves e = τ²/2.
+    fn step(&self, tau: f64) -> (f64, f64) {
+        if tau <= 0.0 {
+            return (0.0, 0.0);
+        }
+        if self.wc2 <= 0.0 {
+            // no integral action: e'' + 2ζω·e' = 1 (ζω = 0 too when ω_c = 0)
+            let c = self.two_zeta_wc;
+            if c <= 0.0 {
+                return (0.5 * tau * tau, tau);
+            }
+            let decay = (-c * tau).exp();
+            return ((tau - (1.0 - decay) / c) / c, (1.0 - decay) / c);
+        }
+        let mu = -0.5 * self.two_zeta_wc;
+        let delta_sq = mu * mu - self.wc2;
+        // e^{μτ}·C and e^{μτ}·S, without overflow for a strongly overdamped governor
+        let (ec, es) = if delta_sq > 0.0 {
+            let delta = delta_sq.sqrt();
+            let (fast, slow) = (((mu - delta) * tau).exp(), ((mu + delta) * tau).exp());
+            (0.5 * (slow + fast), 0.5 * (slow - fast) / delta)
+        } else if delta_sq < 0.0 {
+            let w = (-delta_sq).sqrt();
+            let decay = (mu * tau).exp();
+            (decay * (w * tau).cos(), decay * (w * tau).sin() / w)
+        } else {
+            let decay = (mu * tau).exp();
+            (decay, decay * tau)
+        };
+        // x(τ) = x_ss + exp(Aτ)·(0 − x_ss), x_ss = (1/ω_c², 0)
+        let e = (1.0 - (ec - mu * es)) / self.wc2;
+        let de = es;
+        (e, de)
+    }
 }
 
 impl OdeSystem<f64, N_STATE> for Ramped<'_> {

@@ -198,7 +198,7 @@ fn a_diverged_set_is_reported_and_the_batch_goes_on() {
     for (i, o) in out.iter().enumerate() {
         if i != 4 {
             let alone = simulate(&sets[i], &sim).unwrap();
-            assert_eq!(o.status, Status::Ok);
+            assert_eq!(o.status, Status::Transient);
             let (a, b) = (
                 alone.measures.unwrap().to_array(),
                 o.measures.unwrap().to_array(),

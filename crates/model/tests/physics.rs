@@ -125,7 +125,7 @@ fn ideal_driveline_is_static_and_carries_t0_over_lambda_p() {
     for (torque, speed) in [(50.0, 1500.0), (200.0, 3000.0), (-30.0, 800.0)] {
         let p = ideal(torque, speed);
         let out = simulate(&p, &ideal_sim()).unwrap();
-        assert_eq!(out.status, Status::Ok);
+        assert_eq!(out.status, Status::Transient);
         let m = out.measures.unwrap();
         let f0 = torque / table2_lambda_p();
         assert!(
@@ -241,7 +241,7 @@ fn stability_bound_is_the_real_rk4_limit() {
         run_scalar(&Derived::new(&q), &s, |_| {}).status
     };
     assert_eq!(run(bound * 1.1), Status::Diverged);
-    assert_eq!(run(bound * 0.9), Status::Ok);
+    assert_eq!(run(bound * 0.9), Status::Transient);
     sim.dt_s = bound * 0.9;
     sim.settle_s = 200.0 * sim.dt_s;
     sim.window_s = 100.0 * sim.dt_s;

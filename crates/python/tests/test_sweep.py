@@ -54,7 +54,9 @@ def test_run_writes_the_programs_dataset(runs):
     ours, base, cli = runs
     assert ours["dir"] == str(base / "py")
     s = ours["summary"]
-    assert s["points"] == 71 and s["ok"] + s["not_settled"] + s["implausible"] + s["diverged"] == 71
+    labels = ["ok", "not_settled", "quasi_periodic", "chaotic", "transient", "implausible", "diverged"]
+    assert s["points"] == 71 and sum(s[k] for k in labels) == 71
+    assert s["transient"] == 0  # a periodic sweep: no point is a fixed-length time history
     a = drivesweep.load(base / "py").sort("point_id").collect()
     b = drivesweep.load(cli).sort("point_id").collect()
     assert a.height == 71 and a.equals(b)

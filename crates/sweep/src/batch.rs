@@ -6,8 +6,8 @@
 //! simulation setting (`dt_s`, `steady_tol`, …), in the parameter's own unit (see `sweep
 //! params`); a row is the defaults with that row's values set. The table is a dataset's row
 //! (without `point_id`): the input columns, then the outcome columns of [`run::table`](crate::run::table)
-//! (measures, order amplitudes, joints, steady_error, settle_periods, dt_used_s, set_steps,
-//! status), every float column with its `unit` in the field metadata.
+//! (measures, order amplitudes, joints, steady_error, settle_periods, period_multiple,
+//! dt_used_s, set_steps, status), every float column with its `unit` in the field metadata.
 
 use std::collections::HashMap;
 use std::sync::Arc;

@@ -58,9 +58,9 @@ pub use dataset::layout::{
     detect, label, measure_unit, points_dir, refuse_flat_layout, ResultKind, GENERATIONS_FILE,
 };
 pub use dataset::read::{
-    base_params, f64_col, fitness_history, for_each_dataset_batch, get, objective_rows,
-    order_columns, read_json, read_sweep_yaml, read_timeseries, str_col, timeseries_params,
-    u64_col, OrderColumn,
+    analysed_status, base_params, f64_col, fitness_history, for_each_dataset_batch, get,
+    objective_rows, order_columns, read_json, read_sweep_yaml, read_timeseries, str_col,
+    timeseries_params, u64_col, unsettled_words, OrderColumn,
 };
 pub use dataset::write::write_atomically;
 pub use progress::{Progress, Silent};

@@ -14,11 +14,15 @@ use crate::dataset::write::{write_atomically, F64TableWriter};
 
 /// The measures of an outcome as one JSON object: the section-10 names, numbers (null when
 /// diverged; the model guarantees every other status carries finite measures, so a number is
-/// never an infinity JSON cannot hold); how the answer was reached: `steady_error` \[-\] (null
-/// in the fixed mode or when not finite: JSON has no infinity), `settle_periods` (null in the
-/// fixed mode), `dt_used_s` \[s\], `set_steps` (RK4 steps); and `status` (`ok`, `not_settled`,
-/// `implausible`, `diverged`: the scalar path's [`Status`](drivesweep_model::Status), decided by
-/// the same rule as the batch's, `drivesweep_model::measures::classify`). `orders` (the list
+/// never an infinity JSON cannot hold); how the answer was reached: `steady_error` \[-\] (a
+/// number; the string `"infinite"` in the periodic mode while no estimate exists, JSON having
+/// no infinity; null where it does not apply, in the fixed mode and for a run-up),
+/// `settle_periods` (null in the fixed mode), `period_multiple` (shaft periods of the orbit the
+/// measures describe, 1 for an ordinary steady state, n > 1 for a subharmonic; null where no
+/// orbit was reached), `dt_used_s` \[s\], `set_steps` (RK4 steps); and `status` (`ok`,
+/// `not_settled`, `quasi_periodic`, `chaotic`, `transient`, `implausible`, `diverged`: the
+/// scalar path's [`Status`](drivesweep_model::Status), decided by the same rule as the
+/// batch's, `drivesweep_model::measures::classify`). `orders` (the list
 /// the run measured) adds `orders`, an object of the order-amplitude columns
 /// (`<signal>_o<order>_<unit>` → amplitude in the signal's unit), and `order_phases_deg`, the
 /// same names → phase φ of A·cos(k·Ω·t + φ) from the window's start \[°\]; both null when
@@ -35,15 +39,14 @@ pub fn measures_json(p: &Params, outcome: &Outcome, orders: &OrderList) -> Value
         m.insert(name.to_string(), value.map_or(Value::Null, |v| json!(v)));
     }
     let info = &outcome.info;
-    m.insert(
-        "steady_error".into(),
-        info.steady_error
-            .filter(|e| e.is_finite())
-            .map_or(Value::Null, |e| json!(e)),
-    );
+    m.insert("steady_error".into(), steady_error_json(info.steady_error));
     m.insert(
         "settle_periods".into(),
         info.settle_periods.map_or(Value::Null, |n| json!(n)),
+    );
+    m.insert(
+        "period_multiple".into(),
+        info.period_multiple.map_or(Value::Null, |n| json!(n)),
     );
     m.insert("dt_used_s".into(), json!(info.dt_used_s));
     m.insert("set_steps".into(), json!(info.set_steps));
@@ -71,6 +74,17 @@ pub fn measures_json(p: &Params, outcome: &Outcome, orders: &OrderList) -> Value
     );
     m.insert("order_phases_deg".into(), or_null(phase));
     Value::Object(m)
+}
+
+/// A `steady_error` as JSON, which has no infinity: the number; `"infinite"` for an infinite
+/// estimate (the periodic mode before one exists); null where none applies (`None`: the fixed
+/// mode, a run-up). A NaN, which the solver never gives, would be written null as well.
+pub fn steady_error_json(steady_error: Option<f64>) -> Value {
+    match steady_error {
+        Some(e) if e.is_finite() => json!(e),
+        Some(e) if e.is_infinite() => json!("infinite"),
+        _ => Value::Null,
+    }
 }
 
 /// Column names and units of `timeseries.parquet`.

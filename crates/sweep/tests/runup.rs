@@ -117,3 +117,100 @@ fn a_slow_runup_reads_the_steady_orders_away_from_the_resonance() {
     assert!(worst_away < 0.02, "away from the resonance: {worst_away}");
     assert!(uncorrected > 0.03, "the ramp torque shows: {uncorrected}");
 }
+
+/// The steady torsion (`reducer_torsion_deg`) and speed fluctuation (`pinion_speed_fluct_rpm`)
+/// on the periodic steady state at `rpm`.
+fn steady_torsion_and_speed(rpm: f64) -> (f64, f64) {
+    let o = simulate(
+        &Params {
+            speed_rpm: rpm,
+            ..Params::default()
+        },
+        &Simulation::default(),
+    )
+    .unwrap();
+    assert_eq!(o.status, Status::Ok, "{rpm} rpm");
+    let m = o.measures.unwrap();
+    (m.reducer_torsion_deg, m.pinion_speed_fluct_rpm)
+}
+
+/// A run-up's summary measures are defined on the ramp (docs/model.md §10): its torsion is
+/// the pinion's departure from the ramp's quasi-static rotation, its speed fluctuation the
+/// pinion speed's about the ramp's, so they are of the size of the steady responses the ramp
+/// passes through (measured 2.2× and 1.2× the largest at 50 rpm/s), not the ramp's own
+/// rotation (θP − Ω·t, thousands of degrees) nor the governor's lag behind the reference (about
+/// a/ω_c² = 1.9° at this rate, against a steady torsion of 0.022°).
+#[test]
+fn a_runups_torsion_is_of_the_size_of_the_steady_responses_it_passes() {
+    let rate = 50.0;
+    let p = Params {
+        runup_start_rpm: 1000.0,
+        runup_end_rpm: 2000.0,
+        runup_rate_rpm_per_s: rate,
+        ..Params::default()
+    };
+    let sim = Simulation {
+        periodic_steady_state: 0.0,
+        settle_s: 0.5,
+        window_s: 1000.0 / rate,
+        ..Simulation::default()
+    };
+    let o = simulate(&p, &sim).unwrap();
+    assert_eq!(o.status, Status::Transient);
+    assert_eq!(o.info.steady_error, None);
+    assert_eq!(o.info.period_multiple, None);
+    let m = o.measures.unwrap();
+    let (mut torsion, mut speed) = (0.0f64, 0.0f64);
+    for rpm in [1000.0, 1200.0, 1300.0, 1400.0, 1500.0, 1750.0, 2000.0] {
+        let (t, s) = steady_torsion_and_speed(rpm);
+        torsion = torsion.max(t);
+        speed = speed.max(s);
+    }
+    let (rt, rs) = (
+        m.reducer_torsion_deg / torsion,
+        m.pinion_speed_fluct_rpm / speed,
+    );
+    eprintln!(
+        "run-up at {rate} rpm/s: torsion {:.4}° ({rt:.2}× the largest steady, {torsion:.4}°), \
+         speed fluctuation {:.3} rpm ({rs:.2}×, {speed:.3} rpm)",
+        m.reducer_torsion_deg, m.pinion_speed_fluct_rpm
+    );
+    assert!((0.3..=3.0).contains(&rt), "torsion {rt}× the steady");
+    assert!(
+        (0.3..=3.0).contains(&rs),
+        "speed fluctuation {rs}× the steady"
+    );
+}
+
+/// `sweeps/run-up.yaml` (1000 → 2000 rpm at 250 rpm/s) is a transient whose torsion is a
+/// fraction of a degree, no longer the 5,995° of θP − Ω·t over the ramp, and whose speed
+/// fluctuation is a few rpm, not the ramp's 500 rpm.
+#[test]
+fn the_example_runup_is_a_transient_of_plausible_size() {
+    let p = Params {
+        runup_start_rpm: 1000.0,
+        runup_end_rpm: 2000.0,
+        runup_rate_rpm_per_s: 250.0,
+        torque_nm: 50.0,
+        ..Params::default()
+    };
+    let sim = Simulation {
+        periodic_steady_state: 0.0,
+        settle_s: 0.5,
+        window_s: 4.0,
+        ..Simulation::default()
+    };
+    let o = simulate(&p, &sim).unwrap();
+    assert_eq!(o.status, Status::Transient);
+    let m = o.measures.unwrap();
+    eprintln!(
+        "run-up at 250 rpm/s: torsion {:.4}°, speed fluctuation {:.3} rpm",
+        m.reducer_torsion_deg, m.pinion_speed_fluct_rpm
+    );
+    assert!(m.reducer_torsion_deg < 1.0, "{}", m.reducer_torsion_deg);
+    assert!(
+        m.pinion_speed_fluct_rpm < 10.0,
+        "{}",
+        m.pinion_speed_fluct_rpm
+    );
+}

@@ -100,12 +100,17 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
         }
     }
     let f = r.failures;
-    if f.not_settled + f.diverged + f.implausible + f.invalid > 0 {
-        let implausible = if f.implausible > 0 {
-            format!(", {} implausible", f.implausible)
-        } else {
-            String::new()
-        };
+    if f.not_settled + f.quasi_periodic + f.chaotic + f.diverged + f.implausible + f.invalid > 0 {
+        let mut implausible = String::new();
+        for (n, label) in [
+            (f.quasi_periodic, "quasi-periodic"),
+            (f.chaotic, "chaotic"),
+            (f.implausible, "implausible"),
+        ] {
+            if n > 0 {
+                implausible.push_str(&format!(", {n} {label}"));
+            }
+        }
         writeln!(
             stdout,
             "  failed candidates (fitness +inf, listed in best.json): {} not settled, {} diverged, {} invalid{implausible}",

@@ -86,9 +86,24 @@ pub fn run(sweep: &std::path::Path, args: &RunArgs) -> anyhow::Result<()> {
         r => r?,
     };
     if !args.quiet {
-        let mut counts = format!("{} ok", s.ok);
-        if s.not_settled > 0 {
-            counts.push_str(&format!(", {} not settled", s.not_settled));
+        // a fixed-mode run's points are all `transient` (never `ok`): name what the run has
+        let mut counts = if s.ok == 0 && s.transient > 0 {
+            format!("{} transient", s.transient)
+        } else {
+            let mut c = format!("{} ok", s.ok);
+            if s.transient > 0 {
+                c.push_str(&format!(", {} transient", s.transient));
+            }
+            c
+        };
+        for (n, label) in [
+            (s.not_settled, "not settled"),
+            (s.quasi_periodic, "quasi-periodic"),
+            (s.chaotic, "chaotic"),
+        ] {
+            if n > 0 {
+                counts.push_str(&format!(", {n} {label}"));
+            }
         }
         if s.implausible > 0 {
             counts.push_str(&format!(", {} implausible", s.implausible));

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use drivesweep_model::integrate::simulate_with;
+use drivesweep_model::joints::checked_speed_rpm;
 use drivesweep_model::orders::{OrderAmplitudes, SIGNALS};
 use drivesweep_model::{Derived, OrderList, Params, Period, Status, MEASURE_NAMES, MEASURE_UNITS};
 use drivesweep_sweep::case;
@@ -18,8 +19,8 @@ pub struct SimulateArgs {
     /// Override a parameter, NAME=VALUE (repeatable; see `sweep params`).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub sets: Vec<String>,
-    /// Print one JSON object of the measures (with steady_error, settle_periods, dt_used_s,
-    /// set_steps and status) and nothing else.
+    /// Print one JSON object of the measures (with steady_error, settle_periods,
+    /// period_multiple, dt_used_s, set_steps and status) and nothing else.
     #[arg(long)]
     pub json: bool,
     /// Also write DIR/measures.json and DIR/timeseries.parquet. In the periodic mode (the
@@ -69,6 +70,21 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
             "driveline simulation: {} rpm, {} N·m, periodic steady state (T_p = {} s, dt {:e} s, {} steps per period)",
             p.speed_rpm, p.torque_nm, period.period_s, period.dt_s, period.steps
         )?;
+    } else if p.runup_rate_rpm_per_s > 0.0 {
+        // a run-up ignores speed_rpm: say the ramp
+        writeln!(
+            out,
+            "driveline simulation: run-up {} → {} rpm at {} rpm/s, {} N·m, dt {:e} s, {} s at {} rpm, window {} s ({} steps)",
+            p.runup_start_rpm,
+            p.runup_end_rpm,
+            p.runup_rate_rpm_per_s,
+            p.torque_nm,
+            sim.dt_s,
+            sim.settle_s,
+            p.runup_start_rpm,
+            sim.window_s,
+            sim.settle_steps() + sim.window_steps()
+        )?;
     } else {
         writeln!(
             out,
@@ -103,7 +119,7 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
             if e.is_finite() {
                 format!("{e:.6e}")
             } else {
-                "inf".to_string()
+                "infinite".to_string()
             },
             sim.steady_tol
         )?;
@@ -113,6 +129,13 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
             out,
             "  {:<26} {:>14}    (max_settle_periods {})",
             "settle_periods", n, sim.max_settle_periods
+        )?;
+    }
+    if let Some(n) = info.period_multiple {
+        writeln!(
+            out,
+            "  {:<26} {:>14}    (shaft periods T_p of the orbit)",
+            "period_multiple", n
         )?;
     }
     writeln!(out, "  {:<26} {:>14.6e} s", "dt_used_s", info.dt_used_s)?;
@@ -126,13 +149,25 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
              equations no longer describe this driveline, so the measures are not to be trusted"
         )?;
     }
-    if outcome.status == Status::NotSettled {
-        writeln!(
+    match outcome.status {
+        Status::NotSettled => writeln!(
             out,
-            "warning: no periodic steady state within max_settle_periods = {}: the measures are \
-             those of the last window (raise max_settle_periods or steady_tol)",
+            "warning: no periodic steady state within max_settle_periods = {} (status \
+             not_settled): the measures are those of the last window (raise max_settle_periods \
+             or steady_tol)",
             sim.max_settle_periods
-        )?;
+        )?,
+        Status::QuasiPeriodic => writeln!(
+            out,
+            "warning: the motion is quasi-periodic (status quasi_periodic): it never repeats, so \
+             there is no periodic steady state; the measures are those of the last window"
+        )?,
+        Status::Chaotic => writeln!(
+            out,
+            "warning: the motion is chaotic (status chaotic): there is no periodic steady state; \
+             the measures are those of the last window"
+        )?,
+        _ => {}
     }
     print_joint_rule(&mut out, p)?;
     writeln!(out, "wall time {wall:.3} s")?;
@@ -147,7 +182,8 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
 }
 
 /// The order amplitudes as a table: one row per signal, one column per order (its value as a
-/// multiple of the shaft speed and its frequency at this speed in the header).
+/// multiple of the shaft speed and, in the header, its frequency at this speed, or for a
+/// run-up at its start speed and at the highest speed it reaches).
 fn print_orders(
     out: &mut impl Write,
     p: &Params,
@@ -160,7 +196,23 @@ fn print_orders(
         "order amplitudes over the window (A of A·cos(k·Ω·t + φ); --json and measures.json give φ):"
     )?;
     let mut head = format!("  {:<28}", "signal [unit] \\ order k");
-    let mut freq = format!("  {:<28}", "  frequency at this speed");
+    // the speeds whose order frequencies are shown: speed_rpm, or a run-up's start and top
+    let speeds: Vec<(String, f64)> = if p.runup_rate_rpm_per_s > 0.0 {
+        let top = checked_speed_rpm(p);
+        vec![
+            (
+                format!("  frequency at {} rpm", p.runup_start_rpm),
+                p.runup_start_rpm,
+            ),
+            (format!("  frequency at {top} rpm"), top),
+        ]
+    } else {
+        vec![("  frequency at this speed".to_string(), p.speed_rpm)]
+    };
+    let mut freqs: Vec<String> = speeds
+        .iter()
+        .map(|(label, _)| format!("  {label:<28}"))
+        .collect();
     for o in orders.orders() {
         let k = o.value(&d);
         let name = match o.text() {
@@ -168,10 +220,14 @@ fn print_orders(
             t => format!("{t} ({k})"),
         };
         head.push_str(&format!(" {name:>12}"));
-        freq.push_str(&format!(" {:>10.1}Hz", k * p.speed_rpm / 60.0));
+        for (freq, (_, rpm)) in freqs.iter_mut().zip(&speeds) {
+            freq.push_str(&format!(" {:>10.1}Hz", k * rpm / 60.0));
+        }
     }
     writeln!(out, "{head}")?;
-    writeln!(out, "{freq}")?;
+    for freq in &freqs {
+        writeln!(out, "{freq}")?;
+    }
     for (s, sig) in SIGNALS.iter().enumerate() {
         let mut row = format!("  {:<28}", format!("{} [{}]", sig.name, sig.unit));
         for j in 0..orders.len() {
@@ -187,9 +243,18 @@ fn print_joint_rule(out: &mut impl Write, p: &Params) -> anyhow::Result<()> {
     use drivesweep_model::joints::{joint_check, INERTIAL_LIMIT_RAD_S2, TORSIONAL_LIMIT_RAD_S2};
     let j = joint_check(p);
     let verdict = |ok: bool| if ok { "pass" } else { "FAIL" };
+    // a run-up is checked at the highest speed it reaches
+    let at = if p.runup_rate_rpm_per_s > 0.0 {
+        format!(
+            ", at the run-up's highest speed {} rpm",
+            checked_speed_rpm(p)
+        )
+    } else {
+        String::new()
+    };
     writeln!(
         out,
-        "joint-angle rule (Spicer; effective angle θe = {:.3}°):",
+        "joint-angle rule (Spicer; effective angle θe = {:.3}°{at}):",
         j.effective_angle_deg
     )?;
     writeln!(

@@ -82,8 +82,12 @@ def simulate(
     ``simulate(speed_rpm=3000, backlash_mm=0.2)``).
 
     Returns the object ``sweep simulate --json`` prints: the 12 measures (None when
-    diverged), ``steady_error``, ``settle_periods``, ``dt_used_s`` [s], ``set_steps``,
-    ``status`` (``ok``, ``not_settled``, ``implausible``, ``diverged``), ``orders`` and
+    diverged), ``steady_error`` (a number; the string ``"infinite"`` while the periodic mode
+    has no estimate; None where it does not apply, in the fixed mode), ``settle_periods``,
+    ``period_multiple`` (shaft periods of the orbit the measures describe; None where no orbit
+    was reached), ``dt_used_s`` [s], ``set_steps``, ``status`` (``ok``, ``not_settled``,
+    ``quasi_periodic``, ``chaotic``, ``transient`` (every fixed-mode result), ``implausible``,
+    ``diverged``), ``orders`` and
     ``order_phases_deg`` (order-amplitude columns ``<signal>_o<order>_<unit>``), the
     joint-angle rule's excitations [rad/s²] and ``joint_rule_ok``; and ``units``
     (measure → unit). ``orders`` overrides the shaft orders measured (``["2", "mesh"]``).
@@ -143,8 +147,9 @@ def simulate_batch(
 
     Returns an Arrow table (read it with ``polars.DataFrame(t)``, ``pyarrow.table(t)``,
     ``pandas.DataFrame.from_arrow(t)``, DuckDB): the input columns, the 12 measures, the order
-    amplitudes, the joint-angle rule's excitations, ``steady_error``, ``settle_periods``,
-    ``dt_used_s``, ``set_steps`` and ``status``: the columns of a ``sweep run`` dataset (without
+    amplitudes, the joint-angle rule's excitations, ``steady_error`` (+inf while the periodic
+    mode has no estimate, null where it does not apply), ``settle_periods``,
+    ``period_multiple``, ``dt_used_s``, ``set_steps`` and ``status``: the columns of a ``sweep run`` dataset (without
     ``point_id``), each float column's unit in its field metadata (``unit``). Raises
     ValueError naming the column or the row of a bad value."""
     names, cols = _columns(designs)

@@ -25,7 +25,9 @@ use drivesweep_model::orders::{column_name, signal_index, Order, OrderList, SIGN
 use drivesweep_model::params::Params;
 
 use crate::dataset::layout::part_files;
-use crate::dataset::read::{f64_col, for_each_dataset_batch, get, str_col};
+use crate::dataset::read::{
+    analysed_status, f64_col, for_each_dataset_batch, get, read_sweep_yaml, str_col,
+};
 use crate::dataset::sink::{unit_field, write_table, Table};
 
 /// Most speeds a [`SpeedRange`] may hold.
@@ -267,14 +269,15 @@ pub struct Response {
     pub unit: &'static str,
     /// Crossings that lie within one speed step of a dataset row.
     pub matched: usize,
-    /// Rows with status `ok` read from the dataset.
+    /// Rows analysed from the dataset: status `ok`, or `transient` in a fixed-mode sweep.
     pub rows: usize,
 }
 
 /// Sets [`CriticalSpeed::response`] from a speed-sweep dataset `dir` (made by `sweep run`):
 /// for each crossing, the amplitude of `signal` at the crossing's order (column
-/// `<signal>_o<token>_<unit suffix>`) in the `ok` row nearest in `speed_rpm`, when that row is
-/// within one speed step of the dataset (the spacing of its speeds around the crossing).
+/// `<signal>_o<token>_<unit suffix>`) in the analysed row (`ok`, or `transient` in a
+/// fixed-mode sweep) nearest in `speed_rpm`, when that row is within one speed step of the
+/// dataset (the spacing of its speeds around the crossing).
 ///
 /// Errors: an unknown signal (the known ones listed), a folder without parts, a dataset without
 /// a `speed_rpm` column or with two rows at one speed (other parameters varied too), or without
@@ -306,6 +309,13 @@ pub fn attach_response(
             needed.push(name);
         }
     }
+    // `ok` rows, or `transient` ones of a fixed-mode sweep (a folder without its sweep.yaml,
+    // a dataset made by hand, is read as a periodic one)
+    let analysed = if dir.join("sweep.yaml").exists() {
+        analysed_status(&read_sweep_yaml(dir)?)
+    } else {
+        "ok"
+    };
     let mut speeds: Vec<f64> = Vec::new();
     let mut values: Vec<Vec<f64>> = vec![Vec::new(); needed.len()];
     let mut checked = false;
@@ -351,7 +361,7 @@ pub fn attach_response(
             .map(|n| f64_col(b, n))
             .collect::<anyhow::Result<Vec<_>>>()?;
         for i in 0..b.num_rows() {
-            if status.value(i) != "ok" {
+            if status.value(i) != analysed {
                 continue;
             }
             speeds.push(get(speed, i));

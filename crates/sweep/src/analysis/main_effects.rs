@@ -7,7 +7,8 @@ use anyhow::anyhow;
 use serde_json::Value;
 
 use crate::dataset::read::{
-    f64_col, for_each_dataset_batch, get, read_sweep_yaml, str_col, u64_col,
+    analysed_status, f64_col, for_each_dataset_batch, get, read_sweep_yaml, str_col, u64_col,
+    unsettled_words,
 };
 
 /// A varied parameter of a sweep, from `sweep.yaml`.
@@ -219,10 +220,31 @@ pub struct SweepAggregate {
     pub pair_sums: Vec<PairCells>,
     /// Rows read.
     pub rows: u64,
-    /// Rows with status `ok`: the only rows whose measures enter the figures.
-    pub ok: u64,
+    /// Rows analysed, the only rows whose measures enter the figures: status `ok` in a
+    /// periodic study, `transient` in a fixed-mode one ([`analysed_status`]).
+    pub analysed: u64,
     /// Rows with status `not_settled` (their measures are left out, as a diverged row's).
     pub not_settled: u64,
+    /// Rows with status `quasi_periodic` (left out).
+    pub quasi_periodic: u64,
+    /// Rows with status `chaotic` (left out).
+    pub chaotic: u64,
+}
+
+impl SweepAggregate {
+    /// Rows that reached no periodic steady state: `not_settled`, `quasi_periodic`, `chaotic`.
+    pub fn unsettled(&self) -> u64 {
+        self.not_settled + self.quasi_periodic + self.chaotic
+    }
+
+    /// [`Self::unsettled`] by status, in words ([`unsettled_words`]).
+    pub fn unsettled_words(&self) -> String {
+        unsettled_words(&[
+            ("not_settled", self.not_settled),
+            ("quasi_periodic", self.quasi_periodic),
+            ("chaotic", self.chaotic),
+        ])
+    }
 }
 
 /// One pair of variables (i, j) of a full factorial: sum and count of a measure per cell.
@@ -248,9 +270,10 @@ impl PairCells {
 
 /// Reads every part of a dataset in record batches: main effects, a deterministic
 /// subsample of at most `max_sample` points (the smallest splitmix64 hashes of `point_id`),
-/// and for a full factorial the two-way means of measure `pair_measure`. Only rows with
-/// status `ok` carry measures into them (a `not_settled` row's are those of an unsettled
-/// window, a diverged one's are null).
+/// and for a full factorial the two-way means of measure `pair_measure`. Only the rows of
+/// [`analysed_status`] carry measures into them (`ok`, or `transient` in a fixed-mode study; a
+/// `not_settled`, `quasi_periodic` or `chaotic` row's are those of a window off any steady
+/// state, a diverged one's are null).
 pub fn aggregate_sweep(
     dir: &Path,
     max_sample: u64,
@@ -258,6 +281,7 @@ pub fn aggregate_sweep(
 ) -> anyhow::Result<SweepAggregate> {
     use std::collections::BinaryHeap;
     let cfg = read_sweep_yaml(dir)?;
+    let analysed_label = analysed_status(&cfg);
     let variables = sweep_variables(&cfg)?;
     let factorial = cfg["design_kind"].as_str() == Some("full_factorial");
     let mut effects: Vec<MainEffect> = variables
@@ -277,7 +301,8 @@ pub fn aggregate_sweep(
         Vec::new()
     };
     let mut heap: BinaryHeap<Sampled> = BinaryHeap::new();
-    let (mut rows, mut ok, mut not_settled) = (0u64, 0u64, 0u64);
+    let (mut rows, mut analysed, mut not_settled) = (0u64, 0u64, 0u64);
+    let (mut quasi_periodic, mut chaotic) = (0u64, 0u64);
     let mut groups = vec![0usize; d];
     for_each_dataset_batch(dir, "sweep plot", |b| {
         let ids = u64_col(b, "point_id")?;
@@ -292,11 +317,13 @@ pub fn aggregate_sweep(
             .collect::<anyhow::Result<Vec<_>>>()?;
         for r in 0..b.num_rows() {
             rows += 1;
-            let settled = status.value(r) == "ok";
-            if settled {
-                ok += 1;
-            } else if status.value(r) == "not_settled" {
-                not_settled += 1;
+            let settled = status.value(r) == analysed_label;
+            match status.value(r) {
+                _ if settled => analysed += 1,
+                "not_settled" => not_settled += 1,
+                "quasi_periodic" => quasi_periodic += 1,
+                "chaotic" => chaotic += 1,
+                _ => {}
             }
             let mut m = [f64::NAN; 12];
             if settled {
@@ -341,8 +368,10 @@ pub fn aggregate_sweep(
         sample,
         pair_sums,
         rows,
-        ok,
+        analysed,
         not_settled,
+        quasi_periodic,
+        chaotic,
     })
 }
 

@@ -4,8 +4,8 @@
 //! With d variables and N base samples the dataset has N·(d+2) points; point `j·(d+2)+k` is
 //! row j of A (k = 0), of B (k = 1), or of A with column k−2 taken from B (A_B^(k−2)). For each
 //! measure f, over the blocks j that are complete (a block with any point whose status is not
-//! `ok` — diverged, not settled, invalid — or missing is dropped whole, and the number kept is
-//! reported):
+//! `ok` — or `transient` in a fixed-mode study: diverged, not settled, quasi-periodic, chaotic,
+//! implausible, invalid — or missing is dropped whole, and the number kept is reported):
 //!
 //! - V = variance of the 2·N values f(A) ∪ f(B);
 //! - first order, Saltelli et al. (2010), *Comput. Phys. Commun.* 181, 259, Table 2 (b):
@@ -347,6 +347,7 @@ pub fn sensitivity(args: &SensitivityOptions) -> anyhow::Result<Sensitivity> {
     }
     // values[m][point]: NaN until read (a missing point drops its block like a diverged one).
     let mut values = vec![vec![f64::NAN; total as usize]; MEASURE_NAMES.len()];
+    let analysed = read::analysed_status(&read::read_sweep_yaml(dir)?);
     read::for_each_dataset_batch(dir, "sweep sensitivity", |b| {
         let ids = u64_col(b, "point_id")?;
         let status = read::str_col(b, "status")?;
@@ -359,8 +360,10 @@ pub fn sensitivity(args: &SensitivityOptions) -> anyhow::Result<Sensitivity> {
             if id >= total {
                 bail!("point_id {id} outside the design's {total} points");
             }
-            // a not-settled point's measures are an unsettled window's: dropped with its block
-            if status.value(r) != "ok" {
+            // only `ok` rows (`transient` ones in a fixed-mode study) are analysed: a point
+            // off any steady state (not settled, quasi-periodic, chaotic) has the measures of
+            // an unsettled window and is dropped with its block, as a diverged one is
+            if status.value(r) != analysed {
                 continue;
             }
             for (m, c) in cols.iter().enumerate() {

@@ -111,6 +111,35 @@ pub fn read_json(path: &Path) -> anyhow::Result<Value> {
     serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
 }
 
+/// The status of the rows an analysis reads, for a dataset whose resolved configuration is
+/// `resolved` (its `sweep.yaml`): `ok`, a verified steady state, in the periodic mode; in the
+/// fixed mode (`simulation.periodic_steady_state: false`), whose every simulated row is a
+/// `transient` and none `ok`, `transient`. Rows of any other status (not settled,
+/// quasi-periodic, chaotic, implausible, diverged, invalid) are never analysed.
+pub fn analysed_status(resolved: &Value) -> &'static str {
+    let fixed = resolved
+        .get("simulation")
+        .and_then(|s| s.get("periodic_steady_state"))
+        .is_some_and(|v| v.as_bool() == Some(false) || v.as_f64() == Some(0.0));
+    if fixed {
+        "transient"
+    } else {
+        "ok"
+    }
+}
+
+/// The rows of the statuses that reached no periodic steady state (`not_settled`,
+/// `quasi_periodic`, `chaotic`) as `counts` holds them, in words: "3 `not_settled`, 1
+/// `chaotic`" (the nonzero ones), empty when there are none.
+pub fn unsettled_words(counts: &[(&str, u64)]) -> String {
+    counts
+        .iter()
+        .filter(|(_, n)| *n > 0)
+        .map(|(label, n)| format!("{n} `{label}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// Reads the resolved configuration `DIR/sweep.yaml` of a dataset (as JSON values).
 pub fn read_sweep_yaml(dir: &Path) -> anyhow::Result<Value> {
     let path = dir.join("sweep.yaml");

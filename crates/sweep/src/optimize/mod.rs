@@ -70,8 +70,9 @@
 //! and 0.8 means 20 % less vibration on the weighted average. The paper GA minimises the
 //! fitness; NSGA-II minimises the vector J (the weights only pick the reported best design: the
 //! member of the final Pareto front with the lowest fitness). A candidate that diverges at any
-//! operating point, does not settle there (periodic mode: no steady state within
-//! `max_settle_periods`, status `not_settled`), or whose parameter set is invalid (e.g.
+//! operating point, reaches no periodic steady state there (periodic mode: `not_settled`
+//! within `max_settle_periods`, `quasi_periodic` or `chaotic`: a point that is not a verified
+//! steady state has no measures to score), or whose parameter set is invalid (e.g.
 //! unstable dt), gets J = fitness = +∞ (ranked worst) and is listed under `failed_candidates`
 //! in `best.json`.
 //!
@@ -94,7 +95,9 @@
 //!   metadata `unit`), the raw value of each objective measure at each operating point (named
 //!   after the measure with one operating point, `<measure>_op<k>` with several; null if the
 //!   candidate failed), `<measure>_rel` (J, combined over the operating points), `fitness`,
-//!   for NSGA-II `rank` and `crowding`, `status` (`ok`, `not_settled`, `diverged`, `invalid`)
+//!   for NSGA-II `rank` and `crowding`, `status` (`ok`; `transient` for every valid candidate
+//!   of the fixed mode; `not_settled`, `quasi_periodic`, `chaotic`, `implausible`,
+//!   `diverged`, `invalid`)
 //!   and `origin`
 //!   (paper: `initial`, `elite`, `crossover`, `mutated`; NSGA-II: `initial`, `survivor`,
 //!   `offspring`). File metadata: `drivesweep.version` and `drivesweep.engine_version` (the
@@ -214,6 +217,10 @@ pub struct OptimizeOptions {
 pub struct FailureCounts {
     /// Candidates with a point that did not settle.
     pub not_settled: usize,
+    /// Candidates with a quasi-periodic point (none diverged, implausible or chaotic).
+    pub quasi_periodic: usize,
+    /// Candidates with a chaotic point (none diverged or implausible).
+    pub chaotic: usize,
     /// Candidates with a point whose integration diverged.
     pub diverged: usize,
     /// Candidates with a point whose response is implausible (and none diverged).
@@ -229,6 +236,8 @@ impl FailureCounts {
             |status: CandidateStatus| failures.iter().filter(|f| f.status == status).count();
         Self {
             not_settled: count(CandidateStatus::NotSettled),
+            quasi_periodic: count(CandidateStatus::QuasiPeriodic),
+            chaotic: count(CandidateStatus::Chaotic),
             diverged: count(CandidateStatus::Diverged),
             implausible: count(CandidateStatus::Implausible),
             invalid: count(CandidateStatus::Invalid),
@@ -1000,6 +1009,70 @@ mod tests {
         );
         assert_eq!(e.status, CandidateStatus::Diverged);
         assert!(failure_message(&[sim(Status::Ok, Some(measures))], &plan.simulation).is_none());
+        // motion off any steady state is never a valid candidate, and the message says why
+        for (status, word, candidate) in [
+            (
+                Status::QuasiPeriodic,
+                "quasi-periodic",
+                CandidateStatus::QuasiPeriodic,
+            ),
+            (Status::Chaotic, "chaotic", CandidateStatus::Chaotic),
+        ] {
+            let two = [sim(Status::Ok, Some(measures)), sim(status, Some(measures))];
+            let message = failure_message(&two, &plan.simulation).unwrap();
+            assert!(
+                message.contains(word)
+                    && message.contains("no steady state")
+                    && message.contains("operating point 1"),
+                "{message}"
+            );
+            let e = problem.score(
+                vec![
+                    (Some(Status::Ok), Some(measures)),
+                    (Some(status), Some(measures)),
+                ],
+                Some(message),
+            );
+            assert_eq!(e.status, candidate);
+            assert_eq!(e.status.as_str(), status.as_str());
+            assert_eq!(e.fitness, f64::INFINITY);
+        }
+        // a transient is no steady state either: not a valid periodic-mode result
+        let message =
+            failure_message(&[sim(Status::Transient, Some(measures))], &plan.simulation).unwrap();
+        assert!(
+            message.contains("other than `ok`") && message.contains("0 (transient)"),
+            "{message}"
+        );
+    }
+
+    #[test]
+    fn a_fixed_mode_candidate_is_a_valid_transient_and_an_ok_one_is_not() {
+        use drivesweep_model::RunInfo;
+        let plan =
+            parse("simulation: {periodic_steady_state: false, settle_s: 0.01, window_s: 0.01}\n")
+                .unwrap();
+        let problem = DrivelineProblem::new(&plan).unwrap();
+        // the fixed mode's every result is a transient: the baseline is one, and valid
+        assert_eq!(
+            problem.baseline_evaluation().status,
+            CandidateStatus::Transient
+        );
+        assert_eq!(problem.baseline_evaluation().status.as_str(), "transient");
+        assert_eq!(
+            problem.baseline_evaluation().outcomes[0].0,
+            Some(Status::Transient)
+        );
+        let measures = problem.baseline[0];
+        let sim = |status| SetOutcome {
+            status,
+            measures: Some(measures),
+            orders: None,
+            info: RunInfo::fixed(1e-5, 2000),
+        };
+        assert!(failure_message(&[sim(Status::Transient)], &plan.simulation).is_none());
+        let message = failure_message(&[sim(Status::Ok)], &plan.simulation).unwrap();
+        assert!(message.contains("other than `transient`"), "{message}");
     }
 
     #[test]

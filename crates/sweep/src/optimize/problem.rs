@@ -13,11 +13,23 @@ use crate::study::optimization_file::Combine;
 /// How a candidate's evaluation ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CandidateStatus {
-    /// Simulated at every operating point with finite measures.
+    /// Periodic mode: a verified steady state (`ok`) with finite measures at every operating
+    /// point.
     Ok,
-    /// Periodic mode: reached no steady state within `max_settle_periods` at some operating
-    /// point (and diverged at none); failed like a diverged candidate.
+    /// Fixed mode: simulated at every operating point with finite measures, each a
+    /// `transient` (the time history the study asked for, not a steady state); scored as an
+    /// `ok` candidate is in the periodic mode.
+    Transient,
+    /// Periodic mode: reached no steady state, and no other motion was decided, within
+    /// `max_settle_periods` at some operating point (and diverged at none); failed like a
+    /// diverged candidate.
     NotSettled,
+    /// Periodic mode: quasi-periodic motion at some operating point (and diverged at none): no
+    /// steady state whose measures could be scored; failed like a diverged candidate.
+    QuasiPeriodic,
+    /// Periodic mode: chaotic motion at some operating point (and diverged at none): no steady
+    /// state whose measures could be scored; failed like a diverged candidate.
+    Chaotic,
     /// Diverged (or gave a non-finite measure) at some operating point.
     Diverged,
     /// Finite measures beyond the model's physical scales at some operating point (and
@@ -29,11 +41,15 @@ pub enum CandidateStatus {
 }
 
 impl CandidateStatus {
-    /// `"ok"`, `"not_settled"`, `"diverged"`, `"implausible"` or `"invalid"`.
+    /// `"ok"`, `"transient"`, `"not_settled"`, `"quasi_periodic"`, `"chaotic"`,
+    /// `"diverged"`, `"implausible"` or `"invalid"`.
     pub fn as_str(self) -> &'static str {
         match self {
             CandidateStatus::Ok => "ok",
+            CandidateStatus::Transient => "transient",
             CandidateStatus::NotSettled => "not_settled",
+            CandidateStatus::QuasiPeriodic => "quasi_periodic",
+            CandidateStatus::Chaotic => "chaotic",
             CandidateStatus::Diverged => "diverged",
             CandidateStatus::Implausible => "implausible",
             CandidateStatus::Invalid => "invalid",
@@ -72,15 +88,27 @@ pub struct Failure {
     pub generation: usize,
     /// Its design variables.
     pub variables: Vec<f64>,
-    /// `not_settled`, `diverged` or `invalid`.
+    /// `not_settled`, `quasi_periodic`, `chaotic`, `implausible`, `diverged` or `invalid`.
     pub status: CandidateStatus,
     /// What went wrong.
     pub message: String,
 }
 
+/// The status every point of a valid candidate has under the setting `sim`: `ok` (a verified
+/// steady state) in the periodic mode, `transient` in the fixed mode, whose every result is one.
+pub(super) fn expected_status(sim: &Simulation) -> Status {
+    if sim.periodic() {
+        Status::Ok
+    } else {
+        Status::Transient
+    }
+}
+
 /// Why a candidate simulated at every operating point (`sims`, in order) failed, or `None`
-/// when every simulation is `ok`: the operating points where it diverged, and those where it
-/// did not settle (with their `steady_error` and the setting `sim`).
+/// when every simulation has the status its mode expects ([`expected_status`]): the
+/// operating points where it diverged, was implausible, or reached no periodic steady state
+/// (not settled, with their `steady_error`; quasi-periodic; chaotic), each with the reason
+/// its measures cannot be scored, under the setting `sim`.
 pub(super) fn failure_message(sims: &[SetOutcome], sim: &Simulation) -> Option<String> {
     let at = |status: Status| -> Vec<String> {
         sims.iter()
@@ -92,6 +120,7 @@ pub(super) fn failure_message(sims: &[SetOutcome], sim: &Simulation) -> Option<S
             })
             .collect()
     };
+    let expected = expected_status(sim);
     let mut problems = Vec::new();
     let diverged = at(Status::Diverged);
     if !diverged.is_empty() {
@@ -112,10 +141,52 @@ pub(super) fn failure_message(sims: &[SetOutcome], sim: &Simulation) -> Option<S
     if !unsettled.is_empty() {
         problems.push(format!(
             "not settled (no periodic steady state within max_settle_periods = {}, steady_tol = \
-             {:e}) at operating point {}",
+             {:e}: its measures are those of an unsettled window) at operating point {}",
             sim.max_settle_periods,
             sim.steady_tol,
             unsettled.join(", ")
+        ));
+    }
+    for (status, why) in [
+        (
+            Status::QuasiPeriodic,
+            "quasi-periodic (the motion never repeats, so there is no steady state whose \
+             measures could be scored)",
+        ),
+        (
+            Status::Chaotic,
+            "chaotic (the motion never repeats, so there is no steady state whose measures \
+             could be scored)",
+        ),
+    ] {
+        let points = at(status);
+        if !points.is_empty() {
+            problems.push(format!("{why} at operating point {}", points.join(", ")));
+        }
+    }
+    // a status of the other mode (a transient in the periodic mode, say) is no valid result
+    let other: Vec<String> = sims
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| {
+            o.status != expected
+                && !matches!(
+                    o.status,
+                    Status::Diverged
+                        | Status::Implausible
+                        | Status::NotSettled
+                        | Status::QuasiPeriodic
+                        | Status::Chaotic
+                )
+        })
+        .map(|(k, o)| format!("{k} ({})", o.status.as_str()))
+        .collect();
+    if !other.is_empty() {
+        problems.push(format!(
+            "a status other than `{}`, the one its mode gives (for `ok`: a verified steady \
+             state), at operating point {}",
+            expected.as_str(),
+            other.join(", ")
         ));
     }
     (!problems.is_empty()).then(|| problems.join("; "))
@@ -202,7 +273,12 @@ impl<'a> DrivelineProblem<'a> {
             baseline.push(*m);
         }
         if let Some(message) = message {
-            let hint = if outcomes.iter().any(|(s, _)| *s == Some(Status::NotSettled)) {
+            let hint = if outcomes.iter().any(|(s, _)| {
+                matches!(
+                    s,
+                    Some(Status::NotSettled | Status::QuasiPeriodic | Status::Chaotic)
+                )
+            }) {
                 "; it cannot normalise the objectives (raise simulation.max_settle_periods or \
                  simulation.steady_tol)"
             } else {
@@ -268,12 +344,17 @@ impl<'a> DrivelineProblem<'a> {
             message: Some(message),
         };
         if let Some(message) = message {
-            // diverged anywhere is the worst failure, then implausible, then not settled
+            // diverged anywhere is the worst failure, then implausible, then chaotic,
+            // quasi-periodic and not settled
             let any = |st: Status| outcomes.iter().any(|(s, _)| *s == Some(st));
             let status = if any(Status::Diverged) {
                 CandidateStatus::Diverged
             } else if any(Status::Implausible) {
                 CandidateStatus::Implausible
+            } else if any(Status::Chaotic) {
+                CandidateStatus::Chaotic
+            } else if any(Status::QuasiPeriodic) {
+                CandidateStatus::QuasiPeriodic
             } else if any(Status::NotSettled) {
                 CandidateStatus::NotSettled
             } else {
@@ -309,7 +390,11 @@ impl<'a> DrivelineProblem<'a> {
             .map(|(j, o)| j * o.normalised_weight)
             .sum();
         Evaluation {
-            status: CandidateStatus::Ok,
+            status: if self.plan.simulation.periodic() {
+                CandidateStatus::Ok
+            } else {
+                CandidateStatus::Transient
+            },
             outcomes,
             relative,
             fitness,

@@ -102,9 +102,18 @@ pub struct Summary {
     pub points: u64,
     /// Points with status `ok`.
     pub ok: u64,
-    /// Points with status `not_settled` (periodic mode: no steady state within
-    /// `max_settle_periods`; their measures are written).
+    /// Points with status `not_settled` (periodic mode: no steady state, and no other motion
+    /// decided, within `max_settle_periods`; their measures are written).
     pub not_settled: u64,
+    /// Points with status `quasi_periodic` (periodic mode: motion on an invariant torus, never
+    /// repeating; their measures, those of the last window, are written).
+    pub quasi_periodic: u64,
+    /// Points with status `chaotic` (periodic mode: chaotic motion; their measures, those of
+    /// the last window, are written).
+    pub chaotic: u64,
+    /// Points with status `transient` (fixed mode: a time history of fixed length, not a
+    /// steady state; their measures, those of the window, are written).
+    pub transient: u64,
     /// Points with status `implausible` (finite measures beyond the model's physical scales;
     /// their measures are written).
     pub implausible: u64,
@@ -137,6 +146,9 @@ pub struct Summary {
 struct Counts {
     ok: u64,
     not_settled: u64,
+    quasi_periodic: u64,
+    chaotic: u64,
+    transient: u64,
     implausible: u64,
     diverged: u64,
     invalid: u64,
@@ -151,6 +163,9 @@ impl Counts {
         match status {
             "ok" => self.ok += 1,
             "not_settled" => self.not_settled += 1,
+            "quasi_periodic" => self.quasi_periodic += 1,
+            "chaotic" => self.chaotic += 1,
+            "transient" => self.transient += 1,
             "implausible" => self.implausible += 1,
             "diverged" => self.diverged += 1,
             _ => self.invalid += 1,
@@ -166,6 +181,9 @@ impl Counts {
     fn merge(&mut self, o: &Counts) {
         self.ok += o.ok;
         self.not_settled += o.not_settled;
+        self.quasi_periodic += o.quasi_periodic;
+        self.chaotic += o.chaotic;
+        self.transient += o.transient;
         self.implausible += o.implausible;
         self.diverged += o.diverged;
         self.invalid += o.invalid;
@@ -372,6 +390,9 @@ pub fn run_plan(
         points,
         ok: 0,
         not_settled: 0,
+        quasi_periodic: 0,
+        chaotic: 0,
+        transient: 0,
         implausible: 0,
         diverged: 0,
         invalid: 0,
@@ -436,6 +457,9 @@ pub fn run_plan(
     progress.finish();
     summary.ok = all.ok;
     summary.not_settled = all.not_settled;
+    summary.quasi_periodic = all.quasi_periodic;
+    summary.chaotic = all.chaotic;
+    summary.transient = all.transient;
     summary.implausible = all.implausible;
     summary.diverged = all.diverged;
     summary.invalid = all.invalid;
@@ -458,7 +482,10 @@ pub fn run_plan(
     Ok(summary)
 }
 
-/// Warns of the points of a run whose status is not `ok` (refused, implausible, not settled).
+/// Warns of the points of a run whose status is not the one its mode expects (`ok` in the
+/// periodic mode, `transient` in the fixed one): refused, implausible, or not settled onto a
+/// periodic steady state (`not_settled`, `quasi_periodic`, `chaotic`). A fixed-mode run's
+/// `transient` points are what it asked for and warned of by no one.
 fn warn_of_statuses(plan: &Plan, summary: &Summary, progress: &mut dyn Progress) {
     if summary.invalid > 0 {
         progress.warning(&format!(
@@ -473,16 +500,32 @@ fn warn_of_statuses(plan: &Plan, summary: &Summary, progress: &mut dyn Progress)
             summary.implausible, summary.points
         ));
     }
-    if summary.not_settled > 0 {
+    let unsettled = [
+        ("not_settled", summary.not_settled),
+        ("quasi_periodic", summary.quasi_periodic),
+        ("chaotic", summary.chaotic),
+    ];
+    let total: u64 = unsettled.iter().map(|(_, n)| n).sum();
+    if total > 0 {
+        let labels: Vec<String> = unsettled
+            .iter()
+            .filter(|(_, n)| *n > 0)
+            .map(|(label, n)| format!("{n} `{label}`"))
+            .collect();
         progress.warning(&format!(
-            "{} of {} points did not settle within max_settle_periods = {} (status \
-             `not_settled`: steady_error above steady_tol = {:e}); their measures, those of the \
-             last window, are written but left out of figures and Sobol indices; raise \
-             max_settle_periods or steady_tol",
-            summary.not_settled,
+            "{} of {} points did not settle onto a periodic steady state within \
+             max_settle_periods = {} (status {}; steady_tol = {:e}); their measures, those of \
+             the last window, are written but left out of figures and Sobol indices{}",
+            total,
             summary.points,
             plan.simulation.max_settle_periods,
-            plan.simulation.steady_tol
+            labels.join(", "),
+            plan.simulation.steady_tol,
+            if summary.not_settled > 0 {
+                "; for the `not_settled` ones raise max_settle_periods or steady_tol"
+            } else {
+                ""
+            }
         ));
     }
 }
@@ -501,12 +544,18 @@ fn summary_json(plan: &Plan, s: &Summary, opts: &RunOptions, (first, end): (u64,
         "points": s.points,
         "ok": s.ok,
         "not_settled": s.not_settled,
+        "quasi_periodic": s.quasi_periodic,
+        "chaotic": s.chaotic,
+        "transient": s.transient,
         "implausible": s.implausible,
         "diverged": s.diverged,
         "invalid": s.invalid,
         "status_counts": {
             "ok": s.ok,
             "not_settled": s.not_settled,
+            "quasi_periodic": s.quasi_periodic,
+            "chaotic": s.chaotic,
+            "transient": s.transient,
             "implausible": s.implausible,
             "diverged": s.diverged,
             "invalid": s.invalid,
@@ -573,13 +622,17 @@ fn simulate_points(plan: &Plan, a: u64, b: u64) -> Vec<Row> {
 }
 
 /// The columns after the measures that say how each point's answer was reached, with their
-/// units: `steady_error` (float64, null in the fixed mode and for invalid points, +inf while
-/// no estimate exists), `settle_periods` (uint64, null in the fixed mode and for invalid
-/// points), `dt_used_s` (float64 \[s\], the RK4 step used) and `set_steps` (uint64, the RK4
-/// steps the point cost; null for invalid points).
-pub const INFO_COLUMNS: [(&str, &str); 4] = [
+/// units: `steady_error` (float64: +inf in the periodic mode while no estimate exists; null
+/// where it does not apply, in the fixed mode, and for invalid points), `settle_periods`
+/// (uint64, null in the fixed mode and for invalid points), `period_multiple` (uint32: the
+/// shaft periods T_p of the orbit the measures describe, 1 for an ordinary steady state, n > 1
+/// for a subharmonic; null where no orbit was reached: the fixed mode, motion that did not
+/// settle, divergence, invalid points), `dt_used_s` (float64 \[s\], the RK4 step used) and
+/// `set_steps` (uint64, the RK4 steps the point cost; null for invalid points).
+pub const INFO_COLUMNS: [(&str, &str); 5] = [
     ("steady_error", "-"),
     ("settle_periods", "-"),
+    ("period_multiple", "-"),
     ("dt_used_s", "s"),
     ("set_steps", "-"),
 ];
@@ -588,7 +641,7 @@ pub const INFO_COLUMNS: [(&str, &str); 4] = [
 /// order amplitudes of [`Plan::orders`] (`<signal>_o<order>_<unit>`, see
 /// [`drivesweep_model::orders`]), the joint-angle rule's two excitations
 /// ([`JOINT_MEASURE_NAMES`], rad/s²), [`INFO_COLUMNS`], `status` (`ok`, `not_settled`,
-/// `implausible`, `diverged`, `invalid`).
+/// `quasi_periodic`, `chaotic`, `transient`, `implausible`, `diverged`, `invalid`).
 pub fn part_columns(plan: &Plan) -> Vec<(String, String)> {
     let mut cols = vec![("point_id".to_string(), "-".to_string())];
     for v in &plan.variables {

@@ -6,7 +6,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use arrow::array::{ArrayRef, Float64Builder, StringBuilder, UInt64Builder};
+use arrow::array::{ArrayRef, Float64Builder, StringBuilder, UInt32Builder, UInt64Builder};
 use arrow::datatypes::{DataType, Field};
 use drivesweep_model::batch::SetOutcome;
 use drivesweep_model::joints::{JOINT_MEASURE_NAMES, JOINT_MEASURE_UNITS};
@@ -45,6 +45,7 @@ pub fn outcome_fields(orders: &OrderList, order_values: &[Option<f64>]) -> Vec<F
     for (n, u) in INFO_COLUMNS {
         let data_type = match n {
             "settle_periods" | "set_steps" => DataType::UInt64,
+            "period_multiple" => DataType::UInt32,
             _ => DataType::Float64,
         };
         fields.push(Field::new(n, data_type, true).with_metadata(unit(u)));
@@ -69,6 +70,7 @@ pub fn outcome_arrays(
     let mut joints = builders(JOINT_MEASURE_NAMES.len());
     let mut steady_error = Float64Builder::with_capacity(n);
     let mut settle_periods = UInt64Builder::with_capacity(n);
+    let mut period_multiple = UInt32Builder::with_capacity(n);
     let mut dt_used = Float64Builder::with_capacity(n);
     let mut set_steps = UInt64Builder::with_capacity(n);
     let mut status = StringBuilder::with_capacity(n, n * 8);
@@ -87,6 +89,7 @@ pub fn outcome_arrays(
         let info = outcome.map(|o| o.info);
         steady_error.append_option(info.and_then(|i| i.steady_error));
         settle_periods.append_option(info.and_then(|i| i.settle_periods).map(u64::from));
+        period_multiple.append_option(info.and_then(|i| i.period_multiple));
         dt_used.append_option(info.map(|i| i.dt_used_s));
         set_steps.append_option(info.map(|i| i.set_steps));
         status.append_value(match outcome {
@@ -100,6 +103,7 @@ pub fn outcome_arrays(
     arrays.extend(joints.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
     arrays.push(Arc::new(steady_error.finish()));
     arrays.push(Arc::new(settle_periods.finish()));
+    arrays.push(Arc::new(period_multiple.finish()));
     arrays.push(Arc::new(dt_used.finish()));
     arrays.push(Arc::new(set_steps.finish()));
     arrays.push(Arc::new(status.finish()));
