@@ -388,7 +388,7 @@ pub fn attach_response(
     }
     if idx.len() < 2 {
         bail!(
-            "{}: {} row(s) with status ok; a speed sweep needs at least two speeds",
+            "{}: {} row(s) with status {analysed}; a speed sweep needs at least two speeds",
             dir.display(),
             idx.len()
         );
