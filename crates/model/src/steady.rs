@@ -328,11 +328,30 @@ pub const MAX_PERIOD_MULTIPLE: usize = 16;
 const MAX_MONODROMIES: u32 = 3;
 
 /// Plain periods after which a point that has not settled is first examined for
-/// quasi-periodic or chaotic motion, and the spacing of later examinations.
-pub const DECIDE_AFTER_PERIODS: u32 = 256;
+/// quasi-periodic or chaotic motion; later examinations follow every [`DECIDE_EVERY`].
+pub const DECIDE_AFTER_PERIODS: u32 = 512;
 
-/// Poincaré samples the 0-1 test of a decision uses (the latest ones) \[periods\].
-pub const DECIDE_SAMPLES: usize = 192;
+/// Plain periods between examinations of a point that has not settled.
+pub const DECIDE_EVERY: u32 = 256;
+
+/// Successive examinations that must agree on a motion label before it is given (a chaotic
+/// transient may still settle onto an orbit).
+pub const DECIDE_VOTES: u32 = 2;
+
+/// Pairs of periods of a Lyapunov estimate.
+pub const LYAPUNOV_PAIRS: usize = 24;
+
+/// Size ε of the shadow's offset in the weighted norm of [`weighted_norm`] (about 1e-9 rad) \[-\].
+const LYAPUNOV_OFFSET: f64 = 1e-3;
+
+/// A chaotic point's largest Lyapunov exponent exceeds this, per shaft period \[-\].
+pub const CHAOS_LYAPUNOV: f64 = 0.02;
+
+/// A quasi-periodic point's largest Lyapunov exponent is within ± this, per shaft period \[-\].
+pub const REGULAR_LYAPUNOV: f64 = 0.01;
+
+/// Most Poincaré samples the 0-1 test of a decision uses (the latest ones).
+pub const DECIDE_MAX_SAMPLES: usize = 512;
 
 /// 0-1 test: K at or above this is chaotic (docs/model.md §7c) \[-\].
 pub const CHAOS_K: f64 = 0.5;
@@ -344,8 +363,10 @@ pub const REGULAR_K: f64 = 0.3;
 /// orbit's spread max_m ‖x_k − x_(k−m)‖, at two successive sections \[-\].
 pub const PERIOD_MATCH: f64 = 1e-3;
 
-/// A Floquet multiplier beyond 1 by more than this makes a period-1 orbit unstable \[-\].
-const UNSTABLE_MARGIN: f64 = 1e-3;
+/// A period-1 orbit is stable when its largest multiplier (the neutral one aside) is below
+/// 1 by more than this, unstable when above 1 by more; the finite-difference monodromy is
+/// accurate to about 1e-6 \[-\].
+const UNSTABLE_MARGIN: f64 = 1e-5;
 
 /// Where the search of one point is (a few per point: the probe's two states are kept inline).
 #[allow(clippy::large_enum_variant)]
@@ -363,6 +384,16 @@ enum Phase {
     },
     /// Plain settling x ← P^n(x) in windows of `n` periods, `count` periods into the current one.
     Plain { n: usize, count: usize },
+    /// The largest Lyapunov exponent of plain settling, by pairs of periods from `base`: a
+    /// shadow from base + ε·v (its end `shadow_end`), then the trajectory itself; `sum` of
+    /// the logarithmic stretches over `pairs` pairs so far.
+    Lyapunov {
+        base: State<f64>,
+        v: State<f64>,
+        shadow_end: Option<State<f64>>,
+        pairs: usize,
+        sum: f64,
+    },
 }
 
 /// The Poincaré sections of the plain search: the last states at whole periods, for the
@@ -396,6 +427,18 @@ impl Sections {
             let (a, b) = (&self.states[k], &self.states[k - i - 1]);
             weighted_norm(&std::array::from_fn(|j| a[j] - b[j]))
         }))
+    }
+
+    /// The smallest divisor m of `n` whose sections repeat as closely as those n apart (to 10×
+    /// or to rounding level): the period of an orbit settled in windows of n periods.
+    fn exact_period(&self, n: usize) -> usize {
+        let Some(now) = self.distances(0) else {
+            return n;
+        };
+        let level = (10.0 * now[n - 1]).max(RESIDUAL_FLOOR);
+        (1..n)
+            .find(|&m| n.is_multiple_of(m) && now[m - 1] <= level)
+            .unwrap_or(n)
     }
 
     /// The smallest n ≥ 2 whose sections repeat (see [`PERIOD_MATCH`]) at the last two
@@ -455,8 +498,13 @@ pub struct SteadySolver {
     fallback: Option<State<f64>>,
     /// Plain settling's sections.
     sections: Sections,
-    /// Plain periods integrated.
+    /// Plain periods integrated in this stretch of plain settling.
     plain_periods: u32,
+    /// The latest largest-Lyapunov-exponent estimate, per period, and the plain period it
+    /// was finished at.
+    lyapunov: Option<(f64, u32)>,
+    /// The label the latest examinations agreed on, and how many in a row.
+    votes: Option<(Status, u32)>,
     /// Periods integrated so far (window periods excluded once finished).
     periods: u32,
     /// The estimate for the last window.
@@ -465,6 +513,8 @@ pub struct SteadySolver {
     outcome: Option<Status>,
     /// Periods of the final window.
     window: usize,
+    /// Shaft periods of the orbit reached (a divisor of `window`).
+    orbit: usize,
 }
 
 /// The best point of a Newton-type search: its state, end state and residual norm, the step
@@ -524,10 +574,13 @@ impl SteadySolver {
             fallback: None,
             sections: Sections::default(),
             plain_periods: 0,
+            lyapunov: None,
+            votes: None,
             periods: 0,
             error: f64::INFINITY,
             outcome: None,
             window: 1,
+            orbit: 1,
         }
     }
 
@@ -572,7 +625,7 @@ impl SteadySolver {
         RunInfo {
             steady_error: Some(self.error),
             settle_periods: Some(self.periods),
-            period_multiple: self.settled().then_some(self.window as u32),
+            period_multiple: self.settled().then_some(self.orbit.min(self.window) as u32),
             dt_used_s: period.dt_s,
             set_steps,
         }
@@ -693,7 +746,61 @@ impl SteadySolver {
                 } else {
                     a.end
                 };
-                self.start_plain(best)
+                // a stretch of plain settling interrupted by these steps goes on
+                let resume = self.plain_periods > 0;
+                self.start_plain(best, !resume)
+            }
+            Phase::Lyapunov {
+                base,
+                v,
+                shadow_end,
+                pairs,
+                sum,
+            } => {
+                let Some(shadow) = shadow_end.take() else {
+                    // the shadow's period has ended: now the trajectory's own
+                    *shadow_end = Some(*y_end);
+                    return Next::Period(*base);
+                };
+                let diff: State<f64> = std::array::from_fn(|i| shadow[i] - y_end[i]);
+                let stretch = weighted_norm(&diff) / LYAPUNOV_OFFSET;
+                *sum += stretch.max(f64::MIN_POSITIVE).ln();
+                *pairs += 1;
+                *v = unit(&diff);
+                let window_start = *base;
+                *base = *y_end;
+                self.plain_periods += 1;
+                self.sections.push(y_end);
+                if self.periods > self.options.max_settle_periods {
+                    self.x = window_start;
+                    self.window = 1;
+                    return self.finish(Status::NotSettled);
+                }
+                if *pairs < LYAPUNOV_PAIRS && stretch.is_finite() {
+                    let start: State<f64> =
+                        std::array::from_fn(|i| base[i] + LYAPUNOV_OFFSET * v[i]);
+                    return Next::Period(start);
+                }
+                let exponent = *sum / *pairs as f64;
+                let base = *base;
+                self.lyapunov = Some((exponent, self.plain_periods));
+                let judged = match self.judge() {
+                    Judgement::Label(status) => Some(status),
+                    _ => None,
+                };
+                let votes = match (judged, self.votes) {
+                    (Some(now), Some((before, n))) if now == before => n + 1,
+                    (Some(_), _) => 1,
+                    (None, _) => 0,
+                };
+                self.votes = judged.map(|status| (status, votes));
+                if let Some(status) = judged.filter(|_| votes >= DECIDE_VOTES) {
+                    // the window: the trajectory's period just measured
+                    self.x = window_start;
+                    self.window = 1;
+                    return self.finish(status);
+                }
+                self.start_plain(base, false)
             }
             Phase::Plain { n, count } => {
                 *count += 1;
@@ -709,15 +816,28 @@ impl SteadySolver {
                 self.record_window(m, norm, norm);
                 self.error = self.plain_estimate();
                 if self.error <= self.options.tol {
+                    if n_now > 1 {
+                        // the orbit's own period: the smallest divisor of n that repeats
+                        // (a window of n periods covers n/m whole orbits: the same measures)
+                        self.orbit = self.sections.exact_period(n_now);
+                    }
                     return self.finish(Status::Ok);
                 }
                 if self.periods > self.options.max_settle_periods {
                     return self.finish(Status::NotSettled);
                 }
-                if let Some(status) = self.decide() {
-                    return self.finish(status);
+                if n_now == 1 && self.decision_due() {
+                    match self.judge() {
+                        // labels are given after a Lyapunov estimate only
+                        Judgement::Label(_) => {}
+                        Judgement::NeedLyapunov => {
+                            let v = unit(&residual);
+                            return self.start_lyapunov(*y_end, v);
+                        }
+                        Judgement::Undecided => {}
+                    }
                 }
-                if n_now == 1 && self.monodromies < MAX_MONODROMIES && self.near_orbit() {
+                if n_now == 1 && self.monodromies < MAX_MONODROMIES && self.newton_due() {
                     // close enough to the orbit for its linearisation: Newton steps
                     return self.probe(self.x, *y_end);
                 }
@@ -726,6 +846,7 @@ impl SteadySolver {
                         // windows of n periods from here: a fresh history
                         self.phase = Phase::Plain { n, count: 0 };
                         self.window = n;
+                        self.orbit = n;
                         self.prev = None;
                         self.changes.clear();
                         self.steps.clear();
@@ -757,9 +878,12 @@ impl SteadySolver {
             }
             _ => {}
         }
+        // An unstable (or undecidable) orbit: plain settling from before the Newton steps,
+        // which will not be tried again.
         let start = self.fallback.unwrap_or(*y_end);
+        self.monodromies = MAX_MONODROMIES;
         self.error = f64::INFINITY;
-        self.start_plain(start)
+        self.start_plain(start, true)
     }
 
     /// Whether plain settling has come close enough to a period-1 orbit for Newton steps with
@@ -790,11 +914,17 @@ impl SteadySolver {
     }
 
     /// Switches to plain settling from `start`, with a fresh history.
-    fn start_plain(&mut self, start: State<f64>) -> Next {
+    /// `fresh`: a new stretch of plain settling (its sections and decisions start over);
+    /// otherwise the stretch interrupted by Newton steps goes on from `start`.
+    fn start_plain(&mut self, start: State<f64>, fresh: bool) -> Next {
         self.phase = Phase::Plain { n: 1, count: 0 };
-        self.sections = Sections::default();
-        self.plain_periods = 0;
+        if fresh {
+            self.sections = Sections::default();
+            self.plain_periods = 0;
+            self.lyapunov = None;
+        }
         self.window = 1;
+        self.orbit = 1;
         self.prev = None;
         self.changes.clear();
         self.steps.clear();
@@ -876,35 +1006,108 @@ impl SteadySolver {
         last.max(sensitivity * now / (1.0 - rho))
     }
 
-    /// The motion of a point in plain settling that has not settled, decided once enough
-    /// sections exist (docs/model.md §7c): `Chaotic` when the 0-1 test's K ≥ [`CHAOS_K`],
-    /// `QuasiPeriodic` when K ≤ [`REGULAR_K`], no period-n orbit repeats and the residual no
-    /// longer shrinks; otherwise undecided (`None`).
-    fn decide(&self) -> Option<Status> {
+    /// Whether a plain period-1 stretch is at one of its decision points: after
+    /// [`DECIDE_AFTER_PERIODS`] plain periods, then every [`DECIDE_EVERY`].
+    fn decision_due(&self) -> bool {
         let p = self.plain_periods;
-        if p < DECIDE_AFTER_PERIODS || (p - DECIDE_AFTER_PERIODS) % 64 >= self.window as u32 {
-            return None;
+        p >= DECIDE_AFTER_PERIODS && (p - DECIDE_AFTER_PERIODS).is_multiple_of(DECIDE_EVERY)
+    }
+
+    /// Whether Newton steps with the true monodromy are worth a try from plain settling:
+    /// once the residual has fallen [`NEAR_ORBIT_REDUCTION`]-fold, or at plain periods 96,
+    /// 224, … once it has fallen fourfold below the stretch's largest.
+    fn newton_due(&self) -> bool {
+        if self.near_orbit() {
+            return true;
         }
-        if self.window > 1 {
-            // a subharmonic being approached
-            return None;
+        let p = self.plain_periods;
+        if self.lyapunov.is_some() {
+            // examined already: the motion is not near an orbit
+            return false;
         }
+        let k = self.steps.len();
+        if p < 96 || !(p - 96).is_multiple_of(128) || k < 8 {
+            return false;
+        }
+        let largest = self.steps.iter().copied().fold(0.0, f64::max);
+        let last = self.steps[k - 8..].iter().copied().fold(0.0, f64::max);
+        4.0 * last <= largest
+    }
+
+    /// The motion of a period-1 stretch of plain settling that has not settled
+    /// (docs/model.md §7c), from the 0-1 test's K on its latest sections (at most
+    /// [`DECIDE_MAX_SAMPLES`]) and its largest Lyapunov exponent λ per period:
+    /// `Chaotic` when K ≥ [`CHAOS_K`] and λ > [`CHAOS_LYAPUNOV`]; `QuasiPeriodic` when
+    /// K ≤ [`REGULAR_K`], |λ| ≤ [`REGULAR_LYAPUNOV`], no period-n orbit repeats and the
+    /// residual has not shrunk over the stretch; a λ is asked for when K points either way and
+    /// none was estimated since the last decision point.
+    fn judge(&self) -> Judgement {
         let obs = &self.sections.observable;
-        let k = crate::motion::zero_one_k(&obs[obs.len() - DECIDE_SAMPLES..])?;
-        if k >= CHAOS_K {
-            return Some(Status::Chaotic);
+        let samples = &obs[obs.len().saturating_sub(DECIDE_MAX_SAMPLES)..];
+        let Some(k) = crate::motion::zero_one_k(samples) else {
+            return Judgement::Undecided;
+        };
+        let chaotic = k >= CHAOS_K;
+        let regular = k <= REGULAR_K;
+        if !chaotic && !regular {
+            return Judgement::Undecided;
         }
-        if k <= REGULAR_K && self.sections.period_multiple().is_none() {
+        let fresh = self
+            .lyapunov
+            .filter(|&(_, at)| self.plain_periods - at <= LYAPUNOV_PAIRS as u32);
+        let Some((lambda, _)) = fresh else {
+            return Judgement::NeedLyapunov;
+        };
+        if chaotic && lambda > CHAOS_LYAPUNOV {
+            return Judgement::Label(Status::Chaotic);
+        }
+        if regular && lambda.abs() <= REGULAR_LYAPUNOV && self.sections.period_multiple().is_none()
+        {
+            // an invariant circle: the residual keeps its size over the whole stretch
             let n = self.steps.len();
             let half = n / 2;
             let envelope =
                 |a: usize, b: usize| self.steps[a..b].iter().copied().fold(0.0, f64::max);
-            // an invariant circle: the residual keeps its size
-            if n >= 32 && envelope(half, n) >= 0.5 * envelope(0, half) {
-                return Some(Status::QuasiPeriodic);
+            if n >= 64 && envelope(half, n) >= 0.9 * envelope(0, half) {
+                return Judgement::Label(Status::QuasiPeriodic);
             }
         }
-        None
+        Judgement::Undecided
+    }
+
+    /// Starts a Lyapunov estimate from `base`, the shadow offset along `v` (a unit vector of
+    /// [`weighted_norm`]).
+    fn start_lyapunov(&mut self, base: State<f64>, v: State<f64>) -> Next {
+        self.phase = Phase::Lyapunov {
+            base,
+            v,
+            shadow_end: None,
+            pairs: 0,
+            sum: 0.0,
+        };
+        Next::Period(std::array::from_fn(|i| base[i] + LYAPUNOV_OFFSET * v[i]))
+    }
+}
+
+/// What a decision point makes of a stretch of plain settling.
+enum Judgement {
+    /// A motion label.
+    Label(Status),
+    /// A Lyapunov estimate is needed first.
+    NeedLyapunov,
+    /// Not decidable yet.
+    Undecided,
+}
+
+/// `r` scaled to 1 in [`weighted_norm`] (a fixed direction when `r` is 0 or not finite).
+fn unit(r: &State<f64>) -> State<f64> {
+    let norm = weighted_norm(r);
+    if norm.is_finite() && norm > 0.0 {
+        std::array::from_fn(|i| r[i] / norm)
+    } else {
+        let mut v = [0.0; N_STATE];
+        v[idx::THETA_P] = 1e-6;
+        v
     }
 }
 

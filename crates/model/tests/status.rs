@@ -287,8 +287,10 @@ fn a_huge_torque_ripple_is_refused_and_the_largest_allowed_is_the_same_on_every_
         }
         c.simulation.max_settle_periods = 20.0;
         let o = same_on_every_path(&c);
+        // within 20 periods the periodic search may also end unsettled, which keeps its label
         assert!(
-            matches!(o.status, Status::Implausible | Status::Diverged),
+            matches!(o.status, Status::Implausible | Status::Diverged)
+                || (periodic && o.status == Status::NotSettled),
             "{:?}",
             o.status
         );
@@ -336,10 +338,11 @@ fn classify_marks_a_response_beyond_each_limit() {
     assert_eq!(classify(&d, Status::Ok, far).0, Status::Implausible);
     let mut fast = m;
     fast.pinion_speed_fluct_rpm = 1.01 * limits.speed_fluct_rpm;
-    assert_eq!(
-        classify(&d, Status::NotSettled, fast).0,
-        Status::Implausible
-    );
+    assert_eq!(classify(&d, Status::Transient, fast).0, Status::Implausible);
+    // a motion that did not settle keeps its own label (its measures are no steady state's)
+    for status in [Status::NotSettled, Status::QuasiPeriodic, Status::Chaotic] {
+        assert_eq!(classify(&d, status, fast).0, status);
+    }
     let mut force = m;
     force.mesh_force_amp_n = 1.01 * limits.length_m * limits.mesh_stiffness_n_per_m;
     assert_eq!(classify(&d, Status::Ok, force).0, Status::Implausible);
