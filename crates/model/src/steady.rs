@@ -22,16 +22,19 @@
 //! differ by the phase between the motor and the shafts; the steps keep η + θ1 at its initial
 //! value, which selects the orbit reached from the initial condition of §7.
 //!
-//! **When a point is settled.** Each period's window gives the measures m_n of the trajectory
-//! from x_n. The relative change d_n = max over the measures (contact fractions aside) of
-//! |m_n − m_(n−1)|/|m_n| bounds the error of m_(n−1); with the observed contraction
-//! ρ = d_n/d_(n−1), the error of m_n is about ρ/(1 − ρ)·d_n. `steady_error` is
-//! d_n·max(1, ρ/(1 − ρ)) — never below the asymptotic estimate, and d_n itself while the
-//! contraction is faster than 1/2 — and infinite until three windows exist or while the
-//! iteration does not contract. When a step fails to halve the residual (tooth separation, a
-//! subharmonic: the linear model does not hold), the point goes on by plain settling from where
-//! it is, which follows the physics; a point that never settles ends `not_settled` with the
-//! measures of its last window, never an average.
+//! **Where the averaged model fails** (tooth separation, subharmonics) the point goes on by
+//! plain settling, and from there by Newton steps with the true monodromy (finite-difference
+//! columns over N_STATE probe periods), whose multipliers also decide the orbit's stability.
+//! Plain settling finds period-n orbits (n ≤ [`MAX_PERIOD_MULTIPLE`]) and settles them in
+//! windows of n periods, and labels quasi-periodic and chaotic motion from the 0-1 test and
+//! the largest Lyapunov exponent (docs/model.md §7c).
+//!
+//! **When a point is settled.** `steady_error` bounds the relative error of the measures
+//! (contact fractions aside) from the measures' changes between windows and, separately,
+//! from the state: the distance to the orbit (twice the latest Newton step once two residuals
+//! have halved, or the residual envelope over 1 − its contraction in plain settling) mapped to
+//! the measures by their observed sensitivity; the larger counts (docs/model.md §7b). A point
+//! that never settles ends with the measures of its last window, never an average.
 
 use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
