@@ -1,6 +1,10 @@
 //! The 0-1 test for chaos on a scalar time series: is a motion that does not settle regular
 //! (periodic, quasi-periodic) or chaotic?
 //!
+//! The module also keeps the Poincaré sections of the periodic search, where period-n orbits
+//! are recognised (docs/model.md §7c), and the weighted state norm the
+//! search measures residuals in ([`weighted_norm`]).
+//!
 //! Gottwald and Melbourne's test in its modified form with the correlation method
 //! (G. A. Gottwald, I. Melbourne, "On the implementation of the 0-1 test for chaos",
 //! *SIAM J. Appl. Dyn. Syst.* 8 (2009) 129–145, §3). From samples φ(j), j = 1 … N (one
@@ -41,6 +45,8 @@
 //! mean over 2N/3 windows.
 
 use std::f64::consts::PI;
+
+use crate::driveline::{idx, State, N_DOF};
 
 /// Fewest samples [`zero_one_k`] accepts: below 64 the lag range (21 lags at 64 samples) is
 /// too short for the correlation to separate regular from chaotic motion.
@@ -173,6 +179,102 @@ fn median(values: &mut [f64]) -> Option<f64> {
     } else {
         0.5 * (values[mid - 1] + values[mid])
     })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Poincaré sections of the periodic search: period-n orbits (docs/model.md §7c)
+// ---------------------------------------------------------------------------------------------
+
+/// Largest period multiple n of a subharmonic orbit the solver looks for \[shaft periods T_p\].
+pub const MAX_PERIOD_MULTIPLE: usize = 16;
+
+/// A period-n orbit is recognised when ‖x_k − x_(k−n)‖ is at most this fraction of the
+/// orbit's spread max_m ‖x_k − x_(k−m)‖, at two successive sections \[-\].
+pub const PERIOD_MATCH: f64 = 1e-3;
+
+/// The Poincaré sections of the plain search: the last states at whole periods, for the
+/// period-n test, and one observable per period for the 0-1 test.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Sections {
+    /// The last 2·MAX_PERIOD_MULTIPLE + 1 section states, oldest first.
+    states: std::collections::VecDeque<State<f64>>,
+    /// θP' at each plain section \[rad/s\].
+    pub(crate) observable: Vec<f64>,
+}
+
+impl Sections {
+    pub(crate) fn push(&mut self, y: &State<f64>) {
+        if self.states.len() == 2 * MAX_PERIOD_MULTIPLE + 1 {
+            self.states.pop_front();
+        }
+        self.states.push_back(*y);
+        self.observable.push(y[idx::THETA_P + N_DOF]);
+    }
+
+    /// ‖x_(k−lag) − x_(k−lag−m)‖ for m = 1 … MAX_PERIOD_MULTIPLE (index m − 1), k the latest.
+    fn distances(&self, lag: usize) -> Option<[f64; MAX_PERIOD_MULTIPLE]> {
+        let len = self.states.len();
+        if len < MAX_PERIOD_MULTIPLE + 1 + lag {
+            return None;
+        }
+        let k = len - 1 - lag;
+        Some(std::array::from_fn(|i| {
+            let (a, b) = (&self.states[k], &self.states[k - i - 1]);
+            weighted_norm(&std::array::from_fn(|j| a[j] - b[j]))
+        }))
+    }
+
+    /// The smallest divisor m of `n` whose sections repeat as closely as those n apart (to 10×
+    /// or to rounding level): the period of an orbit settled in windows of n periods.
+    pub(crate) fn exact_period(&self, n: usize) -> usize {
+        let Some(now) = self.distances(0) else {
+            return n;
+        };
+        let level = (10.0 * now[n - 1]).max(RESIDUAL_FLOOR);
+        (1..n)
+            .find(|&m| n.is_multiple_of(m) && now[m - 1] <= level)
+            .unwrap_or(n)
+    }
+
+    /// The smallest n ≥ 2 whose sections repeat (see [`PERIOD_MATCH`]) at the last two
+    /// sections, if any.
+    pub(crate) fn period_multiple(&self) -> Option<usize> {
+        let now = self.distances(0)?;
+        let before = self.distances(1)?;
+        let spread = now.iter().chain(&before).copied().fold(0.0, f64::max);
+        if spread.is_nan() || spread <= 0.0 {
+            return None;
+        }
+        // n = 1 is the ordinary orbit, settled by the windows' own estimate
+        if now[0] <= PERIOD_MATCH * spread {
+            return None;
+        }
+        (2..=MAX_PERIOD_MULTIPLE).find(|&n| {
+            now[n - 1] <= PERIOD_MATCH * spread && before[n - 1] <= PERIOD_MATCH * spread
+        })
+    }
+}
+
+/// Weighted norm of a residual or step at the level of the integration's rounding (about
+/// 1e-10 rad, 1e-13 m): below it a step need not shrink further \[-\].
+pub const RESIDUAL_FLOOR: f64 = 1e-4;
+
+/// The norm of a state difference with each value scaled by a typical amplitude of its kind:
+/// angles 1e-6 rad, translations 1e-9 m, angular rates 1e-3 rad/s, translation rates 1e-6 m/s.
+pub fn weighted_norm(r: &State<f64>) -> f64 {
+    r.iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let scale = match i {
+                0..=6 | 30 => 1e-6,
+                7..=14 => 1e-9,
+                15..=21 => 1e-3,
+                _ => 1e-6,
+            };
+            (v / scale) * (v / scale)
+        })
+        .sum::<f64>()
+        .sqrt()
 }
 
 #[cfg(test)]

@@ -5,6 +5,8 @@
 //! same code for SIMD lane vectors, where every comparison yields a lane mask and every branch
 //! becomes a blend ([`Real::select`]).
 
+#![allow(clippy::excessive_precision)] // coefficients quoted as published (fdlibm, Cephes)
+
 use core::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 /// A real number, or a vector of real numbers operated on lane by lane.
@@ -80,15 +82,15 @@ impl Real for f64 {
     fn sin_cos(self) -> (Self, Self) {
         // The lanes' own kernels, not libm: a scalar run is then bitwise the run of the same
         // point in a batch lane, so both paths make the same decisions (docs/model.md §7b).
-        crate::lanes::sin_cos_kernel(self)
+        sin_cos_kernel(self)
     }
     #[inline(always)]
     fn sin(self) -> Self {
-        crate::lanes::sin_kernel(self)
+        sin_kernel(self)
     }
     #[inline(always)]
     fn atan(self) -> Self {
-        crate::lanes::atan_kernel(self)
+        atan_kernel(self)
     }
     #[inline(always)]
     fn abs(self) -> Self {
@@ -142,4 +144,238 @@ impl Real for f64 {
     fn mask_all(m: bool) -> bool {
         m
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Elementary-function kernels, generic over `Real`
+// ---------------------------------------------------------------------------------------------
+
+/// 1.5·2⁵²: adding and subtracting it rounds any |v| < 2⁵¹ to the nearest integer (ties to even).
+const TO_INT: f64 = 6_755_399_441_055_744.0;
+
+/// 2/π rounded to nearest.
+const FRAC_2_PI: f64 = f64::from_bits(0x3FE4_5F30_6DC9_C883);
+/// π/2 = PIO2_1 + PIO2_2 + PIO2_3 + PIO2_4 (+ 7.4e-49). The first three have 33 significant
+/// bits, so `k·PIO2_i` is exact for |k| < 2²⁰; the last is the rounded remainder.
+const PIO2_1: f64 = f64::from_bits(0x3FF9_21FB_5440_0000);
+const PIO2_2: f64 = f64::from_bits(0x3DD0_B461_1A60_0000);
+const PIO2_3: f64 = f64::from_bits(0x3BA3_198A_2E00_0000);
+const PIO2_4: f64 = f64::from_bits(0x397B_839A_2520_49C1);
+
+/// Above this |x| the quadrant rounding (`TO_INT`) is no longer valid; `sin`/`cos` return NaN.
+pub const SIN_COS_MAX_ARG: f64 = 1_125_899_906_842_624.0; // 2^50
+
+/// fdlibm minimax coefficients: sin x ≈ x + x³·(S1 + x²·(S2 + … + x²·S6)) on [−π/4, π/4].
+const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+
+/// fdlibm minimax coefficients: cos x ≈ 1 − x²/2 + x⁴·(C1 + x²·(C2 + … + x²·C6)) on [−π/4, π/4].
+const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+
+/// Cephes `atan`: atan t ≈ t + t·z·P(z)/Q(z), z = t², |t| ≤ 0.66.
+const ATAN_P: [f64; 5] = [
+    -8.750_608_600_031_904_122_785e-1,
+    -1.615_753_718_733_365_076_637e1,
+    -7.500_855_792_314_704_667_340e1,
+    -1.228_866_684_490_136_173_410e2,
+    -6.485_021_904_942_025_371_773e1,
+];
+/// Cephes `atan` denominator, leading coefficient 1 implied.
+const ATAN_Q: [f64; 5] = [
+    2.485_846_490_142_306_297_962e1,
+    1.650_270_098_316_988_542_046e2,
+    4.328_810_604_912_902_668_951e2,
+    4.853_903_996_359_136_964_868e2,
+    1.945_506_571_482_613_964_425e2,
+];
+/// tan(3π/8) = 1 + √2.
+pub(crate) const T3P8: f64 = 2.414_213_562_373_095_048_80;
+/// Lower reduction threshold of Cephes `atan` (its polynomial is accurate up to 0.66).
+pub(crate) const ATAN_MID: f64 = 0.66;
+/// π/2 and π/4 rounded, and π/2 − fl(π/2).
+pub(crate) const FRAC_PI_2: f64 = core::f64::consts::FRAC_PI_2;
+pub(crate) const FRAC_PI_4: f64 = core::f64::consts::FRAC_PI_4;
+pub(crate) const PIO2_LO: f64 = 6.123_233_995_736_765_886_130e-17;
+
+/// Nearest integer to `v` (ties to even), valid for |v| < 2⁵¹.
+#[inline(always)]
+fn round_to_int<T: Real>(v: T) -> T {
+    (v + T::splat(TO_INT)) - T::splat(TO_INT)
+}
+
+/// Knuth's TwoSum: `s = fl(a + b)` and the exact error `e`, `s + e = a + b`.
+#[inline(always)]
+fn two_sum<T: Real>(a: T, b: T) -> (T, T) {
+    let s = a + b;
+    let bb = s - a;
+    let e = (a - (s - bb)) + (b - bb);
+    (s, e)
+}
+
+/// Dekker's FastTwoSum (requires |a| ≥ |b| or a = 0): `s = fl(a + b)`, `s + e = a + b`.
+#[inline(always)]
+fn fast_two_sum<T: Real>(a: T, b: T) -> (T, T) {
+    let s = a + b;
+    let e = b - (s - a);
+    (s, e)
+}
+
+/// Horner evaluation of `c[0]·z^(n−1) + … + c[n−1]`.
+#[inline(always)]
+fn horner<T: Real, const M: usize>(z: T, c: [f64; M]) -> T {
+    let mut acc = T::splat(c[0]);
+    for &ci in &c[1..] {
+        acc = acc * z + T::splat(ci);
+    }
+    acc
+}
+
+/// Horner evaluation of the monic `z^M + c[0]·z^(M−1) + … + c[M−1]`.
+#[inline(always)]
+fn horner_monic<T: Real, const M: usize>(z: T, c: [f64; M]) -> T {
+    let mut acc = z + T::splat(c[0]);
+    for &ci in &c[1..] {
+        acc = acc * z + T::splat(ci);
+    }
+    acc
+}
+
+/// `sin(hi + lo)` for |hi| ≤ π/4, |lo| ≤ ulp(hi)/2.
+#[inline(always)]
+fn sin_reduced<T: Real>(hi: T, lo: T, z: T) -> T {
+    // sin(h + l) = h + h³·S(h²) + l·(1 − h²/2) + O(l·h³ + l²): the leading term h is added last.
+    let v = z * hi;
+    let r = horner(z, [S6, S5, S4, S3, S2]);
+    let half_z = T::splat(0.5) * z;
+    hi + (v * (T::splat(S1) + z * r) + (lo - half_z * lo))
+}
+
+/// `cos(hi + lo)` for |hi| ≤ π/4, |lo| ≤ ulp(hi)/2.
+#[inline(always)]
+fn cos_reduced<T: Real>(hi: T, lo: T, z: T) -> T {
+    // cos(h + l) = 1 − h²/2 + h⁴·C(h²) − h·l + O(l·h³ + l²). w = fl(1 − h²/2); its rounding
+    // error (1 − w) − h²/2 is exact (1 − w is exact by Sterbenz, and the remainder of a rounded
+    // difference is representable), and is carried into the small terms.
+    let half_z = T::splat(0.5) * z;
+    let one = T::splat(1.0);
+    let w = one - half_z;
+    let r = horner(z, [C6, C5, C4, C3, C2, C1]);
+    w + (((one - w) - half_z) + (z * (z * r) - hi * lo))
+}
+
+/// Cody–Waite reduction: `x = k·π/2 + (hi + lo)` with `k` an integer-valued float and
+/// |hi| ≤ π/4 (slightly more where `k` rounding is inexact).
+#[inline(always)]
+fn reduce_pio2<T: Real>(x: T) -> (T, T, T) {
+    let k = round_to_int(x * T::splat(FRAC_2_PI));
+    // Exact: k·PIO2_1 is exact for |k| < 2^20 and x − k·PIO2_1 is exact by Sterbenz's lemma
+    // (k·PIO2_1/2 ≤ x ≤ 2·k·PIO2_1 for k ≥ 1; trivially for k = 0).
+    let r0 = x - k * T::splat(PIO2_1);
+    // k·PIO2_2 and k·PIO2_3 are exact; the differences are carried exactly in double-double.
+    let (s1, e1) = two_sum(r0, -(k * T::splat(PIO2_2)));
+    let (s2, e2) = two_sum(s1, -(k * T::splat(PIO2_3)));
+    let tail = (e1 + e2) - k * T::splat(PIO2_4);
+    let (hi, lo) = fast_two_sum(s2, tail);
+    (k, hi, lo)
+}
+
+/// `(sin x, cos x)` by a branch-free algorithm written only with [`Real`] lane operations.
+///
+/// Accuracy (measured against std, see the tests): ≤ 1 ulp for |x| ≤ 1e5 and up to
+/// 2²⁰·π/2 ≈ 1.6e6, where the reduction is exact to about 2⁻¹⁵⁰·|x|. Beyond that the product
+/// `k·PIO2_1` rounds, and the absolute error grows like |x|·2⁻⁵⁴. Returns NaN for
+/// |x| ≥ [`SIN_COS_MAX_ARG`] (2⁵⁰) and for non-finite x. `sin(±0) = ±0`.
+#[inline(always)]
+pub fn sin_cos_kernel<T: Real>(x: T) -> (T, T) {
+    let valid = x.abs().lt(T::splat(SIN_COS_MAX_ARG)); // false for NaN and ±inf
+    let xv = T::select(valid, x, T::splat(f64::NAN));
+    let (k, hi, lo) = reduce_pio2(xv);
+    let z = hi * hi;
+    let s = sin_reduced(hi, lo, z);
+    let c = cos_reduced(hi, lo, z);
+
+    // q = k mod 4 ∈ {0, 1, 2, 3}, exactly: (k − 1.5)/4 is never a half-integer.
+    let q = k - T::splat(4.0) * round_to_int((k - T::splat(1.5)) * T::splat(0.25));
+    // sin: q = 0 → s, 1 → c, 2 → −s, 3 → −c.  cos: q = 0 → c, 1 → −s, 2 → −c, 3 → s.
+    let d = (q - T::splat(2.0)).abs(); // 2, 1, 0, 1
+    let swap = T::mask_and(d.gt(T::splat(0.5)), d.lt(T::splat(1.5)));
+    let sin_neg = q.gt(T::splat(1.5));
+    let cos_neg = T::mask_and(q.gt(T::splat(0.5)), q.lt(T::splat(2.5)));
+    let sv = T::select(swap, c, s);
+    let cv = T::select(swap, s, c);
+    let sin = T::select(sin_neg, -sv, sv);
+    let cos = T::select(cos_neg, -cv, cv);
+    // The reduction loses the sign of a zero argument; sin(±0) = ±0.
+    let sin = T::select(x.abs().le(T::splat(0.0)), x, sin);
+    (sin, cos)
+}
+
+/// `sin x`; the same algorithm and result as `sin_cos_kernel(x).0`.
+#[inline(always)]
+pub fn sin_kernel<T: Real>(x: T) -> T {
+    sin_cos_kernel(x).0
+}
+
+/// Arc tangent by a branch-free algorithm written only with [`Real`] lane operations.
+///
+/// Cephes reduction: |x| > tan(3π/8) → π/2 + atan(−1/|x|); 0.66 < |x| ≤ tan(3π/8) →
+/// π/4 + atan((|x| − 1)/(|x| + 1)); otherwise atan x directly, with the rational approximation
+/// t + t·z·P(z)/Q(z). Valid for every f64: atan(±0) = ±0, atan(±inf) = ±fl(π/2), NaN → NaN.
+#[inline(always)]
+pub fn atan_kernel<T: Real>(x: T) -> T {
+    let one = T::splat(1.0);
+    let ax = x.abs();
+    let big = ax.gt(T::splat(T3P8));
+    // `mid` includes `big`. One division serves the three reductions; the small-argument
+    // branch keeps the sign of x.
+    let mid = ax.gt(T::splat(ATAN_MID));
+    let num = T::select(big, -one, T::select(mid, ax - one, x));
+    let den = T::select(big, ax, T::select(mid, ax + one, one));
+    let t = num / den;
+    let base = T::select(
+        big,
+        T::splat(FRAC_PI_2),
+        T::select(mid, T::splat(FRAC_PI_4), T::splat(0.0)),
+    );
+    let more = T::select(
+        big,
+        T::splat(PIO2_LO),
+        T::select(mid, T::splat(0.5 * PIO2_LO), T::splat(0.0)),
+    );
+    let z = t * t;
+    let q = horner_monic(z, ATAN_Q);
+    let p = horner(z, ATAN_P);
+    let r = t * (z * p / q) + t;
+    let reduced = base + (r + more);
+    let magnitude = T::select(mid, reduced, r);
+    let signed = T::select(T::mask_and(mid, x.lt(T::splat(0.0))), -magnitude, magnitude);
+    // t + t·(…) turns t = −0 into +0; atan(±0) = ±0.
+    T::select(ax.le(T::splat(0.0)), x, signed)
+}
+
+/// Scalar instance of [`sin_cos_kernel`]: bitwise what each lane of `F64x::sin_cos` returns.
+#[inline]
+pub fn sin_cos_poly(x: f64) -> (f64, f64) {
+    sin_cos_kernel(x)
+}
+
+/// Scalar instance of [`sin_kernel`]: bitwise what each lane of `F64x::sin` returns.
+#[inline]
+pub fn sin_poly(x: f64) -> f64 {
+    sin_kernel(x)
+}
+
+/// Scalar instance of [`atan_kernel`]: bitwise what each lane of `F64x::atan` returns.
+#[inline]
+pub fn atan_poly(x: f64) -> f64 {
+    atan_kernel(x)
 }

@@ -42,6 +42,8 @@ use faer::Mat;
 use crate::driveline::{idx, rhs, Derived, State, N_STATE};
 use crate::error::ModelError;
 use crate::measures::{Measures, Status};
+use crate::motion::{weighted_norm, Sections, RESIDUAL_FLOOR};
+pub use crate::motion::{MAX_PERIOD_MULTIPLE, PERIOD_MATCH};
 use crate::params::{Params, Simulation};
 
 /// How one point's answer was reached (the dataset columns beside the measures).
@@ -324,9 +326,6 @@ pub enum Next {
     Finish,
 }
 
-/// Largest period multiple n of a subharmonic orbit the solver looks for \[shaft periods T_p\].
-pub const MAX_PERIOD_MULTIPLE: usize = 16;
-
 /// Evaluations of the true monodromy matrix (N_STATE probe periods each) allowed per point.
 const MAX_MONODROMIES: u32 = 3;
 
@@ -362,10 +361,6 @@ pub const CHAOS_K: f64 = 0.5;
 /// 0-1 test: K at or below this is regular motion (periodic or quasi-periodic) \[-\].
 pub const REGULAR_K: f64 = 0.3;
 
-/// A period-n orbit is recognised when ‖x_k − x_(k−n)‖ is at most this fraction of the
-/// orbit's spread max_m ‖x_k − x_(k−m)‖, at two successive sections \[-\].
-pub const PERIOD_MATCH: f64 = 1e-3;
-
 /// A period-1 orbit is stable when its largest multiplier (the neutral one aside) is below
 /// 1 by more than this, unstable when above 1 by more; the finite-difference monodromy is
 /// accurate to about 1e-6 \[-\].
@@ -397,70 +392,6 @@ enum Phase {
         pairs: usize,
         sum: f64,
     },
-}
-
-/// The Poincaré sections of the plain search: the last states at whole periods, for the
-/// period-n test, and one observable per period for the 0-1 test.
-#[derive(Debug, Clone, Default)]
-struct Sections {
-    /// The last 2·MAX_PERIOD_MULTIPLE + 1 section states, oldest first.
-    states: std::collections::VecDeque<State<f64>>,
-    /// θP' at each plain section \[rad/s\].
-    observable: Vec<f64>,
-}
-
-impl Sections {
-    fn push(&mut self, y: &State<f64>) {
-        if self.states.len() == 2 * MAX_PERIOD_MULTIPLE + 1 {
-            self.states.pop_front();
-        }
-        self.states.push_back(*y);
-        self.observable
-            .push(y[idx::THETA_P + crate::driveline::N_DOF]);
-    }
-
-    /// ‖x_(k−lag) − x_(k−lag−m)‖ for m = 1 … MAX_PERIOD_MULTIPLE (index m − 1), k the latest.
-    fn distances(&self, lag: usize) -> Option<[f64; MAX_PERIOD_MULTIPLE]> {
-        let len = self.states.len();
-        if len < MAX_PERIOD_MULTIPLE + 1 + lag {
-            return None;
-        }
-        let k = len - 1 - lag;
-        Some(std::array::from_fn(|i| {
-            let (a, b) = (&self.states[k], &self.states[k - i - 1]);
-            weighted_norm(&std::array::from_fn(|j| a[j] - b[j]))
-        }))
-    }
-
-    /// The smallest divisor m of `n` whose sections repeat as closely as those n apart (to 10×
-    /// or to rounding level): the period of an orbit settled in windows of n periods.
-    fn exact_period(&self, n: usize) -> usize {
-        let Some(now) = self.distances(0) else {
-            return n;
-        };
-        let level = (10.0 * now[n - 1]).max(RESIDUAL_FLOOR);
-        (1..n)
-            .find(|&m| n.is_multiple_of(m) && now[m - 1] <= level)
-            .unwrap_or(n)
-    }
-
-    /// The smallest n ≥ 2 whose sections repeat (see [`PERIOD_MATCH`]) at the last two
-    /// sections, if any.
-    fn period_multiple(&self) -> Option<usize> {
-        let now = self.distances(0)?;
-        let before = self.distances(1)?;
-        let spread = now.iter().chain(&before).copied().fold(0.0, f64::max);
-        if spread.is_nan() || spread <= 0.0 {
-            return None;
-        }
-        // n = 1 is the ordinary orbit, settled by the windows' own estimate
-        if now[0] <= PERIOD_MATCH * spread {
-            return None;
-        }
-        (2..=MAX_PERIOD_MULTIPLE).find(|&n| {
-            now[n - 1] <= PERIOD_MATCH * spread && before[n - 1] <= PERIOD_MATCH * spread
-        })
-    }
 }
 
 /// The search for one point's orbit: fed the end state and measures of each period, it
@@ -533,10 +464,6 @@ struct Anchor {
 
 /// Reduction of the plain residual after which Newton steps with the true monodromy are tried.
 const NEAR_ORBIT_REDUCTION: f64 = 30.0;
-
-/// Weighted norm of a residual or step at the level of the integration's rounding (about
-/// 1e-10 rad, 1e-13 m): below it a step need not shrink further \[-\].
-const RESIDUAL_FLOOR: f64 = 1e-4;
 
 /// Smallest fraction of a Newton step tried before the step is given up.
 const MIN_LAMBDA: f64 = 1.0 / 16.0;
@@ -645,222 +572,271 @@ impl SteadySolver {
     /// integrated from the last state handed out (for [`Next::Extend`], of the window so far).
     pub fn after_period(&mut self, y_end: &State<f64>, m: &Measures) -> Next {
         self.periods += 1;
-        match &mut self.phase {
+        // each phase's handler puts back the phase it goes on in
+        match std::mem::replace(&mut self.phase, Phase::Newton { exact: false }) {
             Phase::Probe {
                 base,
                 base_end,
                 col,
                 columns,
-            } => {
-                let h = perturbation(*col);
-                for i in 0..N_STATE {
-                    columns[*col][i] = (y_end[i] - base_end[i]) / h;
-                }
-                *col += 1;
-                if *col < N_STATE {
-                    let mut next = *base;
-                    next[*col] += perturbation(*col);
-                    return Next::Period(next);
-                }
-                let (base, base_end) = (*base, *base_end);
-                let m = Mat::<f64>::from_fn(N_STATE, N_STATE, |i, j| columns[j][i]);
-                self.multiplier = largest_multiplier(&m);
-                self.pre = Preconditioner::of_monodromy(&m);
-                self.monodromies += 1;
-                self.phase = Phase::Newton { exact: true };
-                let residual: State<f64> = std::array::from_fn(|i| base_end[i] - base[i]);
-                let norm = weighted_norm(&residual);
-                self.monodromy_base_norm = norm;
-                self.monodromy_trusted = norm <= TRUSTED_BASE_NORM;
-                self.first_step = true;
-                let s = self.pre.step(&residual);
-                self.anchor = Some(Anchor {
-                    x: base,
-                    end: base_end,
-                    norm,
-                    step: s,
-                    lambda: 1.0,
-                });
-                // the step from the base replaces the one the last window had taken
-                self.steps.pop();
-                push_capped(&mut self.steps, weighted_norm(&s));
-                self.residuals.pop();
-                push_capped(&mut self.residuals, norm);
-                self.x = std::array::from_fn(|i| base[i] + s[i]);
-                Next::Period(self.x)
-            }
-            Phase::Newton { exact } => {
-                let exact = *exact;
-                let residual: State<f64> = std::array::from_fn(|i| y_end[i] - self.x[i]);
-                let norm = weighted_norm(&residual);
-                let s = self.pre.step(&residual);
-                self.record_window(m, norm, weighted_norm(&s));
-                self.error = self.newton_estimate();
-                if self.error <= self.options.tol {
-                    return self.accept_newton(exact, y_end);
-                }
-                if self.periods > self.options.max_settle_periods {
-                    return self.finish(Status::NotSettled);
-                }
-                // A step is kept when it shrinks the residual enough: to half for a whole step,
-                // by λ/2 for a fraction λ of one. Otherwise the linear model does not hold
-                // (tooth separation, a subharmonic): a step of the true monodromy is shortened;
-                // a step of the averaged one (or a step shortened to MIN_LAMBDA) gives way to the
-                // true monodromy about the best point, and once that too has failed, to plain
-                // settling.
-                if std::mem::take(&mut self.first_step) && norm <= 0.01 * self.monodromy_base_norm {
-                    self.monodromy_trusted = true;
-                }
-                let kept = match &self.anchor {
-                    None => true,
-                    Some(a) => {
-                        norm <= RESIDUAL_FLOOR
-                            || (norm.is_finite() && norm <= (1.0 - 0.5 * a.lambda) * a.norm)
-                    }
-                };
-                if kept {
-                    self.anchor = Some(Anchor {
-                        x: self.x,
-                        end: *y_end,
-                        norm,
-                        step: s,
-                        lambda: 1.0,
-                    });
-                    self.x = std::array::from_fn(|i| self.x[i] + s[i]);
-                    return Next::Period(self.x);
-                }
-                let mut a = self.anchor.expect("a step was taken from an anchor");
-                if self.fallback.is_none() {
-                    self.fallback = Some(if norm.is_finite() && norm < a.norm {
-                        *y_end
-                    } else {
-                        a.end
-                    });
-                }
-                if exact && a.lambda > MIN_LAMBDA {
-                    a.lambda *= 0.25;
-                    self.x = std::array::from_fn(|i| a.x[i] + a.lambda * a.step[i]);
-                    self.anchor = Some(a);
-                    return Next::Period(self.x);
-                }
-                // on from the better of the anchor and the point just measured
-                let best = if norm.is_finite() && norm < a.norm {
-                    *y_end
-                } else {
-                    a.end
-                };
-                // a stretch of plain settling interrupted by these steps goes on
-                let resume = self.plain_periods > 0;
-                self.start_plain(best, !resume)
-            }
+            } => self.after_probe(base, base_end, col, columns, y_end),
+            Phase::Newton { exact } => self.after_newton(exact, y_end, m),
             Phase::Lyapunov {
                 base,
                 v,
                 shadow_end,
                 pairs,
                 sum,
-            } => {
-                let Some(shadow) = shadow_end.take() else {
-                    // the shadow's period has ended: now the trajectory's own
-                    *shadow_end = Some(*y_end);
-                    return Next::Period(*base);
-                };
-                let diff: State<f64> = std::array::from_fn(|i| shadow[i] - y_end[i]);
-                let stretch = weighted_norm(&diff) / LYAPUNOV_OFFSET;
-                *sum += stretch.max(f64::MIN_POSITIVE).ln();
-                *pairs += 1;
-                *v = unit(&diff);
-                let window_start = *base;
-                *base = *y_end;
-                self.plain_periods += 1;
-                self.sections.push(y_end);
-                if self.periods > self.options.max_settle_periods {
-                    self.x = window_start;
-                    self.window = 1;
-                    return self.finish(Status::NotSettled);
-                }
-                if *pairs < LYAPUNOV_PAIRS && stretch.is_finite() {
-                    let start: State<f64> =
-                        std::array::from_fn(|i| base[i] + LYAPUNOV_OFFSET * v[i]);
-                    return Next::Period(start);
-                }
-                let exponent = *sum / *pairs as f64;
-                let base = *base;
-                self.lyapunov = Some((exponent, self.plain_periods));
-                let judged = match self.judge() {
-                    Judgement::Label(status) => Some(status),
-                    _ => None,
-                };
-                let votes = match (judged, self.votes) {
-                    (Some(now), Some((before, n))) if now == before => n + 1,
-                    (Some(_), _) => 1,
-                    (None, _) => 0,
-                };
-                self.votes = judged.map(|status| (status, votes));
-                if let Some(status) = judged.filter(|_| votes >= DECIDE_VOTES) {
-                    // the window: the trajectory's period just measured
-                    self.x = window_start;
-                    self.window = 1;
-                    return self.finish(status);
-                }
-                self.start_plain(base, false)
+            } => self.after_lyapunov(base, v, shadow_end, pairs, sum, y_end),
+            Phase::Plain { n, count } => self.after_plain(n, count, y_end, m),
+        }
+    }
+
+    /// A probe period of the true monodromy about `base` has ended in `y_end`: the next
+    /// column, or, with all columns, the monodromy and the first Newton step.
+    fn after_probe(
+        &mut self,
+        base: State<f64>,
+        base_end: State<f64>,
+        mut col: usize,
+        mut columns: Box<[[f64; N_STATE]; N_STATE]>,
+        y_end: &State<f64>,
+    ) -> Next {
+        let h = perturbation(col);
+        for i in 0..N_STATE {
+            columns[col][i] = (y_end[i] - base_end[i]) / h;
+        }
+        col += 1;
+        if col < N_STATE {
+            let mut next = base;
+            next[col] += perturbation(col);
+            self.phase = Phase::Probe {
+                base,
+                base_end,
+                col,
+                columns,
+            };
+            return Next::Period(next);
+        }
+        let m = Mat::<f64>::from_fn(N_STATE, N_STATE, |i, j| columns[j][i]);
+        self.multiplier = largest_multiplier(&m);
+        self.pre = Preconditioner::of_monodromy(&m);
+        self.monodromies += 1;
+        self.phase = Phase::Newton { exact: true };
+        let residual: State<f64> = std::array::from_fn(|i| base_end[i] - base[i]);
+        let norm = weighted_norm(&residual);
+        self.monodromy_base_norm = norm;
+        self.monodromy_trusted = norm <= TRUSTED_BASE_NORM;
+        self.first_step = true;
+        let s = self.pre.step(&residual);
+        self.anchor = Some(Anchor {
+            x: base,
+            end: base_end,
+            norm,
+            step: s,
+            lambda: 1.0,
+        });
+        // the step from the base replaces the one the last window had taken
+        self.steps.pop();
+        push_capped(&mut self.steps, weighted_norm(&s));
+        self.residuals.pop();
+        push_capped(&mut self.residuals, norm);
+        self.x = std::array::from_fn(|i| base[i] + s[i]);
+        Next::Period(self.x)
+    }
+
+    /// A window of a Newton-type search (averaged preconditioner, or the true monodromy when
+    /// `exact`) has ended in `y_end` with measures `m`.
+    fn after_newton(&mut self, exact: bool, y_end: &State<f64>, m: &Measures) -> Next {
+        self.phase = Phase::Newton { exact };
+        let residual: State<f64> = std::array::from_fn(|i| y_end[i] - self.x[i]);
+        let norm = weighted_norm(&residual);
+        let s = self.pre.step(&residual);
+        self.record_window(m, norm, weighted_norm(&s));
+        self.error = self.newton_estimate();
+        if self.error <= self.options.tol {
+            return self.accept_newton(exact, y_end);
+        }
+        if self.periods > self.options.max_settle_periods {
+            return self.finish(Status::NotSettled);
+        }
+        // A step is kept when it shrinks the residual enough: to half for a whole step,
+        // by λ/2 for a fraction λ of one. Otherwise the linear model does not hold
+        // (tooth separation, a subharmonic): a step of the true monodromy is shortened;
+        // a step of the averaged one (or a step shortened to MIN_LAMBDA) gives way to the
+        // true monodromy about the best point, and once that too has failed, to plain
+        // settling.
+        if std::mem::take(&mut self.first_step) && norm <= 0.01 * self.monodromy_base_norm {
+            self.monodromy_trusted = true;
+        }
+        let kept = match &self.anchor {
+            None => true,
+            Some(a) => {
+                norm <= RESIDUAL_FLOOR
+                    || (norm.is_finite() && norm <= (1.0 - 0.5 * a.lambda) * a.norm)
             }
-            Phase::Plain { n, count } => {
-                *count += 1;
-                self.plain_periods += 1;
-                self.sections.push(y_end);
-                if *count < *n {
-                    return Next::Extend;
+        };
+        if kept {
+            self.anchor = Some(Anchor {
+                x: self.x,
+                end: *y_end,
+                norm,
+                step: s,
+                lambda: 1.0,
+            });
+            self.x = std::array::from_fn(|i| self.x[i] + s[i]);
+            return Next::Period(self.x);
+        }
+        let mut a = self.anchor.expect("a step was taken from an anchor");
+        if self.fallback.is_none() {
+            self.fallback = Some(if norm.is_finite() && norm < a.norm {
+                *y_end
+            } else {
+                a.end
+            });
+        }
+        if exact && a.lambda > MIN_LAMBDA {
+            a.lambda *= 0.25;
+            self.x = std::array::from_fn(|i| a.x[i] + a.lambda * a.step[i]);
+            self.anchor = Some(a);
+            return Next::Period(self.x);
+        }
+        // on from the better of the anchor and the point just measured
+        let best = if norm.is_finite() && norm < a.norm {
+            *y_end
+        } else {
+            a.end
+        };
+        // a stretch of plain settling interrupted by these steps goes on
+        let resume = self.plain_periods > 0;
+        self.start_plain(best, !resume)
+    }
+
+    /// A period of a Lyapunov estimate has ended in `y_end`: the shadow's (then the
+    /// trajectory's own follows) or the trajectory's (one more pair, or the decision).
+    fn after_lyapunov(
+        &mut self,
+        base: State<f64>,
+        v: State<f64>,
+        shadow_end: Option<State<f64>>,
+        mut pairs: usize,
+        mut sum: f64,
+        y_end: &State<f64>,
+    ) -> Next {
+        let Some(shadow) = shadow_end else {
+            // the shadow's period has ended: now the trajectory's own
+            self.phase = Phase::Lyapunov {
+                base,
+                v,
+                shadow_end: Some(*y_end),
+                pairs,
+                sum,
+            };
+            return Next::Period(base);
+        };
+        let diff: State<f64> = std::array::from_fn(|i| shadow[i] - y_end[i]);
+        let stretch = weighted_norm(&diff) / LYAPUNOV_OFFSET;
+        sum += stretch.max(f64::MIN_POSITIVE).ln();
+        pairs += 1;
+        let v = unit(&diff);
+        let window_start = base;
+        let base = *y_end;
+        self.plain_periods += 1;
+        self.sections.push(y_end);
+        if self.periods > self.options.max_settle_periods {
+            self.x = window_start;
+            self.window = 1;
+            return self.finish(Status::NotSettled);
+        }
+        if pairs < LYAPUNOV_PAIRS && stretch.is_finite() {
+            let start: State<f64> = std::array::from_fn(|i| base[i] + LYAPUNOV_OFFSET * v[i]);
+            self.phase = Phase::Lyapunov {
+                base,
+                v,
+                shadow_end: None,
+                pairs,
+                sum,
+            };
+            return Next::Period(start);
+        }
+        let exponent = sum / pairs as f64;
+        self.lyapunov = Some((exponent, self.plain_periods));
+        let judged = match self.judge() {
+            Judgement::Label(status) => Some(status),
+            _ => None,
+        };
+        let votes = match (judged, self.votes) {
+            (Some(now), Some((before, n))) if now == before => n + 1,
+            (Some(_), _) => 1,
+            (None, _) => 0,
+        };
+        self.votes = judged.map(|status| (status, votes));
+        if let Some(status) = judged.filter(|_| votes >= DECIDE_VOTES) {
+            // the window: the trajectory's period just measured
+            self.x = window_start;
+            self.window = 1;
+            return self.finish(status);
+        }
+        self.start_plain(base, false)
+    }
+
+    /// A period of plain settling in windows of `n` periods (`count` of the window done before
+    /// it) has ended in `y_end`, with the window's measures `m` so far.
+    fn after_plain(&mut self, n: usize, count: usize, y_end: &State<f64>, m: &Measures) -> Next {
+        let count = count + 1;
+        self.plain_periods += 1;
+        self.sections.push(y_end);
+        if count < n {
+            self.phase = Phase::Plain { n, count };
+            return Next::Extend;
+        }
+        let n_now = n;
+        self.phase = Phase::Plain { n, count: 0 };
+        let residual: State<f64> = std::array::from_fn(|i| y_end[i] - self.x[i]);
+        let norm = weighted_norm(&residual);
+        self.record_window(m, norm, norm);
+        self.error = self.plain_estimate();
+        if self.error <= self.options.tol {
+            if n_now > 1 {
+                // the orbit's own period: the smallest divisor of n that repeats
+                // (a window of n periods covers n/m whole orbits: the same measures)
+                self.orbit = self.sections.exact_period(n_now);
+            }
+            return self.finish(Status::Ok);
+        }
+        if self.periods > self.options.max_settle_periods {
+            return self.finish(Status::NotSettled);
+        }
+        if n_now == 1 && self.decision_due() {
+            match self.judge() {
+                // labels are given after a Lyapunov estimate only
+                Judgement::Label(_) => {}
+                Judgement::NeedLyapunov => {
+                    let v = unit(&residual);
+                    return self.start_lyapunov(*y_end, v);
                 }
-                let n_now = *n;
-                *count = 0;
-                let residual: State<f64> = std::array::from_fn(|i| y_end[i] - self.x[i]);
-                let norm = weighted_norm(&residual);
-                self.record_window(m, norm, norm);
-                self.error = self.plain_estimate();
-                if self.error <= self.options.tol {
-                    if n_now > 1 {
-                        // the orbit's own period: the smallest divisor of n that repeats
-                        // (a window of n periods covers n/m whole orbits: the same measures)
-                        self.orbit = self.sections.exact_period(n_now);
-                    }
-                    return self.finish(Status::Ok);
-                }
-                if self.periods > self.options.max_settle_periods {
-                    return self.finish(Status::NotSettled);
-                }
-                if n_now == 1 && self.decision_due() {
-                    match self.judge() {
-                        // labels are given after a Lyapunov estimate only
-                        Judgement::Label(_) => {}
-                        Judgement::NeedLyapunov => {
-                            let v = unit(&residual);
-                            return self.start_lyapunov(*y_end, v);
-                        }
-                        Judgement::Undecided => {}
-                    }
-                }
-                if n_now == 1 && self.monodromies < MAX_MONODROMIES && self.newton_due() {
-                    // close enough to the orbit for its linearisation: Newton steps
-                    return self.probe(self.x, *y_end);
-                }
-                if n_now == 1 {
-                    if let Some(n) = self.sections.period_multiple() {
-                        // windows of n periods from here: a fresh history
-                        self.phase = Phase::Plain { n, count: 0 };
-                        self.window = n;
-                        self.orbit = n;
-                        self.prev = None;
-                        self.changes.clear();
-                        self.steps.clear();
-                        self.residuals.clear();
-                        self.sensitivity.clear();
-                    }
-                }
-                self.x = *y_end;
-                Next::Period(self.x)
+                Judgement::Undecided => {}
             }
         }
+        if n_now == 1 && self.monodromies < MAX_MONODROMIES && self.newton_due() {
+            // close enough to the orbit for its linearisation: Newton steps
+            return self.probe(self.x, *y_end);
+        }
+        if n_now == 1 {
+            if let Some(n) = self.sections.period_multiple() {
+                // windows of n periods from here: a fresh history
+                self.phase = Phase::Plain { n, count: 0 };
+                self.window = n;
+                self.orbit = n;
+                self.prev = None;
+                self.changes.clear();
+                self.steps.clear();
+                self.residuals.clear();
+                self.sensitivity.clear();
+            }
+        }
+        self.x = *y_end;
+        Next::Period(self.x)
     }
 
     /// A Newton-type search reached its estimate. An orbit of the averaged preconditioner's
@@ -1135,24 +1111,6 @@ pub fn largest_multiplier(m: &Mat<f64>) -> Option<f64> {
         .map(|(_, v)| v.re.hypot(v.im))
         .fold(0.0, f64::max);
     largest.is_finite().then_some(largest)
-}
-
-/// The norm of a state difference with each value scaled by a typical amplitude of its kind:
-/// angles 1e-6 rad, translations 1e-9 m, angular rates 1e-3 rad/s, translation rates 1e-6 m/s.
-pub fn weighted_norm(r: &State<f64>) -> f64 {
-    r.iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let scale = match i {
-                0..=6 | 30 => 1e-6,
-                7..=14 => 1e-9,
-                15..=21 => 1e-3,
-                _ => 1e-6,
-            };
-            (v / scale) * (v / scale)
-        })
-        .sum::<f64>()
-        .sqrt()
 }
 
 /// |a − b| / |a|, 0 when both are 0.

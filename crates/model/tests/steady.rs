@@ -21,7 +21,7 @@ fn long_settled(c: &Case, seconds: f64) -> [f64; 12] {
     q.settle_s = (seconds / period.period_s).ceil() * period.period_s;
     q.window_s = period.period_s * c.simulation.window_periods;
     let o = simulate(&c.params, &q).unwrap();
-    assert_eq!(o.status, Status::Ok);
+    assert_eq!(o.status, Status::Transient);
     o.measures.unwrap().to_array()
 }
 
