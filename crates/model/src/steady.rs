@@ -42,8 +42,8 @@ use faer::Mat;
 use crate::driveline::{idx, rhs, Derived, State, N_STATE};
 use crate::error::ModelError;
 use crate::measures::{Measures, Status};
-use crate::motion::{weighted_norm, Sections, RESIDUAL_FLOOR};
-pub use crate::motion::{MAX_PERIOD_MULTIPLE, PERIOD_MATCH};
+pub use crate::motion::{weighted_norm, MAX_PERIOD_MULTIPLE, PERIOD_MATCH};
+use crate::motion::{Sections, RESIDUAL_FLOOR};
 use crate::params::{Params, Simulation};
 
 /// How one point's answer was reached (the dataset columns beside the measures).
@@ -346,11 +346,13 @@ pub const LYAPUNOV_PAIRS: usize = 24;
 /// Size ε of the shadow's offset in the weighted norm of [`weighted_norm`] (about 1e-9 rad) \[-\].
 const LYAPUNOV_OFFSET: f64 = 1e-3;
 
-/// A chaotic point's largest Lyapunov exponent exceeds this, per shaft period \[-\].
-pub const CHAOS_LYAPUNOV: f64 = 0.02;
+/// A chaotic point's largest Lyapunov exponent exceeds this, per shaft period \[-\] (the chaotic
+/// hard points of the tests: 0.6 to 1.8).
+pub const CHAOS_LYAPUNOV: f64 = 0.1;
 
-/// A quasi-periodic point's largest Lyapunov exponent is within ± this, per shaft period \[-\].
-pub const REGULAR_LYAPUNOV: f64 = 0.01;
+/// A quasi-periodic point's largest Lyapunov exponent is within ± this, per shaft period \[-\]
+/// (a 24-pair estimate on an invariant circle scatters by a few 0.01 about 0).
+pub const REGULAR_LYAPUNOV: f64 = 0.1;
 
 /// Most Poincaré samples the 0-1 test of a decision uses (the latest ones).
 pub const DECIDE_MAX_SAMPLES: usize = 512;

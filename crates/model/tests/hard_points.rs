@@ -112,12 +112,15 @@ fn every_settled_hard_point_is_within_its_steady_error_of_its_orbit() {
 }
 
 #[test]
-fn chaotic_hard_points_are_labelled_chaotic() {
+fn chaotic_and_quasi_periodic_hard_points_get_their_labels() {
+    // qp_z005_t5_ta34_3000 is left out: from the engine's path it reaches a stable period-7
+    // orbit (it repeats to rounding for 2000 more periods), which coexists with the invariant
+    // circle plain settling from the start reaches.
     let cases: Vec<Hard> = hard_points()
         .into_iter()
-        .filter(|h| h.label == "chaotic")
+        .filter(|h| h.label == "chaotic" || h.name == "qp_z005_t5_ta20_4000")
         .collect();
-    assert!(cases.len() >= 5);
+    assert!(cases.len() >= 6);
     let labels: Vec<(String, Status, Option<u32>)> = cases
         .par_iter()
         .map(|h| {
@@ -126,7 +129,12 @@ fn chaotic_hard_points_are_labelled_chaotic() {
         })
         .collect();
     for (name, status, periods) in labels {
-        assert_eq!(status, Status::Chaotic, "{name}");
+        let want = if name.starts_with("qp") {
+            Status::QuasiPeriodic
+        } else {
+            Status::Chaotic
+        };
+        assert_eq!(status, want, "{name}");
         // decided well before max_settle_periods (2000)
         assert!(periods.unwrap() < 1000, "{name}: {periods:?}");
     }
