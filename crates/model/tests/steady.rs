@@ -246,9 +246,12 @@ fn steady_error_is_never_below_the_true_error() {
 }
 
 #[test]
-fn a_rattling_point_ends_not_settled_with_its_last_window() {
+fn a_rattling_point_ends_quasi_periodic_with_its_last_window() {
     // The mesh near its 575 Hz mode at 3293 rpm, lightly damped shafts: the teeth separate and
-    // the response wanders from period to period (no periodic orbit within 2000 periods).
+    // the response wanders from period to period on an invariant circle. Independently
+    // (crates/model/examples/hard_points.rs, 108 s of plain settling, 1000 sections): the 0-1
+    // test's K = -0.005, no period n <= 16 repeats, rotation number 0.1555 per period, largest
+    // Lyapunov exponent -0.1 /s: quasi-periodic motion.
     let c = case(&[
         ("shaft_damping_ratio", 0.005),
         ("mesh_damping_ratio", 0.077),
@@ -258,9 +261,11 @@ fn a_rattling_point_ends_not_settled_with_its_last_window() {
     ]);
     let (p, sim) = (c.params, c.simulation);
     let o = simulate(&p, &sim).unwrap();
-    assert_eq!(o.status, Status::NotSettled);
-    assert_eq!(o.info.settle_periods, Some(2000));
+    assert_eq!(o.status, Status::QuasiPeriodic);
+    // decided before max_settle_periods (2000)
+    assert!(o.info.settle_periods.unwrap() < 1000, "{:?}", o.info);
     assert!(o.info.steady_error.unwrap() > sim.steady_tol);
+    assert_eq!(o.info.period_multiple, None);
     let m = o
         .measures
         .expect("a point not settled still reports its last window");
