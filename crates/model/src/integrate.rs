@@ -241,7 +241,7 @@ pub fn run_scalar(d: &Derived<f64>, sim: &Simulation, observe: impl FnMut(&Sampl
 
 /// [`run_scalar`] measuring `orders` (their phase from the window's first sample). A run-up
 /// (`ramp_accel` > 0) is stepped by [`Ramped`]; its torsion and speed fluctuation are measured
-/// about the ramp's own rigid rotation ([`Ramped::angle`], [`Ramped::omega`]; docs/model.md
+/// about the pinion's quasi-static motion on the ramp ([`Ramped::pinion_reference`]; docs/model.md
 /// §10), its other measures and its orders describe the whole ramp (read a run-up by its
 /// order tracking).
 pub fn run_scalar_with(

@@ -56,17 +56,6 @@ pub enum Status {
 }
 
 impl Status {
-    /// Every status, in the order datasets and summaries list them.
-    pub const ALL: [Status; 7] = [
-        Status::Ok,
-        Status::NotSettled,
-        Status::QuasiPeriodic,
-        Status::Chaotic,
-        Status::Transient,
-        Status::Implausible,
-        Status::Diverged,
-    ];
-
     /// `"ok"`, `"not_settled"`, `"quasi_periodic"`, `"chaotic"`, `"transient"`,
     /// `"diverged"` or `"implausible"`, as written in output.
     pub fn as_str(self) -> &'static str {
@@ -79,11 +68,6 @@ impl Status {
             Status::Diverged => "diverged",
             Status::Implausible => "implausible",
         }
-    }
-
-    /// Whether the measures describe a verified steady state (`ok`).
-    pub fn is_steady(self) -> bool {
-        self == Status::Ok
     }
 }
 

@@ -541,12 +541,6 @@ impl SteadySolver {
         self.x
     }
 
-    /// Largest Floquet multiplier modulus of the last true monodromy evaluated, the neutral
-    /// one aside \[-\]; `None` when none was evaluated.
-    pub fn multiplier(&self) -> Option<f64> {
-        self.multiplier
-    }
-
     /// The status of a point that ended without diverging.
     pub fn status(&self) -> Status {
         self.outcome.unwrap_or(Status::NotSettled)

@@ -8,9 +8,9 @@ use drivesweep_model::orders::{signal_index, Order, OrderList};
 use drivesweep_model::{simulate, Params, Simulation, Status, N_DOF};
 use drivesweep_sweep::track;
 
-/// Order 2 of the support acceleration y'' and of the mesh force, tracked through a run-up of
-/// `rate` rpm/s from 1000 to 2000 rpm: (block rpm, support, mesh force).
-fn runup_order_two(rate: f64) -> Vec<(f64, f64, f64)> {
+/// The baseline design run up from 1000 to 2000 rpm at `rate` rpm/s after 0.5 s at 1000 rpm,
+/// the window the whole ramp.
+fn runup(rate: f64) -> (Params, Simulation) {
     let p = Params {
         runup_start_rpm: 1000.0,
         runup_end_rpm: 2000.0,
@@ -23,6 +23,13 @@ fn runup_order_two(rate: f64) -> Vec<(f64, f64, f64)> {
         window_s: 1000.0 / rate,
         ..Simulation::default()
     };
+    (p, sim)
+}
+
+/// Order 2 of the support acceleration y'' and of the mesh force, tracked through a run-up of
+/// `rate` rpm/s from 1000 to 2000 rpm: (block rpm, support, mesh force).
+fn runup_order_two(rate: f64) -> Vec<(f64, f64, f64)> {
+    let (p, sim) = runup(rate);
     let (mut t, mut angle, mut accel, mut force) = (vec![], vec![], vec![], vec![]);
     let out = simulate_with(
         &p,
@@ -143,18 +150,7 @@ fn steady_torsion_and_speed(rpm: f64) -> (f64, f64) {
 #[test]
 fn a_runups_torsion_is_of_the_size_of_the_steady_responses_it_passes() {
     let rate = 50.0;
-    let p = Params {
-        runup_start_rpm: 1000.0,
-        runup_end_rpm: 2000.0,
-        runup_rate_rpm_per_s: rate,
-        ..Params::default()
-    };
-    let sim = Simulation {
-        periodic_steady_state: 0.0,
-        settle_s: 0.5,
-        window_s: 1000.0 / rate,
-        ..Simulation::default()
-    };
+    let (p, sim) = runup(rate);
     let o = simulate(&p, &sim).unwrap();
     assert_eq!(o.status, Status::Transient);
     assert_eq!(o.info.steady_error, None);
