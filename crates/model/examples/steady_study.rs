@@ -116,6 +116,7 @@ fn main() {
             .map(|v| v.parse().unwrap())
             .unwrap_or(60),
         window_periods: 1,
+        floquet: false,
     };
     let y0 = initial_state(&d);
     let t = std::time::Instant::now();

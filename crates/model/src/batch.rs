@@ -39,6 +39,11 @@ pub struct SetOutcome {
     pub orders: Option<OrderAmplitudes>,
     /// Steady-state error, periods, step and cost of the point.
     pub info: RunInfo,
+    /// Periodic mode: the state at the start of the final window (rigid rotation removed) —
+    /// a point of the orbit for `ok` and `unstable`, the latest state of the motion
+    /// otherwise — from which a neighbouring point can be continued
+    /// ([`crate::continuation::continued_start`]); `None` in the fixed mode and when diverged.
+    pub orbit: Option<State<f64>>,
 }
 
 /// How a batch is run.
@@ -158,6 +163,22 @@ pub fn simulate_validated(
     setting: &Setting,
     options: &BatchOptions,
 ) -> Vec<SetOutcome> {
+    simulate_validated_from(sets, &[], setting, options)
+}
+
+/// [`simulate_validated`] with each point's search started from `starts[i]` where it is
+/// given (periodic mode: a state with the rigid rotation removed, at t = 0, e.g. a
+/// neighbour's orbit through [`crate::continuation::continued_start`]) instead of the initial
+/// condition of docs/model.md §7; `starts` may be shorter than `sets` (the rest start
+/// plainly), and is ignored in the fixed mode.
+pub fn simulate_validated_from(
+    sets: &[Params],
+    starts: &[Option<State<f64>>],
+    setting: &Setting,
+    options: &BatchOptions,
+) -> Vec<SetOutcome> {
+    let mut starts = starts.to_vec();
+    starts.resize(sets.len(), None);
     let derived: Vec<Derived<f64>> = sets.par_iter().map(Derived::new).collect();
     let simd = options.simd.unwrap_or_else(SimdWidth::detect);
     let chunk = options.chunk_sets.max(1).div_ceil(simd.lanes()) * simd.lanes();
@@ -167,6 +188,7 @@ pub fn simulate_validated(
             measures: None,
             orders: None,
             info: RunInfo::fixed(setting.dt_s, 0),
+            orbit: None,
         };
         sets.len()
     ];
@@ -179,8 +201,14 @@ pub fn simulate_validated(
             out.par_chunks_mut(chunk)
                 .zip(derived.par_chunks(chunk))
                 .zip(periods.par_chunks(chunk))
-                .for_each(|((out, d), periods)| {
-                    simulate_periodic_chunk(d, periods, &steady, &options.orders, simd, out)
+                .zip(starts.par_chunks(chunk))
+                .for_each(|(((out, d), periods), starts)| {
+                    let chunk = PeriodicChunk {
+                        sets: d,
+                        periods,
+                        starts,
+                    };
+                    simulate_periodic_chunk(&chunk, &steady, &options.orders, simd, out)
                 });
         }
         None => out
@@ -323,6 +351,7 @@ fn run_group<V: Lanes>(
                 orders: measures.map(|_| oacc.finish_with(orders.len(), |v| v.lane(l))),
                 measures,
                 info,
+                orbit: None,
             }
         } else {
             SetOutcome {
@@ -330,6 +359,7 @@ fn run_group<V: Lanes>(
                 measures: None,
                 orders: None,
                 info,
+                orbit: None,
             }
         };
     }
@@ -375,21 +405,38 @@ fn integrate<T: Real>(
     (acc, oacc, alive)
 }
 
+/// One chunk of already-derived sets of the periodic mode: their periods and, where given,
+/// the states their searches start from.
+#[derive(Debug, Clone, Copy)]
+pub struct PeriodicChunk<'a> {
+    /// The sets' derived constants.
+    pub sets: &'a [Derived<f64>],
+    /// `periods[i]` is the period of `sets[i]`.
+    pub periods: &'a [Period],
+    /// `starts[i]`, where given, replaces the initial condition of `sets[i]` (docs/model.md
+    /// §7); may be shorter than `sets`.
+    pub starts: &'a [Option<State<f64>>],
+}
+
 /// Simulates one chunk of already-derived sets on the periodic steady state, on the calling
 /// thread: one lane group works through the chunk as a queue. Every lane carries its own
 /// point's step and period; a lane whose point is done (settled, out of periods, or diverged)
 /// is refilled at once with the next point of the queue, so a chunk costs the sum of what its
-/// points need. `periods[i]` is the period of `sets[i]`.
+/// points need.
 pub fn simulate_periodic_chunk(
-    sets: &[Derived<f64>],
-    periods: &[Period],
+    chunk: &PeriodicChunk<'_>,
     options: &SteadyOptions,
     orders: &OrderList,
     simd: SimdWidth,
     out: &mut [SetOutcome],
 ) {
+    let sets = chunk.sets;
     assert_eq!(sets.len(), out.len(), "one outcome per set");
-    assert_eq!(sets.len(), periods.len(), "one period per set");
+    assert_eq!(sets.len(), chunk.periods.len(), "one period per set");
+    assert!(
+        chunk.starts.len() <= sets.len(),
+        "at most one start per set"
+    );
     if sets.is_empty() {
         return;
     }
@@ -399,56 +446,53 @@ pub fn simulate_periodic_chunk(
         SimdWidth::Avx512 => {
             // SAFETY: `simd` was lowered to what `detect_hardware()` runs above (see
             // `simulate_chunk`).
-            unsafe { periodic_avx512(sets, periods, options, orders, out) }
+            unsafe { periodic_avx512(chunk, options, orders, out) }
         }
         #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
         SimdWidth::Avx2x8 => {
             // SAFETY: as above.
-            unsafe { periodic_avx2x8(sets, periods, options, orders, out) }
+            unsafe { periodic_avx2x8(chunk, options, orders, out) }
         }
         #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
         SimdWidth::Avx2 => {
             // SAFETY: as above.
-            unsafe { periodic_avx2(sets, periods, options, orders, out) }
+            unsafe { periodic_avx2(chunk, options, orders, out) }
         }
-        _ => periodic_queue::<F64x<1>>(sets, periods, options, orders, out),
+        _ => periodic_queue::<F64x<1>>(chunk, options, orders, out),
     }
 }
 
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl,fma")]
 unsafe fn periodic_avx512(
-    sets: &[Derived<f64>],
-    periods: &[Period],
+    chunk: &PeriodicChunk<'_>,
     options: &SteadyOptions,
     orders: &OrderList,
     out: &mut [SetOutcome],
 ) {
-    periodic_queue::<F64x<8>>(sets, periods, options, orders, out)
+    periodic_queue::<F64x<8>>(chunk, options, orders, out)
 }
 
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn periodic_avx2x8(
-    sets: &[Derived<f64>],
-    periods: &[Period],
+    chunk: &PeriodicChunk<'_>,
     options: &SteadyOptions,
     orders: &OrderList,
     out: &mut [SetOutcome],
 ) {
-    periodic_queue::<Pair<F64x<4>>>(sets, periods, options, orders, out)
+    periodic_queue::<Pair<F64x<4>>>(chunk, options, orders, out)
 }
 
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn periodic_avx2(
-    sets: &[Derived<f64>],
-    periods: &[Period],
+    chunk: &PeriodicChunk<'_>,
     options: &SteadyOptions,
     orders: &OrderList,
     out: &mut [SetOutcome],
 ) {
-    periodic_queue::<F64x<4>>(sets, periods, options, orders, out)
+    periodic_queue::<F64x<4>>(chunk, options, orders, out)
 }
 
 /// What one lane of a periodic group is doing.
@@ -564,6 +608,7 @@ impl<V: Lanes> Group<V> {
 struct Queue<'a> {
     sets: &'a [Derived<f64>],
     periods: &'a [Period],
+    starts: &'a [Option<State<f64>>],
     options: &'a SteadyOptions,
     orders: &'a OrderList,
     out: &'a mut [SetOutcome],
@@ -585,7 +630,12 @@ impl Queue<'_> {
         let i = self.next_point;
         self.next_point += 1;
         sets[i].write_lane(&mut g.d, |slot, v| slot.set_lane(l, v));
-        let y0 = initial_state(&sets[i]);
+        let y0 = self
+            .starts
+            .get(i)
+            .copied()
+            .flatten()
+            .unwrap_or_else(|| initial_state(&sets[i]));
         g.set_state_lane(l, &y0);
         g.dt.set_lane(l, periods[i].dt_s);
         write_rotation(
@@ -613,6 +663,7 @@ impl Queue<'_> {
             measures: None,
             orders: None,
             info: solver.info(&self.periods[point], lane.cost),
+            orbit: None,
         };
     }
 
@@ -650,6 +701,7 @@ impl Queue<'_> {
                     orders: measures.map(|_| g.oacc.finish_with(self.orders.len(), |v| v.lane(l))),
                     measures,
                     info: solver.info(&self.periods[point], lane.cost),
+                    orbit: measures.map(|_| solver.window_start()),
                 };
                 true
             }
@@ -660,12 +712,12 @@ impl Queue<'_> {
 /// The lane-group work queue of [`simulate_periodic_chunk`].
 #[inline(always)]
 fn periodic_queue<V: Lanes>(
-    sets: &[Derived<f64>],
-    periods: &[Period],
+    chunk: &PeriodicChunk<'_>,
     options: &SteadyOptions,
     orders: &OrderList,
     out: &mut [SetOutcome],
 ) {
+    let sets = chunk.sets;
     let (d, y) = pack_group::<V>(&sets[..sets.len().min(V::LANES)]);
     let mut g = Group {
         d,
@@ -683,7 +735,8 @@ fn periodic_queue<V: Lanes>(
     };
     let mut queue = Queue {
         sets,
-        periods,
+        periods: chunk.periods,
+        starts: chunk.starts,
         options,
         orders,
         out,

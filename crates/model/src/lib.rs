@@ -32,8 +32,10 @@
 pub mod batch;
 #[doc(hidden)]
 pub mod bench_support;
+pub mod continuation;
 pub mod driveline;
 pub mod error;
+pub mod floquet;
 pub mod integrate;
 pub mod joints;
 pub mod lanes;
@@ -42,6 +44,7 @@ pub mod modes;
 pub mod motion;
 pub mod orders;
 pub mod params;
+pub mod period;
 pub mod real;
 pub mod rk4;
 pub mod steady;

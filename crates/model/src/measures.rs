@@ -32,6 +32,11 @@ pub enum Status {
     /// response within the plausibility limits ([`Plausibility`]), and the orbit (of
     /// `period_multiple` shaft periods) reached within its `steady_error`.
     Ok,
+    /// Periodic mode: a periodic orbit (of `period_multiple` shaft periods) reached within
+    /// its `steady_error`, but unstable: a Floquet multiplier lies outside the unit circle
+    /// (docs/model.md §7d), so a rig would leave it for another motion. The measures are
+    /// the orbit's.
+    Unstable,
     /// Periodic mode: no steady state, and no other motion decided, within
     /// `max_settle_periods`; the measures are those of the last window.
     NotSettled,
@@ -56,11 +61,12 @@ pub enum Status {
 }
 
 impl Status {
-    /// `"ok"`, `"not_settled"`, `"quasi_periodic"`, `"chaotic"`, `"transient"`,
+    /// `"ok"`, `"unstable"`, `"not_settled"`, `"quasi_periodic"`, `"chaotic"`, `"transient"`,
     /// `"diverged"` or `"implausible"`, as written in output.
     pub fn as_str(self) -> &'static str {
         match self {
             Status::Ok => "ok",
+            Status::Unstable => "unstable",
             Status::NotSettled => "not_settled",
             Status::QuasiPeriodic => "quasi_periodic",
             Status::Chaotic => "chaotic",

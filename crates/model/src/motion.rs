@@ -192,6 +192,44 @@ pub const MAX_PERIOD_MULTIPLE: usize = 16;
 /// orbit's spread max_m ‖x_k − x_(k−m)‖, at two successive sections \[-\].
 pub const PERIOD_MATCH: f64 = 1e-3;
 
+/// Most Poincaré samples a point reports ([`Poincare`]).
+pub const MAX_POINCARE: usize = 32;
+
+/// A point's Poincaré samples: θP' − Ω, the pinion speed less the rigid shaft speed, at the
+/// start of each shaft period of its final motion \[rad/s\] — 1 for a period-1 orbit, n for a
+/// period-n orbit, up to [`MAX_POINCARE`] (the latest) for motion that does not repeat; none
+/// in the fixed mode and for a point that diverged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Poincare {
+    len: u8,
+    values: [f64; MAX_POINCARE],
+}
+
+impl Default for Poincare {
+    fn default() -> Self {
+        Self {
+            len: 0,
+            values: [0.0; MAX_POINCARE],
+        }
+    }
+}
+
+impl Poincare {
+    /// The latest [`MAX_POINCARE`] (at most) of `samples` \[rad/s\].
+    pub fn of(samples: &[f64]) -> Self {
+        let tail = &samples[samples.len().saturating_sub(MAX_POINCARE)..];
+        let mut p = Self::default();
+        p.values[..tail.len()].copy_from_slice(tail);
+        p.len = tail.len() as u8;
+        p
+    }
+
+    /// The samples, oldest first \[rad/s\].
+    pub fn as_slice(&self) -> &[f64] {
+        &self.values[..usize::from(self.len)]
+    }
+}
+
 /// The Poincaré sections of the plain search: the last states at whole periods, for the
 /// period-n test, and one observable per period for the 0-1 test.
 #[derive(Debug, Clone, Default)]

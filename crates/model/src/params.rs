@@ -546,6 +546,8 @@ params! {
         max_settle_periods: "-" = 2000.0, Integer, ge(1.0), MAX_PERIODS, "docs/model.md §7b";
     /// Periodic mode: whole periods in the measurement window.
         window_periods: "-" = 1.0, Integer, ge(1.0), MAX_PERIODS, "docs/model.md §7b";
+    /// Periodic mode: 1 = the Floquet multipliers of every period-1 orbit found (31 more periods per point; an orbit with a multiplier outside the unit circle is `unstable`); 0 = only where the search takes them anyway (default).
+        floquet: "-" = 0.0, Flag, ANY_LO, ANY_HI, "docs/model.md §7d";
     }
 }
 

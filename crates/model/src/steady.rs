@@ -40,11 +40,15 @@ use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
 
 use crate::driveline::{idx, rhs, Derived, State, N_STATE};
-use crate::error::ModelError;
+use crate::floquet::perturbation;
+pub use crate::floquet::{floquet_of, monodromy};
+pub use crate::floquet::{Floquet, FloquetKind, UNSTABLE_MARGIN};
 use crate::measures::{Measures, Status};
+pub use crate::motion::Poincare;
 pub use crate::motion::{weighted_norm, MAX_PERIOD_MULTIPLE, PERIOD_MATCH};
 use crate::motion::{Sections, RESIDUAL_FLOOR};
-use crate::params::{Params, Simulation};
+use crate::params::Simulation;
+pub use crate::period::{Period, PERIOD_MULTIPLES};
 
 /// How one point's answer was reached (the dataset columns beside the measures).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,6 +64,12 @@ pub struct RunInfo {
     /// n periods); `None` where no orbit was reached (fixed mode, run-ups, non-periodic
     /// motion, divergence).
     pub period_multiple: Option<u32>,
+    /// Periodic mode: the Floquet verdict of the period-1 orbit the measures describe (`ok`
+    /// or `unstable`), from a monodromy taken at the orbit (docs/model.md §7d): always with
+    /// the `floquet` setting, otherwise where the search took one anyway; `None` elsewhere.
+    pub floquet: Option<Floquet>,
+    /// Periodic mode: the Poincaré samples of the final motion; empty in the fixed mode.
+    pub poincare: Poincare,
     /// The RK4 step used \[s\]: T_p/ceil(T_p/dt_s) in the periodic mode, dt_s in the fixed one.
     pub dt_used_s: f64,
     /// RK4 steps the point cost (settling and window).
@@ -73,102 +83,16 @@ impl RunInfo {
             steady_error: None,
             settle_periods: None,
             period_multiple: None,
+            floquet: None,
+            poincare: Poincare::default(),
             dt_used_s: dt_s,
             set_steps: steps,
         }
     }
 }
 
-/// Whole multiples of the shaft period tried for the common period, in order.
-pub const PERIOD_MULTIPLES: [u32; 4] = [1, 2, 3, 4];
-
 /// Indices of the measures that `steady_error` covers (all but the contact fractions).
 pub const STEADY_MEASURES: [usize; 10] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 11];
-
-/// The period of a parameter set's orbit and the step that divides it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Period {
-    /// q: shaft revolutions per period.
-    pub revolutions: u32,
-    /// T_p = q·60/speed_rpm \[s\].
-    pub period_s: f64,
-    /// RK4 steps per period, ceil(T_p/dt_s).
-    pub steps: u64,
-    /// The step used, T_p/steps \[s\] (≤ dt_s).
-    pub dt_s: f64,
-    /// Rigid rotation of θ1, θ3, θ5, θP over one period, Ω·T_p = 2π·q \[rad\].
-    pub shaft_turn_rad: f64,
-    /// Rigid rotation of θG, θL, θR over one period, Ω·(N1/N2)·T_p \[rad\].
-    pub gear_turn_rad: f64,
-}
-
-impl Period {
-    /// The period of `p` stepped at most `dt_s` \[s\] at a time (docs/model.md §7b), or an
-    /// error naming the parameter that has none.
-    pub fn of(p: &Params, dt_s: f64) -> Result<Self, ModelError> {
-        if p.speed_rpm <= 0.0 {
-            return Err(ModelError::InvalidParameter {
-                name: "speed_rpm".into(),
-                value: p.speed_rpm,
-                allowed: "> 0 rpm in the periodic mode (a shaft at rest has no period; \
-                          set periodic_steady_state: false for the fixed mode)"
-                    .into(),
-            });
-        }
-        let q = PERIOD_MULTIPLES
-            .iter()
-            .copied()
-            .find(|&q| {
-                let n = p.fluct_order * f64::from(q);
-                (n - n.round()).abs() <= 1e-9 * n.max(1.0)
-            })
-            .ok_or_else(|| ModelError::InvalidParameter {
-                name: "fluct_order".into(),
-                value: p.fluct_order,
-                allowed: "in the periodic mode, an order n_e with n_e·q a whole number for \
-                          q = 1, 2, 3 or 4 (e.g. 2, 1.5, 4/3, 0.25), so that the response has \
-                          a common period; set periodic_steady_state: false for the fixed mode"
-                    .into(),
-            })?;
-        let period_s = f64::from(q) * 60.0 / p.speed_rpm;
-        // ceil, forgiving the rounding of a period that is a whole number of dt_s
-        let ratio = period_s / dt_s;
-        let steps = ((ratio * (1.0 - 1e-12)).ceil() as u64).max(1);
-        let shaft_turn_rad = std::f64::consts::TAU * f64::from(q);
-        Ok(Self {
-            revolutions: q,
-            period_s,
-            steps,
-            dt_s: period_s / steps as f64,
-            shaft_turn_rad,
-            gear_turn_rad: shaft_turn_rad * p.pinion_teeth / p.gear_teeth,
-        })
-    }
-
-    /// Removes one period's rigid rotation from the state at the period's end.
-    #[inline]
-    pub fn unwind(&self, y: &mut State<f64>) {
-        use idx::*;
-        for i in [THETA1, THETA3, THETA5, THETA_P] {
-            y[i] -= self.shaft_turn_rad;
-        }
-        for i in [THETA_G, THETA_L, THETA_R] {
-            y[i] -= self.gear_turn_rad;
-        }
-    }
-}
-
-/// Finite-difference perturbation of each state value, in its own unit: angles \[rad\],
-/// translations \[m\], rates, η \[rad\].
-fn perturbation(i: usize) -> f64 {
-    match i {
-        0..=6 => 1e-7,
-        7..=14 => 1e-10,
-        15..=21 => 1e-5,
-        22..=29 => 1e-7,
-        _ => 1e-7,
-    }
-}
 
 /// Phase samples per period for the averaged Jacobian.
 const JACOBIAN_SAMPLES: usize = 32;
@@ -297,6 +221,8 @@ pub struct SteadyOptions {
     pub max_settle_periods: u32,
     /// Whole periods in the measurement window.
     pub window_periods: u32,
+    /// Take the Floquet multipliers of every period-1 orbit found (docs/model.md §7d).
+    pub floquet: bool,
 }
 
 impl SteadyOptions {
@@ -306,6 +232,7 @@ impl SteadyOptions {
             tol: sim.steady_tol,
             max_settle_periods: sim.max_settle_periods as u32,
             window_periods: sim.window_periods as u32,
+            floquet: sim.floquet != 0.0,
         }
     }
 }
@@ -363,11 +290,6 @@ pub const CHAOS_K: f64 = 0.5;
 /// 0-1 test: K at or below this is regular motion (periodic or quasi-periodic) \[-\].
 pub const REGULAR_K: f64 = 0.3;
 
-/// A period-1 orbit is stable when its largest multiplier (the neutral one aside) is below
-/// 1 by more than this, unstable when above 1 by more; the finite-difference monodromy is
-/// accurate to about 1e-6 \[-\].
-const UNSTABLE_MARGIN: f64 = 1e-5;
-
 /// Where the search of one point is (a few per point: the probe's two states are kept inline).
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
@@ -381,7 +303,13 @@ enum Phase {
         base_end: State<f64>,
         col: usize,
         columns: Box<[[f64; N_STATE]; N_STATE]>,
+        /// The monodromy is a stability verdict at an orbit already found, not the start of
+        /// Newton steps.
+        verdict: bool,
     },
+    /// The orbit's window measured again after a verdict's probe periods; the point then ends
+    /// with this status.
+    Remeasure { status: Status },
     /// Plain settling x ← P^n(x) in windows of `n` periods, `count` periods into the current one.
     Plain { n: usize, count: usize },
     /// The largest Lyapunov exponent of plain settling, by pairs of periods from `base`: a
@@ -427,9 +355,12 @@ pub struct SteadySolver {
     first_step: bool,
     /// True monodromies evaluated.
     monodromies: u32,
-    /// Largest Floquet multiplier modulus of the latest true monodromy, the neutral one (η + θ1)
-    /// aside.
-    multiplier: Option<f64>,
+    /// The Floquet verdict of the latest true monodromy.
+    floquet: Option<Floquet>,
+    /// The verdict reported: of a monodromy taken at the orbit the point ends on.
+    verdict: Option<Floquet>,
+    /// Ω, the rigid shaft speed the Poincaré samples are measured from \[rad/s\].
+    omega: f64,
     /// Where plain settling starts should an orbit found by Newton steps prove unstable.
     fallback: Option<State<f64>>,
     /// Plain settling's sections.
@@ -474,6 +405,10 @@ const MIN_LAMBDA: f64 = 1.0 / 16.0;
 /// weighted residual norm (about 1e-5 rad, 1e-8 m) \[-\].
 const TRUSTED_BASE_NORM: f64 = 10.0;
 
+/// A monodromy is the orbit's own (its multipliers reported) when its base was periodic to this
+/// weighted residual norm (about 1e-9 rad, 1e-12 m) \[-\].
+const VERDICT_BASE_NORM: f64 = 1e-3;
+
 /// Windows of history the estimates look back over.
 const HISTORY: usize = 256;
 
@@ -502,7 +437,9 @@ impl SteadySolver {
             monodromy_trusted: false,
             first_step: false,
             monodromies: 0,
-            multiplier: None,
+            floquet: None,
+            verdict: None,
+            omega: d.omega,
             fallback: None,
             sections: Sections::default(),
             plain_periods: 0,
@@ -551,10 +488,39 @@ impl SteadySolver {
         RunInfo {
             steady_error: Some(self.error),
             settle_periods: Some(self.periods),
-            period_multiple: self.settled().then_some(self.orbit.min(self.window) as u32),
+            period_multiple: matches!(self.outcome, Some(Status::Ok | Status::Unstable))
+                .then_some(self.orbit.min(self.window) as u32),
+            floquet: self.verdict,
+            poincare: self.poincare(),
             dt_used_s: period.dt_s,
             set_steps,
         }
+    }
+
+    /// The Poincaré samples of the motion the search ended on: the orbit's start for an orbit
+    /// of Newton steps, the last n sections of a period-n orbit of plain settling, the latest
+    /// sections of motion that does not repeat.
+    fn poincare(&self) -> Poincare {
+        let dev = |v: f64| v - self.omega;
+        let speed = idx::THETA_P + crate::driveline::N_DOF;
+        let obs = &self.sections.observable;
+        let plain_end = matches!(self.phase, Phase::Plain { .. } | Phase::Lyapunov { .. });
+        if self.outcome.is_none() {
+            return Poincare::default();
+        }
+        if !plain_end || obs.is_empty() {
+            return Poincare::of(&[dev(self.x[speed])]);
+        }
+        let n = if self.outcome == Some(Status::Ok) {
+            self.orbit.min(self.window)
+        } else {
+            obs.len()
+        };
+        let tail: Vec<f64> = obs[obs.len().saturating_sub(n)..]
+            .iter()
+            .map(|&v| dev(v))
+            .collect();
+        Poincare::of(&tail)
     }
 
     /// Ends the search with `status` on the window just measured.
@@ -575,7 +541,12 @@ impl SteadySolver {
                 base_end,
                 col,
                 columns,
-            } => self.after_probe(base, base_end, col, columns, y_end),
+                verdict,
+            } => self.after_probe(base, base_end, col, columns, verdict, y_end),
+            Phase::Remeasure { status } => {
+                self.phase = Phase::Remeasure { status };
+                self.finish(status)
+            }
             Phase::Newton { exact } => self.after_newton(exact, y_end, m),
             Phase::Lyapunov {
                 base,
@@ -596,6 +567,7 @@ impl SteadySolver {
         base_end: State<f64>,
         mut col: usize,
         mut columns: Box<[[f64; N_STATE]; N_STATE]>,
+        verdict: bool,
         y_end: &State<f64>,
     ) -> Next {
         let h = perturbation(col);
@@ -611,11 +583,23 @@ impl SteadySolver {
                 base_end,
                 col,
                 columns,
+                verdict,
             };
             return Next::Period(next);
         }
         let m = Mat::<f64>::from_fn(N_STATE, N_STATE, |i, j| columns[j][i]);
-        self.multiplier = largest_multiplier(&m);
+        self.floquet = floquet_of(&m);
+        if verdict {
+            // the orbit's own multipliers: its window is measured again, then the point ends
+            self.verdict = self.floquet;
+            let status = match self.floquet {
+                Some(f) if f.unstable() => Status::Unstable,
+                _ => Status::Ok,
+            };
+            self.phase = Phase::Remeasure { status };
+            self.x = base;
+            return Next::Period(base);
+        }
         self.pre = Preconditioner::of_monodromy(&m);
         self.monodromies += 1;
         self.phase = Phase::Newton { exact: true };
@@ -816,7 +800,7 @@ impl SteadySolver {
         }
         if n_now == 1 && self.monodromies < MAX_MONODROMIES && self.newton_due() {
             // close enough to the orbit for its linearisation: Newton steps
-            return self.probe(self.x, *y_end);
+            return self.probe(self.x, *y_end, false);
         }
         if n_now == 1 {
             if let Some(n) = self.sections.period_multiple() {
@@ -835,21 +819,45 @@ impl SteadySolver {
         Next::Period(self.x)
     }
 
-    /// A Newton-type search reached its estimate. An orbit of the averaged preconditioner's
-    /// smooth search is kept; one found with the true monodromy is kept when that monodromy,
-    /// taken close to the orbit, shows it stable. Otherwise the monodromy is taken again about
-    /// the orbit, or, once no evaluation is left or the orbit is unstable, plain settling
-    /// (which reaches only stable motion) decides.
+    /// A Newton-type search reached its estimate at the window from `self.x` that ended in
+    /// `y_end`.
+    ///
+    /// An orbit of the averaged preconditioner's smooth search is kept, after a stability
+    /// verdict at the orbit with the `floquet` setting (docs/model.md §7d). One found with
+    /// the true monodromy is kept when that monodromy, taken close to the orbit, shows it
+    /// stable (the verdict taken again at the orbit itself with the `floquet` setting, unless
+    /// the monodromy's base already was the orbit to [`VERDICT_BASE_NORM`]). Otherwise the
+    /// monodromy is taken again about the orbit; an unstable orbit is reported `unstable` with
+    /// the `floquet` setting, and otherwise, like an undecidable one or once no evaluation is
+    /// left, gives way to plain settling (which reaches only stable motion).
     fn accept_newton(&mut self, exact: bool, y_end: &State<f64>) -> Next {
+        let at_orbit = self.monodromy_base_norm <= VERDICT_BASE_NORM;
         if !exact {
+            if self.options.floquet {
+                return self.probe(self.x, *y_end, true);
+            }
             return self.finish(Status::Ok);
         }
         let trusted = self.monodromy_trusted;
-        match self.multiplier {
-            Some(mu) if trusted && mu <= 1.0 - UNSTABLE_MARGIN => return self.finish(Status::Ok),
-            Some(mu) if trusted && mu < 1.0 + UNSTABLE_MARGIN => {}
+        match self.floquet {
+            Some(f) if trusted && (f.stable() || (f.unstable() && self.options.floquet)) => {
+                if at_orbit {
+                    self.verdict = self.floquet;
+                    let status = if f.stable() {
+                        Status::Ok
+                    } else {
+                        Status::Unstable
+                    };
+                    return self.finish(status);
+                }
+                if self.options.floquet {
+                    return self.probe(self.x, *y_end, true);
+                }
+                return self.finish(Status::Ok);
+            }
+            Some(f) if trusted && !f.unstable() => {}
             _ if !trusted && self.monodromies < MAX_MONODROMIES => {
-                return self.probe(self.x, *y_end);
+                return self.probe(self.x, *y_end, false);
             }
             _ => {}
         }
@@ -876,7 +884,7 @@ impl SteadySolver {
 
     /// Starts the finite-difference columns of the true monodromy about `base`, whose end
     /// state is `base_end`.
-    fn probe(&mut self, base: State<f64>, base_end: State<f64>) -> Next {
+    fn probe(&mut self, base: State<f64>, base_end: State<f64>, verdict: bool) -> Next {
         let mut next = base;
         next[0] += perturbation(0);
         self.phase = Phase::Probe {
@@ -884,6 +892,7 @@ impl SteadySolver {
             base_end,
             col: 0,
             columns: Box::new([[0.0; N_STATE]; N_STATE]),
+            verdict,
         };
         Next::Period(next)
     }
@@ -1086,29 +1095,6 @@ fn unit(r: &State<f64>) -> State<f64> {
     }
 }
 
-/// The largest modulus of the eigenvalues of a monodromy matrix `m`, the one nearest 1 (the
-/// neutral multiplier of the conserved η + θ1) aside; `None` when the eigenvalues cannot be
-/// computed.
-pub fn largest_multiplier(m: &Mat<f64>) -> Option<f64> {
-    let values = m.eigenvalues().ok()?;
-    let neutral = values
-        .iter()
-        .enumerate()
-        .min_by(|a, b| {
-            let da = (a.1.re - 1.0).hypot(a.1.im);
-            let db = (b.1.re - 1.0).hypot(b.1.im);
-            da.total_cmp(&db)
-        })?
-        .0;
-    let largest = values
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| *i != neutral)
-        .map(|(_, v)| v.re.hypot(v.im))
-        .fold(0.0, f64::max);
-    largest.is_finite().then_some(largest)
-}
-
 /// |a − b| / |a|, 0 when both are 0.
 fn relative_change(a: f64, b: f64) -> f64 {
     let diff = (a - b).abs();
@@ -1156,23 +1142,5 @@ mod tests {
         assert!((e[(0, 0)] - decay * (w * t).cos()).abs() < 1e-12);
         assert!((e[(0, 1)] - decay * (w * t).sin()).abs() < 1e-12);
         assert!((e[(1, 0)] + decay * (w * t).sin()).abs() < 1e-12);
-    }
-
-    #[test]
-    fn period_of_orders() {
-        let mut p = Params::default();
-        let dt = Simulation::default().dt_s;
-        let t = Period::of(&p, dt).unwrap();
-        assert_eq!((t.revolutions, t.steps), (1, 4000));
-        assert!((t.period_s - 0.04).abs() < 1e-15);
-        p.fluct_order = 1.5;
-        assert_eq!(Period::of(&p, dt).unwrap().revolutions, 2);
-        p.fluct_order = 0.3;
-        assert!(Period::of(&p, dt).is_err());
-        p.fluct_order = 2.0;
-        p.speed_rpm = 1234.5;
-        let t = Period::of(&p, dt).unwrap();
-        assert!(t.dt_s <= dt && t.dt_s * (t.steps as f64) - t.period_s < 1e-15);
-        assert!(t.period_s / (t.steps - 1) as f64 > dt);
     }
 }

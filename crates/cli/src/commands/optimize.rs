@@ -100,11 +100,14 @@ pub fn optimize(args: &OptimizeArgs) -> anyhow::Result<()> {
         }
     }
     let f = r.failures;
-    if f.not_settled + f.quasi_periodic + f.chaotic + f.diverged + f.implausible + f.invalid > 0 {
+    let failed =
+        f.not_settled + f.quasi_periodic + f.chaotic + f.diverged + f.implausible + f.invalid;
+    if failed + f.unstable > 0 {
         let mut implausible = String::new();
         for (n, label) in [
             (f.quasi_periodic, "quasi-periodic"),
             (f.chaotic, "chaotic"),
+            (f.unstable, "unstable"),
             (f.implausible, "implausible"),
         ] {
             if n > 0 {

@@ -97,6 +97,7 @@ pub fn run(sweep: &std::path::Path, args: &RunArgs) -> anyhow::Result<()> {
             c
         };
         for (n, label) in [
+            (s.unstable, "unstable"),
             (s.not_settled, "not settled"),
             (s.quasi_periodic, "quasi-periodic"),
             (s.chaotic, "chaotic"),

@@ -229,12 +229,15 @@ pub struct SweepAggregate {
     pub quasi_periodic: u64,
     /// Rows with status `chaotic` (left out).
     pub chaotic: u64,
+    /// Rows with status `unstable` (a periodic orbit a rig would leave; left out).
+    pub unstable: u64,
 }
 
 impl SweepAggregate {
-    /// Rows that reached no periodic steady state: `not_settled`, `quasi_periodic`, `chaotic`.
+    /// Rows that reached no stable periodic steady state: `not_settled`, `quasi_periodic`,
+    /// `chaotic`, `unstable`.
     pub fn unsettled(&self) -> u64 {
-        self.not_settled + self.quasi_periodic + self.chaotic
+        self.not_settled + self.quasi_periodic + self.chaotic + self.unstable
     }
 
     /// [`Self::unsettled`] by status, in words ([`unsettled_words`]).
@@ -243,6 +246,7 @@ impl SweepAggregate {
             ("not_settled", self.not_settled),
             ("quasi_periodic", self.quasi_periodic),
             ("chaotic", self.chaotic),
+            ("unstable", self.unstable),
         ])
     }
 }
@@ -302,7 +306,7 @@ pub fn aggregate_sweep(
     };
     let mut heap: BinaryHeap<Sampled> = BinaryHeap::new();
     let (mut rows, mut analysed, mut not_settled) = (0u64, 0u64, 0u64);
-    let (mut quasi_periodic, mut chaotic) = (0u64, 0u64);
+    let (mut quasi_periodic, mut chaotic, mut unstable) = (0u64, 0u64, 0u64);
     let mut groups = vec![0usize; d];
     for_each_dataset_batch(dir, "sweep plot", |b| {
         let ids = u64_col(b, "point_id")?;
@@ -323,6 +327,7 @@ pub fn aggregate_sweep(
                 "not_settled" => not_settled += 1,
                 "quasi_periodic" => quasi_periodic += 1,
                 "chaotic" => chaotic += 1,
+                "unstable" => unstable += 1,
                 _ => {}
             }
             let mut m = [f64::NAN; 12];
@@ -372,6 +377,7 @@ pub fn aggregate_sweep(
         not_settled,
         quasi_periodic,
         chaotic,
+        unstable,
     })
 }
 

@@ -227,6 +227,8 @@ pub struct FailureCounts {
     pub implausible: usize,
     /// Candidates the model's validation refused.
     pub invalid: usize,
+    /// Candidates with an unstable periodic orbit (the `floquet` setting; none of the above).
+    pub unstable: usize,
 }
 
 impl FailureCounts {
@@ -241,6 +243,7 @@ impl FailureCounts {
             diverged: count(CandidateStatus::Diverged),
             implausible: count(CandidateStatus::Implausible),
             invalid: count(CandidateStatus::Invalid),
+            unstable: count(CandidateStatus::Unstable),
         }
     }
 }
@@ -969,9 +972,12 @@ mod tests {
                 steady_error: Some(3.0e-4),
                 settle_periods: Some(40),
                 period_multiple: None,
+                floquet: None,
+                poincare: Default::default(),
                 dt_used_s: 1e-5,
                 set_steps: 41 * 4000,
             },
+            orbit: None,
         };
         let unsettled = [sim(Status::NotSettled, Some(measures))];
         let message = failure_message(&unsettled, &plan.simulation).unwrap();
@@ -1069,6 +1075,7 @@ mod tests {
             measures: Some(measures),
             orders: None,
             info: RunInfo::fixed(1e-5, 2000),
+            orbit: None,
         };
         assert!(failure_message(&[sim(Status::Transient)], &plan.simulation).is_none());
         let message = failure_message(&[sim(Status::Ok)], &plan.simulation).unwrap();

@@ -38,11 +38,14 @@ pub enum CandidateStatus {
     Implausible,
     /// Its parameter set failed validation (e.g. dt above the RK4 bound) and was not simulated.
     Invalid,
+    /// An operating point's periodic orbit is unstable (the `floquet` setting found a
+    /// multiplier outside the unit circle): a rig would not show the measures scored.
+    Unstable,
 }
 
 impl CandidateStatus {
     /// `"ok"`, `"transient"`, `"not_settled"`, `"quasi_periodic"`, `"chaotic"`,
-    /// `"diverged"`, `"implausible"` or `"invalid"`.
+    /// `"diverged"`, `"implausible"`, `"invalid"` or `"unstable"`.
     pub fn as_str(self) -> &'static str {
         match self {
             CandidateStatus::Ok => "ok",
@@ -53,6 +56,7 @@ impl CandidateStatus {
             CandidateStatus::Diverged => "diverged",
             CandidateStatus::Implausible => "implausible",
             CandidateStatus::Invalid => "invalid",
+            CandidateStatus::Unstable => "unstable",
         }
     }
 }
@@ -158,6 +162,11 @@ pub(super) fn failure_message(sims: &[SetOutcome], sim: &Simulation) -> Option<S
             "chaotic (the motion never repeats, so there is no steady state whose measures \
              could be scored)",
         ),
+        (
+            Status::Unstable,
+            "unstable (the periodic orbit has a Floquet multiplier outside the unit circle, \
+             so no rig would show the measures scored)",
+        ),
     ] {
         let points = at(status);
         if !points.is_empty() {
@@ -177,6 +186,7 @@ pub(super) fn failure_message(sims: &[SetOutcome], sim: &Simulation) -> Option<S
                         | Status::NotSettled
                         | Status::QuasiPeriodic
                         | Status::Chaotic
+                        | Status::Unstable
                 )
         })
         .map(|(k, o)| format!("{k} ({})", o.status.as_str()))
@@ -353,6 +363,8 @@ impl<'a> DrivelineProblem<'a> {
                 CandidateStatus::Implausible
             } else if any(Status::Chaotic) {
                 CandidateStatus::Chaotic
+            } else if any(Status::Unstable) {
+                CandidateStatus::Unstable
             } else if any(Status::QuasiPeriodic) {
                 CandidateStatus::QuasiPeriodic
             } else if any(Status::NotSettled) {

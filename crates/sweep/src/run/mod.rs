@@ -102,6 +102,9 @@ pub struct Summary {
     pub points: u64,
     /// Points with status `ok`.
     pub ok: u64,
+    /// Points with status `unstable` (periodic mode: a periodic orbit with a Floquet
+    /// multiplier outside the unit circle; its measures are written).
+    pub unstable: u64,
     /// Points with status `not_settled` (periodic mode: no steady state, and no other motion
     /// decided, within `max_settle_periods`; their measures are written).
     pub not_settled: u64,
@@ -145,6 +148,7 @@ pub struct Summary {
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct Counts {
     ok: u64,
+    unstable: u64,
     not_settled: u64,
     quasi_periodic: u64,
     chaotic: u64,
@@ -162,6 +166,7 @@ impl Counts {
     fn add_status(&mut self, status: &str) {
         match status {
             "ok" => self.ok += 1,
+            "unstable" => self.unstable += 1,
             "not_settled" => self.not_settled += 1,
             "quasi_periodic" => self.quasi_periodic += 1,
             "chaotic" => self.chaotic += 1,
@@ -180,6 +185,7 @@ impl Counts {
 
     fn merge(&mut self, o: &Counts) {
         self.ok += o.ok;
+        self.unstable += o.unstable;
         self.not_settled += o.not_settled;
         self.quasi_periodic += o.quasi_periodic;
         self.chaotic += o.chaotic;
@@ -389,6 +395,7 @@ pub fn run_plan(
     let mut summary = Summary {
         points,
         ok: 0,
+        unstable: 0,
         not_settled: 0,
         quasi_periodic: 0,
         chaotic: 0,
@@ -456,6 +463,7 @@ pub fn run_plan(
     mark_complete(plan, dir)?;
     progress.finish();
     summary.ok = all.ok;
+    summary.unstable = all.unstable;
     summary.not_settled = all.not_settled;
     summary.quasi_periodic = all.quasi_periodic;
     summary.chaotic = all.chaotic;
@@ -498,6 +506,14 @@ fn warn_of_statuses(plan: &Plan, summary: &Summary, progress: &mut dyn Progress)
             "{} of {} points reached responses beyond the model's physical scales (status \
              `implausible`); their measures are written but left out of figures and Sobol indices",
             summary.implausible, summary.points
+        ));
+    }
+    if summary.unstable > 0 {
+        progress.warning(&format!(
+            "{} of {} points reached a periodic orbit that is unstable (status `unstable`: a \
+             Floquet multiplier outside the unit circle, docs/model.md §7d); a rig would leave \
+             it, so its measures are written but left out of figures and Sobol indices",
+            summary.unstable, summary.points
         ));
     }
     let unsettled = [
@@ -543,6 +559,7 @@ fn summary_json(plan: &Plan, s: &Summary, opts: &RunOptions, (first, end): (u64,
         "mode": if plan.periodic() { "periodic_steady_state" } else { "fixed" },
         "points": s.points,
         "ok": s.ok,
+        "unstable": s.unstable,
         "not_settled": s.not_settled,
         "quasi_periodic": s.quasi_periodic,
         "chaotic": s.chaotic,
@@ -552,6 +569,7 @@ fn summary_json(plan: &Plan, s: &Summary, opts: &RunOptions, (first, end): (u64,
         "invalid": s.invalid,
         "status_counts": {
             "ok": s.ok,
+            "unstable": s.unstable,
             "not_settled": s.not_settled,
             "quasi_periodic": s.quasi_periodic,
             "chaotic": s.chaotic,
