@@ -726,6 +726,8 @@ impl SteadySolver {
         if self.periods > self.options.max_settle_periods {
             self.x = window_start;
             self.window = 1;
+            // ended in plain settling: the Poincaré samples are its sections
+            self.phase = Phase::Plain { n: 1, count: 0 };
             return self.finish(Status::NotSettled);
         }
         if pairs < LYAPUNOV_PAIRS && stretch.is_finite() {
@@ -755,6 +757,7 @@ impl SteadySolver {
             // the window: the trajectory's period just measured
             self.x = window_start;
             self.window = 1;
+            self.phase = Phase::Plain { n: 1, count: 0 };
             return self.finish(status);
         }
         self.start_plain(base, false)
