@@ -630,13 +630,9 @@ impl Queue<'_> {
         let i = self.next_point;
         self.next_point += 1;
         sets[i].write_lane(&mut g.d, |slot, v| slot.set_lane(l, v));
-        let y0 = self
-            .starts
-            .get(i)
-            .copied()
-            .flatten()
-            .unwrap_or_else(|| initial_state(&sets[i]));
-        g.set_state_lane(l, &y0);
+        let y0 = initial_state(&sets[i]);
+        let start = self.starts.get(i).copied().flatten().unwrap_or(y0);
+        g.set_state_lane(l, &start);
         g.dt.set_lane(l, periods[i].dt_s);
         write_rotation(
             &mut g.rot,
@@ -645,7 +641,9 @@ impl Queue<'_> {
         );
         *lane = LaneWork {
             point: Some(i),
-            solver: Some(SteadySolver::new(&sets[i], &periods[i], &y0, *self.options)),
+            solver: Some(
+                SteadySolver::new(&sets[i], &periods[i], &y0, *self.options).starting_at(&start),
+            ),
             steps: periods[i].steps,
             k: 0,
             window_left: 0,

@@ -453,6 +453,15 @@ impl SteadySolver {
         }
     }
 
+    /// The solver of [`SteadySolver::new`] (its preconditioner built about the initial
+    /// condition `y0` of §7) whose search starts from `start` instead: a neighbour's continued
+    /// orbit (docs/model.md §7e), whose teeth may be apart at t = 0 where the rigid rotation
+    /// from `y0` keeps them in contact.
+    pub fn starting_at(mut self, start: &State<f64>) -> Self {
+        self.x = *start;
+        self
+    }
+
     /// Periods integrated before the window.
     pub fn settle_periods(&self) -> u32 {
         self.periods

@@ -25,6 +25,7 @@ use crate::study::case::{base_case, overrides_json, BaseError};
 use crate::study::names::{at, locate_in, locate_key};
 use crate::study::output::check_output_dir;
 use crate::study::simulation::simulation_json;
+pub use crate::study::simulation::Continuation;
 use crate::study::sweep_file::{Design, Distribution, SweepFile};
 
 mod factorial;
@@ -123,6 +124,70 @@ pub struct Plan {
     /// design's draws, a factorial's `fluct_order` levels) are left to [`Plan::check_size`]:
     /// the design has more than `max_points` points.
     deferred: bool,
+    /// A continuation sweep's speed paths (`simulation.continuation`), `None` otherwise.
+    pub continuation: Option<Paths>,
+}
+
+/// The speed paths of a continuation sweep (docs/model.md §7e): `speed_rpm` is the last
+/// variable of a full factorial, so path k is the points `[k·len, (k+1)·len)` in rising speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Paths {
+    /// How each path is followed.
+    pub mode: Continuation,
+    /// Speeds per path (the levels of `speed_rpm`).
+    pub len: u64,
+}
+
+/// Checks a `continuation` sweep: the periodic mode, a full factorial whose last variable is
+/// `speed_rpm` with at least two rising levels. Returns the mode and the path length.
+fn check_continuation(
+    mode: Continuation,
+    generator: &Generator,
+    variables: &[Variable],
+    simulation: &Simulation,
+    text: &str,
+) -> Result<(Continuation, u64), String> {
+    let at_key = |m: String| at(m, locate_in(text, "simulation", "continuation"));
+    if !simulation.periodic() {
+        return Err(at_key(format!(
+            "simulation.continuation: {}: continuation follows periodic orbits; it needs the \
+             periodic mode (periodic_steady_state: true)",
+            mode.as_str()
+        )));
+    }
+    let Generator::Factorial(levels) = generator else {
+        return Err(at_key(format!(
+            "simulation.continuation: {}: continuation follows speed paths of a full_factorial \
+             design (allowed: full_factorial with speed_rpm as its last variable)",
+            mode.as_str()
+        )));
+    };
+    let last = variables.len().checked_sub(1);
+    if last.map(|k| variables[k].name()) != Some("speed_rpm") {
+        return Err(at_key(format!(
+            "simulation.continuation: {}: speed_rpm must be the last variable of the \
+             full_factorial (it varies fastest, so each combination of the other variables is \
+             one path of consecutive points); {}",
+            mode.as_str(),
+            if variables.iter().any(|v| v.name() == "speed_rpm") {
+                "move it to the end of the design"
+            } else {
+                "the design does not vary speed_rpm"
+            }
+        )));
+    }
+    let speeds = &levels[levels.len() - 1];
+    let len = speeds.len();
+    let rising = (1..len).all(|k| speeds.get(k) > speeds.get(k - 1));
+    if len < 2 || !rising {
+        return Err(at_key(format!(
+            "simulation.continuation: {}: speed_rpm needs at least 2 levels in rising order \
+             (it has {len}{})",
+            mode.as_str(),
+            if rising { "" } else { ", not rising" }
+        )));
+    }
+    Ok((mode, len))
 }
 
 /// splitmix64: the per-point seeds of the random designs.
@@ -169,7 +234,11 @@ impl Plan {
             path: path.to_string(),
             message,
         };
-        let case = base_case(&file.base.values, &file.simulation, |_| Ok(())).map_err(|e| {
+        // `continuation` is the sweep's own (how its points are chained), not a setting of
+        // the model's
+        let mut block = file.simulation.clone();
+        let continuation = block.continuation.take();
+        let case = base_case(&file.base.values, &block, |_| Ok(())).map_err(|e| {
             err(match e {
                 BaseError::Refused(m) => m,
                 BaseError::Base(e) => format!("base: {e}"),
@@ -214,6 +283,12 @@ impl Plan {
                 locate_in(&file.text, "output", "part_points"),
             )));
         }
+        let paths = match continuation {
+            Some(c) => Some(check_continuation(c, &generator, &variables, &simulation, &file.text).map_err(err)?),
+            None => None,
+        };
+        // a part holds whole speed paths
+        let part_points = paths.map_or(part_points, |(_, len)| part_points.div_ceil(len) * len);
         let output_dir = output_dir(file, out).map_err(err)?;
         check_steps(&base, &simulation, &file.text).map_err(err)?;
         if base.runup_rate_rpm_per_s > 0.0
@@ -251,6 +326,7 @@ impl Plan {
             generator,
             ranges,
             deferred: points > max_points,
+            continuation: paths.map(|(c, len)| Paths { mode: c, len }),
         };
         if plan.deferred {
             // Only what does not grow with the points: the corners at the finite ends.
@@ -529,12 +605,16 @@ impl Plan {
 
     /// The resolved configuration as JSON.
     fn resolved_json(&self, file: &SweepFile, max_points: u64) -> Value {
+        let mut sim = simulation_json(&self.simulation);
+        if let (Some(p), Some(map)) = (self.continuation, sim.as_object_mut()) {
+            map.insert("continuation".into(), json!(p.mode.as_str()));
+        }
         json!({
             "name": self.name,
             "seed": self.seed,
             "engine_version": env!("CARGO_PKG_VERSION"),
             "base": overrides_json(&file.base.values),
-            "simulation": simulation_json(&self.simulation),
+            "simulation": sim,
             "orders": self.orders.orders().iter().map(|o| o.text()).collect::<Vec<_>>(),
             "design": serde_json::to_value(&file.design).unwrap_or(Value::Null),
             "design_kind": self.design_kind,

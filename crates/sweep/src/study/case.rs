@@ -322,6 +322,13 @@ pub fn base_case(
     simulation: &SimulationBlock,
     allow: impl Fn(&str) -> Result<(), String>,
 ) -> Result<Case, BaseError> {
+    if let Some(c) = simulation.continuation {
+        return Err(BaseError::Refused(format!(
+            "simulation.continuation: {}: continuation follows the speed paths of a sweep \
+             (`sweep run` of a full factorial varying speed_rpm); it has no meaning here",
+            c.as_str()
+        )));
+    }
     let mut case = Case::default();
     for (name, v) in base {
         allow(name).map_err(BaseError::Refused)?;

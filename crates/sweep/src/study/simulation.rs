@@ -27,14 +27,53 @@ pub(crate) fn specs() -> &'static [ParamSpec] {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimulationBlock {
     values: Vec<Option<f64>>,
+    /// `continuation:` (a sweep's speed paths, [`Continuation`]), if given.
+    pub continuation: Option<Continuation>,
 }
 
 impl Default for SimulationBlock {
     fn default() -> Self {
         Self {
             values: vec![None; SIMULATION_NAMES.len()],
+            continuation: None,
         }
     }
+}
+
+/// How a full-factorial sweep that varies `speed_rpm` follows its speed paths (docs/model.md
+/// §7e): each combination of the other variables is one path, each speed started from its
+/// neighbour's orbit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Continuation {
+    /// Speeds in rising order, the lowest from the initial condition (§7).
+    Up,
+    /// Speeds in falling order, the highest from the initial condition.
+    Down,
+    /// Up, then down again from the top speed's orbit, as a rig run-up and run-down: every
+    /// point twice, once per `branch`.
+    UpDown,
+}
+
+impl Continuation {
+    /// `"up"`, `"down"` or `"up_down"`, as written in a study file.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Continuation::Up => "up",
+            Continuation::Down => "down",
+            Continuation::UpDown => "up_down",
+        }
+    }
+}
+
+/// Every key the block accepts: the model's settings, then `continuation`.
+fn block_keys() -> &'static [&'static str] {
+    static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+    KEYS.get_or_init(|| {
+        let mut keys = SIMULATION_NAMES.to_vec();
+        keys.push("continuation");
+        keys
+    })
 }
 
 impl SimulationBlock {
@@ -61,7 +100,8 @@ impl SimulationBlock {
     }
 }
 
-/// A key of the block: the index of a setting in [`SIMULATION_NAMES`].
+/// A key of the block: the index of a setting in [`SIMULATION_NAMES`], or
+/// `SIMULATION_NAMES.len()` for `continuation`.
 struct Key(usize);
 
 impl<'de> Deserialize<'de> for Key {
@@ -73,11 +113,11 @@ impl<'de> Deserialize<'de> for Key {
                 f.write_str("field identifier")
             }
             fn visit_str<E: de::Error>(self, v: &str) -> Result<Key, E> {
-                SIMULATION_NAMES
+                block_keys()
                     .iter()
                     .position(|n| *n == v)
                     .map(Key)
-                    .ok_or_else(|| E::unknown_field(v, SIMULATION_NAMES))
+                    .ok_or_else(|| E::unknown_field(v, block_keys()))
             }
         }
         d.deserialize_identifier(V)
@@ -134,10 +174,14 @@ impl<'de> Deserialize<'de> for SimulationBlock {
             }
             fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<SimulationBlock, A::Error> {
                 let mut block = SimulationBlock::default();
-                let mut seen = vec![false; SIMULATION_NAMES.len()];
+                let mut seen = vec![false; block_keys().len()];
                 while let Some(Key(k)) = map.next_key()? {
                     if std::mem::replace(&mut seen[k], true) {
-                        return Err(de::Error::duplicate_field(SIMULATION_NAMES[k]));
+                        return Err(de::Error::duplicate_field(block_keys()[k]));
+                    }
+                    if k == SIMULATION_NAMES.len() {
+                        block.continuation = map.next_value()?;
+                        continue;
                     }
                     block.values[k] = if specs()[k].kind == Kind::Flag {
                         map.next_value::<Flag>()?.0
@@ -148,7 +192,7 @@ impl<'de> Deserialize<'de> for SimulationBlock {
                 Ok(block)
             }
         }
-        d.deserialize_struct("Simulation", SIMULATION_NAMES, V)
+        d.deserialize_struct("Simulation", block_keys(), V)
     }
 }
 
@@ -157,6 +201,9 @@ impl Serialize for SimulationBlock {
         let mut map = s.serialize_map(Some(self.values.len()))?;
         for (spec, v) in specs().iter().zip(&self.values) {
             map.serialize_entry(spec.name, v)?;
+        }
+        if let Some(c) = self.continuation {
+            map.serialize_entry("continuation", c.as_str())?;
         }
         map.end()
     }
