@@ -1,9 +1,27 @@
-//! Floquet multipliers of the periodic orbits (docs/model.md §7b, "Stability") against
-//! independent references.
+//! Floquet multipliers of the periodic orbits (docs/model.md §7b, §7d) against references
+//! that do not go through the engine's `floquet` module.
+//!
+//! - **The linear time-invariant limit** (straight joints, no mesh ripple, no transmission
+//!   error, no motor ripple, teeth in contact): the state matrix A is built by hand from the
+//!   parameters and the equations of docs/model.md (§3–§6, the governor of §4), checked
+//!   against central differences of `rhs`; its eigenvalues λ give the multipliers exactly,
+//!   R(λ·dt)^N for the RK4 map (R the RK4 stability polynomial) and exp(λ·T_p) for the flow.
+//! - **The exact derivative of the discrete map**: RK4 over forward-mode dual numbers
+//!   ([`Dual`], an implementation of `Real`), which differentiates the engine's own `rhs`
+//!   step by step with no difference step at all.
+//! - **Central differences** of the one-period map by the scalar RK4, at two step sizes.
+//!
+//! Eigenvalues are compared as whole sets, matched one to one, on S⁻¹·M·S (S the typical
+//! sizes of the state values: the same eigenvalues, entries of one scale). Each tolerance
+//! is stated with what was measured.
 
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
+use drivesweep_model::batch::{
+    simulate_batch, simulate_validated_from, validate_batch, BatchOptions, SetOutcome,
+};
 use drivesweep_model::driveline::idx;
+use drivesweep_model::floquet::{floquet_of, monodromy, FloquetKind};
 use drivesweep_model::rk4::Driveline;
 use drivesweep_model::steady::weighted_norm;
 use drivesweep_model::{
@@ -608,21 +626,116 @@ fn params(overrides: &[(&str, f64)]) -> Params {
     p
 }
 
-/// The engine's period-1 orbit of `p` (default setting): the scalar run's state at the end of
-/// its window, rigid rotation removed, which on a settled orbit is the orbit's start to within
-/// `steady_tol`; checked periodic here.
-fn engine_orbit(p: &Params) -> State<f64> {
-    let sim = Simulation::default();
-    let o = drivesweep_model::simulate(p, &sim).unwrap();
+/// The default setting with the Floquet verdict on (`floquet` = 1).
+fn floquet_sim() -> Simulation {
+    let mut sim = Simulation::default();
+    sim.floquet = 1.0;
+    sim
+}
+
+/// The engine's outcome of `p` on the batch path with the Floquet verdict on, checked to be
+/// a period-1 orbit with its state and verdict.
+fn engine_outcome(p: &Params) -> SetOutcome {
+    let o = simulate_batch(&[*p], &floquet_sim(), &BatchOptions::default()).unwrap()[0];
     assert_eq!(o.status, Status::Ok, "{:?}", o.info);
     assert_eq!(o.info.period_multiple, Some(1));
-    o.final_state
+    assert!(o.orbit.is_some() && o.info.floquet.is_some());
+    o
 }
 
 /// `(P(x) − x)` in the weighted norm.
 fn residual(d: &Derived<f64>, period: &Period, x: &State<f64>) -> f64 {
     let (px, _, _) = period_map(d, period, x);
     weighted_norm(&std::array::from_fn(|i| px[i] - x[i]))
+}
+
+// ---------------------------------------------------------------------------------------------
+// The engine's multipliers against a reference
+// ---------------------------------------------------------------------------------------------
+
+/// The engine's finite-difference perturbations (`floquet::perturbation`, crate-private),
+/// copied so that the tests can scale them: angles and η 1e-7 rad, translations 1e-10 m,
+/// angular rates 1e-5 rad/s, translation rates 1e-7 m/s.
+fn engine_step(i: usize) -> f64 {
+    match i {
+        0..=6 | 30 => 1e-7,
+        7..=14 => 1e-10,
+        15..=21 => 1e-5,
+        _ => 1e-7,
+    }
+}
+
+/// Forward differences of the map, column j from x + `scale`·engine_step(j)·e_j: with
+/// `scale` = 1 the engine's own scheme (checked equal to `floquet::monodromy`).
+fn forward_monodromy(d: &Derived<f64>, period: &Period, x: &State<f64>, scale: f64) -> Mat<f64> {
+    let (base, _, _) = period_map(d, period, x);
+    let mut m = Mat::<f64>::zeros(N_STATE, N_STATE);
+    for j in 0..N_STATE {
+        let h = scale * engine_step(j);
+        let mut xp = *x;
+        xp[j] += h;
+        let (end, _, _) = period_map(d, period, &xp);
+        for i in 0..N_STATE {
+            m[(i, j)] = (end[i] - base[i]) / h;
+        }
+    }
+    m
+}
+
+/// The kind of a leading multiplier, by the engine's rule read from its definition: a complex
+/// pair, else the sign of the real multiplier.
+fn kind_of(mu: C) -> FloquetKind {
+    if mu.1.abs() > 1e-7 * mu.abs() {
+        FloquetKind::NeimarkSacker
+    } else if mu.0 >= 0.0 {
+        FloquetKind::Fold
+    } else {
+        FloquetKind::PeriodDoubling
+    }
+}
+
+/// The engine's monodromy at `x` against the `reference` multipliers: all 31 eigenvalues to
+/// `set_tol`, `floquet_of`'s max_abs to `lead_tol` and its kind; with an outcome of the batch
+/// (whose orbit `x` is), its verdict is the one of `monodromy` at that orbit. Returns the
+/// measured set and leading errors.
+fn check_engine(
+    name: &str,
+    d: &Derived<f64>,
+    period: &Period,
+    x: &State<f64>,
+    outcome: Option<&SetOutcome>,
+    reference: &[C],
+    set_tol: f64,
+    lead_tol: f64,
+) -> (f64, f64) {
+    let m = monodromy(d, period, x);
+    let engine = eigenvalues(&m);
+    let e_set = set_distance(&engine, reference);
+    let verdict = floquet_of(&m).expect("a verdict");
+    let lead = leading(reference);
+    let e_lead = (verdict.max_abs - lead.abs()).abs();
+    eprintln!(
+        "{name}: engine's monodromy vs reference: {e_set:.1e} (31 multipliers), max_abs \
+         {:.9} vs {:.9} ({e_lead:.1e}), {:?}",
+        verdict.max_abs,
+        lead.abs(),
+        verdict.kind
+    );
+    assert!(
+        e_set <= set_tol,
+        "{name}: {:?}",
+        match_sets(&engine, reference)[0]
+    );
+    assert!(e_lead <= lead_tol, "{name}: {verdict:?} vs {lead:?}");
+    assert_eq!(verdict.kind, kind_of(lead), "{name}");
+    if let Some(o) = outcome {
+        let batch = o.info.floquet.expect("the batch's verdict");
+        assert!(
+            (batch.max_abs - verdict.max_abs).abs() <= 1e-12 && batch.kind == verdict.kind,
+            "{name}: batch {batch:?}, monodromy at its orbit {verdict:?}"
+        );
+    }
+    (e_set, e_lead)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -798,6 +911,70 @@ fn lti_multipliers_are_exp_of_the_state_matrix() {
     assert!(e <= 1e-8, "{:?}", match_sets(&central, &exact)[0]);
 }
 
+/// The engine's forward-difference monodromy in the LTI limit, against R(λ·dt)^N of the
+/// hand-built A. Its leading multiplier is right to 2e-8, but its 31 multipliers only to
+/// 1.5e-5 (the neutral one comes out 1.000015; the others 6e-6), not 1e-8: the differences are
+/// exact here but for rounding (the map is affine), and the map's angles, which turn through
+/// 2π a period, carry a few 1e-13 rad of rounding (P(x0) − x0 of the rigid rotation is
+/// 3e-13 rad), which the smallest steps, 1e-5 rad/s on the angular rates, divide into 1e-8 s
+/// per rad/s, 1e-5 in typical-size units. The same differences with steps 100 times larger
+/// fall to 1.5e-7: the error is rounding over h. The batch's verdict, with `floquet` = 1, on
+/// the LTI set plus the 5 N·m motor ripple (a forcing that leaves ∂f/∂x, and so every
+/// multiplier, as it is) is exp(−T_p·c4/(2·J8)), the wheels' mode, to 1e-7.
+#[test]
+fn engine_multipliers_in_the_lti_limit() {
+    let p = lti_params();
+    let sim = Simulation::default();
+    p.validate(&sim).unwrap();
+    let d = Derived::new(&p);
+    let period = Period::of(&p, sim.dt_s).unwrap();
+    let lambda = eigenvalues(&scaled(&lti_state_matrix(&p)));
+    let discrete: Vec<C> = lambda
+        .iter()
+        .map(|&l| rk4_factor(l, period.dt_s).powu(period.steps))
+        .collect();
+    let x0 = initial_state(&d);
+    assert_eq!(
+        forward_monodromy(&d, &period, &x0, 1.0),
+        monodromy(&d, &period, &x0),
+        "the copied scheme is the engine's"
+    );
+    check_engine("LTI", &d, &period, &x0, None, &discrete, 5e-5, 1e-7);
+    let wider = eigenvalues(&scaled(&forward_monodromy(&d, &period, &x0, 100.0)));
+    let e_wider = set_distance(&wider, &discrete);
+    eprintln!("LTI: forward differences of 100 engine steps: {e_wider:.1e}");
+    assert!(e_wider <= 1e-6);
+
+    let mut forced = p;
+    forced.fluct_torque_nm = 5.0;
+    let fd = Derived::new(&forced);
+    let a = scaled(&rhs_jacobian(&fd, 0.0137, &initial_state(&fd), 100.0));
+    let hand = scaled(&lti_state_matrix(&forced));
+    for i in 0..N_STATE {
+        for j in 0..N_STATE {
+            assert!((a[(i, j)] - hand[(i, j)]).abs() <= 1e-9 * (1.0 + hand[(i, j)].abs()));
+        }
+    }
+    let o = engine_outcome(&forced);
+    let x = o.orbit.unwrap();
+    let (_, lo, _) = period_map(&fd, &period, &x);
+    assert!(lo > fd.half_backlash);
+    check_engine(
+        "LTI + motor ripple",
+        &fd,
+        &period,
+        &x,
+        Some(&o),
+        &discrete,
+        5e-5,
+        1e-7,
+    );
+    let sigma = p.c4_nms_per_rad / (2.0 * p.j8_kgm2);
+    let batch = o.info.floquet.unwrap();
+    assert!((batch.max_abs - (-sigma * period.period_s).exp()).abs() <= 1e-7);
+    assert_eq!(batch.kind, FloquetKind::NeimarkSacker);
+}
+
 // ---------------------------------------------------------------------------------------------
 // 2. Bent joints and mesh ripple: the default point
 // ---------------------------------------------------------------------------------------------
@@ -805,12 +982,16 @@ fn lti_multipliers_are_exp_of_the_state_matrix() {
 /// The default point (joints 0.5°/0.1°/0.5°, ripple 0.1, TE 5 µm, motor ripple 5 N·m) on the
 /// orbit the engine finds: central differences of 3 and 10 typical sizes and the exact
 /// tangent of the discrete map give the same 31 multipliers to 1e-7 (measured 5e-8, 2e-8).
+/// The engine's forward differences match both to 5e-6 (measured 1.5e-6, on the cluster of
+/// multipliers near 0; rounding, as in the LTI limit), its verdict's max_abs to 1e-7
+/// (measured 2e-8), and the batch reports that verdict.
 #[test]
 fn default_orbit_multipliers_agree() {
     let p = Params::default();
     let d = Derived::new(&p);
     let period = Period::of(&p, Simulation::default().dt_s).unwrap();
-    let x = engine_orbit(&p);
+    let o = engine_outcome(&p);
+    let x = o.orbit.unwrap();
     assert!(residual(&d, &period, &x) <= 1e-2);
     let tangent = eigenvalues(&scaled(&tangent_monodromy(&d, &period, &x)));
     let mut sets = Vec::new();
@@ -824,6 +1005,18 @@ fn default_orbit_multipliers_agree() {
         sets.push(mu);
     }
     assert!(set_distance(&sets[0], &sets[1]) <= 1e-7);
+    for (factor, mu) in [3.0, 10.0].iter().zip(&sets) {
+        check_engine(
+            &format!("default orbit, central {factor}"),
+            &d,
+            &period,
+            &x,
+            Some(&o),
+            mu,
+            5e-6,
+            1e-7,
+        );
+    }
     let lead = leading(&tangent);
     eprintln!(
         "default orbit: leading multiplier {lead:?}, |μ| = {:.9}",
@@ -846,7 +1039,9 @@ const SEPARATING: [(&str, f64); 2] = [("torque_nm", 5.0), ("speed_rpm", 3000.0)]
 /// the damping acts on both sides), so the flow's derivative is continuous too and the
 /// variational equations need no jump (saltation) terms: differences of the map converge like
 /// those of a smooth map. Central differences of 0.2 and 0.4 typical sizes and the exact
-/// tangent of the discrete map agree on all 31 multipliers to 1e-6 (measured 3e-7).
+/// tangent of the discrete map agree on all 31 multipliers to 1e-6 (measured 2e-7, 7e-7); the
+/// engine's forward differences match them to 1e-5 (measured 3e-6, rounding as in the LTI
+/// limit) and its verdict's max_abs to 1e-7 (measured 9e-9).
 ///
 /// (With `mesh_damping_in_backlash` = 0 the force jumps by c_m·x_n' at |x_n| = b, and a step
 /// of RK4 whose stage straddles the switch jumps by dt·Δf: the discrete map is then not even
@@ -856,7 +1051,8 @@ fn separating_orbit_map_is_differentiable() {
     let p = params(&SEPARATING);
     let d = Derived::new(&p);
     let period = Period::of(&p, Simulation::default().dt_s).unwrap();
-    let x = engine_orbit(&p);
+    let o = engine_outcome(&p);
+    let x = o.orbit.unwrap();
     let (_, lo, hi) = period_map(&d, &period, &x);
     let b = d.half_backlash;
     eprintln!("separating orbit: x_n in [{lo:.3e}, {hi:.3e}] m, b = {b:e} m");
@@ -881,6 +1077,18 @@ fn separating_orbit_map_is_differentiable() {
         );
     }
     assert!(set_distance(&sets[0], &sets[1]) <= 1e-6);
+    for (factor, mu) in [0.2, 0.4].iter().zip(&sets) {
+        check_engine(
+            &format!("separating orbit, central {factor}"),
+            &d,
+            &period,
+            &x,
+            Some(&o),
+            mu,
+            1e-5,
+            1e-7,
+        );
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -895,6 +1103,13 @@ fn separating_orbit_map_is_differentiable() {
 /// Both orbits keep the teeth in contact (a smooth map). Kind and multiplier from the exact
 /// tangent of the map, confirmed by central differences: the leading multiplier to 1e-8, the
 /// whole set to 1e-6 (measured 7e-8: the ripple makes the map nonlinear in θP).
+///
+/// The engine started on such an orbit (`simulate_validated_from`, `floquet` = 1) keeps it,
+/// reports it `unstable` with the right kind, and its max_abs matches central differences at
+/// its orbit to 1e-6 (measured 3e-7, 6e-7). (From the initial condition, or from 3 typical
+/// sizes off the orbit, its search reaches the stable motion instead: the period-2 orbit at
+/// 8380 rpm, and at 6940 rpm a coexisting stable period-1 orbit whose teeth graze the
+/// backlash, max_abs 0.9716.)
 /// An unstable orbit of the tests: its name, its overrides of the defaults and the sign of
 /// its leading (real) multiplier.
 struct Unstable {
@@ -957,5 +1172,36 @@ fn unstable_orbits_have_a_multiplier_outside_the_unit_circle() {
             leading(&central)
         );
         assert!(lead.1 == 0.0 && lead.0 * sign > 1.01, "{name}: {lead:?}");
+
+        // the engine, started on this orbit, keeps it and calls it unstable
+        let sim = floquet_sim();
+        let setting = validate_batch(&[p], &sim).unwrap();
+        let o = simulate_validated_from(&[p], &[Some(x)], &setting, &BatchOptions::default())[0];
+        assert_eq!(o.status, Status::Unstable, "{name}: {:?}", o.info);
+        assert_eq!(o.info.period_multiple, Some(1));
+        let y = o.orbit.unwrap();
+        let moved = weighted_norm(&std::array::from_fn(|i| y[i] - x[i]));
+        assert!(
+            moved <= 1e-2,
+            "{name}: the engine's orbit is {moved:e} away"
+        );
+        let kind = o.info.floquet.unwrap().kind;
+        let want = if sign < 0.0 {
+            FloquetKind::PeriodDoubling
+        } else {
+            FloquetKind::Fold
+        };
+        assert_eq!(kind, want, "{name}");
+        let (central_y, _, _) = central_monodromy(&d, &period, &y, 1.0);
+        check_engine(
+            name,
+            &d,
+            &period,
+            &y,
+            Some(&o),
+            &eigenvalues(&scaled(&central_y)),
+            1e-5,
+            1e-6,
+        );
     }
 }
