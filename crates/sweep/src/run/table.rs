@@ -6,7 +6,9 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
-use arrow::array::{ArrayRef, Float64Builder, StringBuilder, UInt32Builder, UInt64Builder};
+use arrow::array::{
+    ArrayRef, Float64Builder, ListBuilder, StringBuilder, UInt32Builder, UInt64Builder,
+};
 use arrow::datatypes::{DataType, Field};
 use drivesweep_model::batch::SetOutcome;
 use drivesweep_model::joints::{JOINT_MEASURE_NAMES, JOINT_MEASURE_UNITS};
@@ -50,6 +52,16 @@ pub fn outcome_fields(orders: &OrderList, order_values: &[Option<f64>]) -> Vec<F
         };
         fields.push(Field::new(n, data_type, true).with_metadata(unit(u)));
     }
+    fields.push(Field::new("floquet_max_abs", DataType::Float64, true).with_metadata(unit("-")));
+    fields.push(Field::new("floquet_kind", DataType::Utf8, true));
+    fields.push(
+        Field::new(
+            "poincare_dtheta_p_rad_s",
+            DataType::List(Arc::new(Field::new_list_field(DataType::Float64, true))),
+            true,
+        )
+        .with_metadata(unit("rad/s")),
+    );
     fields.push(Field::new("status", DataType::Utf8, false));
     fields
 }
@@ -73,6 +85,9 @@ pub fn outcome_arrays(
     let mut period_multiple = UInt32Builder::with_capacity(n);
     let mut dt_used = Float64Builder::with_capacity(n);
     let mut set_steps = UInt64Builder::with_capacity(n);
+    let mut floquet_max_abs = Float64Builder::with_capacity(n);
+    let mut floquet_kind = StringBuilder::with_capacity(n, n * 8);
+    let mut poincare = ListBuilder::new(Float64Builder::new());
     let mut status = StringBuilder::with_capacity(n, n * 8);
     for (outcome, joint) in rows {
         let m = outcome.and_then(|o| o.measures).map(|m| m.to_array());
@@ -92,6 +107,16 @@ pub fn outcome_arrays(
         period_multiple.append_option(info.and_then(|i| i.period_multiple));
         dt_used.append_option(info.map(|i| i.dt_used_s));
         set_steps.append_option(info.map(|i| i.set_steps));
+        let floquet = info.and_then(|i| i.floquet);
+        floquet_max_abs.append_option(floquet.map(|f| f.max_abs));
+        floquet_kind.append_option(floquet.map(|f| f.kind.as_str()));
+        match info {
+            Some(i) => {
+                poincare.values().append_slice(i.poincare.as_slice());
+                poincare.append(true);
+            }
+            None => poincare.append(false),
+        }
         status.append_value(match outcome {
             Some(o) => o.status.as_str(),
             None => "invalid",
@@ -106,6 +131,9 @@ pub fn outcome_arrays(
     arrays.push(Arc::new(period_multiple.finish()));
     arrays.push(Arc::new(dt_used.finish()));
     arrays.push(Arc::new(set_steps.finish()));
+    arrays.push(Arc::new(floquet_max_abs.finish()));
+    arrays.push(Arc::new(floquet_kind.finish()));
+    arrays.push(Arc::new(poincare.finish()));
     arrays.push(Arc::new(status.finish()));
     arrays
 }
