@@ -6,7 +6,8 @@
 //! see [`ResultKind`].
 //! Every figure is drawn once per backend through the [`crate::figure!`] macro, so the PNG and the
 //! SVG cannot drift apart. Large datasets are read in record batches and aggregated; nothing
-//! is loaded whole.
+//! is loaded whole, except the few columns of a speed sweep's rows that the response curve,
+//! the bifurcation diagram and the instability chart need ([`crate::paths`]).
 
 use std::path::{Path, PathBuf};
 
@@ -340,8 +341,41 @@ fn plot_sweep(dir: &Path, figures: &Path, measure: Option<&str>) -> anyhow::Resu
             Ok(())
         })?);
     }
+    out.extend(speed_figures(dir, figures, measure)?);
     out.extend(scatter_matrix(&agg, figures, measure, mi)?);
     Ok(out)
+}
+
+/// The figures of a sweep that varies `speed_rpm` (nothing otherwise): the response curve of
+/// `measure` ([`crate::branches`]), the Poincaré bifurcation diagram ([`crate::bifurcation`])
+/// and the instability chart ([`crate::stability`]), each only when the dataset has what it
+/// needs.
+fn speed_figures(dir: &Path, figures: &Path, measure: &str) -> anyhow::Result<Vec<PathBuf>> {
+    let Some(rows) = crate::paths::SpeedRows::read(dir, measure)? else {
+        return Ok(Vec::new());
+    };
+    let mut out = crate::branches::response_curve(figures, &rows, measure)?;
+    out.extend(crate::bifurcation::bifurcation_diagram(figures, &rows)?);
+    out.extend(crate::stability::stability_map(figures, &rows)?);
+    Ok(out)
+}
+
+/// The report's caption (plain text) of the figure `stem` of a sweep, `None` for a figure
+/// without one; `measure` is the measure drawn, `variables` the sweep's varied parameters'
+/// names (the instability chart names the one beside `speed_rpm`).
+pub fn caption(stem: &str, measure: &str, variables: &[String]) -> Option<String> {
+    match stem {
+        crate::branches::STEM => Some(crate::branches::caption(measure)),
+        crate::bifurcation::STEM => Some(crate::bifurcation::caption()),
+        crate::stability::STEM => {
+            let other = variables
+                .iter()
+                .find(|v| v.as_str() != crate::paths::SPEED)
+                .map_or("the other variable", String::as_str);
+            Some(crate::stability::caption(other))
+        }
+        _ => None,
+    }
 }
 
 /// Half the smallest gap between the distinct `levels` (for a level's cell), or 5 % of the

@@ -521,17 +521,25 @@ pub fn report(dir: &Path, measure: Option<&str>) -> anyhow::Result<PathBuf> {
             embed(&mut html, &sens)?;
         }
     }
+    let variables: Vec<String> = if kind == ResultKind::Sweep {
+        sweep_variables(&read_sweep_yaml(dir)?)?
+            .into_iter()
+            .map(|v| v.name)
+            .collect()
+    } else {
+        Vec::new()
+    };
     html.push_str("<h2>Figures</h2>\n");
     for f in figures
         .iter()
         .filter(|f| f.extension().is_some_and(|e| e == "png"))
     {
-        let _ = writeln!(
-            html,
-            "<h3>{}</h3>",
-            escape(&f.file_stem().unwrap_or_default().to_string_lossy())
-        );
+        let stem = f.file_stem().unwrap_or_default().to_string_lossy();
+        let _ = writeln!(html, "<h3>{}</h3>", escape(&stem));
         embed(&mut html, f)?;
+        if let Some(c) = plot::caption(&stem, measure, &variables) {
+            let _ = writeln!(html, "<p class=\"caption\">{}</p>", escape(&c));
+        }
     }
     html.push_str("</body>\n</html>\n");
     let out = dir.join("report.html");
