@@ -110,6 +110,9 @@ pub fn run(sweep: &std::path::Path, args: &RunArgs) -> anyhow::Result<()> {
             counts.push_str(&format!(", {} implausible", s.implausible));
         }
         counts.push_str(&format!(", {} diverged", s.diverged));
+        if s.jumps > 0 {
+            counts.push_str(&format!(", {} jumps", s.jumps));
+        }
         if s.invalid > 0 {
             counts.push_str(&format!(", {} invalid", s.invalid));
         }

@@ -284,7 +284,10 @@ impl Plan {
             )));
         }
         let paths = match continuation {
-            Some(c) => Some(check_continuation(c, &generator, &variables, &simulation, &file.text).map_err(err)?),
+            Some(c) => Some(
+                check_continuation(c, &generator, &variables, &simulation, &file.text)
+                    .map_err(err)?,
+            ),
             None => None,
         };
         // a part holds whole speed paths

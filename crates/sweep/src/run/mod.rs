@@ -44,6 +44,7 @@ use crate::study::sweep_file::SweepFile;
 
 mod estimate;
 pub mod lock;
+pub mod paths;
 pub mod record;
 pub mod slurm;
 pub mod table;
@@ -124,6 +125,9 @@ pub struct Summary {
     pub diverged: u64,
     /// Points the model's validation refused (status `invalid`; none for a checked plan).
     pub invalid: u64,
+    /// Jumps flagged on the paths of a continuation sweep, in the parts this run wrote
+    /// (docs/model.md §7e; each printed as a note, the first 20).
+    pub jumps: u64,
     /// Parts written by this run.
     pub parts_written: u64,
     /// Parts found complete and kept (`--resume`).
@@ -156,6 +160,8 @@ struct Counts {
     implausible: u64,
     diverged: u64,
     invalid: u64,
+    /// Jumps flagged on the paths of a continuation sweep (of the parts written).
+    jumps: u64,
     /// Rows with a `set_steps` value, their sum and largest value.
     stepped: u64,
     steps: u64,
@@ -193,6 +199,7 @@ impl Counts {
         self.implausible += o.implausible;
         self.diverged += o.diverged;
         self.invalid += o.invalid;
+        self.jumps += o.jumps;
         self.stepped += o.stepped;
         self.steps += o.steps;
         self.max_steps = self.max_steps.max(o.max_steps);
@@ -403,6 +410,7 @@ pub fn run_plan(
         implausible: 0,
         diverged: 0,
         invalid: 0,
+        jumps: 0,
         parts_written: 0,
         parts_kept: 0,
         wall_time_s: 0.0,
@@ -431,7 +439,7 @@ pub fn run_plan(
         let path = points_folder.join(&name);
         let (a, b) = plan.part_range(k);
         if opts.resume && path.exists() {
-            match check_kept(dir, &name, &path, [a, b]) {
+            match check_kept(dir, &name, &path, [a, b], &expected_ids(plan, a, b)) {
                 Ok(counts) => {
                     all.merge(&counts);
                     summary.parts_kept += 1;
@@ -471,6 +479,13 @@ pub fn run_plan(
     summary.implausible = all.implausible;
     summary.diverged = all.diverged;
     summary.invalid = all.invalid;
+    summary.jumps = all.jumps;
+    if all.jumps > MAX_JUMPS_PRINTED {
+        progress.note(&format!(
+            "{} more jumps (rows with jump = true in the dataset)",
+            all.jumps - MAX_JUMPS_PRINTED
+        ));
+    }
     summary.wall_time_s = start.elapsed().as_secs_f64();
     summary.points_per_s = simulated as f64 / summary.wall_time_s.max(1e-9);
     summary.set_steps_per_s = summary.set_steps as f64 / summary.wall_time_s.max(1e-9);
@@ -567,6 +582,8 @@ fn summary_json(plan: &Plan, s: &Summary, opts: &RunOptions, (first, end): (u64,
         "implausible": s.implausible,
         "diverged": s.diverged,
         "invalid": s.invalid,
+        "jumps": s.jumps,
+        "continuation": plan.continuation.map(|p| p.mode.as_str()),
         "status_counts": {
             "ok": s.ok,
             "unstable": s.unstable,
@@ -602,6 +619,10 @@ struct Row {
     outcome: Option<SetOutcome>,
     /// The joint-angle rule's excitations ([`JOINT_MEASURE_NAMES`]) of a valid point.
     joints: Option<[f64; 2]>,
+    /// A continuation sweep's branch, path and jump flag (`None` otherwise).
+    branch: Option<paths::Branch>,
+    path: Option<u64>,
+    jump: Option<bool>,
 }
 
 /// Points `[a, b)`: parameter sets built and validated in parallel, the valid ones simulated
@@ -635,6 +656,9 @@ fn simulate_points(plan: &Plan, a: u64, b: u64) -> Vec<Row> {
             values,
             outcome: if ok { outcomes.next() } else { None },
             joints: ok.then(|| joint_check(&p).measures()),
+            branch: None,
+            path: None,
+            jump: None,
         })
         .collect()
 }
@@ -658,8 +682,11 @@ pub const INFO_COLUMNS: [(&str, &str); 5] = [
 /// Column names and units of a part file: `point_id`, the variables, the 12 measures, the
 /// order amplitudes of [`Plan::orders`] (`<signal>_o<order>_<unit>`, see
 /// [`drivesweep_model::orders`]), the joint-angle rule's two excitations
-/// ([`JOINT_MEASURE_NAMES`], rad/s²), [`INFO_COLUMNS`], `status` (`ok`, `not_settled`,
-/// `quasi_periodic`, `chaotic`, `transient`, `implausible`, `diverged`, `invalid`).
+/// ([`JOINT_MEASURE_NAMES`], rad/s²), [`INFO_COLUMNS`], the Floquet verdict
+/// (`floquet_max_abs`, `floquet_kind`: null where none was taken), the Poincaré samples
+/// (`poincare_dtheta_p_rad_s`, a list), `status` (`ok`, `unstable`, `not_settled`,
+/// `quasi_periodic`, `chaotic`, `transient`, `implausible`, `diverged`, `invalid`), and a
+/// continuation sweep's `branch`, `path` and `jump` (null otherwise).
 pub fn part_columns(plan: &Plan) -> Vec<(String, String)> {
     let mut cols = vec![("point_id".to_string(), "-".to_string())];
     for v in &plan.variables {
@@ -677,7 +704,17 @@ pub fn part_columns(plan: &Plan) -> Vec<(String, String)> {
     for (n, u) in INFO_COLUMNS {
         cols.push((n.to_string(), u.to_string()));
     }
-    cols.push(("status".to_string(), "-".to_string()));
+    for (n, u) in [
+        ("floquet_max_abs", "-"),
+        ("floquet_kind", "-"),
+        ("poincare_dtheta_p_rad_s", "rad/s"),
+        ("status", "-"),
+        ("branch", "-"),
+        ("path", "-"),
+        ("jump", "-"),
+    ] {
+        cols.push((n.to_string(), u.to_string()));
+    }
     cols
 }
 
@@ -689,7 +726,19 @@ fn part_fields(plan: &Plan) -> Vec<Field> {
         fields.push(unit_field(v.name(), DataType::Float64, false, v.unit()));
     }
     fields.extend(table::outcome_fields(&plan.orders, &plan.order_values()));
+    fields.extend(path_fields());
     fields
+}
+
+/// The columns of a continuation sweep's paths (null in other sweeps): `branch` ("up" or
+/// "down"), `path` (which combination of the other variables, 0, 1, …) and `jump`
+/// ([`paths::jump`] between this row and the one before it on its branch).
+fn path_fields() -> [Field; 3] {
+    [
+        Field::new("branch", DataType::Utf8, true),
+        Field::new("path", DataType::UInt64, true),
+        Field::new("jump", DataType::Boolean, true),
+    ]
 }
 
 /// The key–value metadata of every part of `plan`: the resolved configuration `yaml`, the
@@ -727,6 +776,17 @@ fn part_batch(
     arrays.extend(vars.iter_mut().map(|b| Arc::new(b.finish()) as ArrayRef));
     let outcomes: Vec<_> = rows.iter().map(|r| (r.outcome, r.joints)).collect();
     arrays.extend(table::outcome_arrays(&outcomes, order_columns));
+    let mut branch = arrow::array::StringBuilder::with_capacity(n, n * 4);
+    let mut path = UInt64Builder::with_capacity(n);
+    let mut jump = arrow::array::BooleanBuilder::with_capacity(n);
+    for r in rows {
+        branch.append_option(r.branch.map(|b| b.as_str()));
+        path.append_option(r.path);
+        jump.append_option(r.jump);
+    }
+    arrays.push(Arc::new(branch.finish()));
+    arrays.push(Arc::new(path.finish()));
+    arrays.push(Arc::new(jump.finish()));
     Ok(RecordBatch::try_new(schema.clone(), arrays)?)
 }
 
@@ -754,10 +814,14 @@ fn write_part(
         part_fields(plan),
         &part_metadata(plan, yaml),
         CHUNK_POINTS as usize,
-        b - a,
+        part_rows(plan, a, b) as u64,
         known_bytes,
     )?;
     let order_columns = plan.orders.columns().len();
+    // a chunk of a continuation sweep holds whole paths
+    let chunk = plan
+        .continuation
+        .map_or(CHUNK_POINTS, |p| CHUNK_POINTS.div_ceil(p.len) * p.len);
     let mut i = a;
     while i < b {
         if stopped() {
@@ -765,8 +829,20 @@ fn write_part(
             drop(w);
             return Err(Interrupted.into());
         }
-        let j = (i + CHUNK_POINTS).min(b);
-        let rows = simulate_points(plan, i, j);
+        let j = (i + chunk).min(b);
+        let rows = match plan.continuation {
+            Some(paths) => {
+                let rows = paths::simulate_paths(plan, paths, i, j);
+                for r in rows.iter().filter(|r| r.jump_reason.is_some()) {
+                    all.jumps += 1;
+                    if all.jumps <= MAX_JUMPS_PRINTED {
+                        progress.note(&jump_line(plan, &r.row, r.jump_reason.as_deref()));
+                    }
+                }
+                rows.into_iter().map(|r| r.row).collect()
+            }
+            None => simulate_points(plan, i, j),
+        };
         for r in &rows {
             match r.outcome {
                 Some(o) => {
@@ -786,7 +862,7 @@ fn write_part(
         PartRecord {
             part: name.to_string(),
             points: [a, b],
-            rows: b - a,
+            rows: part_rows(plan, a, b) as u64,
             bytes,
             xxh64: xxh64.to_string(),
         }
@@ -794,21 +870,68 @@ fn write_part(
     })
 }
 
+/// Jumps printed one per line (the rest counted in the summary).
+const MAX_JUMPS_PRINTED: u64 = 20;
+
+/// The line a jump is printed as: where (the path's other variables, the speed, the branch)
+/// and why.
+fn jump_line(plan: &Plan, row: &Row, why: Option<&str>) -> String {
+    let others: Vec<String> = plan
+        .variables
+        .iter()
+        .zip(&row.values)
+        .take(plan.variables.len().saturating_sub(1))
+        .map(|(v, x)| format!("{} = {x}", v.name()))
+        .collect();
+    format!(
+        "jump on path {}{} ({}) at speed_rpm = {}: {}",
+        row.path.unwrap_or(0),
+        if others.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}]", others.join(", "))
+        },
+        row.branch.map_or("-", |b| b.as_str()),
+        row.values.last().copied().unwrap_or(f64::NAN),
+        why.unwrap_or("")
+    )
+}
+
+/// Rows of the part of points `[a, b)`: one per point, two (one per branch) in an `up_down`
+/// continuation.
+fn part_rows(plan: &Plan, a: u64, b: u64) -> usize {
+    expected_ids(plan, a, b).len()
+}
+
+/// The `point_id` of each row of the part of points `[a, b)`, in order.
+fn expected_ids(plan: &Plan, a: u64, b: u64) -> Vec<u64> {
+    match plan.continuation {
+        Some(p) => paths::row_points(p, a, b),
+        None => (a..b).collect(),
+    }
+}
+
 /// Whether the part `name` at `path` of the points `[a, b)` may be kept: its bytes match
 /// its completion record and its `point_id` column is exactly `a, a+1, …, b−1`. Its counts
 /// per status and `set_steps`, or why it is not kept.
-fn check_kept(dir: &Path, name: &str, path: &Path, points: [u64; 2]) -> Result<Counts, String> {
+fn check_kept(
+    dir: &Path,
+    name: &str,
+    path: &Path,
+    points: [u64; 2],
+    ids: &[u64],
+) -> Result<Counts, String> {
     let record = PartRecord::read(dir, name).map_err(|e| format!("{e:#}"))?;
-    if let Some(why) = record::damage(path, record.as_ref(), points) {
+    if let Some(why) = record::damage(path, record.as_ref(), points, ids.len() as u64) {
         return Err(why);
     }
-    count_rows(path, points).map_err(|e| format!("{e:#}"))
+    count_rows(path, ids).map_err(|e| format!("{e:#}"))
 }
 
-/// The counts per status and the `set_steps` of a part file of the points `[a, b)` (read from
-/// its `point_id`, `status` and `set_steps` columns); an error unless `point_id` is exactly
-/// `a, a+1, …, b−1`.
-fn count_rows(path: &Path, [a, b]: [u64; 2]) -> anyhow::Result<Counts> {
+/// The counts per status and the `set_steps` of a part file (read from its `point_id`,
+/// `status` and `set_steps` columns); an error unless `point_id` is exactly `ids` (`a, a+1, …,
+/// b−1` for the points `[a, b)`; a continuation sweep's rows in path order).
+fn count_rows(path: &Path, ids_expected: &[u64]) -> anyhow::Result<Counts> {
     use arrow::array::{Array, StringArray, UInt64Array};
     use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
     use parquet::arrow::ProjectionMask;
@@ -823,7 +946,7 @@ fn count_rows(path: &Path, [a, b]: [u64; 2]) -> anyhow::Result<Counts> {
     let mask = ProjectionMask::roots(builder.parquet_schema(), roots);
     let reader = builder.with_projection(mask).build()?;
     let mut c = Counts::default();
-    let mut next = a;
+    let mut row = 0usize;
     for batch in reader {
         let batch = batch?;
         let column = |name: &str| {
@@ -844,19 +967,24 @@ fn count_rows(path: &Path, [a, b]: [u64; 2]) -> anyhow::Result<Counts> {
             .downcast_ref::<UInt64Array>()
             .context("set_steps is not a uint64 column")?;
         for i in 0..s.len() {
+            let want = ids_expected.get(row).copied();
             anyhow::ensure!(
-                ids.value(i) == next && next < b,
-                "row {} holds point {}, expected {next} (points {a}..{b})",
-                next - a,
-                ids.value(i)
+                Some(ids.value(i)) == want,
+                "row {row} holds point {}, expected {}",
+                ids.value(i),
+                want.map_or("no more rows".to_string(), |w| format!("point {w}"))
             );
-            next += 1;
+            row += 1;
             c.add_status(s.value(i));
             if !steps.is_null(i) {
                 c.add_steps(steps.value(i));
             }
         }
     }
-    anyhow::ensure!(next == b, "it holds {} rows, expected {}", next - a, b - a);
+    anyhow::ensure!(
+        row == ids_expected.len(),
+        "it holds {row} rows, expected {}",
+        ids_expected.len()
+    );
     Ok(c)
 }

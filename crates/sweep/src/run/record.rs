@@ -92,7 +92,12 @@ pub fn hash_file(path: &Path) -> std::io::Result<(u64, String)> {
 
 /// Why a part file on disk does not prove whole against its record (`None`: it does, as far
 /// as size and bytes go; its rows are checked by the reader).
-pub fn damage(path: &Path, expected: Option<&PartRecord>, points: [u64; 2]) -> Option<String> {
+pub fn damage(
+    path: &Path,
+    expected: Option<&PartRecord>,
+    points: [u64; 2],
+    rows: u64,
+) -> Option<String> {
     let Some(record) = expected else {
         return Some(
             "it has no completion record (it was written by an engine that kept none, or the \
@@ -100,7 +105,7 @@ pub fn damage(path: &Path, expected: Option<&PartRecord>, points: [u64; 2]) -> O
                 .to_string(),
         );
     };
-    if record.points != points || record.rows != points[1] - points[0] {
+    if record.points != points || record.rows != rows {
         return Some(format!(
             "its record is for points {}..{}, not {}..{}",
             record.points[0], record.points[1], points[0], points[1]
@@ -155,25 +160,25 @@ mod tests {
         record.write(dir.path()).unwrap();
         let read = PartRecord::read(dir.path(), &record.part).unwrap();
         assert_eq!(read.as_ref(), Some(&record));
-        assert_eq!(damage(&path, read.as_ref(), [0, 5]), None);
-        assert!(damage(&path, None, [0, 5])
+        assert_eq!(damage(&path, read.as_ref(), [0, 5], 5), None);
+        assert!(damage(&path, None, [0, 5], 5)
             .unwrap()
             .contains("no completion record"));
-        assert!(damage(&path, Some(&record), [5, 10])
+        assert!(damage(&path, Some(&record), [5, 10], 5)
             .unwrap()
             .contains("record is for"));
         // one byte changed, same length
         std::fs::write(&path, b"0123456780").unwrap();
-        assert!(damage(&path, Some(&record), [0, 5])
+        assert!(damage(&path, Some(&record), [0, 5], 5)
             .unwrap()
             .contains("differ"));
         // appended to
         std::fs::write(&path, b"01234567890").unwrap();
-        assert!(damage(&path, Some(&record), [0, 5])
+        assert!(damage(&path, Some(&record), [0, 5], 5)
             .unwrap()
             .contains("11 bytes"));
         std::fs::remove_file(&path).unwrap();
-        assert!(damage(&path, Some(&record), [0, 5])
+        assert!(damage(&path, Some(&record), [0, 5], 5)
             .unwrap()
             .contains("cannot be read"));
     }
