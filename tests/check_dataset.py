@@ -48,7 +48,13 @@ def main(d: str, sweep: str) -> None:
     assert len(orders) == 7 * len(resolved["orders"]), (orders, resolved["orders"])
     want = ["point_id", *variables, *MEASURES, *orders, *JOINTS]
     assert df.columns[:len(want)] == want, df.columns
-    assert set(df.columns[len(want):]) == set(STEADY + ["status"]), df.columns
+    # how each answer was reached, the Floquet verdict, the Poincaré samples, the status, and
+    # the continuation columns (null in a sweep without continuation)
+    tail = STEADY + ["floquet_max_abs", "floquet_kind", "poincare_dtheta_p_rad_s", "status",
+                     "branch", "path", "jump"]
+    assert set(df.columns[len(want):]) == set(tail), df.columns
+    if resolved.get("simulation", {}).get("continuation") is None:
+        assert df["branch"].null_count() == df.height and df["jump"].null_count() == df.height
     assert df.schema["point_id"] == pl.UInt64
     assert df.schema["status"] == pl.String
     for c in [*variables, *MEASURES]:

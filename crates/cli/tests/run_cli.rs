@@ -57,6 +57,15 @@ fn read_dataset(dir: &Path) -> (Rows, Vec<arrow::datatypes::FieldRef>) {
                     } else {
                         a.value(r).to_string()
                     }
+                } else if matches!(
+                    f.data_type(),
+                    arrow::datatypes::DataType::List(_) | arrow::datatypes::DataType::Boolean
+                ) {
+                    if col.is_null(r) {
+                        "null".to_string()
+                    } else {
+                        arrow::util::display::array_value_to_string(col.as_ref(), r).unwrap()
+                    }
                 } else {
                     panic!("unexpected column type {:?}", f.data_type())
                 };
@@ -122,7 +131,15 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
     want.extend(order_cols.iter().map(String::as_str));
     want.extend(drivesweep_model::joints::JOINT_MEASURE_NAMES);
     want.extend(INFO_COLUMNS.iter().map(|c| c.0));
-    want.push("status");
+    want.extend([
+        "floquet_max_abs",
+        "floquet_kind",
+        "poincare_dtheta_p_rad_s",
+        "status",
+        "branch",
+        "path",
+        "jump",
+    ]);
     assert_eq!(names, want);
     // an order column names its signal, its order and the order's value in its metadata
     let mesh = fields
@@ -166,7 +183,7 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
     assert_eq!(summary["mode"], "periodic_steady_state");
     assert_eq!(
         summary["status_counts"],
-        serde_json::json!({"ok": 6, "not_settled": 0, "quasi_periodic": 0, "chaotic": 0,
+        serde_json::json!({"ok": 6, "unstable": 0, "not_settled": 0, "quasi_periodic": 0, "chaotic": 0,
             "transient": 0, "implausible": 0, "diverged": 0, "invalid": 0})
     );
     // the cost from the points' own set_steps
@@ -581,7 +598,7 @@ design:
     assert_eq!(summary["not_settled"], 4);
     assert_eq!(
         summary["status_counts"],
-        serde_json::json!({"ok": 0, "not_settled": 4, "quasi_periodic": 0, "chaotic": 0,
+        serde_json::json!({"ok": 0, "unstable": 0, "not_settled": 4, "quasi_periodic": 0, "chaotic": 0,
             "transient": 0, "implausible": 0, "diverged": 0, "invalid": 0})
     );
     assert_eq!(summary["mean_set_steps_per_point"], 12_000.0);

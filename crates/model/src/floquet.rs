@@ -2,9 +2,10 @@
 //! monodromy matrix of the one-period map, and what they say about the orbit's stability.
 //!
 //! The map P integrates one period T_p and removes the rigid rotation ([`Period::unwind`]);
-//! its monodromy matrix M = ∂P/∂x at an orbit point x* = P(x*) is taken by forward finite
-//! differences, one column per state value ([`perturbation`]), in the batch lanes by the
-//! steady-state solver and on one thread by [`monodromy`] (the same arithmetic). The mesh force
+//! its monodromy matrix M = ∂P/∂x at an orbit point x* = P(x*) is taken by central finite
+//! differences, two passes per state value ([`probe_step`]), in the batch lanes by the
+//! steady-state solver and on one thread by [`monodromy`] (the same arithmetic); the Newton
+//! steps of the solver use forward differences (one pass a column). The mesh force
 //! is continuous across tooth separation (docs/model.md §5), so P is differentiable there and
 //! the differences need no jump terms. η + θ1 is conserved, so one multiplier is exactly 1
 //! whatever the orbit: the one nearest 1 is set aside ([`floquet_of`]).
@@ -17,7 +18,7 @@ use crate::rk4::{rk4_step, Driveline};
 
 /// A periodic orbit is stable when its largest multiplier (the neutral one aside) is below 1
 /// by more than this, unstable when above 1 by more; the forward-difference monodromy is
-/// accurate to about 1e-6 \[-\].
+/// accurate to about 1e-7 on the leading multiplier \[-\].
 pub const UNSTABLE_MARGIN: f64 = 1e-5;
 
 /// A leading multiplier counts as a complex pair when its imaginary part exceeds this share of
@@ -25,14 +26,29 @@ pub const UNSTABLE_MARGIN: f64 = 1e-5;
 /// of rounding size).
 const COMPLEX_SHARE: f64 = 1e-7;
 
-/// Finite-difference perturbation of each state value, in its own unit: angles \[rad\],
-/// translations \[m\], rates, η \[rad\].
+/// Finite-difference perturbation of each state value for the Jacobian of the right-hand
+/// side, in its own unit: angles \[rad\], translations \[m\], rates, η \[rad\].
 pub(crate) fn perturbation(i: usize) -> f64 {
     match i {
         0..=6 => 1e-7,
         7..=14 => 1e-10,
         15..=21 => 1e-5,
         22..=29 => 1e-7,
+        _ => 1e-7,
+    }
+}
+
+/// Finite-difference step of each state value for the monodromy of the one-period map:
+/// angles and η 1e-7 rad, translations 1e-10 m, angular rates 1e-4 rad/s, translation rates
+/// 1e-6 m/s — a rate step matched to its angle's through the driveline's modes (ω ≈ 1e3 rad/s
+/// for the shafts, 1e4 for the bearings), large enough that the period's rounding (a few 1e-13
+/// rad on angles that turn 2π a period) stays below 1e-8 of a column.
+pub(crate) fn probe_step(i: usize) -> f64 {
+    match i {
+        0..=6 => 1e-7,
+        7..=14 => 1e-10,
+        15..=21 => 1e-4,
+        22..=29 => 1e-6,
         _ => 1e-7,
     }
 }
@@ -142,22 +158,34 @@ pub fn one_period(d: &Derived<f64>, period: &Period, x: &State<f64>) -> State<f6
     y
 }
 
-/// The monodromy matrix ∂P/∂x about `x` (N_STATE × N_STATE, column j the response to state
-/// value j), by forward differences of [`one_period`] with the solver's perturbations: the
-/// matrix the batch solver builds in its probe periods about the same point.
-pub fn monodromy(d: &Derived<f64>, period: &Period, x: &State<f64>) -> Mat<f64> {
-    let base = one_period(d, period, x);
+/// The monodromy matrix ∂Pⁿ/∂x of `n` periods about `x` (N_STATE × N_STATE, column j the
+/// response to state value j), by central differences of [`one_period`] with the probe steps
+/// ([`probe_step`]): the matrix of the batch solver's stability verdict at the same orbit.
+pub fn monodromy_of(d: &Derived<f64>, period: &Period, x: &State<f64>, n: usize) -> Mat<f64> {
+    let map = |start: &State<f64>| {
+        let mut y = *start;
+        for _ in 0..n {
+            y = one_period(d, period, &y);
+        }
+        y
+    };
     let mut m = Mat::<f64>::zeros(N_STATE, N_STATE);
     for j in 0..N_STATE {
-        let h = perturbation(j);
-        let mut xp = *x;
+        let h = probe_step(j);
+        let (mut xp, mut xm) = (*x, *x);
         xp[j] += h;
-        let end = one_period(d, period, &xp);
+        xm[j] -= h;
+        let (plus, minus) = (map(&xp), map(&xm));
         for i in 0..N_STATE {
-            m[(i, j)] = (end[i] - base[i]) / h;
+            m[(i, j)] = (plus[i] - minus[i]) / (2.0 * h);
         }
     }
     m
+}
+
+/// [`monodromy_of`] one period: the monodromy of a period-1 orbit's verdict.
+pub fn monodromy(d: &Derived<f64>, period: &Period, x: &State<f64>) -> Mat<f64> {
+    monodromy_of(d, period, x, 1)
 }
 
 #[cfg(test)]

@@ -40,8 +40,8 @@ use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
 
 use crate::driveline::{idx, rhs, Derived, State, N_STATE};
-use crate::floquet::perturbation;
 pub use crate::floquet::{floquet_of, monodromy};
+use crate::floquet::{perturbation, probe_step};
 pub use crate::floquet::{Floquet, FloquetKind, UNSTABLE_MARGIN};
 use crate::measures::{Measures, Status};
 pub use crate::motion::Poincare;
@@ -300,16 +300,25 @@ enum Phase {
     /// `base_end`: `col` is the column being integrated.
     Probe {
         base: State<f64>,
+        /// The end of `base`'s own pass (forward differences; a verdict's central ones do not
+        /// use it).
         base_end: State<f64>,
         col: usize,
         columns: Box<[[f64; N_STATE]; N_STATE]>,
         /// The monodromy is a stability verdict at an orbit already found, not the start of
         /// Newton steps.
         verdict: bool,
+        /// Periods of each pass (the orbit's m: the monodromy is that of P^m), and those done
+        /// of the current one.
+        span: usize,
+        count: usize,
+        /// A verdict's column is in its second pass, from base − h·e_col (its first pass's
+        /// end kept in `columns[col]`).
+        minus: bool,
     },
-    /// The orbit's window measured again after a verdict's probe periods; the point then ends
-    /// with this status.
-    Remeasure { status: Status },
+    /// The orbit's window measured again after a verdict's probe periods, `count` of its
+    /// periods done; the point then ends with this status.
+    Remeasure { status: Status, count: usize },
     /// Plain settling x ← P^n(x) in windows of `n` periods, `count` periods into the current one.
     Plain { n: usize, count: usize },
     /// The largest Lyapunov exponent of plain settling, by pairs of periods from `base`: a
@@ -359,6 +368,9 @@ pub struct SteadySolver {
     floquet: Option<Floquet>,
     /// The verdict reported: of a monodromy taken at the orbit the point ends on.
     verdict: Option<Floquet>,
+    /// The verdict being taken is at an orbit plain settling reached: an attractor, stable
+    /// by that very fact.
+    attractor: bool,
     /// Ω, the rigid shaft speed the Poincaré samples are measured from \[rad/s\].
     omega: f64,
     /// Where plain settling starts should an orbit found by Newton steps prove unstable.
@@ -439,6 +451,7 @@ impl SteadySolver {
             monodromies: 0,
             floquet: None,
             verdict: None,
+            attractor: false,
             omega: d.omega,
             fallback: None,
             sections: Sections::default(),
@@ -513,7 +526,9 @@ impl SteadySolver {
         let dev = |v: f64| v - self.omega;
         let speed = idx::THETA_P + crate::driveline::N_DOF;
         let obs = &self.sections.observable;
-        let plain_end = matches!(self.phase, Phase::Plain { .. } | Phase::Lyapunov { .. });
+        // a period-n orbit (n > 1) comes from plain settling, whose sections end on it
+        let plain_end =
+            self.window > 1 || matches!(self.phase, Phase::Plain { .. } | Phase::Lyapunov { .. });
         if self.outcome.is_none() {
             return Poincare::default();
         }
@@ -551,9 +566,35 @@ impl SteadySolver {
                 col,
                 columns,
                 verdict,
-            } => self.after_probe(base, base_end, col, columns, verdict, y_end),
-            Phase::Remeasure { status } => {
-                self.phase = Phase::Remeasure { status };
+                span,
+                count,
+                minus,
+            } => {
+                if count + 1 < span {
+                    // the pass goes on: P^m is m periods
+                    self.phase = Phase::Probe {
+                        base,
+                        base_end,
+                        col,
+                        columns,
+                        verdict,
+                        span,
+                        count: count + 1,
+                        minus,
+                    };
+                    return Next::Extend;
+                }
+                self.after_probe(base, base_end, col, columns, verdict, span, minus, y_end)
+            }
+            Phase::Remeasure { status, count } => {
+                if count + 1 < self.window {
+                    self.phase = Phase::Remeasure {
+                        status,
+                        count: count + 1,
+                    };
+                    return Next::Extend;
+                }
+                self.phase = Phase::Remeasure { status, count };
                 self.finish(status)
             }
             Phase::Newton { exact } => self.after_newton(exact, y_end, m),
@@ -577,22 +618,48 @@ impl SteadySolver {
         mut col: usize,
         mut columns: Box<[[f64; N_STATE]; N_STATE]>,
         verdict: bool,
+        span: usize,
+        minus: bool,
         y_end: &State<f64>,
     ) -> Next {
-        let h = perturbation(col);
-        for i in 0..N_STATE {
-            columns[col][i] = (y_end[i] - base_end[i]) / h;
-        }
-        col += 1;
-        if col < N_STATE {
+        let h = probe_step(col);
+        if verdict && !minus {
+            // a verdict's central difference: the pass from base − h·e_col next
+            columns[col] = *y_end;
             let mut next = base;
-            next[col] += perturbation(col);
+            next[col] -= h;
             self.phase = Phase::Probe {
                 base,
                 base_end,
                 col,
                 columns,
                 verdict,
+                span,
+                count: 0,
+                minus: true,
+            };
+            return Next::Period(next);
+        }
+        for i in 0..N_STATE {
+            columns[col][i] = if verdict {
+                (columns[col][i] - y_end[i]) / (2.0 * h)
+            } else {
+                (y_end[i] - base_end[i]) / h
+            };
+        }
+        col += 1;
+        if col < N_STATE {
+            let mut next = base;
+            next[col] += probe_step(col);
+            self.phase = Phase::Probe {
+                base,
+                base_end,
+                col,
+                columns,
+                verdict,
+                span,
+                count: 0,
+                minus: false,
             };
             return Next::Period(next);
         }
@@ -601,11 +668,17 @@ impl SteadySolver {
         if verdict {
             // the orbit's own multipliers: its window is measured again, then the point ends
             self.verdict = self.floquet;
-            let status = match self.floquet {
+            if self.attractor && self.floquet.is_some_and(|f| f.unstable()) {
+                // plain settling converged onto this orbit, so it is stable: differences that
+                // say otherwise are not the map's derivative (a switching force, grazing
+                // contact), and no multipliers are reported
+                self.verdict = None;
+            }
+            let status = match self.verdict {
                 Some(f) if f.unstable() => Status::Unstable,
                 _ => Status::Ok,
             };
-            self.phase = Phase::Remeasure { status };
+            self.phase = Phase::Remeasure { status, count: 0 };
             self.x = base;
             return Next::Period(base);
         }
@@ -794,6 +867,9 @@ impl SteadySolver {
                 // (a window of n periods covers n/m whole orbits: the same measures)
                 self.orbit = self.sections.exact_period(n_now);
             }
+            if self.options.floquet {
+                return self.plain_verdict();
+            }
             return self.finish(Status::Ok);
         }
         if self.periods > self.options.max_settle_periods {
@@ -898,13 +974,35 @@ impl SteadySolver {
     /// state is `base_end`.
     fn probe(&mut self, base: State<f64>, base_end: State<f64>, verdict: bool) -> Next {
         let mut next = base;
-        next[0] += perturbation(0);
+        next[0] += probe_step(0);
         self.phase = Phase::Probe {
             base,
             base_end,
             col: 0,
             columns: Box::new([[0.0; N_STATE]; N_STATE]),
             verdict,
+            span: 1,
+            count: 0,
+            minus: false,
+        };
+        Next::Period(next)
+    }
+
+    /// Starts the stability verdict at the orbit of plain settling that starts at `self.x`
+    /// and repeats after `self.orbit` periods: the monodromy of P^m (docs/model.md §7d).
+    fn plain_verdict(&mut self) -> Next {
+        self.attractor = true;
+        let mut next = self.x;
+        next[0] += probe_step(0);
+        self.phase = Phase::Probe {
+            base: self.x,
+            base_end: self.x,
+            col: 0,
+            columns: Box::new([[0.0; N_STATE]; N_STATE]),
+            verdict: true,
+            span: self.orbit.min(self.window),
+            count: 0,
+            minus: false,
         };
         Next::Period(next)
     }

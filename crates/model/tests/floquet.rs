@@ -653,20 +653,38 @@ fn residual(d: &Derived<f64>, period: &Period, x: &State<f64>) -> f64 {
 // The engine's multipliers against a reference
 // ---------------------------------------------------------------------------------------------
 
-/// The engine's finite-difference perturbations (`floquet::perturbation`, crate-private),
-/// copied so that the tests can scale them: angles and η 1e-7 rad, translations 1e-10 m,
-/// angular rates 1e-5 rad/s, translation rates 1e-7 m/s.
+/// The engine's finite-difference steps (`floquet::probe_step`, crate-private), copied so
+/// that the tests can scale them: angles and η 1e-7 rad, translations 1e-10 m, angular rates
+/// 1e-4 rad/s, translation rates 1e-6 m/s.
 fn engine_step(i: usize) -> f64 {
     match i {
         0..=6 | 30 => 1e-7,
         7..=14 => 1e-10,
-        15..=21 => 1e-5,
-        _ => 1e-7,
+        15..=21 => 1e-4,
+        _ => 1e-6,
     }
 }
 
-/// Forward differences of the map, column j from x + `scale`·engine_step(j)·e_j: with
-/// `scale` = 1 the engine's own scheme (checked equal to `floquet::monodromy`).
+/// Central differences of the map, column j from x ± engine_step(j)·e_j: the engine's verdict
+/// scheme (checked equal to `floquet::monodromy`).
+fn engine_central(d: &Derived<f64>, period: &Period, x: &State<f64>) -> Mat<f64> {
+    let mut m = Mat::<f64>::zeros(N_STATE, N_STATE);
+    for j in 0..N_STATE {
+        let h = engine_step(j);
+        let (mut xp, mut xm) = (*x, *x);
+        xp[j] += h;
+        xm[j] -= h;
+        let ((plus, _, _), (minus, _, _)) =
+            (period_map(d, period, &xp), period_map(d, period, &xm));
+        for i in 0..N_STATE {
+            m[(i, j)] = (plus[i] - minus[i]) / (2.0 * h);
+        }
+    }
+    m
+}
+
+/// Forward differences of the map, column j from x + `scale`·engine_step(j)·e_j (the scheme
+/// of the engine's Newton steps).
 fn forward_monodromy(d: &Derived<f64>, period: &Period, x: &State<f64>, scale: f64) -> Mat<f64> {
     let (base, _, _) = period_map(d, period, x);
     let mut m = Mat::<f64>::zeros(N_STATE, N_STATE);
@@ -911,16 +929,17 @@ fn lti_multipliers_are_exp_of_the_state_matrix() {
     assert!(e <= 1e-8, "{:?}", match_sets(&central, &exact)[0]);
 }
 
-/// The engine's forward-difference monodromy in the LTI limit, against R(λ·dt)^N of the
-/// hand-built A. Its leading multiplier is right to 2e-8, but its 31 multipliers only to
-/// 1.5e-5 (the neutral one comes out 1.000015; the others 6e-6), not 1e-8: the differences are
-/// exact here but for rounding (the map is affine), and the map's angles, which turn through
-/// 2π a period, carry a few 1e-13 rad of rounding (P(x0) − x0 of the rigid rotation is
-/// 3e-13 rad), which the smallest steps, 1e-5 rad/s on the angular rates, divide into 1e-8 s
-/// per rad/s, 1e-5 in typical-size units. The same differences with steps 100 times larger
-/// fall to 1.5e-7: the error is rounding over h. The batch's verdict, with `floquet` = 1, on
-/// the LTI set plus the 5 N·m motor ripple (a forcing that leaves ∂f/∂x, and so every
-/// multiplier, as it is) is exp(−T_p·c4/(2·J8)), the wheels' mode, to 1e-7.
+/// The engine's verdict monodromy (central differences) in the LTI limit, against R(λ·dt)^N
+/// of the hand-built A. Its leading multiplier (what `floquet_max_abs` reports) is right to
+/// 1e-8 (measured 6e-9 at the rigid rotation, 5e-9 on the rippled orbit), its 31 multipliers
+/// to 1e-6 (measured 1.6e-7): the differences are exact here but for rounding (the map is
+/// affine), and the map's angles, which turn through 2π a period, carry a few 1e-13 rad of
+/// rounding (P(x0) − x0 of the rigid rotation is 3e-13 rad), which the angle steps of 1e-7
+/// rad divide into about 1e-6 (halved by the central difference). Forward differences with
+/// steps 100 times larger fall to 1.5e-7 too: the error is rounding over h. The batch's
+/// verdict, with `floquet` = 1, on the LTI set plus the 5 N·m motor ripple (a forcing
+/// that leaves ∂f/∂x, and so every multiplier, as it is) is exp(−T_p·c4/(2·J8)), the wheels'
+/// mode, to 1e-7 (measured 5e-9).
 #[test]
 fn engine_multipliers_in_the_lti_limit() {
     let p = lti_params();
@@ -935,11 +954,11 @@ fn engine_multipliers_in_the_lti_limit() {
         .collect();
     let x0 = initial_state(&d);
     assert_eq!(
-        forward_monodromy(&d, &period, &x0, 1.0),
+        engine_central(&d, &period, &x0),
         monodromy(&d, &period, &x0),
         "the copied scheme is the engine's"
     );
-    check_engine("LTI", &d, &period, &x0, None, &discrete, 5e-5, 1e-7);
+    check_engine("LTI", &d, &period, &x0, None, &discrete, 1e-6, 1e-8);
     let wider = eigenvalues(&scaled(&forward_monodromy(&d, &period, &x0, 100.0)));
     let e_wider = set_distance(&wider, &discrete);
     eprintln!("LTI: forward differences of 100 engine steps: {e_wider:.1e}");
@@ -967,7 +986,7 @@ fn engine_multipliers_in_the_lti_limit() {
         Some(&o),
         &discrete,
         5e-5,
-        1e-7,
+        1e-8,
     );
     let sigma = p.c4_nms_per_rad / (2.0 * p.j8_kgm2);
     let batch = o.info.floquet.unwrap();
@@ -982,9 +1001,9 @@ fn engine_multipliers_in_the_lti_limit() {
 /// The default point (joints 0.5°/0.1°/0.5°, ripple 0.1, TE 5 µm, motor ripple 5 N·m) on the
 /// orbit the engine finds: central differences of 3 and 10 typical sizes and the exact
 /// tangent of the discrete map give the same 31 multipliers to 1e-7 (measured 5e-8, 2e-8).
-/// The engine's forward differences match both to 5e-6 (measured 1.5e-6, on the cluster of
-/// multipliers near 0; rounding, as in the LTI limit), its verdict's max_abs to 1e-7
-/// (measured 2e-8), and the batch reports that verdict.
+/// The engine's central differences match both to 1e-6 (measured 2.5e-7, on the cluster of
+/// multipliers near 0; rounding, as in the LTI limit), its verdict's max_abs to 5e-8
+/// (measured 3e-9), and the batch reports that verdict.
 #[test]
 fn default_orbit_multipliers_agree() {
     let p = Params::default();
@@ -1013,8 +1032,8 @@ fn default_orbit_multipliers_agree() {
             &x,
             Some(&o),
             mu,
-            5e-6,
-            1e-7,
+            1e-6,
+            5e-8,
         );
     }
     let lead = leading(&tangent);
@@ -1040,8 +1059,8 @@ const SEPARATING: [(&str, f64); 2] = [("torque_nm", 5.0), ("speed_rpm", 3000.0)]
 /// variational equations need no jump (saltation) terms: differences of the map converge like
 /// those of a smooth map. Central differences of 0.2 and 0.4 typical sizes and the exact
 /// tangent of the discrete map agree on all 31 multipliers to 1e-6 (measured 2e-7, 7e-7); the
-/// engine's forward differences match them to 1e-5 (measured 3e-6, rounding as in the LTI
-/// limit) and its verdict's max_abs to 1e-7 (measured 9e-9).
+/// engine's central differences match them to 1e-6 (measured 5.4e-7, rounding as in the LTI
+/// limit) and its verdict's max_abs to 1e-7 (measured 5e-10, 1.2e-8).
 ///
 /// (With `mesh_damping_in_backlash` = 0 the force jumps by c_m·x_n' at |x_n| = b, and a step
 /// of RK4 whose stage straddles the switch jumps by dt·Δf: the discrete map is then not even
@@ -1085,7 +1104,7 @@ fn separating_orbit_map_is_differentiable() {
             &x,
             Some(&o),
             mu,
-            1e-5,
+            1e-6,
             1e-7,
         );
     }
@@ -1106,7 +1125,8 @@ fn separating_orbit_map_is_differentiable() {
 ///
 /// The engine started on such an orbit (`simulate_validated_from`, `floquet` = 1) keeps it,
 /// reports it `unstable` with the right kind, and its max_abs matches central differences at
-/// its orbit to 1e-6 (measured 3e-7, 6e-7). (From the initial condition, or from 3 typical
+/// its orbit to 5e-7 (measured 8e-8, 7e-8; the whole set to 5e-6, measured 5.6e-7 and
+/// 3.2e-7). (From the initial condition, or from 3 typical
 /// sizes off the orbit, its search reaches the stable motion instead: the period-2 orbit at
 /// 8380 rpm, and at 6940 rpm a coexisting stable period-1 orbit whose teeth graze the
 /// backlash, max_abs 0.9716.)
@@ -1200,8 +1220,8 @@ fn unstable_orbits_have_a_multiplier_outside_the_unit_circle() {
             &y,
             Some(&o),
             &eigenvalues(&scaled(&central_y)),
-            1e-5,
-            1e-6,
+            5e-6,
+            5e-7,
         );
     }
 }

@@ -84,13 +84,15 @@ def test_columns_types_and_units(table):
     names = t.schema.names
     assert names[:5] == list(DESIGNS)
     assert names[5:17] == MEASURES
-    assert names[-6:] == ["steady_error", "settle_periods", "period_multiple", "dt_used_s", "set_steps", "status"]
+    assert names[-9:] == ["steady_error", "settle_periods", "period_multiple", "dt_used_s", "set_steps",
+                          "floquet_max_abs", "floquet_kind", "poincare_dtheta_p_rad_s", "status"]
+    assert t.schema.field("poincare_dtheta_p_rad_s").type == pa.list_(pa.float64())
     assert t.schema.field("period_multiple").type == pa.uint32()
     assert "support_accel_y_o2_ms2" in names and "joint_torsional_accel_rad_s2" in names
     units = drivesweep.simulate()["units"]
     param_units = {p["name"]: p["unit"] for p in drivesweep.params()}
     for f in t.schema:
-        if f.name == "status":
+        if f.name in ("status", "floquet_kind"):
             assert f.type == pa.string()
             continue
         unit = f.metadata[b"unit"].decode()

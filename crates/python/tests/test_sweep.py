@@ -54,7 +54,7 @@ def test_run_writes_the_programs_dataset(runs):
     ours, base, cli = runs
     assert ours["dir"] == str(base / "py")
     s = ours["summary"]
-    labels = ["ok", "not_settled", "quasi_periodic", "chaotic", "transient", "implausible", "diverged"]
+    labels = ["ok", "unstable", "not_settled", "quasi_periodic", "chaotic", "transient", "implausible", "diverged"]
     assert s["points"] == 71 and sum(s[k] for k in labels) == 71
     assert s["transient"] == 0  # a periodic sweep: no point is a fixed-length time history
     a = drivesweep.load(base / "py").sort("point_id").collect()

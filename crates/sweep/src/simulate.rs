@@ -48,6 +48,18 @@ pub fn measures_json(p: &Params, outcome: &Outcome, orders: &OrderList) -> Value
         "period_multiple".into(),
         info.period_multiple.map_or(Value::Null, |n| json!(n)),
     );
+    m.insert(
+        "floquet_max_abs".into(),
+        info.floquet.map_or(Value::Null, |f| json!(f.max_abs)),
+    );
+    m.insert(
+        "floquet_kind".into(),
+        info.floquet.map_or(Value::Null, |f| json!(f.kind.as_str())),
+    );
+    m.insert(
+        "poincare_dtheta_p_rad_s".into(),
+        json!(info.poincare.as_slice()),
+    );
     m.insert("dt_used_s".into(), json!(info.dt_used_s));
     m.insert("set_steps".into(), json!(info.set_steps));
     m.insert("status".into(), json!(outcome.status.as_str()));

@@ -40,7 +40,9 @@ pub struct SimulateArgs {
 
 /// `sweep simulate`: one simulation of a case with the scalar reference integrator.
 pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
-    let (case, mut orders) = case::resolve_with_orders(args.case.as_deref(), &args.sets)?;
+    // the multipliers of the orbit (docs/model.md §7d) unless the case says `floquet: false`
+    let (case, mut orders) =
+        case::resolve_with_defaults(args.case.as_deref(), &args.sets, &[("floquet", 1.0)])?;
     let (p, sim) = (&case.params, &case.simulation);
     if let Some(list) = &args.orders {
         orders = OrderList::parse(list).map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
@@ -129,6 +131,22 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
             out,
             "  {:<26} {:>14}    (max_settle_periods {})",
             "settle_periods", n, sim.max_settle_periods
+        )?;
+    }
+    if let Some(f) = info.floquet {
+        writeln!(
+            out,
+            "  {:<26} {:>14.9} -  ({}: largest Floquet multiplier |μ|, the neutral one aside; {})",
+            "floquet_max_abs",
+            f.max_abs,
+            f.kind.as_str(),
+            if f.unstable() {
+                "unstable"
+            } else if f.stable() {
+                "stable"
+            } else {
+                "undecided, within 1e-5 of 1"
+            }
         )?;
     }
     if let Some(n) = info.period_multiple {

@@ -149,8 +149,11 @@ def simulate_batch(
     ``pandas.DataFrame.from_arrow(t)``, DuckDB): the input columns, the 12 measures, the order
     amplitudes, the joint-angle rule's excitations, ``steady_error`` (+inf while the periodic
     mode has no estimate, null where it does not apply), ``settle_periods``,
-    ``period_multiple``, ``dt_used_s``, ``set_steps`` and ``status``: the columns of a ``sweep run`` dataset (without
-    ``point_id``), each float column's unit in its field metadata (``unit``). Raises
+    ``period_multiple``, ``dt_used_s``, ``set_steps``, ``floquet_max_abs`` and ``floquet_kind``
+    (the orbit's Floquet verdict with the ``floquet`` setting, else null),
+    ``poincare_dtheta_p_rad_s`` (a list: θP' − Ω at each period's start of the final motion
+    [rad/s]) and ``status``: the columns of a ``sweep run`` dataset (without
+    ``point_id`` and a continuation sweep's ``branch``, ``path``, ``jump``), each float column's unit in its field metadata (``unit``). Raises
     ValueError naming the column or the row of a bad value."""
     names, cols = _columns(designs)
     o = None if orders is None else [str(x) for x in orders]

@@ -319,6 +319,8 @@ pub fn attach_response(
     let mut speeds: Vec<f64> = Vec::new();
     let mut values: Vec<Vec<f64>> = vec![Vec::new(); needed.len()];
     let mut checked = false;
+    // a continuation sweep's rows of its first branch (docs/model.md §7e): one row a speed
+    let mut first_branch: Option<String> = None;
     for_each_dataset_batch(dir, "campbell", |b| {
         if !checked {
             let schema = b.schema();
@@ -360,7 +362,16 @@ pub fn attach_response(
             .iter()
             .map(|n| f64_col(b, n))
             .collect::<anyhow::Result<Vec<_>>>()?;
+        let branch = b
+            .column_by_name("branch")
+            .and_then(|c| c.as_any().downcast_ref::<StringArray>());
         for i in 0..b.num_rows() {
+            if let Some(br) = branch.filter(|br| !arrow::array::Array::is_null(*br, i)) {
+                let first = first_branch.get_or_insert_with(|| br.value(i).to_string());
+                if br.value(i) != first {
+                    continue;
+                }
+            }
             if status.value(i) != analysed {
                 continue;
             }

@@ -267,7 +267,24 @@ pub fn resolve_with_orders(
     file: Option<&Path>,
     sets: &[String],
 ) -> Result<(Case, OrderList), CaseError> {
+    resolve_with_defaults(file, sets, &[])
+}
+
+/// [`resolve_with_orders`] from the model's defaults changed by `defaults` (name, value) first:
+/// a command's own defaults, which the case file and `--set` override (`sweep simulate` takes
+/// the Floquet multipliers unless told `floquet: false`).
+pub fn resolve_with_defaults(
+    file: Option<&Path>,
+    sets: &[String],
+    defaults: &[(&str, f64)],
+) -> Result<(Case, OrderList), CaseError> {
     let mut p = Case::default();
+    for (name, v) in defaults {
+        p.set(name, *v).map_err(|e| CaseError::Set {
+            arg: format!("{name}={v}"),
+            message: e.to_string(),
+        })?;
+    }
     let mut orders = OrderList::default();
     if let Some(path) = file {
         let shown = path.display().to_string();
