@@ -3,7 +3,7 @@
 //!
 //! The map P integrates one period T_p and removes the rigid rotation ([`Period::unwind`]);
 //! its monodromy matrix M = ∂P/∂x at an orbit point x* = P(x*) is taken by central finite
-//! differences, two passes per state value ([`probe_step`]), in the batch lanes by the
+//! differences, two passes per state value (`probe_step`), in the batch lanes by the
 //! steady-state solver and on one thread by [`monodromy`] (the same arithmetic); the Newton
 //! steps of the solver use forward differences (one pass a column). The mesh force
 //! is continuous across tooth separation (docs/model.md §5), so P is differentiable there and
@@ -160,7 +160,7 @@ pub fn one_period(d: &Derived<f64>, period: &Period, x: &State<f64>) -> State<f6
 
 /// The monodromy matrix ∂Pⁿ/∂x of `n` periods about `x` (N_STATE × N_STATE, column j the
 /// response to state value j), by central differences of [`one_period`] with the probe steps
-/// ([`probe_step`]): the matrix of the batch solver's stability verdict at the same orbit.
+/// (`probe_step`): the matrix of the batch solver's stability verdict at the same orbit.
 pub fn monodromy_of(d: &Derived<f64>, period: &Period, x: &State<f64>, n: usize) -> Mat<f64> {
     let map = |start: &State<f64>| {
         let mut y = *start;

@@ -12,7 +12,7 @@
 //!
 //! where M̃ = exp(Ā·T_p) is the monodromy matrix of the driveline linearised about its rigid
 //! rotation (Ā the Jacobian of the right-hand side averaged over one period, by finite
-//! differences of [`rhs`]), computed once per point. The real monodromy differs from M̃ only by
+//! differences of [`rhs`](crate::rhs)), computed once per point. The real monodromy differs from M̃ only by
 //! the periodic coefficients (Cardan joints, mesh-stiffness ripple) and the weak
 //! nonlinearities, so each step removes most of what is left of the start-up transient,
 //! whatever the damping: a few periods instead of a thousand. M̃ is only a preconditioner;
@@ -36,12 +36,11 @@
 //! the measures by their observed sensitivity; the larger counts (docs/model.md §7b). A point
 //! that never settles ends with the measures of its last window, never an average.
 
-use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
 
-use crate::driveline::{idx, rhs, Derived, State, N_STATE};
+use crate::driveline::{idx, Derived, State, N_STATE};
+use crate::floquet::probe_step;
 pub use crate::floquet::{floquet_of, monodromy};
-use crate::floquet::{perturbation, probe_step};
 pub use crate::floquet::{Floquet, FloquetKind, UNSTABLE_MARGIN};
 use crate::measures::{Measures, Status};
 pub use crate::motion::Poincare;
@@ -49,6 +48,7 @@ pub use crate::motion::{weighted_norm, MAX_PERIOD_MULTIPLE, PERIOD_MATCH};
 use crate::motion::{Sections, RESIDUAL_FLOOR};
 use crate::params::Simulation;
 pub use crate::period::{Period, PERIOD_MULTIPLES};
+pub use crate::precondition::{averaged_jacobian, expm, Preconditioner};
 
 /// How one point's answer was reached (the dataset columns beside the measures).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -93,124 +93,6 @@ impl RunInfo {
 
 /// Indices of the measures that `steady_error` covers (all but the contact fractions).
 pub const STEADY_MEASURES: [usize; 10] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 11];
-
-/// Phase samples per period for the averaged Jacobian.
-const JACOBIAN_SAMPLES: usize = 32;
-
-/// Ā: the Jacobian ∂f/∂y of [`rhs`], averaged over one period along the rigid rotation from `y0`
-/// (the initial condition), by forward differences.
-pub fn averaged_jacobian(d: &Derived<f64>, period: &Period, y0: &State<f64>) -> Mat<f64> {
-    use idx::*;
-    let mut a = Mat::<f64>::zeros(N_STATE, N_STATE);
-    let mut f0 = [0.0; N_STATE];
-    let mut f1 = [0.0; N_STATE];
-    let gear_speed = d.omega * d.lambda_p / d.lambda_g;
-    let weight = 1.0 / JACOBIAN_SAMPLES as f64;
-    for j in 0..JACOBIAN_SAMPLES {
-        let t = period.period_s * j as f64 * weight;
-        let mut y = *y0;
-        for i in [THETA1, THETA3, THETA5, THETA_P] {
-            y[i] += d.omega * t;
-        }
-        for i in [THETA_G, THETA_L, THETA_R] {
-            y[i] += gear_speed * t;
-        }
-        rhs(d, t, &y, &mut f0);
-        for col in 0..N_STATE {
-            let h = perturbation(col);
-            let mut yp = y;
-            yp[col] += h;
-            rhs(d, t, &yp, &mut f1);
-            for row in 0..N_STATE {
-                a[(row, col)] += (f1[row] - f0[row]) / h * weight;
-            }
-        }
-    }
-    a
-}
-
-/// exp(A) by scaling and squaring with a Taylor polynomial (Moler & Van Loan, method 3):
-/// A/2^s has 1-norm below 1/8, where 18 terms leave an error far below rounding.
-pub fn expm(a: &Mat<f64>) -> Mat<f64> {
-    let n = a.nrows();
-    let norm = (0..n)
-        .map(|j| (0..n).map(|i| a[(i, j)].abs()).sum::<f64>())
-        .fold(0.0, f64::max);
-    if !norm.is_finite() {
-        // no exponential to take (and the squaring count below would saturate): a NaN
-        // preconditioner makes the point diverge, identically on every path
-        return Mat::<f64>::from_fn(n, n, |_, _| f64::NAN);
-    }
-    // at most log2(f64::MAX/0.125) ≈ 1027 squarings
-    let s = if norm > 0.125 {
-        (norm / 0.125).log2().ceil() as i32
-    } else {
-        0
-    };
-    let scaled = a * faer::Scale(0.5f64.powi(s));
-    let mut result = Mat::<f64>::identity(n, n);
-    let mut term = Mat::<f64>::identity(n, n);
-    for k in 1..=18 {
-        term = &term * &scaled * faer::Scale(1.0 / k as f64);
-        result += &term;
-    }
-    for _ in 0..s {
-        result = &result * &result;
-    }
-    result
-}
-
-/// The preconditioner of the quasi-Newton steps: (I − M̃)⁻¹ with the row of η replaced by the
-/// conservation of η + θ1.
-#[derive(Debug, Clone)]
-pub struct Preconditioner {
-    inv: Box<[[f64; N_STATE]; N_STATE]>,
-}
-
-impl Preconditioner {
-    /// Builds the preconditioner of one parameter set from its linearisation.
-    pub fn new(d: &Derived<f64>, period: &Period, y0: &State<f64>) -> Self {
-        let a = averaged_jacobian(d, period, y0);
-        let m = expm(&(&a * faer::Scale(period.period_s)));
-        Self::of_monodromy(&m)
-    }
-
-    /// (I − M)⁻¹ of a monodromy matrix `m` (N_STATE × N_STATE), with the row of η replaced
-    /// by the conservation of η + θ1.
-    pub fn of_monodromy(m: &Mat<f64>) -> Self {
-        let mut b = Mat::<f64>::from_fn(N_STATE, N_STATE, |i, j| {
-            f64::from(u8::from(i == j)) - m[(i, j)]
-        });
-        for j in 0..N_STATE {
-            b[(idx::ETA, j)] = 0.0;
-        }
-        b[(idx::ETA, idx::ETA)] = 1.0;
-        b[(idx::ETA, idx::THETA1)] = 1.0;
-        let inv = b.partial_piv_lu().inverse();
-        let mut out = Box::new([[0.0; N_STATE]; N_STATE]);
-        for (i, row) in out.iter_mut().enumerate() {
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = inv[(i, j)];
-            }
-        }
-        Self { inv: out }
-    }
-
-    /// The step s = (I − M̃)⁻¹·r' for the residual r = P(x) − x, r' being r with the
-    /// conservation row set to 0 (η + θ1 unchanged).
-    pub fn step(&self, r: &State<f64>) -> State<f64> {
-        let mut r = *r;
-        r[idx::ETA] = 0.0;
-        std::array::from_fn(|i| {
-            let row = &self.inv[i];
-            let mut s = 0.0;
-            for j in 0..N_STATE {
-                s += row[j] * r[j];
-            }
-            s
-        })
-    }
-}
 
 /// How the steady state is sought, shared by every point of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]

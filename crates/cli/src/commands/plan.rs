@@ -73,6 +73,27 @@ pub fn plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::
             plan.simulation.dt_s, plan.simulation.settle_s, plan.simulation.window_s, steps
         )?,
     }
+    if let Some(paths) = plan.continuation {
+        let n = plan.points / paths.len;
+        let twice = paths.mode == drivesweep_sweep::plan::Continuation::UpDown;
+        writeln!(
+            stdout,
+            "continuation: {} — {n} path{} of {} speeds, each speed started from its \
+             neighbour's orbit{} (docs/model.md §7e); the estimate below counts cold starts, \
+             which a path usually beats",
+            paths.mode.as_str(),
+            if n == 1 { "" } else { "s" },
+            paths.len,
+            if twice {
+                format!(
+                    ", up then down: every point twice ({} rows)",
+                    2 * plan.points
+                )
+            } else {
+                String::new()
+            }
+        )?;
+    }
     writeln!(
         stdout,
         "estimated run time: {}{} on {threads} threads ({:.3e} set-steps/s measured on this \

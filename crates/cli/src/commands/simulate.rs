@@ -134,20 +134,7 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
         )?;
     }
     if let Some(f) = info.floquet {
-        writeln!(
-            out,
-            "  {:<26} {:>14.9} -  ({}: largest Floquet multiplier |μ|, the neutral one aside; {})",
-            "floquet_max_abs",
-            f.max_abs,
-            f.kind.as_str(),
-            if f.unstable() {
-                "unstable"
-            } else if f.stable() {
-                "stable"
-            } else {
-                "undecided, within 1e-5 of 1"
-            }
-        )?;
+        print_floquet(&mut out, &f)?;
     }
     if let Some(n) = info.period_multiple {
         writeln!(
@@ -290,4 +277,25 @@ fn print_joint_rule(out: &mut impl Write, p: &Params) -> anyhow::Result<()> {
         verdict(j.inertial_ok())
     )?;
     Ok(())
+}
+
+/// The Floquet verdict's line of the text output (docs/model.md §7d).
+fn print_floquet(
+    out: &mut impl Write,
+    f: &drivesweep_model::steady::Floquet,
+) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "  {:<26} {:>14.9} -  ({}: largest Floquet multiplier |μ|, the neutral one aside; {})",
+        "floquet_max_abs",
+        f.max_abs,
+        f.kind.as_str(),
+        if f.unstable() {
+            "unstable"
+        } else if f.stable() {
+            "stable"
+        } else {
+            "undecided, within 1e-5 of 1"
+        }
+    )
 }
