@@ -19,10 +19,13 @@ const FIXED: [&str; 6] = [
 ];
 
 /// The keys after the measures that say how the answer was reached.
-const INFO_KEYS: [&str; 5] = [
+const INFO_KEYS: [&str; 8] = [
     "steady_error",
     "settle_periods",
     "period_multiple",
+    "floquet_max_abs",
+    "floquet_kind",
+    "poincare_dtheta_p_rad_s",
     "dt_used_s",
     "set_steps",
 ];
@@ -61,8 +64,22 @@ fn simulate_json_has_the_section_10_keys_and_how_they_were_reached() {
     }
     let error = obj["steady_error"].as_f64().unwrap();
     assert!((0.0..=1e-6).contains(&error), "{error}");
+    // settling, then the stability verdict simulate takes by default: 62 probe periods and
+    // the orbit's window again (docs/model.md §7d)
     let periods = obj["settle_periods"].as_u64().unwrap();
-    assert!((1..=50).contains(&periods), "{periods}");
+    assert!((63..=113).contains(&periods), "{periods}");
+    let mu = obj["floquet_max_abs"].as_f64().unwrap();
+    assert!(mu > 0.0 && mu < 1.0, "{mu}");
+    assert!(["fold", "period_doubling", "neimark_sacker"]
+        .contains(&obj["floquet_kind"].as_str().unwrap()));
+    assert_eq!(obj["poincare_dtheta_p_rad_s"].as_array().unwrap().len(), 1);
+    let plain = simulate_json(&["--set", "floquet=false"]);
+    assert_eq!(plain["settle_periods"].as_u64().unwrap(), periods - 63);
+    assert!(plain["floquet_max_abs"].is_null() && plain["floquet_kind"].is_null());
+    for name in MEASURE_NAMES {
+        // the verdict measures the same window again: the same numbers
+        assert_eq!(plain[name], obj[name], "{name}");
+    }
     // an ordinary orbit of one shaft period T_p
     assert_eq!(obj["period_multiple"], 1);
     assert_eq!(obj["dt_used_s"].as_f64().unwrap(), 1e-5);
@@ -101,7 +118,11 @@ fn simulate_text_describes_the_mode_and_the_cost() {
         text.contains("periodic steady state (T_p = 0.04 s, dt 1e-5 s, 4000 steps per period)"),
         "{text}"
     );
-    for key in INFO_KEYS.iter().chain(&["status"]) {
+    // the text names the verdict's kind and leaves the Poincaré samples to --json
+    let listed = INFO_KEYS
+        .iter()
+        .filter(|k| !matches!(**k, "floquet_kind" | "poincare_dtheta_p_rad_s"));
+    for key in listed.chain(&["status"]) {
         assert!(text.contains(key), "{key} missing: {text}");
     }
     let mut args = vec!["simulate"];

@@ -114,8 +114,9 @@ fn up_and_down_branches_show_the_hysteresis_of_rattle() {
 
     // a resumed run keeps the complete part (its rows checked in path order)
     let again = sweep_out("run", &cfg, &out, &["--resume"]);
-    let text = ok(&again);
-    assert!(text.contains("1 kept"), "{text}");
+    ok(&again);
+    let text = common::stderr(&again);
+    assert!(text.contains("0 parts written, 1 kept"), "{text}");
 }
 
 #[test]

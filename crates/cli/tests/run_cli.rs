@@ -218,6 +218,9 @@ fn the_issue_example_writes_a_dataset_that_agrees_with_simulate() {
         "flywheel_inertia_kgm2=0.3",
         "--set",
         "backlash_mm=0.2",
+        // the sweep's setting: no stability verdict (simulate takes one by default)
+        "--set",
+        "floquet=false",
     ]);
     ok(&o);
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();

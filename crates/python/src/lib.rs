@@ -49,8 +49,9 @@ fn resolve(
     case_file: Option<&Path>,
     sets: &[String],
     orders: Option<Vec<String>>,
+    defaults: &[(&str, f64)],
 ) -> anyhow::Result<(Case, OrderList)> {
-    let (p, mut list) = case::resolve_with_orders(case_file, sets)?;
+    let (p, mut list) = case::resolve_with_defaults(case_file, sets, defaults)?;
     if let Some(texts) = orders {
         list = OrderList::parse(&texts).map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
     }
@@ -90,7 +91,8 @@ fn simulate_json(
 ) -> PyResult<String> {
     let j = py
         .detach(|| -> anyhow::Result<Value> {
-            let (case, orders) = resolve(case_file.as_deref(), &sets, orders)?;
+            let (case, orders) =
+                resolve(case_file.as_deref(), &sets, orders, case::SIMULATE_DEFAULTS)?;
             case.validate()?;
             let outcome = simulate_with(&case.params, &case.simulation, &orders, None)?;
             let mut j = measures_json(&case.params, &outcome, &orders);

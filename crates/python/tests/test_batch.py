@@ -60,7 +60,8 @@ def test_rows_equal_simulate_per_row(table):
     assert df.height == 6
     for i in range(df.height):
         row = df.row(i, named=True)
-        one = drivesweep.simulate(**row_kwargs(DESIGNS, i))
+        # the batch runs without the stability verdict simulate takes by default
+        one = drivesweep.simulate(floquet=False, **row_kwargs(DESIGNS, i))
         assert row["status"] == one["status"], i
         # the batch integrator runs the scalar path's functions in SIMD lanes: the same
         # arithmetic up to the compiler's contraction and ordering, 1e-9 by the engine's tests

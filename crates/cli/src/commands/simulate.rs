@@ -42,7 +42,7 @@ pub struct SimulateArgs {
 pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
     // the multipliers of the orbit (docs/model.md §7d) unless the case says `floquet: false`
     let (case, mut orders) =
-        case::resolve_with_defaults(args.case.as_deref(), &args.sets, &[("floquet", 1.0)])?;
+        case::resolve_with_defaults(args.case.as_deref(), &args.sets, case::SIMULATE_DEFAULTS)?;
     let (p, sim) = (&case.params, &case.simulation);
     if let Some(list) = &args.orders {
         orders = OrderList::parse(list).map_err(|e| anyhow::anyhow!("--orders: {e}"))?;

@@ -270,6 +270,10 @@ pub fn resolve_with_orders(
     resolve_with_defaults(file, sets, &[])
 }
 
+/// The defaults `sweep simulate` (and the Python package's `simulate`) put before a case file
+/// and `--set`: the orbit's Floquet multipliers (docs/model.md §7d).
+pub const SIMULATE_DEFAULTS: &[(&str, f64)] = &[("floquet", 1.0)];
+
 /// [`resolve_with_orders`] from the model's defaults changed by `defaults` (name, value) first:
 /// a command's own defaults, which the case file and `--set` override (`sweep simulate` takes
 /// the Floquet multipliers unless told `floquet: false`).
