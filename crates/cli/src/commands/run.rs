@@ -116,12 +116,18 @@ pub fn run(sweep: &std::path::Path, args: &RunArgs) -> anyhow::Result<()> {
         if s.invalid > 0 {
             counts.push_str(&format!(", {} invalid", s.invalid));
         }
+        // an up_down continuation writes each point once per branch: the counts are of rows
+        let (what, size) = if s.rows > s.points {
+            ("row", format!("{} points, {} rows", s.points, s.rows))
+        } else {
+            ("point", format!("{} points", s.points))
+        };
         let steps = s.mean_set_steps_per_point.map_or(String::new(), |m| {
-            format!(", {m:.0} RK4 steps per point on average")
+            format!(", {m:.0} RK4 steps per {what} on average")
         });
         eprintln!(
-            "{} points ({counts}) in {:.1} s, {:.0} points/s{steps}; {} parts written, {} kept",
-            s.points, s.wall_time_s, s.points_per_s, s.parts_written, s.parts_kept
+            "{size} ({counts}) in {:.1} s, {:.0} points/s{steps}; {} parts written, {} kept",
+            s.wall_time_s, s.points_per_s, s.parts_written, s.parts_kept
         );
     }
     Ok(())

@@ -101,6 +101,9 @@ pub fn resolved_yaml(plan: &Plan) -> anyhow::Result<String> {
 pub struct Summary {
     /// Points of this run (its shard, or the whole design).
     pub points: u64,
+    /// Rows of this run's parts: one per point, two in an `up_down` continuation (one per
+    /// branch). The status counts below count rows.
+    pub rows: u64,
     /// Points with status `ok`.
     pub ok: u64,
     /// Points with status `unstable` (periodic mode: a periodic orbit with a Floquet
@@ -401,6 +404,7 @@ pub fn run_plan(
     }
     let mut summary = Summary {
         points,
+        rows: 0,
         ok: 0,
         unstable: 0,
         not_settled: 0,
@@ -480,6 +484,15 @@ pub fn run_plan(
     summary.diverged = all.diverged;
     summary.invalid = all.invalid;
     summary.jumps = all.jumps;
+    summary.rows = all.ok
+        + all.unstable
+        + all.not_settled
+        + all.quasi_periodic
+        + all.chaotic
+        + all.transient
+        + all.implausible
+        + all.diverged
+        + all.invalid;
     if all.jumps > MAX_JUMPS_PRINTED {
         progress.note(&format!(
             "{} more jumps (rows with jump = true in the dataset)",
@@ -520,7 +533,7 @@ fn warn_of_statuses(plan: &Plan, summary: &Summary, progress: &mut dyn Progress)
         progress.warning(&format!(
             "{} of {} points reached responses beyond the model's physical scales (status \
              `implausible`); their measures are written but left out of figures and Sobol indices",
-            summary.implausible, summary.points
+            summary.implausible, summary.rows
         ));
     }
     if summary.unstable > 0 {
@@ -528,7 +541,7 @@ fn warn_of_statuses(plan: &Plan, summary: &Summary, progress: &mut dyn Progress)
             "{} of {} points reached a periodic orbit that is unstable (status `unstable`: a \
              Floquet multiplier outside the unit circle, docs/model.md §7d); a rig would leave \
              it, so its measures are written but left out of figures and Sobol indices",
-            summary.unstable, summary.points
+            summary.unstable, summary.rows
         ));
     }
     let unsettled = [
@@ -548,7 +561,7 @@ fn warn_of_statuses(plan: &Plan, summary: &Summary, progress: &mut dyn Progress)
              max_settle_periods = {} (status {}; steady_tol = {:e}); their measures, those of \
              the last window, are written but left out of figures and Sobol indices{}",
             total,
-            summary.points,
+            summary.rows,
             plan.simulation.max_settle_periods,
             labels.join(", "),
             plan.simulation.steady_tol,
@@ -573,6 +586,7 @@ fn summary_json(plan: &Plan, s: &Summary, opts: &RunOptions, (first, end): (u64,
         "name": plan.name,
         "mode": if plan.periodic() { "periodic_steady_state" } else { "fixed" },
         "points": s.points,
+        "rows": s.rows,
         "ok": s.ok,
         "unstable": s.unstable,
         "not_settled": s.not_settled,
