@@ -523,6 +523,12 @@ pub fn run_plan(
 /// periodic steady state (`not_settled`, `quasi_periodic`, `chaotic`). A fixed-mode run's
 /// `transient` points are what it asked for and warned of by no one.
 fn warn_of_statuses(plan: &Plan, summary: &Summary, progress: &mut dyn Progress) {
+    // an up_down continuation writes each point twice: its counts are of rows
+    let unit = if summary.rows > summary.points {
+        "rows"
+    } else {
+        "points"
+    };
     if summary.invalid > 0 {
         progress.warning(&format!(
             "{} points were refused by the model's validation (status `invalid`)",
@@ -531,14 +537,14 @@ fn warn_of_statuses(plan: &Plan, summary: &Summary, progress: &mut dyn Progress)
     }
     if summary.implausible > 0 {
         progress.warning(&format!(
-            "{} of {} points reached responses beyond the model's physical scales (status \
+            "{} of {} {unit} reached responses beyond the model's physical scales (status \
              `implausible`); their measures are written but left out of figures and Sobol indices",
             summary.implausible, summary.rows
         ));
     }
     if summary.unstable > 0 {
         progress.warning(&format!(
-            "{} of {} points reached a periodic orbit that is unstable (status `unstable`: a \
+            "{} of {} {unit} reached a periodic orbit that is unstable (status `unstable`: a \
              Floquet multiplier outside the unit circle, docs/model.md §7d); a rig would leave \
              it, so its measures are written but left out of figures and Sobol indices",
             summary.unstable, summary.rows
@@ -557,7 +563,7 @@ fn warn_of_statuses(plan: &Plan, summary: &Summary, progress: &mut dyn Progress)
             .map(|(label, n)| format!("{n} `{label}`"))
             .collect();
         progress.warning(&format!(
-            "{} of {} points did not settle onto a periodic steady state within \
+            "{} of {} {unit} did not settle onto a periodic steady state within \
              max_settle_periods = {} (status {}; steady_tol = {:e}); their measures, those of \
              the last window, are written but left out of figures and Sobol indices{}",
             total,
