@@ -64,9 +64,10 @@ pub struct RunInfo {
     /// n periods); `None` where no orbit was reached (fixed mode, run-ups, non-periodic
     /// motion, divergence).
     pub period_multiple: Option<u32>,
-    /// Periodic mode: the Floquet verdict of the period-1 orbit the measures describe (`ok`
-    /// or `unstable`), from a monodromy taken at the orbit (docs/model.md §7d): always with
-    /// the `floquet` setting, otherwise where the search took one anyway; `None` elsewhere.
+    /// Periodic mode, with the `floquet` setting: the Floquet verdict of the orbit the
+    /// measures describe (`ok` or `unstable`), from central differences at the orbit
+    /// (docs/model.md §7d); `None` without the setting, for motion that does not repeat, and
+    /// where the differences called an attractor of plain settling unstable.
     pub floquet: Option<Floquet>,
     /// Periodic mode: the Poincaré samples of the final motion; empty in the fixed mode.
     pub poincare: Poincare,
@@ -298,10 +299,6 @@ const MIN_LAMBDA: f64 = 1.0 / 16.0;
 /// A true monodromy's stability verdict is trusted when its base was periodic to this
 /// weighted residual norm (about 1e-5 rad, 1e-8 m) \[-\].
 const TRUSTED_BASE_NORM: f64 = 10.0;
-
-/// A monodromy is the orbit's own (its multipliers reported) when its base was periodic to this
-/// weighted residual norm (about 1e-9 rad, 1e-12 m) \[-\].
-const VERDICT_BASE_NORM: f64 = 1e-3;
 
 /// Windows of history the estimates look back over.
 const HISTORY: usize = 256;
@@ -795,13 +792,12 @@ impl SteadySolver {
     /// An orbit of the averaged preconditioner's smooth search is kept, after a stability
     /// verdict at the orbit with the `floquet` setting (docs/model.md §7d). One found with
     /// the true monodromy is kept when that monodromy, taken close to the orbit, shows it
-    /// stable (the verdict taken again at the orbit itself with the `floquet` setting, unless
-    /// the monodromy's base already was the orbit to [`VERDICT_BASE_NORM`]). Otherwise the
-    /// monodromy is taken again about the orbit; an unstable orbit is reported `unstable` with
-    /// the `floquet` setting, and otherwise, like an undecidable one or once no evaluation is
-    /// left, gives way to plain settling (which reaches only stable motion).
+    /// stable; with the `floquet` setting, stable or unstable, the orbit then gets the
+    /// central-difference verdict at the orbit itself, which decides between `ok` and
+    /// `unstable`. Otherwise the monodromy is taken again about the orbit; an unstable orbit
+    /// without the setting, like an undecidable one or once no evaluation is left, gives way
+    /// to plain settling (which reaches only stable motion).
     fn accept_newton(&mut self, exact: bool, y_end: &State<f64>) -> Next {
-        let at_orbit = self.monodromy_base_norm <= VERDICT_BASE_NORM;
         if !exact {
             if self.options.floquet {
                 return self.probe(self.x, *y_end, true);
@@ -811,16 +807,8 @@ impl SteadySolver {
         let trusted = self.monodromy_trusted;
         match self.floquet {
             Some(f) if trusted && (f.stable() || (f.unstable() && self.options.floquet)) => {
-                if at_orbit {
-                    self.verdict = self.floquet;
-                    let status = if f.stable() {
-                        Status::Ok
-                    } else {
-                        Status::Unstable
-                    };
-                    return self.finish(status);
-                }
                 if self.options.floquet {
+                    // the verdict reported is the central-difference one, at the orbit
                     return self.probe(self.x, *y_end, true);
                 }
                 return self.finish(Status::Ok);
