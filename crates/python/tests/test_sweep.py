@@ -90,7 +90,8 @@ def test_simulate_batch_equals_the_dataset_rows(runs):
     got = pl.DataFrame(drivesweep.simulate_batch(designs)).drop(
         [k for k in designs if k not in names]
     )
-    want = data.drop("point_id")
+    # the dataset's own columns: the point id and a continuation sweep's path columns
+    want = data.drop(["point_id", "branch", "path", "jump"])
     assert got.columns == want.columns
     # the same points through the same batch integrator: bit for bit
     assert got.equals(want)
