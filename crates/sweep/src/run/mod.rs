@@ -645,10 +645,10 @@ struct Row {
     jump: Option<bool>,
 }
 
-/// Points `[a, b)`: parameter sets built and validated in parallel, the valid ones simulated
-/// on the batch path.
-fn simulate_points(plan: &Plan, a: u64, b: u64) -> Vec<Row> {
-    let built: Vec<(Vec<f64>, Params, bool)> = (a..b)
+/// Points `[a, b)` built in parallel: each one's variable values, parameter set, and whether
+/// the model's validation accepts it.
+fn build_points(plan: &Plan, a: u64, b: u64) -> Vec<(Vec<f64>, Params, bool)> {
+    (a..b)
         .into_par_iter()
         .map(|i| {
             let values = plan.point(i);
@@ -656,7 +656,13 @@ fn simulate_points(plan: &Plan, a: u64, b: u64) -> Vec<Row> {
             let ok = p.validate(&plan.simulation).is_ok();
             (values, p, ok)
         })
-        .collect();
+        .collect()
+}
+
+/// Points `[a, b)`: parameter sets built and validated in parallel, the valid ones simulated
+/// on the batch path.
+fn simulate_points(plan: &Plan, a: u64, b: u64) -> Vec<Row> {
+    let built = build_points(plan, a, b);
     let valid: Vec<Params> = built
         .iter()
         .filter(|(_, _, ok)| *ok)

@@ -9,7 +9,6 @@ use drivesweep_model::continuation::continued_start;
 use drivesweep_model::floquet::FloquetKind;
 use drivesweep_model::joints::joint_check;
 use drivesweep_model::{Derived, Params, State, MEASURE_NAMES};
-use rayon::prelude::*;
 
 use super::Row;
 use crate::plan::{Continuation, Paths, Plan};
@@ -48,6 +47,16 @@ impl Branch {
         match self {
             Branch::Up => "up",
             Branch::Down => "down",
+        }
+    }
+}
+
+impl Branch {
+    /// The speed indices `0..len` in the order this branch follows them.
+    fn order(self, len: usize) -> Vec<usize> {
+        match self {
+            Branch::Up => (0..len).collect(),
+            Branch::Down => (0..len).rev().collect(),
         }
     }
 }
@@ -120,15 +129,7 @@ pub(super) struct PathRow {
 /// in the order of [`row_points`].
 pub(super) fn simulate_paths(plan: &Plan, paths: Paths, a: u64, b: u64) -> Vec<PathRow> {
     let len = paths.len as usize;
-    let built: Vec<(Vec<f64>, Params, bool)> = (a..b)
-        .into_par_iter()
-        .map(|i| {
-            let values = plan.point(i);
-            let p = plan.params_of(&values);
-            let ok = p.validate(&plan.simulation).is_ok();
-            (values, p, ok)
-        })
-        .collect();
+    let built = super::build_points(plan, a, b);
     let n_paths = built.len().div_ceil(len);
     let setting = Setting::of(&plan.simulation);
     let options = BatchOptions {
@@ -140,10 +141,7 @@ pub(super) fn simulate_paths(plan: &Plan, paths: Paths, a: u64, b: u64) -> Vec<P
     // the orbit each path carries on with, and the set it belongs to
     let mut carry: Vec<Option<(State<f64>, Params)>> = vec![None; n_paths];
     for &branch in branches(paths.mode) {
-        let order: Vec<usize> = match branch {
-            Branch::Up => (0..len).collect(),
-            Branch::Down => (0..len).rev().collect(),
-        };
+        let order = branch.order(len);
         if paths.mode == Continuation::Down {
             carry.iter_mut().for_each(|c| *c = None);
         }
@@ -176,10 +174,7 @@ pub(super) fn simulate_paths(plan: &Plan, paths: Paths, a: u64, b: u64) -> Vec<P
     let mut rows = Vec::with_capacity(built.len() * results.len());
     for p in 0..n_paths {
         for (bi, &branch) in branches(paths.mode).iter().enumerate() {
-            let order: Vec<usize> = match branch {
-                Branch::Up => (0..len).collect(),
-                Branch::Down => (0..len).rev().collect(),
-            };
+            let order = branch.order(len);
             let mut before: Option<SetOutcome> = None;
             for k in order {
                 let i = p * len + k;
