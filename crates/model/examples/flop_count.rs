@@ -18,7 +18,7 @@ use drivesweep_model::rk4::{rk4_step, Driveline};
 use drivesweep_model::{Params, Simulation};
 
 thread_local! {
-    static ARITH: Cell<[u64; 5]> = const { Cell::new([0; 5]) }; // + − × ÷ √
+    static ARITH: Cell<[u64; 6]> = const { Cell::new([0; 6]) }; // + − × ÷ √ fma
     static OTHER: Cell<u64> = const { Cell::new(0) };
 }
 
@@ -32,7 +32,7 @@ fn arith(k: usize) {
 fn other() {
     OTHER.with(|c| c.set(c.get() + 1));
 }
-fn snapshot() -> ([u64; 5], u64) {
+fn snapshot() -> ([u64; 6], u64) {
     (ARITH.with(|c| c.get()), OTHER.with(|c| c.get()))
 }
 
@@ -89,6 +89,10 @@ impl Real for Counted {
     fn atan(self) -> Self {
         atan_kernel(self)
     }
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        arith(5);
+        Counted(self.0.mul_add(a.0, b.0))
+    }
     fn abs(self) -> Self {
         other();
         Counted(self.0.abs())
@@ -141,17 +145,19 @@ impl Real for Counted {
     }
 }
 
-fn report(what: &str, before: ([u64; 5], u64), after: ([u64; 5], u64)) -> u64 {
-    let d: Vec<u64> = (0..5).map(|k| after.0[k] - before.0[k]).collect();
-    let flops: u64 = d.iter().sum();
+fn report(what: &str, before: ([u64; 6], u64), after: ([u64; 6], u64)) -> u64 {
+    let d: Vec<u64> = (0..6).map(|k| after.0[k] - before.0[k]).collect();
+    let flops: u64 = d[..5].iter().sum::<u64>() + 2 * d[5];
     println!(
-        "{what}: {flops} flops (+ {}, − {}, × {}, ÷ {}, √ {}), {} other lane operations",
+        "{what}: {flops} flops (+ {}, − {}, × {}, ÷ {}, √ {}, fused × + {}), {} other lane operations, {} arithmetic instructions",
         d[0],
         d[1],
         d[2],
         d[3],
         d[4],
-        after.1 - before.1
+        d[5],
+        after.1 - before.1,
+        d.iter().sum::<u64>()
     );
     flops
 }

@@ -24,11 +24,12 @@
 
 use drivesweep_model::driveline::idx::{THETA_P, ZP};
 use drivesweep_model::motion::zero_one_k;
-use drivesweep_model::rk4::Driveline;
+use drivesweep_model::rk4::{rk4_step_f64, Driveline};
 use drivesweep_model::{
-    initial_state, rk4_step, Derived, MeasureAccumulator, Measures, Params, Period, Simulation,
-    State, MEASURE_NAMES, N_STATE,
+    initial_state, Derived, MeasureAccumulator, Measures, Params, Period, Simulation, State,
+    MEASURE_NAMES, N_STATE,
 };
+use rayon::prelude::*;
 
 /// Poincaré samples recorded after settling.
 const RECORD: usize = 1000;
@@ -131,7 +132,7 @@ fn main() {
         Some("list") => {
             let only: Vec<&str> = args[1..].iter().map(String::as_str).collect();
             let entries: Vec<String> = CASES
-                .iter()
+                .par_iter()
                 .filter(|(name, ..)| only.is_empty() || only.contains(name))
                 .map(|(name, settle_s, overrides)| {
                     let overrides: Vec<(String, f64)> =
@@ -163,7 +164,7 @@ fn period_step(
     for k in 0..period.steps {
         let t = k as f64 * period.dt_s;
         let y_k = *y;
-        let aux = rk4_step(&sys, t, period.dt_s, y, &mut k1);
+        let aux = rk4_step_f64(&sys, t, period.dt_s, y, &mut k1);
         if let Some(acc) = acc.as_deref_mut() {
             acc.add(t, &y_k, &k1, &aux, d.omega, d.half_backlash);
         }

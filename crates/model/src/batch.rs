@@ -252,6 +252,11 @@ pub fn simulate_chunk(
                 // only where the CPU reports avx2 and fma.
                 unsafe { group_avx2(d, setting, orders, o) }
             }
+            #[cfg(target_arch = "x86_64")]
+            _ if crate::real::has_fma() => {
+                // SAFETY: the CPU has FMA, the one feature `group_scalar_fma` enables.
+                unsafe { group_scalar_fma(d, setting, orders, o) }
+            }
             _ => run_group::<F64x<1>>(d, setting, orders, o),
         }
     }
@@ -288,6 +293,19 @@ unsafe fn group_avx2(
     out: &mut [SetOutcome],
 ) {
     run_group::<F64x<4>>(sets, setting, orders, out)
+}
+
+/// The one-lane kernel compiled with FMA (each fused multiply–add one instruction; without
+/// it, a call into the runtime's `fma`, the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn group_scalar_fma(
+    sets: &[Derived<f64>],
+    setting: &Setting,
+    orders: &OrderList,
+    out: &mut [SetOutcome],
+) {
+    run_group::<F64x<1>>(sets, setting, orders, out)
 }
 
 /// Packs up to `V::LANES` sets into one lane group: their derived constants and initial
@@ -458,8 +476,25 @@ pub fn simulate_periodic_chunk(
             // SAFETY: as above.
             unsafe { periodic_avx2(chunk, options, orders, out) }
         }
+        #[cfg(target_arch = "x86_64")]
+        _ if crate::real::has_fma() => {
+            // SAFETY: the CPU has FMA, the one feature `periodic_scalar_fma` enables.
+            unsafe { periodic_scalar_fma(chunk, options, orders, out) }
+        }
         _ => periodic_queue::<F64x<1>>(chunk, options, orders, out),
     }
+}
+
+/// The one-lane periodic kernel compiled with FMA (as `group_scalar_fma`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn periodic_scalar_fma(
+    chunk: &PeriodicChunk<'_>,
+    options: &SteadyOptions,
+    orders: &OrderList,
+    out: &mut [SetOutcome],
+) {
+    periodic_queue::<F64x<1>>(chunk, options, orders, out)
 }
 
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]

@@ -6,7 +6,7 @@
 //! evaluate the same expressions. Nothing here knows how the equations are stepped.
 
 use crate::params::{Params, HARMONICS};
-use crate::real::Real;
+use crate::real::{atan_small_kernel, Real};
 
 /// Number of state values: 15 coordinates, their 15 rates, and the governor integral η.
 pub const N_STATE: usize = 31;
@@ -662,13 +662,15 @@ impl<T: Real> CardanJoint<T> {
         let sk = s * k;
         let ss = s * s;
         let kk = k * k;
-        let g = theta + ((one - c) * sk / (c * kk + ss)).atan();
-        let q = c * c * kk + ss;
+        // |(1 − c)·s·k / (c·k² + s²)| ≤ (1 − c)/(2√c), at most 0.0721 for α < 30°: the
+        // short series of `atan_small_kernel` is exact to rounding there
+        let g = theta + atan_small_kernel((one - c) * sk / c.mul_add(kk, ss));
+        let q = (c * c).mul_add(kk, ss);
         let inv_q = one / q;
         let g1 = c * inv_q;
         let g2 = T::splat(-2.0) * c * (one - c * c) * sk * inv_q * inv_q;
         let (cos_out, sin_out) = if want_output_angle {
-            let r = one / q.sqrt();
+            let r = inv_q.sqrt();
             (c * k * r, s * r)
         } else {
             (T::splat(0.0), T::splat(0.0))
@@ -699,7 +701,30 @@ pub struct Aux<T> {
 /// inherit their target features).
 #[inline(always)]
 fn rot<T: Real>(c: T, s: T, cp: T, sp: T) -> (T, T) {
-    (c * cp + s * sp, s * cp - c * sp)
+    (c.mul_add(cp, s * sp), s.mul_add(cp, -(c * sp)))
+}
+
+/// The angular acceleration of the node a joint drives: (T_in − g'·T_out − J_ct·g'·g''·θ'²)
+/// / (J_in + J·g'²), with J_ct = J times the Cardan velocity-term multiplier.
+#[inline(always)]
+fn joint_accel<T: Real>(
+    torque_in: T,
+    torque_out: T,
+    j_ct: T,
+    j: T,
+    j_in: T,
+    g: &CardanJoint<T>,
+    w: T,
+) -> T {
+    let num = (-g.g1).mul_add(torque_out, torque_in);
+    let num = (-(j_ct * g.g1 * g.g2 * w)).mul_add(w, num);
+    num / (j * g.g1).mul_add(g.g1, j_in)
+}
+
+/// `force − c·v − k·x`: a force on a mass held by a spring `k` and a damper `c`.
+#[inline(always)]
+fn spring_damper<T: Real>(force: T, c: T, k: T, x: T, v: T) -> T {
+    (-k).mul_add(x, (-c).mul_add(v, force))
 }
 
 /// The right-hand side dy/dt = f(t, y) of docs/model.md §4–6 at time `t` \[s\].
@@ -722,17 +747,19 @@ pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Au
     let (wg, wl, wr) = (y[THETA_G + N_DOF], y[THETA_L + N_DOF], y[THETA_R + N_DOF]);
 
     // Shaft torques (§3).
-    let tau1 = d.k1 * (j1.g - y[THETA3]) + d.c1 * (j1.g1 * w1 - w3);
-    let tau2 = d.k2 * (j2.g - y[THETA5]) + d.c2 * (j2.g1 * w3 - w5);
-    let tau3 = d.k3 * (j3.g - y[THETA_P]) + d.c3 * (j3.g1 * w5 - wp);
-    let tau_l = d.k4 * (y[THETA_G] - y[THETA_L]) + d.c4 * (wg - wl);
-    let tau_r = d.k5 * (y[THETA_G] - y[THETA_R]) + d.c5 * (wg - wr);
+    let tau1 =
+        d.k1.mul_add(j1.g - y[THETA3], d.c1 * j1.g1.mul_add(w1, -w3));
+    let tau2 =
+        d.k2.mul_add(j2.g - y[THETA5], d.c2 * j2.g1.mul_add(w3, -w5));
+    let tau3 =
+        d.k3.mul_add(j3.g - y[THETA_P], d.c3 * j3.g1.mul_add(w5, -wp));
+    let tau_l = d.k4.mul_add(y[THETA_G] - y[THETA_L], d.c4 * (wg - wl));
+    let tau_r = d.k5.mul_add(y[THETA_G] - y[THETA_R], d.c5 * (wg - wr));
 
-    // Motor (§4).
-    let torque_m = d.t0
-        + d.ta * (d.fluct_omega * t + d.fluct_phase).sin()
-        + d.kp * (d.omega - w1)
-        + d.ki * y[ETA];
+    // Motor (§4): T0 + Ki·η + Kp·(Ω − θ1') + Ta·sin(n_e·Ω·t + φ_f).
+    let governor = d.kp.mul_add(d.omega - w1, d.ki.mul_add(y[ETA], d.t0));
+    let ripple = d.fluct_omega.mul_add(t, d.fluct_phase).sin();
+    let torque_m = d.ta.mul_add(ripple, governor);
 
     // Hypoid mesh (§5).
     let psi = d.n1 * y[THETA_P];
@@ -746,19 +773,20 @@ pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Au
         for i in 0..n_harm {
             if i > 0 {
                 // cos/sin((i+1)ψ) by the angle-addition recurrence.
-                let (s_next, c_next) = (sn * c1 + cn * s1, cn * c1 - sn * s1);
+                let (s_next, c_next) = (sn.mul_add(c1, cn * s1), cn.mul_add(c1, -(sn * s1)));
                 sn = s_next;
                 cn = c_next;
             }
             if i < d.n_ripple {
                 // cos(iψ + φ) = cos iψ·cos φ − sin iψ·sin φ
-                km += d.ripple_amp[i] * (cn * d.ripple_cos_phase[i] - sn * d.ripple_sin_phase[i]);
+                let cos_arg = cn.mul_add(d.ripple_cos_phase[i], -(sn * d.ripple_sin_phase[i]));
+                km = d.ripple_amp[i].mul_add(cos_arg, km);
             }
             if i < d.n_te {
-                let cos_arg = cn * d.te_cos_phase[i] - sn * d.te_sin_phase[i];
-                let sin_arg = sn * d.te_cos_phase[i] + cn * d.te_sin_phase[i];
-                te += d.te_amp[i] * cos_arg;
-                dte -= T::splat((i + 1) as f64) * d.te_amp[i] * sin_arg;
+                let cos_arg = cn.mul_add(d.te_cos_phase[i], -(sn * d.te_sin_phase[i]));
+                let sin_arg = sn.mul_add(d.te_cos_phase[i], cn * d.te_sin_phase[i]);
+                te = d.te_amp[i].mul_add(cos_arg, te);
+                dte = (-(T::splat((i + 1) as f64) * d.te_amp[i])).mul_add(sin_arg, dte);
             }
         }
     }
@@ -769,37 +797,40 @@ pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Au
         y[YP + N_DOF] - y[YG + N_DOF],
         y[ZP + N_DOF] - y[ZG + N_DOF],
     );
-    let xn =
-        d.nx * dx + d.ny * dy_ + d.nz * dz + d.lambda_p * y[THETA_P] - d.lambda_g * y[THETA_G] - te;
-    let xn_rate =
-        d.nx * dvx + d.ny * dvy + d.nz * dvz + d.lambda_p * wp - d.lambda_g * wg - dte * d.n1 * wp;
+    // x_n = n·(rP − rG) + (λP·θP − λG·θG) − e, and its rate (e' = de/dψ·N1·θP'). The
+    // rotations' terms are a difference of two rounded products, so that they cancel exactly
+    // where the two products round alike (a rigid rotation).
+    let along = d.nz.mul_add(dz, d.ny.mul_add(dy_, d.nx * dx));
+    let twist = d.lambda_p * y[THETA_P] - d.lambda_g * y[THETA_G];
+    let xn = (along + twist) - te;
+    let along_rate = d.nz.mul_add(dvz, d.ny.mul_add(dvy, d.nx * dvx));
+    let twist_rate = d.lambda_p * wp - d.lambda_g * wg;
+    let xn_rate = (-(dte * d.n1)).mul_add(wp, along_rate + twist_rate);
     let b = d.half_backlash;
     let above = xn.gt(b);
     let below = xn.lt(-b);
     let f = T::select(above, xn - b, T::select(below, xn + b, zero));
     let in_contact = T::select(above, one, T::select(below, one, d.damping_in_backlash));
-    let fn_ = km * f + d.cm * in_contact * xn_rate;
+    let fn_ = km.mul_add(f, d.cm * in_contact * xn_rate);
 
-    // Torsional accelerations (§4).
+    // Torsional accelerations (§4): (T_in − g'·T_out − J·g'·g''·θ'²) / (J_in + J·g'²).
     let ct = d.cardan_velocity_terms;
-    dy[THETA1 + N_DOF] = (torque_m - j1.g1 * tau1 - ct * d.j1 * j1.g1 * j1.g2 * w1 * w1)
-        / (d.j_fw + d.j1 * j1.g1 * j1.g1);
-    dy[THETA3 + N_DOF] =
-        (tau1 - j2.g1 * tau2 - ct * d.j3 * j2.g1 * j2.g2 * w3 * w3) / (d.j2 + d.j3 * j2.g1 * j2.g1);
-    dy[THETA5 + N_DOF] =
-        (tau2 - j3.g1 * tau3 - ct * d.j5 * j3.g1 * j3.g2 * w5 * w5) / (d.j4 + d.j5 * j3.g1 * j3.g1);
-    dy[THETA_P + N_DOF] = (tau3 - d.lambda_p * fn_) * d.inv_j6;
-    dy[THETA_G + N_DOF] = (d.lambda_g * fn_ - tau_l - tau_r) * d.inv_j7;
+    dy[THETA1 + N_DOF] = joint_accel(torque_m, tau1, ct * d.j1, d.j1, d.j_fw, &j1, w1);
+    dy[THETA3 + N_DOF] = joint_accel(tau1, tau2, ct * d.j3, d.j3, d.j2, &j2, w3);
+    dy[THETA5 + N_DOF] = joint_accel(tau2, tau3, ct * d.j5, d.j5, d.j4, &j3, w5);
+    dy[THETA_P + N_DOF] = (-d.lambda_p).mul_add(fn_, tau3) * d.inv_j6;
+    dy[THETA_G + N_DOF] = d.lambda_g.mul_add(fn_, -(tau_l + tau_r)) * d.inv_j7;
     dy[THETA_L + N_DOF] = (tau_l - d.brake_torque) * d.inv_j8;
     dy[THETA_R + N_DOF] = (tau_r - d.brake_torque) * d.inv_j9;
 
-    // Pinion and gear translations (Eq. 30, opposite forces).
-    dy[XP + N_DOF] = (-fn_ * d.nx - d.cpx * y[XP + N_DOF] - d.kpx * y[XP]) * d.inv_mp;
-    dy[YP + N_DOF] = (-fn_ * d.ny - d.cpy * y[YP + N_DOF] - d.kpy * y[YP]) * d.inv_mp;
-    dy[ZP + N_DOF] = (-fn_ * d.nz - d.cpz * y[ZP + N_DOF] - d.kpz * y[ZP]) * d.inv_mp;
-    dy[XG + N_DOF] = (fn_ * d.nx - d.cgx * y[XG + N_DOF] - d.kgx * y[XG]) * d.inv_mg;
-    dy[YG + N_DOF] = (fn_ * d.ny - d.cgy * y[YG + N_DOF] - d.kgy * y[YG]) * d.inv_mg;
-    dy[ZG + N_DOF] = (fn_ * d.nz - d.cgz * y[ZG + N_DOF] - d.kgz * y[ZG]) * d.inv_mg;
+    // Pinion and gear translations (Eq. 30, opposite forces): (±F_n·n − c·v − k·x)/m.
+    let (fnx, fny, fnz) = (fn_ * d.nx, fn_ * d.ny, fn_ * d.nz);
+    dy[XP + N_DOF] = spring_damper(-fnx, d.cpx, d.kpx, y[XP], y[XP + N_DOF]) * d.inv_mp;
+    dy[YP + N_DOF] = spring_damper(-fny, d.cpy, d.kpy, y[YP], y[YP + N_DOF]) * d.inv_mp;
+    dy[ZP + N_DOF] = spring_damper(-fnz, d.cpz, d.kpz, y[ZP], y[ZP + N_DOF]) * d.inv_mp;
+    dy[XG + N_DOF] = spring_damper(fnx, d.cgx, d.kgx, y[XG], y[XG + N_DOF]) * d.inv_mg;
+    dy[YG + N_DOF] = spring_damper(fny, d.cgy, d.kgy, y[YG], y[YG + N_DOF]) * d.inv_mg;
+    dy[ZG + N_DOF] = spring_damper(fnz, d.cgz, d.kgz, y[ZG], y[ZG + N_DOF]) * d.inv_mg;
 
     // Intermediate support (§6): secondary couples of the joints, forces F = M/L.
     // M1o = T_1·cos x1·sin α1/sqrt(1 + sin²x1·tan²α1) = T_1·sin α1·cos(g1 + φ1), since
@@ -819,10 +850,11 @@ pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Au
         m2o * d.inv_l2,
         m3i * d.inv_l3,
     );
-    let fy = f1 * cos2 - f2i * cos3 + f2o * cos4 - f3 * cos5;
-    let fz = f1 * sin2 - f2i * sin3 + (f2o * sin4 - f3 * sin5) * d.cos_a2;
-    dy[YM + N_DOF] = (fy - d.cy * y[YM + N_DOF] - d.ks * y[YM]) * d.inv_mm;
-    dy[ZM + N_DOF] = (fz - d.cz * y[ZM + N_DOF] - d.ks * y[ZM]) * d.inv_mm;
+    let fy = f1.mul_add(cos2, (-f2i).mul_add(cos3, f2o.mul_add(cos4, -(f3 * cos5))));
+    let fz_rear = f2o.mul_add(sin4, -(f3 * sin5));
+    let fz = f1.mul_add(sin2, (-f2i).mul_add(sin3, fz_rear * d.cos_a2));
+    dy[YM + N_DOF] = spring_damper(fy, d.cy, d.ks, y[YM], y[YM + N_DOF]) * d.inv_mm;
+    dy[ZM + N_DOF] = spring_damper(fz, d.cz, d.ks, y[ZM], y[ZM + N_DOF]) * d.inv_mm;
 
     // Kinematics and the governor integral.
     dy[..N_DOF].copy_from_slice(&y[N_DOF..2 * N_DOF]);
@@ -888,11 +920,11 @@ pub fn initial_state(d: &Derived<f64>) -> State<f64> {
 /// governor, which do work on the system.
 pub fn mechanical_energy(p: &Params, y: &State<f64>) -> f64 {
     use idx::*;
-    let v = |i: usize| y[i + N_DOF];
     let d = Derived::new(p);
     let j1 = CardanJoint::eval(y[THETA1], d.cos_a1, d.phi1, false);
     let j2 = CardanJoint::eval(y[THETA3], d.cos_a2, d.phi2, false);
     let j3 = CardanJoint::eval(y[THETA5], d.cos_a3, d.phi3, false);
+    let v = |i: usize| y[i + N_DOF];
     let (w2, w4, w6) = (j1.g1 * v(THETA1), j2.g1 * v(THETA3), j3.g1 * v(THETA5));
     let sq = |x: f64| x * x;
     let kinetic = 0.5

@@ -14,7 +14,7 @@ use faer::Mat;
 
 use crate::driveline::{Derived, State, N_STATE};
 use crate::period::Period;
-use crate::rk4::{rk4_step, Driveline};
+use crate::rk4::{rk4_step_f64, Driveline};
 
 /// A periodic orbit is stable when its largest multiplier (the neutral one aside) is below 1
 /// by more than this, unstable when above 1 by more; the forward-difference monodromy is
@@ -152,7 +152,7 @@ pub fn one_period(d: &Derived<f64>, period: &Period, x: &State<f64>) -> State<f6
     let mut k1 = [0.0; N_STATE];
     for k in 0..period.steps {
         let t = k as f64 * period.dt_s;
-        rk4_step(&sys, t, period.dt_s, &mut y, &mut k1);
+        rk4_step_f64(&sys, t, period.dt_s, &mut y, &mut k1);
     }
     period.unwind(&mut y);
     y

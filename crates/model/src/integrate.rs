@@ -7,7 +7,7 @@ use crate::error::ModelError;
 use crate::measures::{classify, MeasureAccumulator, Measures, Status};
 use crate::orders::{OrderAccumulator, OrderAmplitudes, OrderList, Rotation};
 use crate::params::{Params, Simulation};
-use crate::rk4::{rk4_step, state_is_sound, Driveline, OdeSystem, Ramped};
+use crate::rk4::{rk4_step_f64, state_is_sound, Driveline, OdeSystem, Ramped};
 use crate::steady::{Next, Period, RunInfo, SteadyOptions, SteadySolver};
 
 /// What one scalar simulation returns.
@@ -134,7 +134,7 @@ fn integrate_period(
     for k in 0..period.steps {
         let t = k as f64 * period.dt_s;
         let y_k = *y;
-        let aux = rk4_step(&sys, t, period.dt_s, y, &mut k1);
+        let aux = rk4_step_f64(&sys, t, period.dt_s, y, &mut k1);
         if let Some(observe) = observe.as_mut() {
             let mut seen = y_k;
             for i in [THETA1, THETA3, THETA5, THETA_P] {
@@ -284,7 +284,7 @@ fn fixed_run<S: OdeSystem<f64, N_STATE, Aux = Aux<f64>>>(
         let y_n = y;
         // The last sample needs f(t, y) only; its step would not be used.
         let aux = if n + 1 < total {
-            rk4_step(sys, t, dt, &mut y, &mut k1)
+            rk4_step_f64(sys, t, dt, &mut y, &mut k1)
         } else {
             sys.eval(t, &y, &mut k1)
         };

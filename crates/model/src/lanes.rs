@@ -19,17 +19,18 @@
 //! arithmetic, comparisons and selects (no per-lane calls into libm, no data-dependent table
 //! lookups, no per-lane branches):
 //!
-//! - [`sin_cos_kernel`]: Cody–Waite reduction by π/2 with a four-part split of π/2 (three
-//!   33-bit parts, so `k·Cᵢ` is exact for |k| < 2²⁰, plus a 53-bit tail), carried in
-//!   double-double form, then the fdlibm minimax polynomials on [−π/4, π/4] with a first-order
-//!   correction for the low word, and quadrant selection by blends.
-//! - [`atan_kernel`]: the Cephes reduction (thresholds tan(3π/8) and 0.66) and its degree-4/5
-//!   rational approximation.
+//! - [`sin_cos_kernel`]: Cody–Waite reduction by π/2 with fused multiply–adds (a three-part
+//!   split of π/2; `x − k·π/2_hi` is exact in one fused operation), carried in double-double
+//!   form, then the fdlibm minimax polynomials on [−π/4, π/4] with a first-order correction
+//!   for the low word, and quadrant selection by blends.
+//! - [`atan_kernel`] and [`atan_ratio_kernel`] (atan(u/v), one division): the Cephes reduction
+//!   (thresholds tan(3π/8) and 0.66) and its degree-4/5 rational approximation.
 //!
 //! The same generic code instantiated for `f64` gives the scalar kernels [`sin_cos_poly`],
 //! [`sin_poly`] and [`atan_poly`]; a lane of `F64x<N>` is bitwise equal to the scalar kernel
-//! evaluated on that lane (no fused multiply–add is used anywhere, and LLVM does not contract
-//! `a * b + c` without fast-math flags).
+//! evaluated on that lane: every [`Real::mul_add`] is one correctly rounded fused
+//! multiply–add on every path (`vfmadd…pd` in the lanes, `f64::mul_add` in the scalar code),
+//! and LLVM does not contract a separate `a * b + c` without fast-math flags.
 //!
 //! [`SimdWidth`] chooses the lane width at run time.
 
@@ -41,7 +42,8 @@ use crate::real::Real;
 // The elementary-function kernels live beside `Real` (which the scalar `f64` implements with
 // them); their lane instances are these same functions.
 pub use crate::real::{
-    atan_kernel, atan_poly, sin_cos_kernel, sin_cos_poly, sin_kernel, sin_poly, SIN_COS_MAX_ARG,
+    atan_kernel, atan_poly, atan_ratio_kernel, atan_small_kernel, sin_cos_kernel, sin_cos_poly,
+    sin_kernel, sin_poly, SIN_COS_MAX_ARG,
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -364,6 +366,61 @@ impl<const N: usize> Real for F64x<N> {
     fn atan(self) -> Self {
         atan_kernel(self)
     }
+    /// One fused multiply–add per lane: `vfmadd` at 8 and 4 lanes, `f64::mul_add` otherwise
+    /// (bitwise the same, each correctly rounded).
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        by_width!(N,
+            z => z::st(_mm512_fmadd_pd(z::ld(&self), z::ld(&a), z::ld(&b))),
+            y => y::st(_mm256_fmadd_pd(y::ld(&self), y::ld(&a), y::ld(&b))),
+            _ => F64x(core::array::from_fn(|i| self.0[i].mul_add(a.0[i], b.0[i]))))
+    }
+    /// [`Real::quadrant`] by the bits of `k_biased` (as `f64` does): bit 0 of k blends sin
+    /// and cos, bit 1 of k (of k + 1), shifted to the sign bit, flips the sign of sin (of cos).
+    #[inline(always)]
+    fn quadrant(k_biased: Self, s: Self, c: Self) -> (Self, Self) {
+        by_width!(N,
+        z => {
+            let k = _mm512_castpd_si512(z::ld(&k_biased));
+            let odd = _mm512_test_epi64_mask(k, _mm512_set1_epi64(1));
+            let (s, c) = (z::ld(&s), z::ld(&c));
+            let sv = _mm512_mask_blend_pd(odd, s, c);
+            let cv = _mm512_mask_blend_pd(odd, c, s);
+            let sign = _mm512_set1_epi64(i64::MIN);
+            let sin_sign = _mm512_and_si512(_mm512_slli_epi64::<62>(k), sign);
+            let k1 = _mm512_add_epi64(k, _mm512_set1_epi64(1));
+            let cos_sign = _mm512_and_si512(_mm512_slli_epi64::<62>(k1), sign);
+            (
+                z::st(_mm512_xor_pd(sv, _mm512_castsi512_pd(sin_sign))),
+                z::st(_mm512_xor_pd(cv, _mm512_castsi512_pd(cos_sign))),
+            )
+        },
+        y => {
+            let k = _mm256_castpd_si256(y::ld(&k_biased));
+            // blendv reads the sign bit: bit 0 of k moved there
+            let odd = _mm256_castsi256_pd(_mm256_slli_epi64::<63>(k));
+            let (s, c) = (y::ld(&s), y::ld(&c));
+            let sv = _mm256_blendv_pd(s, c, odd);
+            let cv = _mm256_blendv_pd(c, s, odd);
+            let sign = _mm256_set1_epi64x(i64::MIN);
+            let sin_sign = _mm256_and_si256(_mm256_slli_epi64::<62>(k), sign);
+            let k1 = _mm256_add_epi64(k, _mm256_set1_epi64x(1));
+            let cos_sign = _mm256_and_si256(_mm256_slli_epi64::<62>(k1), sign);
+            (
+                y::st(_mm256_xor_pd(sv, _mm256_castsi256_pd(sin_sign))),
+                y::st(_mm256_xor_pd(cv, _mm256_castsi256_pd(cos_sign))),
+            )
+        },
+        _ => {
+            let mut out = (F64x::splat(0.0), F64x::splat(0.0));
+            for i in 0..N {
+                let (si, ci) = crate::real::quadrant_by_bits(k_biased.0[i], s.0[i], c.0[i]);
+                out.0 .0[i] = si;
+                out.1 .0[i] = ci;
+            }
+            out
+        })
+    }
     /// Clears the sign bit of every lane, as `f64::abs`.
     #[inline(always)]
     fn abs(self) -> Self {
@@ -582,6 +639,12 @@ impl<V: Real> Real for Pair<V> {
     #[inline(always)]
     fn mask_all(m: Self::Mask) -> bool {
         V::mask_all(m.0) && V::mask_all(m.1)
+    }
+    #[inline(always)]
+    fn quadrant(k_biased: Self, s: Self, c: Self) -> (Self, Self) {
+        let (s0, c0) = V::quadrant(k_biased.0, s.0, c.0);
+        let (s1, c1) = V::quadrant(k_biased.1, s.1, c.1);
+        (Pair(s0, s1), Pair(c0, c1))
     }
 }
 
@@ -1379,7 +1442,7 @@ mod tests {
             acc[3] /= b;
             for i in 0..V::LANES {
                 let (x, y) = (a.lane(i), b.lane(i));
-                let want = [x + y, x - y, x * y, x / y, x.sqrt(), -x, x * y + x];
+                let want = [x + y, x - y, x * y, x / y, x.sqrt(), -x, x.mul_add(y, x)];
                 for (got, k) in results {
                     assert!(same(got.lane(i), want[k]), "op {k} lane {i}: {x} {y}");
                 }

@@ -6,9 +6,10 @@
 use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
 
-use crate::driveline::{idx, rhs, Derived, State, N_STATE};
+use crate::driveline::{idx, Derived, State, N_STATE};
 use crate::floquet::perturbation;
 use crate::period::Period;
+use crate::rk4::rhs_f64;
 
 /// Phase samples per period for the averaged Jacobian.
 const JACOBIAN_SAMPLES: usize = 32;
@@ -31,12 +32,12 @@ pub fn averaged_jacobian(d: &Derived<f64>, period: &Period, y0: &State<f64>) -> 
         for i in [THETA_G, THETA_L, THETA_R] {
             y[i] += gear_speed * t;
         }
-        rhs(d, t, &y, &mut f0);
+        rhs_f64(d, t, &y, &mut f0);
         for col in 0..N_STATE {
             let h = perturbation(col);
             let mut yp = y;
             yp[col] += h;
-            rhs(d, t, &yp, &mut f1);
+            rhs_f64(d, t, &yp, &mut f1);
             for row in 0..N_STATE {
                 a[(row, col)] += (f1[row] - f0[row]) / h * weight;
             }

@@ -46,10 +46,16 @@ pub trait Real:
     fn min(self, other: Self) -> Self;
     /// Lane-wise maximum (no NaN semantics are relied upon).
     fn max(self, other: Self) -> Self;
-    /// Fused or unfused `self * a + b` (implementations choose; both paths must agree to 1e-9).
+    /// `self * a + b` rounded once (a fused multiply–add), in every implementation, so that
+    /// the scalar path and every lane width give the same bits.
+    fn mul_add(self, a: Self, b: Self) -> Self;
+    /// `(sin x, cos x)` from `(s, c) = (sin r, cos r)` of the reduced argument r = x − k·π/2,
+    /// given `k_biased` = k + 1.5·2⁵² exactly (|k| < 2⁵¹): the quadrant k mod 4 chooses and
+    /// signs them. The default does it with lane arithmetic and blends; `f64` and the lane
+    /// vectors read k mod 4 from the low mantissa bits of `k_biased` (the same values).
     #[inline(always)]
-    fn mul_add(self, a: Self, b: Self) -> Self {
-        self * a + b
+    fn quadrant(k_biased: Self, s: Self, c: Self) -> (Self, Self) {
+        quadrant_by_arithmetic(k_biased, s, c)
     }
     /// Mask of lanes where `self > other`.
     fn gt(self, other: Self) -> Self::Mask;
@@ -96,6 +102,12 @@ impl Real for f64 {
     fn abs(self) -> Self {
         f64::abs(self)
     }
+    /// `f64::mul_add`: one `vfmadd` where the caller is compiled with FMA (the scalar hot
+    /// loops are, see [`has_fma`]), else the runtime's correctly rounded `fma`: the same bits.
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        f64::mul_add(self, a, b)
+    }
     #[inline(always)]
     fn min(self, other: Self) -> Self {
         if other < self {
@@ -111,6 +123,10 @@ impl Real for f64 {
         } else {
             self
         }
+    }
+    #[inline(always)]
+    fn quadrant(k_biased: Self, s: Self, c: Self) -> (Self, Self) {
+        quadrant_by_bits(k_biased, s, c)
     }
     #[inline(always)]
     fn gt(self, other: Self) -> bool {
@@ -146,6 +162,22 @@ impl Real for f64 {
     }
 }
 
+/// Whether this CPU does fused multiply–adds in hardware: the scalar hot loops then run in
+/// functions compiled with the `fma` target feature ([`crate::rk4::rk4_step_f64`],
+/// [`crate::rk4::rhs_f64`]), where each `f64` [`Real::mul_add`] is one `vfmadd`; elsewhere
+/// it is a call into the runtime's correctly rounded `fma`, the same bits far slower.
+#[inline(always)]
+pub fn has_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Elementary-function kernels, generic over `Real`
 // ---------------------------------------------------------------------------------------------
@@ -155,12 +187,11 @@ const TO_INT: f64 = 6_755_399_441_055_744.0;
 
 /// 2/π rounded to nearest.
 const FRAC_2_PI: f64 = f64::from_bits(0x3FE4_5F30_6DC9_C883);
-/// π/2 = PIO2_1 + PIO2_2 + PIO2_3 + PIO2_4 (+ 7.4e-49). The first three have 33 significant
-/// bits, so `k·PIO2_i` is exact for |k| < 2²⁰; the last is the rounded remainder.
-const PIO2_1: f64 = f64::from_bits(0x3FF9_21FB_5440_0000);
-const PIO2_2: f64 = f64::from_bits(0x3DD0_B461_1A60_0000);
-const PIO2_3: f64 = f64::from_bits(0x3BA3_198A_2E00_0000);
-const PIO2_4: f64 = f64::from_bits(0x397B_839A_2520_49C1);
+/// π/2 = PIO2_HI + PIO2_MID + PIO2_TAIL (+ 5.6e-50), each part the rounded remainder of the
+/// one before.
+const PIO2_HI: f64 = f64::from_bits(0x3FF9_21FB_5444_2D18);
+const PIO2_MID: f64 = f64::from_bits(0x3C91_A626_3314_5C07);
+const PIO2_TAIL: f64 = f64::from_bits(0xB91F_1976_B7ED_8FBC);
 
 /// Above this |x| the quadrant rounding (`TO_INT`) is no longer valid; `sin`/`cos` return NaN.
 pub const SIN_COS_MAX_ARG: f64 = 1_125_899_906_842_624.0; // 2^50
@@ -234,7 +265,7 @@ fn fast_two_sum<T: Real>(a: T, b: T) -> (T, T) {
 fn horner<T: Real, const M: usize>(z: T, c: [f64; M]) -> T {
     let mut acc = T::splat(c[0]);
     for &ci in &c[1..] {
-        acc = acc * z + T::splat(ci);
+        acc = acc.mul_add(z, T::splat(ci));
     }
     acc
 }
@@ -244,7 +275,7 @@ fn horner<T: Real, const M: usize>(z: T, c: [f64; M]) -> T {
 fn horner_monic<T: Real, const M: usize>(z: T, c: [f64; M]) -> T {
     let mut acc = z + T::splat(c[0]);
     for &ci in &c[1..] {
-        acc = acc * z + T::splat(ci);
+        acc = acc.mul_add(z, T::splat(ci));
     }
     acc
 }
@@ -256,7 +287,8 @@ fn sin_reduced<T: Real>(hi: T, lo: T, z: T) -> T {
     let v = z * hi;
     let r = horner(z, [S6, S5, S4, S3, S2]);
     let half_z = T::splat(0.5) * z;
-    hi + (v * (T::splat(S1) + z * r) + (lo - half_z * lo))
+    let low = (-half_z).mul_add(lo, lo);
+    hi + v.mul_add(z.mul_add(r, T::splat(S1)), low)
 }
 
 /// `cos(hi + lo)` for |hi| ≤ π/4, |lo| ≤ ulp(hi)/2.
@@ -269,51 +301,78 @@ fn cos_reduced<T: Real>(hi: T, lo: T, z: T) -> T {
     let one = T::splat(1.0);
     let w = one - half_z;
     let r = horner(z, [C6, C5, C4, C3, C2, C1]);
-    w + (((one - w) - half_z) + (z * (z * r) - hi * lo))
+    let small = (-hi).mul_add(lo, z * (z * r));
+    w + (((one - w) - half_z) + small)
 }
 
-/// Cody–Waite reduction: `x = k·π/2 + (hi + lo)` with `k` an integer-valued float and
-/// |hi| ≤ π/4 (slightly more where `k` rounding is inexact).
+/// Cody–Waite reduction with fused multiply–adds: `x = k·π/2 + (hi + lo)` with `k` an
+/// integer and |hi| ≤ π/4 (slightly more where the rounding of `k` is inexact). Returns
+/// `(k + 1.5·2⁵², hi, lo)`: the biased `k` carries k mod 4 in its low mantissa bits.
+///
+/// `x − k·PIO2_HI` is exact in one fused multiply–add for every |k| the kernel accepts: both
+/// terms are multiples of 2⁻⁵² (of 2⁻⁵³ when |x| < 1, where |k| ≤ 1), and the difference is
+/// below 1 in magnitude, so it fits in 53 bits. The product `k·PIO2_MID` is carried with its
+/// exact error (a second fused multiply–add), the difference in double-double; what is left
+/// out, |k|·5.6e-50 and the rounding of the tail, is below 2⁻¹⁰⁰·|hi| for |x| < 2⁵⁰.
 #[inline(always)]
 fn reduce_pio2<T: Real>(x: T) -> (T, T, T) {
-    let k = round_to_int(x * T::splat(FRAC_2_PI));
-    // Exact: k·PIO2_1 is exact for |k| < 2^20 and x − k·PIO2_1 is exact by Sterbenz's lemma
-    // (k·PIO2_1/2 ≤ x ≤ 2·k·PIO2_1 for k ≥ 1; trivially for k = 0).
-    let r0 = x - k * T::splat(PIO2_1);
-    // k·PIO2_2 and k·PIO2_3 are exact; the differences are carried exactly in double-double.
-    let (s1, e1) = two_sum(r0, -(k * T::splat(PIO2_2)));
-    let (s2, e2) = two_sum(s1, -(k * T::splat(PIO2_3)));
-    let tail = (e1 + e2) - k * T::splat(PIO2_4);
-    let (hi, lo) = fast_two_sum(s2, tail);
-    (k, hi, lo)
+    let k_biased = x.mul_add(T::splat(FRAC_2_PI), T::splat(TO_INT));
+    let k = k_biased - T::splat(TO_INT);
+    let r0 = (-k).mul_add(T::splat(PIO2_HI), x);
+    let p = k * T::splat(PIO2_MID);
+    let p_err = k.mul_add(T::splat(PIO2_MID), -p);
+    let (s, e) = two_sum(r0, -p);
+    let tail = (-k).mul_add(T::splat(PIO2_TAIL), e - p_err);
+    let (hi, lo) = fast_two_sum(s, tail);
+    (k_biased, hi, lo)
 }
 
-/// `(sin x, cos x)` by a branch-free algorithm written only with [`Real`] lane operations.
-///
-/// Accuracy (measured against std, see the tests): ≤ 1 ulp for |x| ≤ 1e5 and up to
-/// 2²⁰·π/2 ≈ 1.6e6, where the reduction is exact to about 2⁻¹⁵⁰·|x|. Beyond that the product
-/// `k·PIO2_1` rounds, and the absolute error grows like |x|·2⁻⁵⁴. Returns NaN for
-/// |x| ≥ [`SIN_COS_MAX_ARG`] (2⁵⁰) and for non-finite x. `sin(±0) = ±0`.
+/// [`Real::quadrant`] with lane arithmetic: q = k mod 4 ∈ {0, 1, 2, 3} exactly
+/// ((k − 1.5)/4 is never a half-integer), then sin: q = 0 → s, 1 → c, 2 → −s, 3 → −c;
+/// cos: q = 0 → c, 1 → −s, 2 → −c, 3 → s.
 #[inline(always)]
-pub fn sin_cos_kernel<T: Real>(x: T) -> (T, T) {
-    let valid = x.abs().lt(T::splat(SIN_COS_MAX_ARG)); // false for NaN and ±inf
-    let xv = T::select(valid, x, T::splat(f64::NAN));
-    let (k, hi, lo) = reduce_pio2(xv);
-    let z = hi * hi;
-    let s = sin_reduced(hi, lo, z);
-    let c = cos_reduced(hi, lo, z);
-
-    // q = k mod 4 ∈ {0, 1, 2, 3}, exactly: (k − 1.5)/4 is never a half-integer.
+pub fn quadrant_by_arithmetic<T: Real>(k_biased: T, s: T, c: T) -> (T, T) {
+    let k = k_biased - T::splat(TO_INT);
     let q = k - T::splat(4.0) * round_to_int((k - T::splat(1.5)) * T::splat(0.25));
-    // sin: q = 0 → s, 1 → c, 2 → −s, 3 → −c.  cos: q = 0 → c, 1 → −s, 2 → −c, 3 → s.
     let d = (q - T::splat(2.0)).abs(); // 2, 1, 0, 1
     let swap = T::mask_and(d.gt(T::splat(0.5)), d.lt(T::splat(1.5)));
     let sin_neg = q.gt(T::splat(1.5));
     let cos_neg = T::mask_and(q.gt(T::splat(0.5)), q.lt(T::splat(2.5)));
     let sv = T::select(swap, c, s);
     let cv = T::select(swap, s, c);
-    let sin = T::select(sin_neg, -sv, sv);
-    let cos = T::select(cos_neg, -cv, cv);
+    (T::select(sin_neg, -sv, sv), T::select(cos_neg, -cv, cv))
+}
+
+/// [`Real::quadrant`] of one `f64` by the bits of `k_biased`, whose mantissa holds
+/// 2⁵¹ + k, so its two low bits are k mod 4: bit 0 swaps sin and cos, bit 1 of k (of k + 1)
+/// is the sign of sin (of cos).
+#[inline(always)]
+pub fn quadrant_by_bits(k_biased: f64, s: f64, c: f64) -> (f64, f64) {
+    let k = k_biased.to_bits();
+    let (sv, cv) = if k & 1 != 0 { (c, s) } else { (s, c) };
+    let sin_sign = (k << 62) & (1 << 63);
+    let cos_sign = (k.wrapping_add(1) << 62) & (1 << 63);
+    (
+        f64::from_bits(sv.to_bits() ^ sin_sign),
+        f64::from_bits(cv.to_bits() ^ cos_sign),
+    )
+}
+
+/// `(sin x, cos x)` by a branch-free algorithm written only with [`Real`] lane operations.
+///
+/// Accuracy (measured against std, see the tests): ≤ 1 ulp; the reduction
+/// ([`reduce_pio2`]) is exact to far below an ulp of the reduced argument up to 2⁵⁰. Returns NaN for
+/// |x| ≥ [`SIN_COS_MAX_ARG`] (2⁵⁰) and for non-finite x. `sin(±0) = ±0`.
+#[inline(always)]
+pub fn sin_cos_kernel<T: Real>(x: T) -> (T, T) {
+    let valid = x.abs().lt(T::splat(SIN_COS_MAX_ARG)); // false for NaN and ±inf
+    let xv = T::select(valid, x, T::splat(f64::NAN));
+    let (k_biased, hi, lo) = reduce_pio2(xv);
+    let z = hi * hi;
+    let s = sin_reduced(hi, lo, z);
+    let c = cos_reduced(hi, lo, z);
+
+    let (sin, cos) = T::quadrant(k_biased, s, c);
     // The reduction loses the sign of a zero argument; sin(±0) = ±0.
     let sin = T::select(x.abs().le(T::splat(0.0)), x, sin);
     (sin, cos)
@@ -325,21 +384,28 @@ pub fn sin_kernel<T: Real>(x: T) -> T {
     sin_cos_kernel(x).0
 }
 
-/// Arc tangent by a branch-free algorithm written only with [`Real`] lane operations.
-///
-/// Cephes reduction: |x| > tan(3π/8) → π/2 + atan(−1/|x|); 0.66 < |x| ≤ tan(3π/8) →
-/// π/4 + atan((|x| − 1)/(|x| + 1)); otherwise atan x directly, with the rational approximation
-/// t + t·z·P(z)/Q(z). Valid for every f64: atan(±0) = ±0, atan(±inf) = ±fl(π/2), NaN → NaN.
+/// Arc tangent by a branch-free algorithm written only with [`Real`] lane operations:
+/// [`atan_ratio_kernel`]`(x, 1)`. Valid for every f64: atan(±0) = ±0, atan(±inf) = ±fl(π/2),
+/// NaN → NaN.
 #[inline(always)]
 pub fn atan_kernel<T: Real>(x: T) -> T {
-    let one = T::splat(1.0);
-    let ax = x.abs();
-    let big = ax.gt(T::splat(T3P8));
+    atan_ratio_kernel(x, T::splat(1.0))
+}
+
+/// atan(u/v) for v > 0, with one division: the Cephes reduction applied to the ratio.
+///
+/// |u| > tan(3π/8)·v → π/2 + atan(−v/|u|); 0.66·v < |u| ≤ tan(3π/8)·v →
+/// π/4 + atan((|u| − v)/(|u| + v)); otherwise atan(u/v) directly, with the rational
+/// approximation t + t·z·P(z)/Q(z). atan(±0/v) = ±0.
+#[inline(always)]
+pub fn atan_ratio_kernel<T: Real>(u: T, v: T) -> T {
+    let au = u.abs();
+    let big = au.gt(T::splat(T3P8) * v);
     // `mid` includes `big`. One division serves the three reductions; the small-argument
-    // branch keeps the sign of x.
-    let mid = ax.gt(T::splat(ATAN_MID));
-    let num = T::select(big, -one, T::select(mid, ax - one, x));
-    let den = T::select(big, ax, T::select(mid, ax + one, one));
+    // branch keeps the sign of u.
+    let mid = au.gt(T::splat(ATAN_MID) * v);
+    let num = T::select(big, -v, T::select(mid, au - v, u));
+    let den = T::select(big, au, T::select(mid, au + v, v));
     let t = num / den;
     let base = T::select(
         big,
@@ -354,12 +420,39 @@ pub fn atan_kernel<T: Real>(x: T) -> T {
     let z = t * t;
     let q = horner_monic(z, ATAN_Q);
     let p = horner(z, ATAN_P);
-    let r = t * (z * p / q) + t;
+    let r = t.mul_add(z * p / q, t);
     let reduced = base + (r + more);
     let magnitude = T::select(mid, reduced, r);
-    let signed = T::select(T::mask_and(mid, x.lt(T::splat(0.0))), -magnitude, magnitude);
+    let signed = T::select(T::mask_and(mid, u.lt(T::splat(0.0))), -magnitude, magnitude);
     // t + t·(…) turns t = −0 into +0; atan(±0) = ±0.
-    T::select(ax.le(T::splat(0.0)), x, signed)
+    T::select(au.le(T::splat(0.0)), u, signed)
+}
+
+/// Largest |t| for which [`atan_small_kernel`] is accurate to rounding (its first omitted term
+/// is below 2⁻⁶⁰·|t| there).
+pub const ATAN_SMALL_MAX: f64 = 0.12;
+
+/// (−1)ᵏ/(2k + 1), k = 8 … 1: the Taylor coefficients of (atan t − t)/t³ in powers of t²,
+/// highest first.
+const ATAN_SERIES: [f64; 8] = [
+    1.0 / 17.0,
+    -1.0 / 15.0,
+    1.0 / 13.0,
+    -1.0 / 11.0,
+    1.0 / 9.0,
+    -1.0 / 7.0,
+    1.0 / 5.0,
+    -1.0 / 3.0,
+];
+
+/// atan t for |t| ≤ [`ATAN_SMALL_MAX`]: t + t³·Σ (−1)ᵏ t²⁽ᵏ⁻¹⁾/(2k + 1), k = 1…8, no
+/// division and no reduction. The first omitted term, t¹⁹/19, is below 2⁻⁶⁰·|t| for
+/// |t| ≤ 0.12. The Cardan joints' argument stays below 0.0721 for every joint angle the
+/// model accepts (below 30°; [`crate::driveline::CardanJoint::eval`]). atan(±0) = ±0.
+#[inline(always)]
+pub fn atan_small_kernel<T: Real>(t: T) -> T {
+    let z = t * t;
+    t.mul_add(z * horner(z, ATAN_SERIES), t)
 }
 
 /// Scalar instance of [`sin_cos_kernel`]: bitwise what each lane of `F64x::sin_cos` returns.

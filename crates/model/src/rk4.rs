@@ -205,36 +205,85 @@ pub fn rk4_step<T: Real, const N: usize, S: OdeSystem<T, N>>(
             1 | 2 => (t + half, &tmp),
             _ => (t + h, &tmp),
         };
-        let aux = sys.eval(at, from, &mut k);
+        // the first stage writes into `k1` itself (no copy of it afterwards)
+        let out = if stage == 0 { &mut *k1 } else { &mut k };
+        let aux = sys.eval(at, from, out);
         match stage {
             0 => {
-                *k1 = k;
-                acc = k;
                 for i in 0..N {
-                    tmp[i] = y[i] + half * k[i];
+                    tmp[i] = half.mul_add(k1[i], y[i]);
                 }
                 first = Some(aux);
             }
             1 => {
                 for i in 0..N {
-                    acc[i] += two * k[i];
-                    tmp[i] = y[i] + half * k[i];
+                    acc[i] = two.mul_add(k[i], k1[i]);
+                    tmp[i] = half.mul_add(k[i], y[i]);
                 }
             }
             2 => {
                 for i in 0..N {
-                    acc[i] += two * k[i];
-                    tmp[i] = y[i] + h * k[i];
+                    acc[i] = two.mul_add(k[i], acc[i]);
+                    tmp[i] = h.mul_add(k[i], y[i]);
                 }
             }
             _ => {
                 for i in 0..N {
-                    y[i] += sixth * (acc[i] + k[i]);
+                    y[i] = sixth.mul_add(acc[i] + k[i], y[i]);
                 }
             }
         }
     }
     first.expect("stage 0 ran")
+}
+
+/// [`rk4_step`] on `f64`, compiled with the `fma` target feature where the CPU has it
+/// ([`crate::real::has_fma`]): the same bits either way, each fused multiply–add one
+/// instruction instead of a call. The scalar runs step with it.
+#[inline]
+pub fn rk4_step_f64<const N: usize, S: OdeSystem<f64, N>>(
+    sys: &S,
+    t: f64,
+    h: f64,
+    y: &mut [f64; N],
+    k1: &mut [f64; N],
+) -> S::Aux {
+    #[cfg(target_arch = "x86_64")]
+    if crate::real::has_fma() {
+        // SAFETY: the CPU has FMA, the one feature `fused_step` enables.
+        return unsafe { fused_step(sys, t, h, y, k1) };
+    }
+    rk4_step(sys, t, h, y, k1)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn fused_step<const N: usize, S: OdeSystem<f64, N>>(
+    sys: &S,
+    t: f64,
+    h: f64,
+    y: &mut [f64; N],
+    k1: &mut [f64; N],
+) -> S::Aux {
+    rk4_step(sys, t, h, y, k1)
+}
+
+/// [`rhs`] on `f64`, compiled with the `fma` target feature where the CPU has it (as
+/// [`rk4_step_f64`]): the scalar evaluations outside a step (the averaged Jacobian).
+#[inline]
+pub fn rhs_f64(d: &Derived<f64>, t: f64, y: &State<f64>, dy: &mut State<f64>) -> Aux<f64> {
+    #[cfg(target_arch = "x86_64")]
+    if crate::real::has_fma() {
+        // SAFETY: the CPU has FMA, the one feature `fused_rhs` enables.
+        return unsafe { fused_rhs(d, t, y, dy) };
+    }
+    rhs(d, t, y, dy)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn fused_rhs(d: &Derived<f64>, t: f64, y: &State<f64>, dy: &mut State<f64>) -> Aux<f64> {
+    rhs(d, t, y, dy)
 }
 
 /// Whether the state `y` and its derivative `dy` after a step are sound, lane by lane: every

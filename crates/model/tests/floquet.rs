@@ -298,6 +298,12 @@ impl Real for Dual {
             ..self.map(0.5 / s)
         }
     }
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        Dual {
+            v: self.v.mul_add(a.v, b.v),
+            d: std::array::from_fn(|i| self.d[i] * a.v + self.v * a.d[i] + b.d[i]),
+        }
+    }
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = <f64 as Real>::sin_cos(self.v);
         (
