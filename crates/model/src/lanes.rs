@@ -1246,6 +1246,124 @@ mod tests {
         };
     }
 
+    /// The fused reduction is exact far beyond the model's angles: random arguments up to 2⁴⁰
+    /// and the doubles nearest k·π/2 for |k| up to 2³⁸ stay within 2 ulp of std.
+    #[test]
+    fn sin_cos_far_range() {
+        let mut ws = Worst::default();
+        let mut wc = Worst::default();
+        let mut rng = Rng(0x5EED_0005);
+        let mut xs: Vec<f64> = (0..300_000).map(|_| rng.log_uniform(6.0, 12.0)).collect();
+        for _ in 0..20_000 {
+            let k = (rng.next_u64() % (1 << 38)) as f64;
+            let x = near_multiple_of_pio2(k);
+            for d in -2i64..=2 {
+                xs.push(f64::from_bits((x.to_bits() as i64 + d) as u64));
+            }
+        }
+        for x in xs {
+            let (s, c) = sin_cos_poly(x);
+            ws.add(x, s, x.sin());
+            wc.add(x, c, x.cos());
+            let (sn, cn) = sin_cos_poly(-x);
+            ws.add(-x, sn, (-x).sin());
+            wc.add(-x, cn, (-x).cos());
+        }
+        ws.report("sin, |x| <= 1e12");
+        wc.report("cos, |x| <= 1e12");
+        assert!(ws.ulp <= 2.0 && wc.ulp <= 2.0);
+    }
+
+    /// The quadrant read from the bits of k + 1.5·2⁵² is the one the lane arithmetic finds,
+    /// bitwise, for negative and positive k, at every width this CPU runs.
+    #[test]
+    fn quadrant_by_bits_equals_quadrant_by_arithmetic() {
+        use crate::real::{quadrant_by_arithmetic, quadrant_by_bits};
+        const TO_INT: f64 = 6_755_399_441_055_744.0;
+        let mut rng = Rng(0x5EED_0006);
+        for i in 0..200_000u64 {
+            let k = if i < 2_000 {
+                i as f64 - 1_000.0
+            } else {
+                (rng.next_u64() % (1 << 50)) as f64 - (1u64 << 49) as f64
+            };
+            let (s, c) = (rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0));
+            let kb = k + TO_INT;
+            let (ws, wc) = quadrant_by_arithmetic(kb, s, c);
+            let (gs, gc) = quadrant_by_bits(kb, s, c);
+            assert_eq!(
+                (gs.to_bits(), gc.to_bits()),
+                (ws.to_bits(), wc.to_bits()),
+                "k = {k}"
+            );
+        }
+        at_every_width("quadrant lanes = by arithmetic", &|w| {
+            on_lanes!(w, quadrant_lanes)
+        });
+        quadrant_lanes::<F64x<2>>();
+    }
+
+    fn quadrant_lanes<V: Lanes>() {
+        const TO_INT: f64 = 6_755_399_441_055_744.0;
+        for k0 in -40i64..40 {
+            let kb = V::from_fn(|i| (k0 + i as i64) as f64 + TO_INT);
+            let s = V::from_fn(|i| 0.1 + i as f64 * 0.01);
+            let c = V::from_fn(|i| -0.7 + i as f64 * 0.03);
+            let (gs, gc) = V::quadrant(kb, s, c);
+            for i in 0..V::LANES {
+                let want = crate::real::quadrant_by_arithmetic(kb.lane(i), s.lane(i), c.lane(i));
+                assert_eq!(
+                    gs.lane(i).to_bits(),
+                    want.0.to_bits(),
+                    "k = {}",
+                    k0 + i as i64
+                );
+                assert_eq!(
+                    gc.lane(i).to_bits(),
+                    want.1.to_bits(),
+                    "k = {}",
+                    k0 + i as i64
+                );
+            }
+        }
+    }
+
+    /// The joints' series: within 1 ulp of std over |t| ≤ ATAN_SMALL_MAX; and the
+    /// joint's argument (1 − c)·s·k/(c·k² + s²) stays below 0.0721 at every angle below 30°.
+    #[test]
+    fn atan_small_series() {
+        use crate::real::ATAN_SMALL_MAX;
+        let mut w = Worst::default();
+        for i in 0..=1_000_000 {
+            let t = ATAN_SMALL_MAX * (i as f64 / 1_000_000.0);
+            w.add(t, atan_small_kernel(t), t.atan());
+            w.add(-t, atan_small_kernel(-t), (-t).atan());
+        }
+        let mut rng = Rng(0x5EED_0007);
+        for _ in 0..200_000 {
+            let t = rng.log_uniform(-300.0, ATAN_SMALL_MAX.log10());
+            w.add(t, atan_small_kernel(t), t.atan());
+        }
+        w.report("atan series, |t| <= 0.12");
+        assert!(
+            w.ulp <= 1.0,
+            "atan series error {} ulp at {:e}",
+            w.ulp,
+            w.at
+        );
+        let c = 30f64.to_radians().cos();
+        let mut largest = 0.0f64;
+        for i in 0..100_000 {
+            let x = i as f64 * 1e-4;
+            let (s, k) = x.sin_cos();
+            largest = largest.max(((1.0 - c) * s * k / (c * k * k + s * s)).abs());
+        }
+        assert!(
+            largest <= 0.0721 && largest > 0.0719,
+            "largest argument {largest}"
+        );
+    }
+
     #[test]
     fn lanes_equal_scalar_kernel_at_every_width() {
         at_every_width("sin/cos/atan lanes = scalar kernels", &|w| {

@@ -448,7 +448,8 @@ const ATAN_SERIES: [f64; 8] = [
 /// atan t for |t| ≤ [`ATAN_SMALL_MAX`]: t + t³·Σ (−1)ᵏ t²⁽ᵏ⁻¹⁾/(2k + 1), k = 1…8, no
 /// division and no reduction. The first omitted term, t¹⁹/19, is below 2⁻⁶⁰·|t| for
 /// |t| ≤ 0.12. The Cardan joints' argument stays below 0.0721 for every joint angle the
-/// model accepts (below 30°; [`crate::driveline::CardanJoint::eval`]). atan(±0) = ±0.
+/// model accepts (below 30°; [`crate::driveline::CardanJoint::eval`]). atan(−0) is +0 (the
+/// joints add the result to θ).
 #[inline(always)]
 pub fn atan_small_kernel<T: Real>(t: T) -> T {
     let z = t * t;
