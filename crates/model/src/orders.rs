@@ -360,11 +360,11 @@ impl<T: Real> OrderAccumulator<T> {
         for j in 0..rot.n {
             let (c, s) = (self.cos[j], self.sin[j]);
             for (k, v) in values.iter().enumerate() {
-                self.re[k][j] += *v * c;
-                self.im[k][j] += *v * s;
+                self.re[k][j] = v.mul_add(c, self.re[k][j]);
+                self.im[k][j] = v.mul_add(s, self.im[k][j]);
             }
-            self.cos[j] = c * rot.cos[j] - s * rot.sin[j];
-            self.sin[j] = s * rot.cos[j] + c * rot.sin[j];
+            self.cos[j] = c.mul_add(rot.cos[j], -(s * rot.sin[j]));
+            self.sin[j] = s.mul_add(rot.cos[j], c * rot.sin[j]);
         }
         self.samples += T::splat(1.0);
     }
