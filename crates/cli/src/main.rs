@@ -76,7 +76,8 @@ enum Command {
     },
     /// Optimise design variables with a genetic algorithm (the paper's GA or NSGA-II).
     Optimize(commands::optimize::OptimizeArgs),
-    /// Throughput of the batch integrator against the scalar reference [set-steps/s].
+    /// Throughput of the batch integrator against the scalar reference [set-steps/s] and the
+    /// machine's measured FMA peak [GFLOP/s].
     Bench(commands::bench::BenchArgs),
     /// Sobol indices (first order, total) with bootstrap intervals of a Saltelli sweep dataset.
     Sensitivity(commands::sensitivity::SensitivityArgs),

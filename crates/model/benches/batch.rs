@@ -10,6 +10,12 @@
 //!   `DRIVESWEEP_SIMD=avx2|avx2x8|scalar`), [`SIM_STEPS`] RK4 steps per set, all in the measurement
 //!   window; throughput in set-steps. `scalar_reference/1` is `run_scalar` on one set.
 //!
+//! - `peak/fma_<simd>`: the machine's FMA peak on one thread, [`PEAK_ITERS`] steps of
+//!   `bench_support::fma_peak`'s 12 independent fused multiply–add chains per iteration at
+//!   each width this CPU runs (`fma_scalar`, `fma_avx2`, `fma_avx2x8`, `fma_avx512`);
+//!   throughput in flops (an FMA is 2 per lane), the ceiling the `rhs/*` and `simulate/*`
+//!   figures are read against (`sweep bench` measures it on every thread).
+//!
 //! - `steady/*`: the periodic steady state, search and window: one default point on the
 //!   scalar path, 64 points across the main job's damping corners on the batch path (2
 //!   threads); throughput in points.
@@ -24,7 +30,7 @@ use criterion::{
     criterion_group, criterion_main, BenchmarkId, Criterion, SamplingMode, Throughput,
 };
 use drivesweep_model::batch::{simulate_validated, validate_batch, BatchOptions, Setting};
-use drivesweep_model::bench_support::{rhs_lane_evals, EVAL_DT_S};
+use drivesweep_model::bench_support::{fma_peak, rhs_lane_evals, EVAL_DT_S};
 use drivesweep_model::integrate::run_scalar;
 use drivesweep_model::lanes::SimdWidth;
 use drivesweep_model::{initial_state, rhs, Derived, Params, Simulation, N_STATE};
@@ -39,6 +45,9 @@ const SIM_STEPS: u64 = 200;
 const SIM_SIZES: [usize; 4] = [1, 64, 1_024, 16_384];
 /// Rayon thread counts of the `simulate` benchmarks.
 const SIM_THREADS: [usize; 2] = [1, 2];
+/// Steps of the FMA chains per iteration of the `peak` benchmarks (25 Mflop at AVX-512, about
+/// 0.3 ms there).
+const PEAK_ITERS: u64 = 1 << 17;
 
 /// The benchmark's sets: the paper's validation case at 1000–4500 rpm and 30–100 N·m.
 fn bench_sets() -> Vec<Params> {
@@ -92,6 +101,20 @@ fn rhs_evaluations(c: &mut Criterion) {
     for simd in widths() {
         group.bench_function(simd.name(), |b| {
             b.iter(|| rhs_lane_evals(&derived, RHS_EVALS, simd).expect("a width this CPU has"))
+        });
+    }
+    group.finish();
+}
+
+/// The FMA peak of one thread at every width this CPU runs; throughput in flops.
+fn fma_peaks(c: &mut Criterion) {
+    let mut group = c.benchmark_group("peak");
+    for simd in SimdWidth::all_here() {
+        // flops of one chain step, from the kernel's own count
+        let per_iter = fma_peak(1, simd).expect("a width this CPU has").flops;
+        group.throughput(Throughput::Elements(per_iter * PEAK_ITERS));
+        group.bench_function(format!("fma_{}", simd.name()), |b| {
+            b.iter(|| fma_peak(black_box(PEAK_ITERS), simd).expect("a width this CPU has"))
         });
     }
     group.finish();
@@ -177,6 +200,6 @@ criterion_group! {
         .sample_size(10)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(3));
-    targets = rhs_evaluations, simulations, steady_states
+    targets = rhs_evaluations, fma_peaks, simulations, steady_states
 }
 criterion_main!(benches);

@@ -138,10 +138,12 @@ pub struct PeakRun {
     pub checksum: f64,
 }
 
-/// Start value of chain `chain`, lane `lane` of [`fma_peak`]: 1 + (8·chain + lane)/128, a
-/// different value in every lane, so the checksum depends on every chain's every step.
+/// Start value of chain `chain`, lane `lane` of [`fma_peak`]: 1 + (8·chain + lane + 1)/128, a
+/// different value in every lane, so the checksum depends on every chain's every step. None
+/// is 1, the step's fixed point in floating point (fma(1, A, B) = 1): the compiler would see
+/// a chain that starts there as a constant and drop it.
 pub fn peak_start(chain: usize, lane: usize) -> f64 {
-    1.0 + (8 * chain + lane) as f64 / 128.0
+    1.0 + (8 * chain + lane + 1) as f64 / 128.0
 }
 
 /// Runs `iters` steps of [`PEAK_CHAINS`] independent fused multiply–add chains at the width
@@ -152,8 +154,9 @@ pub fn peak_start(chain: usize, lane: usize) -> f64 {
 /// Per chain and lane the step is x ← x·[`PEAK_A`] + [`PEAK_B`], from [`peak_start`]:
 /// `_mm512_fmadd_pd` under `avx512f` for [`SimdWidth::Avx512`], `_mm256_fmadd_pd` under
 /// `avx2,fma` for [`SimdWidth::Avx2`] and [`SimdWidth::Avx2x8`], and `f64::mul_add` for
-/// [`SimdWidth::Scalar`] (compiled without target features: on x86-64 a call into the C
-/// library's `fma`, which is the scalar path's own baseline code).
+/// [`SimdWidth::Scalar`]: under `fma` where the CPU has it (one scalar `vfmadd` each), else
+/// compiled for the baseline, where x86-64 makes it a call into the C library's `fma`
+/// (measured 15× slower than the instruction, no peak of anything).
 ///
 /// Returns `None`, doing nothing, when this CPU cannot run `simd` (`!simd.runs_here()`).
 pub fn fma_peak(iters: u64, simd: SimdWidth) -> Option<PeakRun> {
@@ -173,6 +176,12 @@ pub fn fma_peak(iters: u64, simd: SimdWidth) -> Option<PeakRun> {
             // above: the CPU has avx2 and fma, the features `peak_avx2` enables.
             (4, unsafe { peak_avx2(iters) })
         }
+        #[cfg(target_arch = "x86_64")]
+        SimdWidth::Scalar if std::is_x86_feature_detected!("fma") => {
+            // SAFETY: the CPU has fma (detected just above), the feature `peak_scalar_fma`
+            // enables.
+            (1, unsafe { peak_scalar_fma(iters) })
+        }
         _ => (1, peak_scalar(iters)),
     };
     let fmas = iters.saturating_mul((PEAK_CHAINS * lanes) as u64);
@@ -183,7 +192,9 @@ pub fn fma_peak(iters: u64, simd: SimdWidth) -> Option<PeakRun> {
     })
 }
 
-/// [`fma_peak`]'s chains in plain `f64`.
+/// [`fma_peak`]'s chains in plain `f64` (inlined into [`peak_scalar_fma`], so compiled there
+/// with its features).
+#[inline(always)]
 fn peak_scalar(iters: u64) -> f64 {
     let mut x: [f64; PEAK_CHAINS] = std::array::from_fn(|c| peak_start(c, 0));
     for _ in 0..iters {
@@ -192,6 +203,13 @@ fn peak_scalar(iters: u64) -> f64 {
         }
     }
     x.iter().sum()
+}
+
+/// [`peak_scalar`] with `f64::mul_add` one scalar FMA instruction.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn peak_scalar_fma(iters: u64) -> f64 {
+    peak_scalar(iters)
 }
 
 /// The start values of [`fma_peak`]'s chains, `LANES` lanes each, chain after chain.
@@ -620,7 +638,7 @@ mod tests {
             let (mut reference, mut start) = (0.0, 0.0);
             for c in 0..PEAK_CHAINS {
                 for l in 0..lanes {
-                    let mut x = 1.0 + (8 * c + l) as f64 / 128.0;
+                    let mut x = 1.0 + (8 * c + l + 1) as f64 / 128.0;
                     start += x;
                     for _ in 0..iters {
                         x = x.mul_add(PEAK_A, PEAK_B);
@@ -644,8 +662,14 @@ mod tests {
         crate::lanes::announce(&format!("fma peak kernels: {}", SimdWidth::report(&ran)));
         let none = fma_peak(0, SimdWidth::Scalar).expect("scalar runs everywhere");
         assert_eq!(none.flops, 0);
-        let starts: f64 = (0..PEAK_CHAINS).map(|c| 1.0 + (8 * c) as f64 / 128.0).sum();
+        let starts: f64 = (0..PEAK_CHAINS)
+            .map(|c| 1.0 + (8 * c + 1) as f64 / 128.0)
+            .sum();
         assert_eq!(none.checksum, starts);
+        // the baseline scalar form (the one of CPUs without fma) does the same steps
+        let plain = peak_scalar(iters);
+        let fused = fma_peak(iters, SimdWidth::Scalar).expect("scalar runs everywhere");
+        assert_eq!(plain, fused.checksum);
         // a long run stays finite (the chains contract towards 1)
         let long = fma_peak(1 << 16, SimdWidth::detect()).expect("the detected width runs");
         let per_value = long.checksum / (PEAK_CHAINS * long.lanes) as f64;

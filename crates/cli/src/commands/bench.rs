@@ -1,4 +1,5 @@
-//! `sweep bench`: throughput of the batch integrator against the scalar reference.
+//! `sweep bench`: throughput of the batch integrator against the scalar reference and
+//! against the machine's measured FMA peak.
 
 use std::io::Write;
 
@@ -44,8 +45,8 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
         )?;
         writeln!(
             out,
-            "  batch  path: {:>6} sets  {:>12.0} set-steps/s",
-            f.sets, f.batch_set_steps_per_s
+            "  batch  path: {:>6} sets  {:>12.0} set-steps/s  {:>8.1} GFLOP/s",
+            f.sets, f.batch_set_steps_per_s, f.batch_gflop_s
         )?;
         writeln!(
             out,
@@ -56,6 +57,17 @@ pub fn bench(args: &BenchArgs) -> anyhow::Result<()> {
             out,
             "  speed-up {:.1}×",
             f.batch_set_steps_per_s / f.scalar_set_steps_per_s
+        )?;
+        writeln!(
+            out,
+            "  peak: {:.1} GFLOP/s measured (fused multiply-adds, 2 flops each, on the same {} thread(s) at the same SIMD width)",
+            f.peak_gflop_s, f.threads
+        )?;
+        writeln!(
+            out,
+            "  batch path at {:.1} % of peak ({} flops per set-step, counted from the code, an FMA as 2)",
+            100.0 * f.fraction_of_peak,
+            f.flops_per_set_step
         )?;
     }
     Ok(())

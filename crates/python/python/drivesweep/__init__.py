@@ -214,6 +214,9 @@ def load(dir: str | os.PathLike[str]) -> Any:
 def bench(sets: int = 4096, steps: int = 2000, threads: int | None = None) -> dict[str, Any]:
     """``sweep bench --json``'s figures, measured in this process: the batch integrator's
     and the scalar reference's throughput [set-steps/s] on the default model in the fixed
-    mode, ``steps`` RK4 steps per set."""
+    mode, ``steps`` RK4 steps per set; the machine's FMA peak on the same threads
+    (``peak_gflop_s`` [GFLOP/s], an FMA two flops), the flops of one set-step counted from the
+    code (``flops_per_set_step``), the batch path's ``batch_gflop_s`` [GFLOP/s] and its
+    ``fraction_of_peak``."""
     return json.loads(_drivesweep.bench_json(sets, steps, threads))
 
