@@ -183,3 +183,70 @@ pub fn measure_peak(pool: &rayon::ThreadPool, simd: SimdWidth) -> anyhow::Result
     }
     Ok(best)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The new figures follow from the measured ones and the count (each computed here from
+    /// its definition), the JSON keeps every key of before beside the new ones, and the peak
+    /// is a real rate: positive, and above the scalar width's wherever wider registers run.
+    #[test]
+    fn figures_hold_together_and_the_json_keeps_its_keys() {
+        let f = measure(16, 20, 1).expect("a valid benchmark");
+        assert!(f.peak_gflop_s.is_finite() && f.peak_gflop_s > 0.0, "{f:?}");
+        assert_eq!(f.flops_per_set_step, flops_per_set_step().flops());
+        let achieved = f.flops_per_set_step as f64 * f.batch_set_steps_per_s / 1e9;
+        assert!(
+            (f.batch_gflop_s - achieved).abs() <= 1e-12 * achieved,
+            "{f:?}"
+        );
+        let fraction = achieved / f.peak_gflop_s;
+        assert!(
+            (f.fraction_of_peak - fraction).abs() <= 1e-12 * fraction,
+            "{f:?}"
+        );
+        let j = f.to_json();
+        let keys: Vec<&str> = j
+            .as_object()
+            .expect("an object")
+            .keys()
+            .map(|k| k.as_str())
+            .collect();
+        let before = [
+            "simd_width",
+            "simd",
+            "threads",
+            "sets",
+            "steps",
+            "batch_set_steps_per_s",
+            "scalar_set_steps_per_s",
+            "scalar_sets",
+            "speedup",
+        ];
+        let new = [
+            "peak_gflop_s",
+            "flops_per_set_step",
+            "batch_gflop_s",
+            "fraction_of_peak",
+        ];
+        assert_eq!(keys, [&before[..], &new[..]].concat());
+        assert_eq!(j["flops_per_set_step"], f.flops_per_set_step);
+
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .expect("a pool");
+        let scalar = measure_peak(&pool, SimdWidth::Scalar).expect("scalar runs everywhere");
+        let widest = SimdWidth::detect_hardware();
+        if widest != SimdWidth::Scalar {
+            // 4 or 8 lanes an FMA against 1: a margin no load on the machine closes
+            let wide = measure_peak(&pool, widest).expect("the hardware's width runs");
+            assert!(
+                wide > 1.5 * scalar,
+                "{}: {wide} vs scalar {scalar}",
+                widest.name()
+            );
+        }
+    }
+}
