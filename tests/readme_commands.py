@@ -57,6 +57,9 @@ SKIPPED = {
         "block imports it)"
     ),
     "python3 -m drivesweep.bench": ".ci/run runs it after the package's tests",
+    "python3 tools/peers/numba_peer.py target/release/sweep": (
+        ".ci/run runs it in a step of its own, after installing numba, on 256 sets"
+    ),
     "cargo test --workspace --release": ".ci/run runs it as its first check",
     "cargo bench -p drivesweep-model": (
         "criterion's full measurement takes minutes; the README's test command runs every "
