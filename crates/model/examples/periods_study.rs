@@ -47,7 +47,7 @@ fn search(
     let y0 = initial_state(d);
     let t = std::time::Instant::now();
     let mut solver = SteadySolver::new(d, per, &y0, opts);
-    eprintln!("preconditioner {:?}", t.elapsed());
+    eprintln!("preconditioner and start {:?}", t.elapsed());
     let mut x = solver.window_start();
     loop {
         let mut y = x;
@@ -197,6 +197,18 @@ fn main() {
     case.validate().unwrap();
     let d = Derived::new(&case.params);
     let per = Period::of(&case.params, case.simulation.dt_s).unwrap();
+    if std::env::var("HBONLY").is_ok() {
+        let y0 = initial_state(&d);
+        let a = drivesweep_model::steady::averaged_jacobian(&d, &per, &y0);
+        let t = std::time::Instant::now();
+        for _ in 0..200 {
+            std::hint::black_box(drivesweep_model::precondition::harmonic::harmonic_start(
+                &d, &per, &y0, &a,
+            ));
+        }
+        println!("harmonic start {:?}", t.elapsed() / 200);
+        return;
+    }
     let tight = SteadyOptions {
         tol: 1e-13,
         max_settle_periods: 200,
@@ -286,7 +298,12 @@ fn main() {
             period(&d, &per, &mut y);
         }
         let tp = t.elapsed() / reps;
-        println!("jacobian {tj:?} (1056 rhs alone {tr:?}), expm {te:?}, inverse {ti:?}; one scalar period {tp:?}");
+        let t = std::time::Instant::now();
+        for _ in 0..reps {
+            let _ = drivesweep_model::precondition::harmonic::harmonic_start(&d, &per, &y0, &a);
+        }
+        let th = t.elapsed() / reps;
+        println!("jacobian {tj:?} (1056 rhs alone {tr:?}), expm {te:?}, inverse {ti:?}, harmonic start {th:?}; one scalar period {tp:?}");
         return;
     }
     if std::env::var("MONO").is_ok() {

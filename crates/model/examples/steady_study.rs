@@ -121,8 +121,8 @@ fn main() {
     let y0 = initial_state(&d);
     let t = std::time::Instant::now();
     let mut solver = SteadySolver::new(&d, &per, &y0, opts);
-    eprintln!("preconditioner {:?}", t.elapsed());
-    let mut x = y0;
+    eprintln!("preconditioner and start {:?}", t.elapsed());
+    let mut x = solver.window_start();
     loop {
         let mut y = x;
         let m = period_measures(&d, &per, &mut y);

@@ -631,8 +631,14 @@ impl Queue<'_> {
         self.next_point += 1;
         sets[i].write_lane(&mut g.d, |slot, v| slot.set_lane(l, v));
         let y0 = initial_state(&sets[i]);
-        let start = self.starts.get(i).copied().flatten().unwrap_or(y0);
-        g.set_state_lane(l, &start);
+        // a continued start, or the solver's own (the harmonic-balance orbit, or y0)
+        let solver = match self.starts.get(i).copied().flatten() {
+            Some(start) => {
+                SteadySolver::continued(&sets[i], &periods[i], &y0, *self.options, &start)
+            }
+            None => SteadySolver::new(&sets[i], &periods[i], &y0, *self.options),
+        };
+        g.set_state_lane(l, &solver.window_start());
         g.dt.set_lane(l, periods[i].dt_s);
         write_rotation(
             &mut g.rot,
@@ -641,9 +647,7 @@ impl Queue<'_> {
         );
         *lane = LaneWork {
             point: Some(i),
-            solver: Some(
-                SteadySolver::new(&sets[i], &periods[i], &y0, *self.options).starting_at(&start),
-            ),
+            solver: Some(solver),
             steps: periods[i].steps,
             k: 0,
             window_left: 0,

@@ -173,7 +173,8 @@ pub fn run_periodic(
     let rot = orders.rotation(d, period.dt_s);
     let y0 = initial_state(d);
     let mut solver = SteadySolver::new(d, period, &y0, *options);
-    let mut x = y0;
+    // the search's own start (the harmonic-balance orbit, or y0)
+    let mut x = solver.window_start();
     let mut steps = 0u64;
 
     let diverged = |solver: &SteadySolver, steps: u64, y: State<f64>| Outcome {

@@ -1,7 +1,10 @@
 //! The preconditioner of the steady-state search (docs/model.md §7b): the monodromy matrix
 //! M̃ = exp(Ā·T_p) of the driveline linearised about its rigid rotation (Ā the Jacobian of
 //! [`rhs`] averaged over one period), and (I − M̃)⁻¹ with the conservation of η + θ1 in the
-//! row of η.
+//! row of η; and the search's start by harmonic balance ([`harmonic`]), from an Ā of fewer
+//! phases.
+
+pub mod harmonic;
 
 use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
@@ -10,19 +13,38 @@ use crate::driveline::{idx, rhs, Derived, State, N_STATE};
 use crate::floquet::perturbation;
 use crate::period::Period;
 
-/// Phase samples per period for the averaged Jacobian.
+/// Phase samples per period for the averaged Jacobian of a search that starts at the initial
+/// condition of §7 (where the harmonic-balance start does not hold).
 const JACOBIAN_SAMPLES: usize = 32;
+
+/// Phase samples per shaft revolution for the averaged Jacobian of a search with a
+/// harmonic-balance start (8·q a period). They average every harmonic of the Jacobian below
+/// order 8 exactly (the Cardan orders 2, 4, 6, the mesh order 10 and its sidebands); 8, 16,
+/// 32, 64 and 200 phases give the same contraction of the search to four digits at the
+/// defaults and at shaft damping 0.005 (the spectrum of I − (I − M̃)⁻¹·(I − M) against the
+/// true monodromy M; `examples/periods_study.rs`, `MONO=1`), at a quarter of the cost.
+const START_JACOBIAN_SAMPLES_PER_REVOLUTION: usize = 8;
 
 /// Ā: the Jacobian ∂f/∂y of [`rhs`], averaged over one period along the rigid rotation from `y0`
 /// (the initial condition), by forward differences.
 pub fn averaged_jacobian(d: &Derived<f64>, period: &Period, y0: &State<f64>) -> Mat<f64> {
+    averaged_jacobian_of(d, period, y0, JACOBIAN_SAMPLES)
+}
+
+/// [`averaged_jacobian`] over `samples` phases.
+fn averaged_jacobian_of(
+    d: &Derived<f64>,
+    period: &Period,
+    y0: &State<f64>,
+    samples: usize,
+) -> Mat<f64> {
     use idx::*;
     let mut a = Mat::<f64>::zeros(N_STATE, N_STATE);
     let mut f0 = [0.0; N_STATE];
     let mut f1 = [0.0; N_STATE];
     let gear_speed = d.omega * d.lambda_p / d.lambda_g;
-    let weight = 1.0 / JACOBIAN_SAMPLES as f64;
-    for j in 0..JACOBIAN_SAMPLES {
+    let weight = 1.0 / samples as f64;
+    for j in 0..samples {
         let t = period.period_s * j as f64 * weight;
         let mut y = *y0;
         for i in [THETA1, THETA3, THETA5, THETA_P] {
@@ -87,8 +109,30 @@ impl Preconditioner {
     /// Builds the preconditioner of one parameter set from its linearisation.
     pub fn new(d: &Derived<f64>, period: &Period, y0: &State<f64>) -> Self {
         let a = averaged_jacobian(d, period, y0);
-        let m = expm(&(&a * faer::Scale(period.period_s)));
+        Self::of_jacobian(&a, period)
+    }
+
+    /// The preconditioner of the averaged Jacobian `a`: (I − exp(a·T_p))⁻¹, η row replaced.
+    pub fn of_jacobian(a: &Mat<f64>, period: &Period) -> Self {
+        let m = expm(&(a * faer::Scale(period.period_s)));
         Self::of_monodromy(&m)
+    }
+
+    /// The preconditioner and the harmonic-balance start of the search ([`harmonic`]), both
+    /// from the averaged Jacobian of 8 phases a revolution; where that start does not hold
+    /// (`None`), the preconditioner of [`Preconditioner::new`] (32 phases), so that such a
+    /// search takes its former path bit for bit.
+    pub fn with_start(
+        d: &Derived<f64>,
+        period: &Period,
+        y0: &State<f64>,
+    ) -> (Self, Option<State<f64>>) {
+        let samples = START_JACOBIAN_SAMPLES_PER_REVOLUTION * period.revolutions as usize;
+        let a = averaged_jacobian_of(d, period, y0, samples);
+        match harmonic::harmonic_start(d, period, y0, &a) {
+            Some(start) => (Self::of_jacobian(&a, period), Some(start)),
+            None => (Self::new(d, period, y0), None),
+        }
     }
 
     /// (I − M)⁻¹ of a monodromy matrix `m` (N_STATE × N_STATE), with the row of η replaced

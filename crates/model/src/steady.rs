@@ -300,6 +300,10 @@ const MIN_LAMBDA: f64 = 1.0 / 16.0;
 /// weighted residual norm (about 1e-5 rad, 1e-8 m) \[-\].
 const TRUSTED_BASE_NORM: f64 = 10.0;
 
+/// With two windows only, the Newton-type estimate is trusted once the second residual is at
+/// most 1/this of the first (harmonic-balance starts cut it 100- to 1000-fold) \[-\].
+const EARLY_CONTRACTION: f64 = 16.0;
+
 /// Windows of history the estimates look back over.
 const HISTORY: usize = 256;
 
@@ -311,13 +315,34 @@ fn push_capped(v: &mut Vec<f64>, x: f64) {
 }
 
 impl SteadySolver {
-    /// A solver for the point `d`, starting at `y0` (the initial condition of §7).
+    /// A solver for the point `d` whose initial condition of §7 is `y0`: its preconditioner is
+    /// built about `y0`, and its search starts at the harmonic-balance orbit of the averaged
+    /// model ([`crate::precondition::harmonic`]), or at `y0` where that does not converge.
+    /// The first period is integrated from [`SteadySolver::window_start`].
     pub fn new(d: &Derived<f64>, period: &Period, y0: &State<f64>, options: SteadyOptions) -> Self {
+        let (pre, start) = Preconditioner::with_start(d, period, y0);
+        Self::with(pre, start.unwrap_or(*y0), options, d.omega)
+    }
+
+    /// A solver for the point `d` (preconditioner about its initial condition `y0`) whose
+    /// search starts from `start`, a neighbour's continued orbit (docs/model.md §7e), with no
+    /// harmonic-balance start.
+    pub fn continued(
+        d: &Derived<f64>,
+        period: &Period,
+        y0: &State<f64>,
+        options: SteadyOptions,
+        start: &State<f64>,
+    ) -> Self {
+        Self::with(Preconditioner::new(d, period, y0), *start, options, d.omega)
+    }
+
+    fn with(pre: Preconditioner, x: State<f64>, options: SteadyOptions, omega: f64) -> Self {
         Self {
-            pre: Preconditioner::new(d, period, y0),
+            pre,
             options,
             phase: Phase::Newton { exact: false },
-            x: *y0,
+            x,
             prev: None,
             changes: Vec::new(),
             steps: Vec::new(),
@@ -331,7 +356,7 @@ impl SteadySolver {
             floquet: None,
             verdict: None,
             attractor: false,
-            omega: d.omega,
+            omega,
             fallback: None,
             sections: Sections::default(),
             plain_periods: 0,
@@ -348,7 +373,8 @@ impl SteadySolver {
     /// The solver of [`SteadySolver::new`] (its preconditioner built about the initial
     /// condition `y0` of §7) whose search starts from `start` instead: a neighbour's continued
     /// orbit (docs/model.md §7e), whose teeth may be apart at t = 0 where the rigid rotation
-    /// from `y0` keeps them in contact.
+    /// from `y0` keeps them in contact. [`SteadySolver::continued`] does the same without
+    /// computing the harmonic-balance start first.
     pub fn starting_at(mut self, start: &State<f64>) -> Self {
         self.x = *start;
         self
@@ -921,23 +947,37 @@ impl SteadySolver {
     }
 
     /// The estimate of a Newton-type search (docs/model.md §7b): trusted once the last two
-    /// residuals each shrank by half (or lie at rounding level), so that the distance to the
-    /// orbit is at most twice the latest step; then the larger of the measures' own estimate
-    /// and that distance mapped to the measures by their observed sensitivity.
+    /// residuals each shrank by half (or lie at rounding level), or, with only two windows, once
+    /// the second residual is at most 1/[`EARLY_CONTRACTION`] of the first, so that the
+    /// distance to the orbit is at most twice the latest step and the measures' errors shrink
+    /// from window to window (by half; with two windows, by a third, and the one change counts
+    /// twice); then the larger of the measures' own estimate and that distance mapped to the
+    /// measures by their observed sensitivity.
     fn newton_estimate(&self) -> f64 {
         let k = self.residuals.len();
-        if k < 3 {
+        if k < 2 {
             return f64::INFINITY;
         }
-        let r = &self.residuals[k - 3..];
         let shrank = |a: f64, b: f64| b <= 0.5 * a || b <= RESIDUAL_FLOOR;
-        if !(shrank(r[0], r[1]) && shrank(r[1], r[2])) {
+        let r = &self.residuals[k.saturating_sub(3)..];
+        let trusted = if k == 2 {
+            r[1] * EARLY_CONTRACTION <= r[0] || r[1] <= RESIDUAL_FLOOR
+        } else {
+            shrank(r[0], r[1]) && shrank(r[1], r[2])
+        };
+        if !trusted {
             return f64::INFINITY;
         }
         let (s1, s2) = (self.steps[k - 2], self.steps[k - 1]);
         let c = self.changes.len();
         let (before, last) = (self.changes[c - 2], self.changes[c - 1]);
-        let mut by_measures = estimate([before, last]);
+        let mut by_measures = if k == 2 {
+            // one change only: the later window's error e2 against the earlier one's e1 is
+            // assumed to be at most 2/3 of it, so that d ≥ e1 − e2 ≥ e2/2
+            2.0 * last
+        } else {
+            estimate([before, last])
+        };
         if by_measures.is_infinite() && s1 <= RESIDUAL_FLOOR && s2 <= RESIDUAL_FLOOR {
             // at rounding level the changes no longer contract: each bounds the error
             by_measures = before.max(last);
