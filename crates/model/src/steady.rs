@@ -18,6 +18,10 @@
 //! whatever the damping: a few periods instead of a thousand. M̃ is only a preconditioner;
 //! every answer is the fixed point of the true map P, checked on the true map.
 //!
+//! The search starts at the periodic orbit of harmonic balance with the same Ā as its operator
+//! ([`crate::precondition::harmonic`]), whose first window is usually within steady_tol
+//! already, and at the initial condition of §7 where the averaged model does not hold there.
+//!
 //! η + θ1 is conserved (η' = Ω − θ1'), so P − I is singular along the family of orbits that
 //! differ by the phase between the motor and the shafts; the steps keep η + θ1 at its initial
 //! value, which selects the orbit reached from the initial condition of §7.
@@ -32,7 +36,8 @@
 //! **When a point is settled.** `steady_error` bounds the relative error of the measures
 //! (contact fractions aside) from the measures' changes between windows and, separately,
 //! from the state: the distance to the orbit (twice the latest Newton step once two residuals
-//! have halved, or the residual envelope over 1 − its contraction in plain settling) mapped to
+//! have halved, or after two windows once the residual fell 16-fold, or the residual envelope
+//! over 1 − its contraction in plain settling) mapped to
 //! the measures by their observed sensitivity; the larger counts (docs/model.md §7b). A point
 //! that never settles ends with the measures of its last window, never an average.
 
