@@ -273,8 +273,7 @@ fn a_full_stdout_is_still_an_error() {
 
 #[test]
 fn plan_counts_the_periodic_cost_on_the_designs_own_points_quickly() {
-    // the estimate assumed 8 periods (32000 steps) a point; these points take 2 (8000: the
-    // harmonic-balance start's first window and the one that confirms it)
+    // the estimate assumed 8 periods (32000 steps) a point; these points take 5 (20000)
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write(tmp.path(), "small.yaml", SMALL);
     let text = ok(&sweep(&["plan", s(&cfg)]));
@@ -284,7 +283,7 @@ fn plan_counts_the_periodic_cost_on_the_designs_own_points_quickly() {
         .and_then(|t| t.split_whitespace().next())
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("no cost line: {text}"));
-    assert!((6_000.0..=14_000.0).contains(&cost), "{cost}: {text}");
+    assert!((16_000.0..=26_000.0).contains(&cost), "{cost}: {text}");
     assert!(text.contains("counted on 6 points"), "{text}");
     // a big design is planned as quickly as a small one: the calibration samples it
     let big = SMALL.replace(

@@ -214,6 +214,7 @@ fn main() {
         max_settle_periods: 200,
         window_periods: 1,
         floquet: false,
+        harmonic_start: true,
     };
     let orbit = search(&d, &per, tight, |_, _, _, _, _| {});
     let mut y = orbit;

@@ -117,6 +117,7 @@ fn main() {
             .unwrap_or(60),
         window_periods: 1,
         floquet: false,
+        harmonic_start: std::env::var("HB").is_ok_and(|v| v == "1"),
     };
     let y0 = initial_state(&d);
     let t = std::time::Instant::now();

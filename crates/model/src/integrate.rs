@@ -1,5 +1,5 @@
 //! The scalar reference simulation of one parameter set: the driveline's [`rhs`](crate::rhs) stepped by
-//! [`rk4_step`] ([`crate::rk4`]), on the periodic steady state ([`crate::steady`]) or in the
+//! [`rk4_step`](crate::rk4::rk4_step) ([`crate::rk4`]), on the periodic steady state ([`crate::steady`]) or in the
 //! fixed mode, feeding the window's samples to the measures.
 
 use crate::driveline::{initial_state, Aux, Derived, State, N_STATE};

@@ -361,7 +361,7 @@ pub fn quadrant_by_bits(k_biased: f64, s: f64, c: f64) -> (f64, f64) {
 /// `(sin x, cos x)` by a branch-free algorithm written only with [`Real`] lane operations.
 ///
 /// Accuracy (measured against std, see the tests): ≤ 1 ulp; the reduction
-/// ([`reduce_pio2`]) is exact to far below an ulp of the reduced argument up to 2⁵⁰. Returns NaN for
+/// (`reduce_pio2`) is exact to far below an ulp of the reduced argument up to 2⁵⁰. Returns NaN for
 /// |x| ≥ [`SIN_COS_MAX_ARG`] (2⁵⁰) and for non-finite x. `sin(±0) = ±0`.
 #[inline(always)]
 pub fn sin_cos_kernel<T: Real>(x: T) -> (T, T) {

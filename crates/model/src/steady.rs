@@ -18,9 +18,10 @@
 //! whatever the damping: a few periods instead of a thousand. M̃ is only a preconditioner;
 //! every answer is the fixed point of the true map P, checked on the true map.
 //!
-//! The search starts at the periodic orbit of harmonic balance with the same Ā as its operator
-//! ([`crate::precondition::harmonic`]), whose first window is usually within steady_tol
-//! already, and at the initial condition of §7 where the averaged model does not hold there.
+//! With the `harmonic_start` setting the search starts at the periodic orbit of harmonic
+//! balance with the same Ā as its operator ([`crate::precondition::harmonic`]), whose first
+//! window is usually within steady_tol already, and at the initial condition of §7 where the
+//! averaged model does not hold there; by default at the initial condition.
 //!
 //! η + θ1 is conserved (η' = Ω − θ1'), so P − I is singular along the family of orbits that
 //! differ by the phase between the motor and the shafts; the steps keep η + θ1 at its initial
@@ -111,6 +112,9 @@ pub struct SteadyOptions {
     pub window_periods: u32,
     /// Take the Floquet multipliers of every period-1 orbit found (docs/model.md §7d).
     pub floquet: bool,
+    /// Start the search at the harmonic-balance orbit of the averaged model
+    /// (docs/model.md §7b, *The start*) instead of the initial condition of §7.
+    pub harmonic_start: bool,
 }
 
 impl SteadyOptions {
@@ -121,6 +125,7 @@ impl SteadyOptions {
             max_settle_periods: sim.max_settle_periods as u32,
             window_periods: sim.window_periods as u32,
             floquet: sim.floquet != 0.0,
+            harmonic_start: sim.harmonic_start != 0.0,
         }
     }
 }
@@ -261,6 +266,9 @@ pub struct SteadySolver {
     attractor: bool,
     /// Ω, the rigid shaft speed the Poincaré samples are measured from \[rad/s\].
     omega: f64,
+    /// The search started at a harmonic-balance orbit: its estimate may be trusted from two
+    /// windows (docs/model.md §7b).
+    early_trust: bool,
     /// Where plain settling starts should an orbit found by Newton steps prove unstable.
     fallback: Option<State<f64>>,
     /// Plain settling's sections.
@@ -321,12 +329,19 @@ fn push_capped(v: &mut Vec<f64>, x: f64) {
 
 impl SteadySolver {
     /// A solver for the point `d` whose initial condition of §7 is `y0`: its preconditioner is
-    /// built about `y0`, and its search starts at the harmonic-balance orbit of the averaged
-    /// model ([`crate::precondition::harmonic`]), or at `y0` where that does not converge.
+    /// built about `y0`, and with the `harmonic_start` setting its search starts at the
+    /// harmonic-balance orbit of the averaged model ([`crate::precondition::harmonic`]), or at
+    /// `y0` where that does not converge; without it, at `y0`.
     /// The first period is integrated from [`SteadySolver::window_start`].
     pub fn new(d: &Derived<f64>, period: &Period, y0: &State<f64>, options: SteadyOptions) -> Self {
+        if !options.harmonic_start {
+            return Self::with(Preconditioner::new(d, period, y0), *y0, options, d.omega);
+        }
         let (pre, start) = Preconditioner::with_start(d, period, y0);
-        Self::with(pre, start.unwrap_or(*y0), options, d.omega)
+        let started = start.is_some();
+        let mut solver = Self::with(pre, start.unwrap_or(*y0), options, d.omega);
+        solver.early_trust = started;
+        solver
     }
 
     /// A solver for the point `d` (preconditioner about its initial condition `y0`) whose
@@ -362,6 +377,7 @@ impl SteadySolver {
             verdict: None,
             attractor: false,
             omega,
+            early_trust: false,
             fallback: None,
             sections: Sections::default(),
             plain_periods: 0,
@@ -965,6 +981,9 @@ impl SteadySolver {
         }
         let shrank = |a: f64, b: f64| b <= 0.5 * a || b <= RESIDUAL_FLOOR;
         let r = &self.residuals[k.saturating_sub(3)..];
+        if k == 2 && !self.early_trust {
+            return f64::INFINITY;
+        }
         let trusted = if k == 2 {
             r[1] * EARLY_CONTRACTION <= r[0] || r[1] <= RESIDUAL_FLOOR
         } else {

@@ -215,10 +215,9 @@ fn a_diverged_set_is_reported_and_the_batch_goes_on() {
 /// The periodic mode of [`periodic_sets`]: a short search (a tolerance of 1e-7 within 4
 /// periods) and `window_periods` periods in the window.
 fn periodic(window_periods: f64) -> Simulation {
-    // a tolerance the harmonic-balance start does not reach in its first two windows
     Simulation {
-        steady_tol: 1e-9,
-        max_settle_periods: 3.0,
+        steady_tol: 1e-7,
+        max_settle_periods: 4.0,
         window_periods,
         ..Simulation::default()
     }

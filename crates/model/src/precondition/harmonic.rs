@@ -24,7 +24,7 @@
 //! converge, or the trial motion takes the teeth off the flank they touch at the initial
 //! condition (rattle, back-flank contact: the averaged model linearised there does not hold),
 //! there is no start, and the search begins at the initial condition as before; so too where
-//! the orbit found brings the teeth within [`MIN_MARGIN`] of separating (a rattling point
+//! the orbit found brings the teeth within `MIN_MARGIN` of separating (a rattling point
 //! whose attractor is an invariant circle otherwise ended `ok` on the unstable period-1 orbit
 //! inside it, which the start had put the quasi-Newton steps next to).
 
@@ -579,7 +579,7 @@ impl<'a> Balance<'a> {
 /// The harmonic-balance start of the search for the point `d` (module docs), from the averaged
 /// Jacobian `a` about the rigid rotation from `y0` (the initial condition of §7); `None` when
 /// the iteration does not converge, leaves the finite numbers, takes the teeth off their
-/// flank, or ends on an orbit within [`MIN_MARGIN`] of separating them.
+/// flank, or ends on an orbit within `MIN_MARGIN` of separating them.
 pub fn harmonic_start(
     d: &Derived<f64>,
     period: &Period,
