@@ -95,34 +95,18 @@ fn simulate_json_has_the_section_10_keys_and_how_they_were_reached() {
     assert_eq!(obj["dt_used_s"].as_f64().unwrap(), 1e-5);
     assert_eq!(obj["set_steps"].as_u64().unwrap(), 3000);
 
-    // a point that has no time to settle: its measures, an honest error, `not_settled` (from
-    // its harmonic-balance start the default point settles in one period and the window, so
-    // here it is asked for a tolerance its second window does not reach)
-    let obj = simulate_json(&["--set", "max_settle_periods=1", "--set", "steady_tol=1e-12"]);
+    // a point that has no time to settle: its measures, an honest error, `not_settled`
+    let obj = simulate_json(&["--set", "max_settle_periods=2"]);
     assert_eq!(obj["status"], "not_settled");
     for name in MEASURE_NAMES {
         assert!(obj[name].is_f64(), "{name}");
     }
-    assert!(obj["steady_error"].as_f64().unwrap() > 1e-12);
-    assert_eq!(obj["settle_periods"], 1);
+    assert!(obj["steady_error"].as_f64().unwrap() > 1e-6);
+    assert_eq!(obj["settle_periods"], 2);
     assert!(obj["period_multiple"].is_null());
-    // where no estimate exists yet, it is infinite, written "infinite" (JSON has no infinity,
-    // and null means "not applicable", as in the fixed mode): a rattling point (no
-    // harmonic-balance start) whose quasi-Newton steps failed has just begun plain settling
-    let obj = simulate_json(&[
-        "--set",
-        "max_settle_periods=2",
-        "--set",
-        "torque_nm=5",
-        "--set",
-        "fluct_torque_nm=34",
-        "--set",
-        "backlash_mm=0.2",
-        "--set",
-        "shaft_damping_ratio=0.005",
-        "--set",
-        "mesh_damping_in_backlash=0",
-    ]);
+    // after one period no estimate exists: infinite, written "infinite" (JSON has no
+    // infinity, and null means "not applicable", as in the fixed mode)
+    let obj = simulate_json(&["--set", "max_settle_periods=1"]);
     assert_eq!(obj["status"], "not_settled");
     assert_eq!(obj["steady_error"], "infinite");
 }
@@ -152,13 +136,7 @@ fn simulate_text_describes_the_mode_and_the_cost() {
         text.contains("set_steps") && !text.contains("steady_error"),
         "{text}"
     );
-    let text = ok(&sweep(&[
-        "simulate",
-        "--set",
-        "max_settle_periods=1",
-        "--set",
-        "steady_tol=1e-12",
-    ]));
+    let text = ok(&sweep(&["simulate", "--set", "max_settle_periods=2"]));
     assert!(
         text.contains("not_settled") && text.contains("warning"),
         "{text}"

@@ -216,8 +216,7 @@ fn a_baseline_that_does_not_settle_is_a_clear_error() {
     let o = optimize(
         dir.path(),
         "ns.yaml",
-        // the baseline settles in one period and the window: a tolerance it cannot meet there
-        "simulation: {max_settle_periods: 1, steady_tol: 1.0e-12}\n",
+        "simulation: {max_settle_periods: 2}\n",
         "ns",
         &[],
     );
@@ -227,7 +226,7 @@ fn a_baseline_that_does_not_settle_is_a_clear_error() {
         &[
             "baseline design",
             "not settled",
-            "max_settle_periods = 1",
+            "max_settle_periods = 2",
             "raise",
         ],
     );

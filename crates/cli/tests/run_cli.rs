@@ -566,7 +566,7 @@ fn points_without_time_to_settle_are_not_settled_rows_with_their_measures() {
         tmp.path(),
         "ns.yaml",
         "name: ns
-simulation: {max_settle_periods: 1, steady_tol: 1.0e-12}
+simulation: {max_settle_periods: 2}
 design:
   full_factorial:
     shaft_damping_ratio: {values: [0.001, 0.002]}
@@ -590,13 +590,12 @@ design:
             assert_ne!(raw_of(row, m), "null", "{m}");
             assert!(f64_of(row, m).is_finite(), "{m}");
         }
-        // from their harmonic-balance starts these points settle to about 5e-8 in one period
-        // and the window; steady_tol 1e-12 is out of reach there
-        assert!(f64_of(row, "steady_error") > 1e-12);
-        assert_eq!(u64_of(row, "settle_periods"), 1);
+        // steady_tol is the default 1e-6
+        assert!(f64_of(row, "steady_error") > 1e-6);
+        assert_eq!(u64_of(row, "settle_periods"), 2);
         // no orbit reached
         assert_eq!(raw_of(row, "period_multiple"), "null");
-        assert_eq!(u64_of(row, "set_steps"), 2 * 4000);
+        assert_eq!(u64_of(row, "set_steps"), 3 * 4000);
     }
     let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["not_settled"], 4);
@@ -605,26 +604,24 @@ design:
         serde_json::json!({"ok": 0, "unstable": 0, "not_settled": 4, "quasi_periodic": 0, "chaotic": 0,
             "transient": 0, "implausible": 0, "diverged": 0, "invalid": 0})
     );
-    assert_eq!(summary["mean_set_steps_per_point"], 8_000.0);
-    assert_eq!(summary["max_set_steps_per_point"], 8_000);
+    assert_eq!(summary["mean_set_steps_per_point"], 12_000.0);
+    assert_eq!(summary["max_set_steps_per_point"], 12_000);
 }
 
 #[test]
 fn not_settled_rows_stay_out_of_figures_report_and_best_designs() {
-    // three settling periods and steady_tol 1e-4 at light load (5 N·m): with a small ripple
-    // the teeth stay in contact and a point settles in two periods from its harmonic-balance
-    // start; with a 34 N·m ripple they rattle, and the point does not settle in that time
+    // three settling periods and steady_tol 1e-4: a lightly damped shaft does not settle in
+    // that time, a well-damped one does
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write(
         tmp.path(),
         "mix.yaml",
         "name: mix
-base: {torque_nm: 5, shaft_damping_ratio: 0.005, mesh_damping_in_backlash: 0}
 simulation: {max_settle_periods: 3, steady_tol: 1.0e-4}
 design:
   full_factorial:
-    fluct_torque_nm: {values: [2, 34]}
-    backlash_mm: {values: [0.1, 0.15, 0.2]}
+    shaft_damping_ratio: {values: [0.001, 0.05, 0.1]}
+    backlash_mm: {values: [0.1, 0.2]}
 ",
     );
     let out = tmp.path().join("out");
