@@ -25,6 +25,7 @@
 //!   for the low word, and quadrant selection by blends.
 //! - [`atan_kernel`] and [`atan_ratio_kernel`] (atan(u/v), one division): the Cephes reduction
 //!   (thresholds tan(3π/8) and 0.66) and its degree-4/5 rational approximation.
+//! - [`atan_small_kernel`]: the division-free series the Cardan joints use (|t| ≤ 0.12).
 //!
 //! The same generic code instantiated for `f64` gives the scalar kernels [`sin_cos_poly`],
 //! [`sin_poly`] and [`atan_poly`]; a lane of `F64x<N>` is bitwise equal to the scalar kernel
