@@ -19,8 +19,11 @@
 //!
 //! The mean (k = 0) is solved with the η row of −Ā replaced by the conservation of η + θ1
 //! (as in the preconditioner), so the start keeps η + θ1 of the initial condition. The other
-//! harmonics go through the Hessenberg form Ā = Q·H·Qᵀ, one O(n²) solve per harmonic
-//! (factored once, solved for all harmonics side by side). Where the iteration does not
+//! harmonics are reduced to the 15 positions ([`Harmonics`]: q' = v and η' = Ω − v₁ are
+//! solved by hand), one 15 × 15 complex system per harmonic, factored once and solved for all
+//! harmonics side by side. The right-hand side is sampled four times at once, in the lanes of
+//! the batch kernels, and the whole iteration runs compiled for AVX2 and FMA where the CPU has
+//! them, to the same bits as the baseline build. Where the iteration does not
 //! converge, or the trial motion takes the teeth off the flank they touch at the initial
 //! condition (rattle, back-flank contact: the averaged model linearised there does not hold),
 //! there is no start, and the search begins at the initial condition as before; so too where
@@ -31,7 +34,8 @@
 use faer::linalg::solvers::{PartialPivLu, Solve};
 use faer::Mat;
 
-use crate::driveline::{idx, rhs, Derived, State, N_STATE};
+use crate::driveline::{idx, rhs, Derived, State, N_DOF, N_STATE};
+use crate::lanes::{F64x, Lanes};
 use crate::motion::weighted_norm;
 use crate::period::Period;
 
@@ -58,164 +62,283 @@ const MAX_RATIO: f64 = 0.5;
 /// 0.28.
 const MIN_MARGIN: f64 = 0.2;
 
-/// A complex number as (re, im).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-struct C(f64, f64);
+/// Degrees of freedom: the state is their positions q, then their rates v = q', then η.
+const DOF: usize = N_DOF;
 
-impl C {
-    #[inline]
-    fn div(self, o: C) -> C {
-        // Smith's division
-        if o.0.abs() >= o.1.abs() {
-            let r = o.1 / o.0;
-            let den = o.0 + o.1 * r;
-            C((self.0 + self.1 * r) / den, (self.1 - self.0 * r) / den)
-        } else {
-            let r = o.0 / o.1;
-            let den = o.0 * r + o.1;
-            C((self.0 * r + self.1) / den, (self.1 * r - self.0) / den)
-        }
+/// Harmonics are stored (and solved) in rows of a whole number of this many, those past the
+/// last of the balance with a zero right-hand side: the harmonics' loops then run on whole
+/// vectors.
+const BLOCK: usize = 8;
+
+/// The operators of the harmonics k ≥ 1, reduced to the positions (docs/model.md §7b, *The
+/// start*). Of the averaged Jacobian Ā only its rate rows are used, Ā_vq, Ā_vv and Ā_vη; its
+/// other rows are exactly q' = v and η' = Ω − v₁, which the reduction solves by hand:
+///
+///   Z_v = iσ·Z_q − R_q,     Z_η = (R_η − Z_v1)/(iσ),
+///   K_σ·Z_q = R_v + (iσ − Ā_vv)·R_q + Ā_vη·(R_η + R_q1)/(iσ),
+///   K_σ = −σ²·I − iσ·Ā_vv − Ā_vq + Ā_vη·e₁ᵀ,
+///
+/// σ = kω; a 15 × 15 complex system a harmonic instead of the 31 × 31 one of (iσ − Ā).
+struct Harmonics {
+    /// Harmonics stored (≥ the balance's, a multiple of `BLOCK`).
+    stride: usize,
+    /// σ_k = (k + 1)·ω and 1/σ_k, k < stride.
+    sigma: Vec<f64>,
+    inv_sigma: Vec<f64>,
+    /// Ā_vv and Ā_vη.
+    avv: [[f64; DOF]; DOF],
+    ave: [f64; DOF],
+    /// The LU factors of every K_σ, entry (i, j) of harmonic k at `(i·DOF + j)·stride + k`:
+    /// L below the diagonal (unit diagonal), U on and above it with its diagonal inverted.
+    lu_re: Vec<f64>,
+    lu_im: Vec<f64>,
+    /// The row of the right-hand side that goes to row i for harmonic k, at `i·stride + k`.
+    order: Vec<u8>,
+}
+
+impl Drop for Harmonics {
+    fn drop(&mut self) {
+        recycle(std::mem::take(&mut self.lu_re));
+        recycle(std::mem::take(&mut self.lu_im));
     }
 }
 
-/// Ā = Q·H·Qᵀ with H upper Hessenberg (Householder reflections).
-struct Hessenberg {
-    /// Q, row-major.
-    q: [[f64; N_STATE]; N_STATE],
-    /// H, row-major (zero below the first subdiagonal).
-    h: [[f64; N_STATE]; N_STATE],
-}
+impl Harmonics {
+    /// Factors K_σ of the averaged Jacobian `a` for σ = kω, k = 1 … `harmonics`: Gaussian
+    /// elimination with partial pivoting, every harmonic side by side.
+    #[inline(always)]
+    fn new(a: &Mat<f64>, omega: f64, harmonics: usize) -> Self {
+        let stride = harmonics.next_multiple_of(BLOCK);
 
-impl Hessenberg {
-    fn of(a: &Mat<f64>) -> Self {
-        let n = N_STATE;
-        let mut h = [[0.0; N_STATE]; N_STATE];
-        for (i, row) in h.iter_mut().enumerate() {
-            for (j, v) in row.iter_mut().enumerate() {
-                *v = a[(i, j)];
-            }
-        }
-        let mut q = [[0.0; N_STATE]; N_STATE];
-        for (i, row) in q.iter_mut().enumerate() {
-            row[i] = 1.0;
-        }
-        let mut v = [0.0; N_STATE];
-        for k in 0..n - 2 {
-            let norm = (k + 1..n).map(|i| h[i][k] * h[i][k]).sum::<f64>().sqrt();
-            if norm == 0.0 {
-                continue;
-            }
-            let alpha = if h[k + 1][k] > 0.0 { -norm } else { norm };
-            for i in 0..n {
-                v[i] = if i > k { h[i][k] } else { 0.0 };
-            }
-            v[k + 1] -= alpha;
-            let vv: f64 = (k + 1..n).map(|i| v[i] * v[i]).sum();
-            if vv == 0.0 {
-                continue;
-            }
-            let beta = 2.0 / vv;
-            // H ← (I − β v vᵀ) H
-            for j in 0..n {
-                let s: f64 = (k + 1..n).map(|i| v[i] * h[i][j]).sum::<f64>() * beta;
-                for i in k + 1..n {
-                    h[i][j] -= s * v[i];
+        let sigma: Vec<f64> = (1..=stride).map(|k| k as f64 * omega).collect();
+        let inv_sigma = sigma.iter().map(|s| 1.0 / s).collect();
+        let avv = std::array::from_fn(|i| std::array::from_fn(|j| a[(DOF + i, DOF + j)]));
+        let ave = std::array::from_fn(|i| a[(DOF + i, idx::ETA)]);
+        let at = |i: usize, j: usize| (i * DOF + j) * stride;
+        // every entry is written here, so the kept buffers need no zeroing
+        let mut re = scratch(DOF * DOF * stride);
+        let mut im = scratch(DOF * DOF * stride);
+        for i in 0..DOF {
+            for j in 0..DOF {
+                let stiffness =
+                    -a[(DOF + i, j)] + if j == 0 { a[(DOF + i, idx::ETA)] } else { 0.0 };
+                let (k_re, k_im) = (&mut re[at(i, j)..][..stride], &mut im[at(i, j)..][..stride]);
+                let damping = a[(DOF + i, DOF + j)];
+                for ((r, m), s) in k_re.iter_mut().zip(k_im.iter_mut()).zip(&sigma) {
+                    *r = if i == j { stiffness - s * s } else { stiffness };
+                    *m = -s * damping;
                 }
             }
-            // H ← H (I − β v vᵀ), Q ← Q (I − β v vᵀ)
-            for row in h.iter_mut().chain(q.iter_mut()) {
-                let s: f64 = (k + 1..n).map(|j| row[j] * v[j]).sum::<f64>() * beta;
-                for j in k + 1..n {
-                    row[j] -= s * v[j];
+        }
+        // the rows' order after the swaps, per harmonic (row indices as f64, so that the
+        // comparisons and blends below run on whole vectors)
+        let mut order: Vec<f64> = (0..DOF * stride).map(|x| (x / stride) as f64).collect();
+        let (mut pivot, mut best) = (vec![0.0; stride], vec![0.0; stride]);
+        for c in 0..DOF {
+            best.fill(-1.0);
+            for r in c..DOF {
+                let (k_re, k_im) = (&re[at(r, c)..][..stride], &im[at(r, c)..][..stride]);
+                for (((p, b), x), y) in pivot.iter_mut().zip(best.iter_mut()).zip(k_re).zip(k_im) {
+                    let size = x.abs() + y.abs();
+                    let better = size > *b;
+                    *p = if better { r as f64 } else { *p };
+                    *b = if better { size } else { *b };
                 }
             }
-            for row in h.iter_mut().skip(k + 2) {
-                row[k] = 0.0;
-            }
-        }
-        Self { q, h }
-    }
-
-    /// The LU factors of iσ_k·I − H for σ_k = k·ω, k = 1 … `harmonics` (Gaussian
-    /// elimination with partial pivoting between neighbouring rows), all harmonics side by
-    /// side (harmonic-innermost, as their solves run).
-    fn factor_shifted(&self, omega: f64, harmonics: usize) -> ShiftedLu {
-        let n = N_STATE;
-        let nh = harmonics;
-        let at = |i: usize, j: usize| (i * n + j) * nh;
-        // U starts as iσ − H (zero below the subdiagonal)
-        let mut u_re = scratch(n * n * nh);
-        let mut u_im = scratch(n * n * nh);
-        for i in 0..n {
-            for j in i.saturating_sub(1)..n {
-                u_re[at(i, j)..at(i, j) + nh].fill(-self.h[i][j]);
-            }
-            for (k, v) in u_im[at(i, i)..at(i, i) + nh].iter_mut().enumerate() {
-                *v = (k + 1) as f64 * omega;
-            }
-        }
-        let mut f = ShiftedLu {
-            nh,
-            u_re: Vec::new(),
-            u_im: Vec::new(),
-            l_re: vec![0.0; n * nh],
-            l_im: vec![0.0; n * nh],
-            swap: vec![false; n * nh],
-        };
-        for r in 0..n - 1 {
-            // the pivot of each harmonic: row r or r + 1, which differ from column r on
-            for k in 0..nh {
-                let (d, b) = (at(r, r) + k, at(r + 1, r) + k);
-                let swap = u_re[b].abs() + u_im[b].abs() > u_re[d].abs() + u_im[d].abs();
-                f.swap[r * nh + k] = swap;
-                if swap {
-                    for j in r..n {
-                        u_re.swap(at(r, j) + k, at(r + 1, j) + k);
-                        u_im.swap(at(r, j) + k, at(r + 1, j) + k);
+            // whole rows swapped (the multipliers of earlier columns with them), as the solve
+            // permutes its right-hand side once, first
+            for r in c + 1..DOF {
+                let rf = r as f64;
+                let (head, tail) = order.split_at_mut(r * stride);
+                let (top, row) = (&mut head[c * stride..][..stride], &mut tail[..stride]);
+                swap_where(top, row, &pivot, rf);
+                for part in [&mut re, &mut im] {
+                    let (head, tail) = part.split_at_mut(at(r, 0));
+                    for j in 0..DOF {
+                        let top = &mut head[at(c, j)..][..stride];
+                        let row = &mut tail[j * stride..][..stride];
+                        swap_where(top, row, &pivot, rf);
                     }
                 }
-                let l = C(u_re[b], u_im[b]).div(C(u_re[d], u_im[d]));
-                f.l_re[r * nh + k] = l.0;
-                f.l_im[r * nh + k] = l.1;
             }
-            let (l_re, l_im) = (&f.l_re[r * nh..][..nh], &f.l_im[r * nh..][..nh]);
-            for j in r + 1..n {
-                let (top, bottom) = (at(r, j), at(r + 1, j));
-                let (head_re, tail_re) = u_re.split_at_mut(bottom);
-                let (head_im, tail_im) = u_im.split_at_mut(bottom);
-                let (t_re, t_im) = (&head_re[top..top + nh], &head_im[top..top + nh]);
-                let (b_re, b_im) = (&mut tail_re[..nh], &mut tail_im[..nh]);
-                for k in 0..nh {
-                    b_re[k] -= l_re[k] * t_re[k] - l_im[k] * t_im[k];
-                    b_im[k] -= l_re[k] * t_im[k] + l_im[k] * t_re[k];
+            // the pivot inverted in place, the multipliers below it, the rows below reduced
+            let (d_re, d_im) = (at(c, c), at(c, c));
+            for k in 0..stride {
+                let (x, y) = (re[d_re + k], im[d_im + k]);
+                let n = x.mul_add(x, y * y);
+                re[d_re + k] = x / n;
+                im[d_im + k] = -y / n;
+            }
+            for r in c + 1..DOF {
+                // rows c (above) and r (the multiplier of column c, then the rest)
+                let (top_re, row_re) = re.split_at_mut(at(r, 0));
+                let (top_im, row_im) = im.split_at_mut(at(r, 0));
+                let (u_re, u_im) = (
+                    &top_re[at(c, 0)..at(c + 1, 0)],
+                    &top_im[at(c, 0)..at(c + 1, 0)],
+                );
+                let (l_re, rest_re) = row_re[..DOF * stride].split_at_mut((c + 1) * stride);
+                let (l_im, rest_im) = row_im[..DOF * stride].split_at_mut((c + 1) * stride);
+                let (l_re, l_im) = (&mut l_re[c * stride..], &mut l_im[c * stride..]);
+                let (d_re, d_im) = (&u_re[c * stride..][..stride], &u_im[c * stride..][..stride]);
+                for (((x, y), u), v) in l_re.iter_mut().zip(l_im.iter_mut()).zip(d_re).zip(d_im) {
+                    (*x, *y) = (x.mul_add(*u, -(*y * v)), x.mul_add(*v, *y * u));
+                }
+                for j in c + 1..DOF {
+                    let (u_re, u_im) =
+                        (&u_re[j * stride..][..stride], &u_im[j * stride..][..stride]);
+                    let at_j = (j - c - 1) * stride;
+                    let (x_re, x_im) = (
+                        &mut rest_re[at_j..][..stride],
+                        &mut rest_im[at_j..][..stride],
+                    );
+                    for k in 0..stride {
+                        let (lr, li, ur, ui) = (l_re[k], l_im[k], u_re[k], u_im[k]);
+                        x_re[k] = (-lr).mul_add(ur, li.mul_add(ui, x_re[k]));
+                        x_im[k] = (-lr).mul_add(ui, (-li).mul_add(ur, x_im[k]));
+                    }
                 }
             }
         }
-        // the diagonal inverted, for the back substitution
-        for i in 0..n {
-            for k in 0..nh {
-                let x = at(i, i) + k;
-                let inv = C(1.0, 0.0).div(C(u_re[x], u_im[x]));
-                u_re[x] = inv.0;
-                u_im[x] = inv.1;
+        Self {
+            stride,
+            sigma,
+            inv_sigma,
+            avv,
+            ave,
+            lu_re: re,
+            lu_im: im,
+            order: order.iter().map(|&r| r as u8).collect(),
+        }
+    }
+
+    /// The solution Z_k (k ≥ 1) of (iσ_k − Ā)·Z_k = R_k for every harmonic, `r` and `z` as in
+    /// [`Spectrum`] (`z` overwritten).
+    #[inline(always)]
+    fn solve(&self, r: &Spectrum, z: &mut Spectrum) {
+        let n = self.stride;
+        let row = |i: usize| i * n..(i + 1) * n;
+        let at = |i: usize, j: usize| (i * DOF + j) * n;
+        let (q_re, q_im) = (&r.re[..DOF * n], &r.im[..DOF * n]);
+        let (e_re, e_im) = (&r.re[row(idx::ETA)], &r.im[row(idx::ETA)]);
+        // z's position rows take Z_q, its rate rows first hold the right-hand sides
+        let (x_re, b_re) = z.re.split_at_mut(DOF * n);
+        let (x_im, b_im) = z.im.split_at_mut(DOF * n);
+        let (q1_re, q1_im) = (&q_re[row(idx::THETA1)], &q_im[row(idx::THETA1)]);
+        for i in 0..DOF {
+            let (v_re, v_im) = (&r.re[row(DOF + i)], &r.im[row(DOF + i)]);
+            let (out_re, out_im) = (&mut b_re[row(i)], &mut b_im[row(i)]);
+            let (rq_re, rq_im) = (&q_re[row(i)], &q_im[row(i)]);
+            let ave = self.ave[i];
+            for k in 0..n {
+                // R_v + iσ·R_q + Ā_vη·(R_η + R_q1)/(iσ)
+                let (g_re, g_im) = (e_re[k] + q1_re[k], e_im[k] + q1_im[k]);
+                let w = ave * self.inv_sigma[k];
+                out_re[k] = w.mul_add(g_im, (-self.sigma[k]).mul_add(rq_im[k], v_re[k]));
+                out_im[k] = (-w).mul_add(g_re, self.sigma[k].mul_add(rq_re[k], v_im[k]));
+            }
+            for (j, a) in self.avv[i].iter().enumerate() {
+                // − Ā_vv·R_q
+                let (s_re, s_im) = (&q_re[row(j)], &q_im[row(j)]);
+                for k in 0..n {
+                    out_re[k] = (-a).mul_add(s_re[k], out_re[k]);
+                    out_im[k] = (-a).mul_add(s_im[k], out_im[k]);
+                }
             }
         }
-        f.u_re = u_re;
-        f.u_im = u_im;
-        f
+        // K_σ·Z_q = that: the rows permuted, then L, then U
+        for (x, b) in [(&mut *x_re, &*b_re), (&mut *x_im, &*b_im)] {
+            for (x_row, order) in x.chunks_exact_mut(n).zip(self.order.chunks_exact(n)) {
+                for (k, (x, &o)) in x_row.iter_mut().zip(order).enumerate() {
+                    *x = b[usize::from(o) * n + k];
+                }
+            }
+        }
+        for c in 0..DOF {
+            let (done_re, below_re) = x_re.split_at_mut((c + 1) * n);
+            let (done_im, below_im) = x_im.split_at_mut((c + 1) * n);
+            let (t_re, t_im) = (&done_re[c * n..], &done_im[c * n..]);
+            for r in c + 1..DOF {
+                let (l_re, l_im) = (&self.lu_re[at(r, c)..][..n], &self.lu_im[at(r, c)..][..n]);
+                let (y_re, y_im) = (
+                    &mut below_re[(r - c - 1) * n..][..n],
+                    &mut below_im[(r - c - 1) * n..][..n],
+                );
+                for k in 0..n {
+                    y_re[k] = (-l_re[k]).mul_add(t_re[k], l_im[k].mul_add(t_im[k], y_re[k]));
+                    y_im[k] = (-l_re[k]).mul_add(t_im[k], (-l_im[k]).mul_add(t_re[k], y_im[k]));
+                }
+            }
+        }
+        for i in (0..DOF).rev() {
+            let (upper_re, solved_re) = x_re.split_at_mut((i + 1) * n);
+            let (upper_im, solved_im) = x_im.split_at_mut((i + 1) * n);
+            let (y_re, y_im) = (&mut upper_re[i * n..], &mut upper_im[i * n..]);
+            for j in i + 1..DOF {
+                let (u_re, u_im) = (&self.lu_re[at(i, j)..][..n], &self.lu_im[at(i, j)..][..n]);
+                let (s_re, s_im) = (
+                    &solved_re[(j - i - 1) * n..][..n],
+                    &solved_im[(j - i - 1) * n..][..n],
+                );
+                for k in 0..n {
+                    y_re[k] = (-u_re[k]).mul_add(s_re[k], u_im[k].mul_add(s_im[k], y_re[k]));
+                    y_im[k] = (-u_re[k]).mul_add(s_im[k], (-u_im[k]).mul_add(s_re[k], y_im[k]));
+                }
+            }
+            let (u_re, u_im) = (&self.lu_re[at(i, i)..][..n], &self.lu_im[at(i, i)..][..n]);
+            for k in 0..n {
+                let (r, m) = (y_re[k], y_im[k]);
+                y_re[k] = r.mul_add(u_re[k], -(m * u_im[k]));
+                y_im[k] = r.mul_add(u_im[k], m * u_re[k]);
+            }
+        }
+        // Z_v = iσ·Z_q − R_q, Z_η = (R_η − Z_v1)/(iσ) = (b − ia)/σ for R_η − Z_v1 = a + ib
+        for i in 0..DOF {
+            let (zq_re, zq_im) = (&x_re[row(i)], &x_im[row(i)]);
+            let (rq_re, rq_im) = (&q_re[row(i)], &q_im[row(i)]);
+            let (zv_re, zv_im) = (&mut b_re[row(i)], &mut b_im[row(i)]);
+            for k in 0..n {
+                zv_re[k] = (-self.sigma[k]).mul_add(zq_im[k], -rq_re[k]);
+                zv_im[k] = self.sigma[k].mul_add(zq_re[k], -rq_im[k]);
+            }
+        }
+        let (zv, ze) = (b_re.split_at_mut(DOF * n), b_im.split_at_mut(DOF * n));
+        for k in 0..n {
+            let (a, b) = (e_re[k] - zv.0[k], e_im[k] - ze.0[k]);
+            zv.1[k] = b * self.inv_sigma[k];
+            ze.1[k] = -a * self.inv_sigma[k];
+        }
+    }
+}
+
+/// Swaps `a[k]` and `b[k]` where `pivot[k] == row`, by their bits.
+///
+/// The plain form, `(*a, *b) = if swap { (y, x) } else { (x, y) }` on the loaded `x`, `y`,
+/// is miscompiled by rustc 1.95 (LLVM) inside an AVX2 function: the vectorised loop
+/// stores y into `a` under the mask and then loads `a` again for `b`'s blend, so where the
+/// rows swap both hold y. The bitwise exchange has no conditional store to reorder;
+/// `tests::avx2_factors_equal_the_baseline_build` guards it.
+#[inline(always)]
+fn swap_where(a: &mut [f64], b: &mut [f64], pivot: &[f64], row: f64) {
+    for ((a, b), &p) in a.iter_mut().zip(b.iter_mut()).zip(pivot) {
+        let mask = u64::from(p == row).wrapping_neg();
+        let (x, y) = (a.to_bits(), b.to_bits());
+        let t = (x ^ y) & mask;
+        *a = f64::from_bits(x ^ t);
+        *b = f64::from_bits(y ^ t);
     }
 }
 
 thread_local! {
-    /// Buffers of the factors kept between the points a thread solves: a fresh megabyte per
-    /// point cost more in page faults (about 0.2 ms) than the factorisation itself.
+    /// Buffers of the factors kept between the points a thread solves: fresh buffers each
+    /// point cost more in page faults than the factorisation itself.
     static SCRATCH: std::cell::RefCell<Vec<Vec<f64>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// A zeroed buffer of `len` values, from the thread's kept ones where it can.
+/// A buffer of `len` values, from the thread's kept ones where it can; its contents are
+/// whatever they were (the caller writes every entry).
 fn scratch(len: usize) -> Vec<f64> {
     let mut v = SCRATCH.with(|s| s.borrow_mut().pop()).unwrap_or_default();
-    v.clear();
     v.resize(len, 0.0);
     v
 }
@@ -228,75 +351,6 @@ fn recycle(v: Vec<f64>) {
             s.push(v);
         }
     });
-}
-
-/// The factors of the shifted Hessenberg matrices of every harmonic: U (its diagonal
-/// inverted), the multipliers and the row swaps of the elimination, each indexed
-/// (row[, column]) × harmonic.
-struct ShiftedLu {
-    nh: usize,
-    u_re: Vec<f64>,
-    u_im: Vec<f64>,
-    l_re: Vec<f64>,
-    l_im: Vec<f64>,
-    swap: Vec<bool>,
-}
-
-impl Drop for ShiftedLu {
-    fn drop(&mut self) {
-        recycle(std::mem::take(&mut self.u_re));
-        recycle(std::mem::take(&mut self.u_im));
-    }
-}
-
-impl ShiftedLu {
-    /// Solves the factored systems in place, `b_re[r·nh + k]`, `b_im[…]` the right-hand side
-    /// of harmonic k + 1.
-    fn solve(&self, b_re: &mut [f64], b_im: &mut [f64]) {
-        let (n, nh) = (N_STATE, self.nh);
-        for r in 0..n - 1 {
-            let (lo_re, hi_re) = b_re.split_at_mut((r + 1) * nh);
-            let (lo_im, hi_im) = b_im.split_at_mut((r + 1) * nh);
-            let (a_re, a_im) = (&mut lo_re[r * nh..], &mut lo_im[r * nh..]);
-            let (c_re, c_im) = (&mut hi_re[..nh], &mut hi_im[..nh]);
-            let (l_re, l_im) = (&self.l_re[r * nh..][..nh], &self.l_im[r * nh..][..nh]);
-            let swap = &self.swap[r * nh..][..nh];
-            for k in 0..nh {
-                let (mut ar, mut ai, mut cr, mut ci) = (a_re[k], a_im[k], c_re[k], c_im[k]);
-                if swap[k] {
-                    (ar, ai, cr, ci) = (cr, ci, ar, ai);
-                }
-                a_re[k] = ar;
-                a_im[k] = ai;
-                c_re[k] = cr - (l_re[k] * ar - l_im[k] * ai);
-                c_im[k] = ci - (l_re[k] * ai + l_im[k] * ar);
-            }
-        }
-        for i in (0..n).rev() {
-            let (lo_re, hi_re) = b_re.split_at_mut((i + 1) * nh);
-            let (lo_im, hi_im) = b_im.split_at_mut((i + 1) * nh);
-            let (t_re, t_im) = (&mut lo_re[i * nh..], &mut lo_im[i * nh..]);
-            for j in i + 1..n {
-                let (x_re, x_im) = (
-                    &hi_re[(j - i - 1) * nh..][..nh],
-                    &hi_im[(j - i - 1) * nh..][..nh],
-                );
-                let at = (i * n + j) * nh;
-                let (u_re, u_im) = (&self.u_re[at..][..nh], &self.u_im[at..][..nh]);
-                for k in 0..nh {
-                    t_re[k] -= u_re[k] * x_re[k] - u_im[k] * x_im[k];
-                    t_im[k] -= u_re[k] * x_im[k] + u_im[k] * x_re[k];
-                }
-            }
-            let at = (i * n + i) * nh;
-            let (u_re, u_im) = (&self.u_re[at..][..nh], &self.u_im[at..][..nh]);
-            for k in 0..nh {
-                let (r, m) = (t_re[k], t_im[k]);
-                t_re[k] = r * u_re[k] - m * u_im[k];
-                t_im[k] = r * u_im[k] + m * u_re[k];
-            }
-        }
-    }
 }
 
 /// Lanes of the motion's samples: lane i is state value i (padded).
@@ -321,6 +375,7 @@ impl<const L: usize> Signals<L> {
 
     /// In-place radix-2 FFT of every lane, sign −1 (forward) or +1 (`inverse`, unscaled);
     /// `cos`/`sin` hold cos, sin of 2πm/len for m < len/2.
+    #[inline(always)]
     fn fft(&mut self, inverse: bool, cos: &[f64], sin: &[f64]) {
         let len = self.re.len();
         let bits = len.trailing_zeros();
@@ -361,14 +416,49 @@ impl<const L: usize> Signals<L> {
     }
 }
 
+/// The harmonics of a state's motion or residual: the mean (k = 0, real) and k = 1 … nh,
+/// state-major and harmonic-innermost (`re[i·nh + k − 1]`), as the harmonics' solves run.
+struct Spectrum {
+    mean: State<f64>,
+    re: Vec<f64>,
+    im: Vec<f64>,
+}
+
+impl Spectrum {
+    fn zeros(nh: usize) -> Self {
+        Self {
+            mean: [0.0; N_STATE],
+            re: vec![0.0; N_STATE * nh],
+            im: vec![0.0; N_STATE * nh],
+        }
+    }
+
+    /// `self ← self + other`.
+    fn add(&mut self, other: &Spectrum) {
+        for (x, y) in self.mean.iter_mut().zip(&other.mean) {
+            *x += y;
+        }
+        for (x, y) in self
+            .re
+            .iter_mut()
+            .zip(&other.re)
+            .chain(self.im.iter_mut().zip(&other.im))
+        {
+            *x += y;
+        }
+    }
+}
+
 /// The fixed parts of one point's harmonic balance: the samples, the rigid rotation, the
-/// operators of the mean and of each harmonic.
-struct Balance<'a> {
-    d: &'a Derived<f64>,
-    y0: &'a State<f64>,
-    /// S samples a period, harmonics k = 1 … S/2 − 1.
+/// operators of the mean and of each harmonic. The right-hand side is sampled `V::LANES`
+/// times at once.
+struct Balance<V: Lanes> {
+    d: Derived<V>,
+    y0: State<f64>,
+    /// S samples a period, harmonics k = 1 … S/2 − 1, stored in rows of `stride`.
     s: usize,
     harmonics: usize,
+    stride: usize,
     /// ω = 2π/T_p and the sample spacing T_p/S.
     omega: f64,
     dt: f64,
@@ -378,17 +468,16 @@ struct Balance<'a> {
     sin: Vec<f64>,
     /// −Ā with its η row replaced by η + θ1, factored.
     mean: PartialPivLu<f64>,
-    /// Ā = Q·H·Qᵀ: Q and Qᵀ, and the factors of iσ_k − H.
-    q: Mat<f64>,
-    qt: Mat<f64>,
-    factors: ShiftedLu,
+    /// The operators of the harmonics k ≥ 1.
+    operators: Harmonics,
     /// The side of the backlash the teeth are on at `y0` (1, −1, or 0 apart), and b.
     side: i8,
     half_backlash: f64,
 }
 
-impl<'a> Balance<'a> {
-    fn new(d: &'a Derived<f64>, period: &Period, y0: &'a State<f64>, a: &Mat<f64>) -> Self {
+impl<V: Lanes> Balance<V> {
+    #[inline(always)]
+    fn new(d: &Derived<f64>, period: &Period, y0: &State<f64>, a: &Mat<f64>) -> Self {
         use idx::*;
         let s = (SAMPLES_PER_REVOLUTION * period.revolutions as usize).next_power_of_two();
         let omega = std::f64::consts::TAU / period.period_s;
@@ -409,83 +498,102 @@ impl<'a> Balance<'a> {
         }
         mean[(ETA, ETA)] = 1.0;
         mean[(ETA, THETA1)] = 1.0;
-        let hess = Hessenberg::of(a);
-        let q = Mat::<f64>::from_fn(N_STATE, N_STATE, |i, j| hess.q[i][j]);
+        let operators = Harmonics::new(a, omega, s / 2 - 1);
         let mut dy = [0.0; N_STATE];
+        let side = rhs(d, 0.0, y0, &mut dy).mesh_disp;
         let mut balance = Self {
-            d,
-            y0,
+            d: Derived::pack(&vec![*d; V::LANES], |values| {
+                let mut v = V::splat(0.0);
+                for (l, x) in values.enumerate() {
+                    v.set_lane(l, x);
+                }
+                v
+            }),
+            y0: *y0,
             s,
             harmonics: s / 2 - 1,
+            stride: operators.stride,
             omega,
             dt: period.period_s / s as f64,
             rate,
             cos,
             sin,
             mean: mean.partial_piv_lu(),
-            qt: q.transpose().to_owned(),
-            q,
-            factors: hess.factor_shifted(omega, s / 2 - 1),
+            operators,
             side: 0,
             half_backlash: d.half_backlash,
         };
-        balance.side = balance.contact(rhs(d, 0.0, y0, &mut dy).mesh_disp);
+        balance.side = balance.contact(side);
         balance
     }
 
     /// Which side of the backlash a mesh displacement `x` is on: the driving flank (1), the
     /// back flank (−1), or apart (0).
+    #[inline(always)]
     fn contact(&self, x: f64) -> i8 {
         let b = self.half_backlash;
         i8::from(x > b) - i8::from(x < -b)
     }
 
-    /// The harmonics R_k (k = 0 … harmonics; `r_re[k]`, `r_im[k]`, scaled by 1/S) of the
-    /// residual along the trial motion `motion` (samples z + i·z'/ω), and the motion's
-    /// closest approach to the backlash's edge as a share of its mean distance from it;
-    /// `None` where the teeth leave their flank.
+    /// The harmonics R_k (k = 0 … harmonics, scaled by 1/S) of the residual along the trial
+    /// motion `motion` (samples z + i·z'/ω), and the motion's closest approach to the
+    /// backlash's edge as a share of its mean distance from it; `None` where the teeth leave
+    /// their flank.
+    #[inline(always)]
     fn residual(
         &self,
         motion: &Signals<LANES>,
         packed: &mut Signals<PAIRS>,
-        r_re: &mut [[f64; N_STATE]],
-        r_im: &mut [[f64; N_STATE]],
+        out: &mut Spectrum,
     ) -> Option<f64> {
         let (mut closest, mut sum) = (f64::INFINITY, 0.0);
-        let mut dy = [0.0; N_STATE];
-        for j in 0..self.s {
-            let t = self.dt * j as f64;
-            let (x_re, x_im) = (&motion.re[j], &motion.im[j]);
-            let y: State<f64> = std::array::from_fn(|i| self.y0[i] + self.rate[i] * t + x_re[i]);
-            let aux = rhs(self.d, t, &y, &mut dy);
-            if self.contact(aux.mesh_disp) != self.side {
-                // the teeth leave the flank of the initial condition: the averaged model,
-                // linearised there, does not describe the motion
-                return None;
-            }
-            let margin = f64::from(self.side) * aux.mesh_disp - self.half_backlash;
-            closest = closest.min(margin);
-            sum += margin;
-            let r: State<f64> =
-                std::array::from_fn(|i| dy[i] - self.rate[i] - self.omega * x_im[i]);
-            for l in 0..PAIRS {
-                packed.re[j][l] = r[2 * l];
-                packed.im[j][l] = r.get(2 * l + 1).copied().unwrap_or(0.0);
+        let mut dy = [V::splat(0.0); N_STATE];
+        for j0 in (0..self.s).step_by(V::LANES) {
+            let t = |l: usize| self.dt * (j0 + l) as f64;
+            let y: State<V> = std::array::from_fn(|i| {
+                V::from_fn(|l| self.y0[i] + self.rate[i] * t(l) + motion.re[j0 + l][i])
+            });
+            let aux = rhs(&self.d, V::from_fn(t), &y, &mut dy);
+            for l in 0..V::LANES {
+                let (j, mesh_disp) = (j0 + l, aux.mesh_disp.lane(l));
+                if self.contact(mesh_disp) != self.side {
+                    // the teeth leave the flank of the initial condition: the averaged model,
+                    // linearised there, does not describe the motion
+                    return None;
+                }
+                let margin = f64::from(self.side) * mesh_disp - self.half_backlash;
+                closest = closest.min(margin);
+                sum += margin;
+                let x_im = &motion.im[j];
+                let r: State<f64> =
+                    std::array::from_fn(|i| dy[i].lane(l) - self.rate[i] - self.omega * x_im[i]);
+                for p in 0..PAIRS {
+                    packed.re[j][p] = r[2 * p];
+                    packed.im[j][p] = r.get(2 * p + 1).copied().unwrap_or(0.0);
+                }
             }
         }
         packed.fft(false, &self.cos, &self.sin);
         // two real signals a + i·b: A_k = (X_k + conj X_(S−k))/2, B_k = (X_k − conj X_(S−k))/2i
-        let scale = 0.5 / self.s as f64;
-        for k in 0..=self.harmonics {
-            let m = (self.s - k) % self.s;
-            for l in 0..PAIRS {
-                let (xr, xi) = (packed.re[k][l], packed.im[k][l]);
-                let (yr, yi) = (packed.re[m][l], packed.im[m][l]);
-                r_re[k][2 * l] = (xr + yr) * scale;
-                r_im[k][2 * l] = (xi - yi) * scale;
-                if 2 * l + 1 < N_STATE {
-                    r_re[k][2 * l + 1] = (xi + yi) * scale;
-                    r_im[k][2 * l + 1] = (yr - xr) * scale;
+        let (scale, nh, stride) = (0.5 / self.s as f64, self.harmonics, self.stride);
+        for p in 0..PAIRS {
+            let (xr, xi) = (packed.re[0][p], packed.im[0][p]);
+            out.mean[2 * p] = (xr + xr) * scale;
+            if 2 * p + 1 < N_STATE {
+                out.mean[2 * p + 1] = (xi + xi) * scale;
+            }
+        }
+        for k in 1..=nh {
+            let m = self.s - k;
+            for p in 0..PAIRS {
+                let (xr, xi) = (packed.re[k][p], packed.im[k][p]);
+                let (yr, yi) = (packed.re[m][p], packed.im[m][p]);
+                let at = 2 * p * stride + k - 1;
+                out.re[at] = (xr + yr) * scale;
+                out.im[at] = (xi - yi) * scale;
+                if 2 * p + 1 < N_STATE {
+                    out.re[at + stride] = (xi + yi) * scale;
+                    out.im[at + stride] = (yr - xr) * scale;
                 }
             }
         }
@@ -497,79 +605,44 @@ impl<'a> Balance<'a> {
         })
     }
 
-    /// Adds to the harmonics `z_re`, `z_im` the corrections (ikω·I − Ā)⁻¹·R_k of the residual's
-    /// harmonics; returns the correction of the start z(0).
-    fn correct(
-        &self,
-        r_re: &[[f64; N_STATE]],
-        r_im: &[[f64; N_STATE]],
-        z_re: &mut [[f64; N_STATE]],
-        z_im: &mut [[f64; N_STATE]],
-    ) -> State<f64> {
-        let nh = self.harmonics;
-        let mut correction = [0.0; N_STATE];
-        let mut r0 = Mat::<f64>::from_fn(N_STATE, 1, |i, _| r_re[0][i]);
+    /// The corrections `step` = (ikω·I − Ā)⁻¹·R_k of the residual's harmonics `r` (the mean's
+    /// with the η row replaced by the conservation of η + θ1); returns the correction of the
+    /// start z(0) they make.
+    #[inline(always)]
+    fn correct(&self, r: &Spectrum, step: &mut Spectrum) -> State<f64> {
+        let (nh, stride) = (self.harmonics, self.stride);
+        let mut r0 = Mat::<f64>::from_fn(N_STATE, 1, |i, _| r.mean[i]);
         r0[(idx::ETA, 0)] = 0.0;
         let dz0 = self.mean.solve(&r0);
-        for i in 0..N_STATE {
-            z_re[0][i] += dz0[(i, 0)];
-            correction[i] += dz0[(i, 0)];
-        }
-        let spectra = Mat::<f64>::from_fn(N_STATE, 2 * nh, |i, c| {
-            if c < nh {
-                r_re[c + 1][i]
-            } else {
-                r_im[c - nh + 1][i]
-            }
-        });
-        let rotated = &self.qt * &spectra;
-        let mut b_re: Vec<f64> = (0..N_STATE * nh)
-            .map(|x| rotated[(x / nh, x % nh)])
-            .collect();
-        let mut b_im: Vec<f64> = (0..N_STATE * nh)
-            .map(|x| rotated[(x / nh, nh + x % nh)])
-            .collect();
-        self.factors.solve(&mut b_re, &mut b_im);
-        let solved = Mat::<f64>::from_fn(N_STATE, 2 * nh, |r, c| {
-            if c < nh {
-                b_re[r * nh + c]
-            } else {
-                b_im[r * nh + c - nh]
-            }
-        });
-        let dz = &self.q * &solved;
-        for k in 1..=nh {
-            for i in 0..N_STATE {
-                let (re, im) = (dz[(i, k - 1)], dz[(i, nh + k - 1)]);
-                z_re[k][i] += re;
-                z_im[k][i] += im;
-                correction[i] += 2.0 * re;
+        step.mean = std::array::from_fn(|i| dz0[(i, 0)]);
+        self.operators.solve(r, step);
+        let mut correction = step.mean;
+        for (c, row) in correction.iter_mut().zip(step.re.chunks_exact(stride)) {
+            for v in &row[..nh] {
+                *c += 2.0 * v;
             }
         }
         correction
     }
 
-    /// The trial motion of the harmonics `z_re`, `z_im`: samples z + i·z'/ω, whose harmonics
-    /// are Z_k·(1 − k) for signed k (Z_(−k) = conj Z_k).
-    fn synthesize(
-        &self,
-        z_re: &[[f64; N_STATE]],
-        z_im: &[[f64; N_STATE]],
-        motion: &mut Signals<LANES>,
-    ) {
+    /// The trial motion of the harmonics `z`: samples z + i·z'/ω, whose harmonics are
+    /// Z_k·(1 − k) for signed k (Z_(−k) = conj Z_k).
+    #[inline(always)]
+    fn synthesize(&self, z: &Spectrum, motion: &mut Signals<LANES>) {
+        let (s, nh, stride) = (self.s, self.harmonics, self.stride);
         for (r, i) in motion.re.iter_mut().zip(motion.im.iter_mut()) {
             *r = [0.0; LANES];
             *i = [0.0; LANES];
         }
-        motion.re[0][..N_STATE].copy_from_slice(&z_re[0]);
-        for k in 1..=self.harmonics {
-            let kf = k as f64;
-            for i in 0..N_STATE {
-                let (re, im) = (z_re[k][i], z_im[k][i]);
-                motion.re[k][i] = re * (1.0 - kf);
-                motion.im[k][i] = im * (1.0 - kf);
-                motion.re[self.s - k][i] = re * (1.0 + kf);
-                motion.im[self.s - k][i] = -im * (1.0 + kf);
+        motion.re[0][..N_STATE].copy_from_slice(&z.mean);
+        for i in 0..N_STATE {
+            let (z_re, z_im) = (&z.re[i * stride..][..nh], &z.im[i * stride..][..nh]);
+            for (k0, (&re, &im)) in z_re.iter().zip(z_im).enumerate() {
+                let kf = (k0 + 1) as f64;
+                motion.re[k0 + 1][i] = re * (1.0 - kf);
+                motion.im[k0 + 1][i] = im * (1.0 - kf);
+                motion.re[s - k0 - 1][i] = re * (1.0 + kf);
+                motion.im[s - k0 - 1][i] = -im * (1.0 + kf);
             }
         }
         motion.fft(true, &self.cos, &self.sin);
@@ -586,24 +659,55 @@ pub fn harmonic_start(
     y0: &State<f64>,
     a: &Mat<f64>,
 ) -> Option<State<f64>> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has avx2 and fma, the features `start_avx2` enables and `F64x<4>`
+        // needs.
+        return unsafe { start_avx2(d, period, y0, a) };
+    }
+    start::<F64x<1>>(d, period, y0, a)
+}
+
+/// [`start`] compiled for AVX2 and FMA, the right-hand side sampled 4 times at once: the
+/// lanes compute what the one-lane form computes (every `mul_add` is one rounding on every
+/// path, and nothing else is fused), so the start is the same to the bit.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn start_avx2(
+    d: &Derived<f64>,
+    period: &Period,
+    y0: &State<f64>,
+    a: &Mat<f64>,
+) -> Option<State<f64>> {
+    start::<F64x<4>>(d, period, y0, a)
+}
+
+/// The iteration of [`harmonic_start`], the right-hand side on `V`.
+#[inline(always)]
+fn start<V: Lanes>(
+    d: &Derived<f64>,
+    period: &Period,
+    y0: &State<f64>,
+    a: &Mat<f64>,
+) -> Option<State<f64>> {
     use idx::*;
-    let balance = Balance::new(d, period, y0, a);
-    let (s, nh) = (balance.s, balance.harmonics);
+    let balance = Balance::<V>::new(d, period, y0, a);
+    let (s, stride) = (balance.s, balance.stride);
     let mut motion = Signals::<LANES>::zeros(s);
     let mut packed = Signals::<PAIRS>::zeros(s);
-    let (mut r_re, mut r_im) = (vec![[0.0; N_STATE]; nh + 1], vec![[0.0; N_STATE]; nh + 1]);
-    let (mut z_re, mut z_im) = (vec![[0.0; N_STATE]; nh + 1], vec![[0.0; N_STATE]; nh + 1]);
+    let [mut r, mut z, mut step] = std::array::from_fn(|_| Spectrum::zeros(stride));
     let mut last = f64::INFINITY;
     let mut closest = f64::INFINITY;
     for _ in 0..MAX_ITERATIONS {
-        closest = balance.residual(&motion, &mut packed, &mut r_re, &mut r_im)?;
-        let correction = balance.correct(&r_re, &r_im, &mut z_re, &mut z_im);
+        closest = balance.residual(&motion, &mut packed, &mut r)?;
+        let correction = balance.correct(&r, &mut step);
         let size = weighted_norm(&correction);
         if !size.is_finite() || size > MAX_RATIO * last {
             return None;
         }
         last = size;
-        balance.synthesize(&z_re, &z_im, &mut motion);
+        z.add(&step);
+        balance.synthesize(&z, &mut motion);
         if size <= CONVERGED {
             break;
         }
@@ -617,4 +721,112 @@ pub fn harmonic_start(
     // η + θ1 exactly as at the initial condition
     start[ETA] = y0[ETA] + y0[THETA1] - start[THETA1];
     start.iter().all(|v| v.is_finite()).then_some(start)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A Jacobian of the driveline's structure (q' = v, η' = Ω − v₁ exactly) whose rate rows
+    /// are pseudo-random, stiff and damped like the driveline's.
+    fn structured_jacobian(seed: u64) -> Mat<f64> {
+        let mut x = seed;
+        let mut next = move || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        Mat::from_fn(N_STATE, N_STATE, |i, j| {
+            if i < DOF {
+                f64::from(u8::from(j == DOF + i))
+            } else if i == idx::ETA {
+                -f64::from(u8::from(j == DOF + idx::THETA1))
+            } else if j < DOF {
+                1e6 * next()
+            } else if j < 2 * DOF {
+                1e2 * next()
+            } else {
+                1e3 * next()
+            }
+        })
+    }
+
+    /// The reduced solve of every harmonic satisfies the full system (iσ_k − Ā)·Z_k = R_k.
+    #[test]
+    fn reduced_solve_satisfies_the_full_system() {
+        for seed in 1..4 {
+            let a = structured_jacobian(seed);
+            let (omega, nh) = (157.0, 63);
+            let ops = Harmonics::new(&a, omega, nh);
+            let n = ops.stride;
+            let mut r = Spectrum::zeros(n);
+            let mut x = seed;
+            for v in r.re.iter_mut().chain(r.im.iter_mut()) {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                *v = (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            }
+            let mut z = Spectrum::zeros(n);
+            ops.solve(&r, &mut z);
+            for k in 0..nh {
+                let sigma = (k + 1) as f64 * omega;
+                for i in 0..N_STATE {
+                    let (mut re, mut im) = (-sigma * z.im[i * n + k], sigma * z.re[i * n + k]);
+                    let mut scale = re.abs() + im.abs();
+                    for j in 0..N_STATE {
+                        re -= a[(i, j)] * z.re[j * n + k];
+                        im -= a[(i, j)] * z.im[j * n + k];
+                        scale += (a[(i, j)] * z.re[j * n + k]).abs();
+                        scale += (a[(i, j)] * z.im[j * n + k]).abs();
+                    }
+                    let (er, ei) = (re - r.re[i * n + k], im - r.im[i * n + k]);
+                    assert!(
+                        er.abs().max(ei.abs()) <= 1e-9 * scale.max(1.0),
+                        "seed {seed}, harmonic {}, row {i}: residual ({er:e}, {ei:e}) of {scale:e}",
+                        k + 1
+                    );
+                }
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn factors_avx2(a: &Mat<f64>) -> Harmonics {
+        Harmonics::new(a, 157.0, 63)
+    }
+
+    /// The factors built inside an AVX2 function are those of the baseline build, bit for
+    /// bit: the row swaps once came out wrong there (`swap_where`).
+    #[test]
+    fn avx2_factors_equal_the_baseline_build() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            for seed in 1..4 {
+                let a = structured_jacobian(seed);
+                let plain = Harmonics::new(&a, 157.0, 63);
+                // SAFETY: the CPU has avx2 and fma.
+                let fast = unsafe { factors_avx2(&a) };
+                assert!(
+                    plain.order
+                        != (0..DOF * plain.stride)
+                            .map(|x| (x / plain.stride) as u8)
+                            .collect::<Vec<_>>(),
+                    "no row was swapped"
+                );
+                assert_eq!(plain.order, fast.order);
+                for (x, y) in plain
+                    .lu_re
+                    .iter()
+                    .chain(&plain.lu_im)
+                    .zip(fast.lu_re.iter().chain(&fast.lu_im))
+                {
+                    assert_eq!(x.to_bits(), y.to_bits());
+                }
+            }
+        }
+    }
 }
