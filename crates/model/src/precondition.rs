@@ -9,10 +9,10 @@ pub mod harmonic;
 use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
 
-use crate::driveline::{idx, Derived, State, N_STATE};
+use crate::driveline::{idx, rhs, Derived, State, N_STATE};
 use crate::floquet::perturbation;
+use crate::lanes::{F64x, Lanes};
 use crate::period::Period;
-use crate::rk4::rhs_f64;
 
 /// Phase samples per period for the averaged Jacobian of a search that starts at the initial
 /// condition of §7 (where the harmonic-balance start does not hold).
@@ -32,17 +32,55 @@ pub fn averaged_jacobian(d: &Derived<f64>, period: &Period, y0: &State<f64>) -> 
     averaged_jacobian_of(d, period, y0, JACOBIAN_SAMPLES)
 }
 
-/// [`averaged_jacobian`] over `samples` phases.
+/// [`averaged_jacobian`] over `samples` phases: the 31 perturbed right-hand sides of a phase
+/// evaluated four at a time in the lanes of the batch kernels where the CPU has AVX2 and FMA
+/// (the lanes compute the scalar values bit for bit, so Ā is the same on every path).
 fn averaged_jacobian_of(
     d: &Derived<f64>,
     period: &Period,
     y0: &State<f64>,
     samples: usize,
 ) -> Mat<f64> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has avx2 and fma, the features `jacobian_avx2` enables and
+        // `F64x<4>` needs.
+        return unsafe { jacobian_avx2(d, period, y0, samples) };
+    }
+    jacobian::<F64x<1>>(d, period, y0, samples)
+}
+
+/// [`jacobian`] on four lanes, compiled for AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn jacobian_avx2(
+    d: &Derived<f64>,
+    period: &Period,
+    y0: &State<f64>,
+    samples: usize,
+) -> Mat<f64> {
+    jacobian::<F64x<4>>(d, period, y0, samples)
+}
+
+/// The body of [`averaged_jacobian_of`], the right-hand side on `V`: lane l of group g
+/// perturbs state value g·LANES + l.
+#[inline(always)]
+fn jacobian<V: Lanes>(
+    d: &Derived<f64>,
+    period: &Period,
+    y0: &State<f64>,
+    samples: usize,
+) -> Mat<f64> {
     use idx::*;
+    let lanes: Derived<V> = Derived::pack(&vec![*d; V::LANES], |values| {
+        let mut v = V::splat(0.0);
+        for (l, x) in values.enumerate() {
+            v.set_lane(l, x);
+        }
+        v
+    });
     let mut a = Mat::<f64>::zeros(N_STATE, N_STATE);
-    let mut f0 = [0.0; N_STATE];
-    let mut f1 = [0.0; N_STATE];
+    let (mut f0, mut f1) = ([V::splat(0.0); N_STATE], [V::splat(0.0); N_STATE]);
     let gear_speed = d.omega * d.lambda_p / d.lambda_g;
     let weight = 1.0 / samples as f64;
     for j in 0..samples {
@@ -54,14 +92,22 @@ fn averaged_jacobian_of(
         for i in [THETA_G, THETA_L, THETA_R] {
             y[i] += gear_speed * t;
         }
-        rhs_f64(d, t, &y, &mut f0);
-        for col in 0..N_STATE {
-            let h = perturbation(col);
-            let mut yp = y;
-            yp[col] += h;
-            rhs_f64(d, t, &yp, &mut f1);
-            for row in 0..N_STATE {
-                a[(row, col)] += (f1[row] - f0[row]) / h * weight;
+        let base: State<V> = std::array::from_fn(|i| V::splat(y[i]));
+        rhs(&lanes, V::splat(t), &base, &mut f0);
+        for group in (0..N_STATE).step_by(V::LANES) {
+            let mut yp = base;
+            for l in 0..V::LANES {
+                if let Some(v) = yp.get_mut(group + l) {
+                    v.set_lane(l, y[group + l] + perturbation(group + l));
+                }
+            }
+            rhs(&lanes, V::splat(t), &yp, &mut f1);
+            for l in 0..V::LANES.min(N_STATE - group) {
+                let col = group + l;
+                let h = perturbation(col);
+                for row in 0..N_STATE {
+                    a[(row, col)] += (f1[row].lane(l) - f0[row].lane(0)) / h * weight;
+                }
             }
         }
     }

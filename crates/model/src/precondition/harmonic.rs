@@ -47,8 +47,11 @@ const SAMPLES_PER_REVOLUTION: usize = 128;
 /// Most iterations (about eight reach the floor of the continuous orbit).
 const MAX_ITERATIONS: usize = 10;
 
-/// A correction of the start below this weighted norm ends the iteration \[-\].
-const CONVERGED: f64 = 2e-3;
+/// A correction of the start below this weighted norm ends the iteration \[-\]: on the main
+/// job 1e-3 (8 or 9 iterations) puts every point's first window close enough for the second
+/// to confirm it, 8,000 RK4 steps a point; 2e-3 left 8,036, 4e-3 8,356 (AVX2, one thread:
+/// 7.0, 7.1 and 7.3 s).
+const CONVERGED: f64 = 1e-3;
 
 /// A correction larger than this share of the one before means the iteration does not
 /// converge (the averaged model does not describe the motion) \[-\].
@@ -146,18 +149,15 @@ impl Harmonics {
                 }
             }
             // whole rows swapped (the multipliers of earlier columns with them), as the solve
-            // permutes its right-hand side once, first
-            for r in c + 1..DOF {
-                let rf = r as f64;
-                let (head, tail) = order.split_at_mut(r * stride);
-                let (top, row) = (&mut head[c * stride..][..stride], &mut tail[..stride]);
-                swap_where(top, row, &pivot, rf);
-                for part in [&mut re, &mut im] {
-                    let (head, tail) = part.split_at_mut(at(r, 0));
+            // permutes its right-hand side once, first; harmonic by harmonic, since most keep
+            // their diagonal pivot
+            for (k, &p) in pivot.iter().enumerate() {
+                let p = p as usize;
+                if p != c {
+                    order.swap(c * stride + k, p * stride + k);
                     for j in 0..DOF {
-                        let top = &mut head[at(c, j)..][..stride];
-                        let row = &mut tail[j * stride..][..stride];
-                        swap_where(top, row, &pivot, rf);
+                        re.swap(at(c, j) + k, at(p, j) + k);
+                        im.swap(at(c, j) + k, at(p, j) + k);
                     }
                 }
             }
@@ -254,42 +254,53 @@ impl Harmonics {
                 }
             }
         }
-        for c in 0..DOF {
-            let (done_re, below_re) = x_re.split_at_mut((c + 1) * n);
-            let (done_im, below_im) = x_im.split_at_mut((c + 1) * n);
-            let (t_re, t_im) = (&done_re[c * n..], &done_im[c * n..]);
-            for r in c + 1..DOF {
-                let (l_re, l_im) = (&self.lu_re[at(r, c)..][..n], &self.lu_im[at(r, c)..][..n]);
-                let (y_re, y_im) = (
-                    &mut below_re[(r - c - 1) * n..][..n],
-                    &mut below_im[(r - c - 1) * n..][..n],
-                );
-                for k in 0..n {
-                    y_re[k] = (-l_re[k]).mul_add(t_re[k], l_im[k].mul_add(t_im[k], y_re[k]));
-                    y_im[k] = (-l_re[k]).mul_add(t_im[k], (-l_im[k]).mul_add(t_re[k], y_im[k]));
+        // row by row, a block of harmonics at a time, the row's sum kept in registers (the
+        // same operations in the same order as column by column)
+        for r in 1..DOF {
+            let (done_re, rest_re) = x_re.split_at_mut(r * n);
+            let (done_im, rest_im) = x_im.split_at_mut(r * n);
+            for b0 in (0..n).step_by(BLOCK) {
+                let mut y_re: [f64; BLOCK] = rest_re[b0..b0 + BLOCK].try_into().unwrap();
+                let mut y_im: [f64; BLOCK] = rest_im[b0..b0 + BLOCK].try_into().unwrap();
+                for c in 0..r {
+                    let l_re = &self.lu_re[at(r, c) + b0..][..BLOCK];
+                    let l_im = &self.lu_im[at(r, c) + b0..][..BLOCK];
+                    let (t_re, t_im) = (
+                        &done_re[c * n + b0..][..BLOCK],
+                        &done_im[c * n + b0..][..BLOCK],
+                    );
+                    for k in 0..BLOCK {
+                        y_re[k] = (-l_re[k]).mul_add(t_re[k], l_im[k].mul_add(t_im[k], y_re[k]));
+                        y_im[k] = (-l_re[k]).mul_add(t_im[k], (-l_im[k]).mul_add(t_re[k], y_im[k]));
+                    }
                 }
+                rest_re[b0..b0 + BLOCK].copy_from_slice(&y_re);
+                rest_im[b0..b0 + BLOCK].copy_from_slice(&y_im);
             }
         }
         for i in (0..DOF).rev() {
             let (upper_re, solved_re) = x_re.split_at_mut((i + 1) * n);
             let (upper_im, solved_im) = x_im.split_at_mut((i + 1) * n);
-            let (y_re, y_im) = (&mut upper_re[i * n..], &mut upper_im[i * n..]);
-            for j in i + 1..DOF {
-                let (u_re, u_im) = (&self.lu_re[at(i, j)..][..n], &self.lu_im[at(i, j)..][..n]);
-                let (s_re, s_im) = (
-                    &solved_re[(j - i - 1) * n..][..n],
-                    &solved_im[(j - i - 1) * n..][..n],
-                );
-                for k in 0..n {
-                    y_re[k] = (-u_re[k]).mul_add(s_re[k], u_im[k].mul_add(s_im[k], y_re[k]));
-                    y_im[k] = (-u_re[k]).mul_add(s_im[k], (-u_im[k]).mul_add(s_re[k], y_im[k]));
+            for b0 in (0..n).step_by(BLOCK) {
+                let mut y_re: [f64; BLOCK] = upper_re[i * n + b0..][..BLOCK].try_into().unwrap();
+                let mut y_im: [f64; BLOCK] = upper_im[i * n + b0..][..BLOCK].try_into().unwrap();
+                for j in i + 1..DOF {
+                    let u_re = &self.lu_re[at(i, j) + b0..][..BLOCK];
+                    let u_im = &self.lu_im[at(i, j) + b0..][..BLOCK];
+                    let at_j = (j - i - 1) * n + b0;
+                    let (s_re, s_im) = (&solved_re[at_j..][..BLOCK], &solved_im[at_j..][..BLOCK]);
+                    for k in 0..BLOCK {
+                        y_re[k] = (-u_re[k]).mul_add(s_re[k], u_im[k].mul_add(s_im[k], y_re[k]));
+                        y_im[k] = (-u_re[k]).mul_add(s_im[k], (-u_im[k]).mul_add(s_re[k], y_im[k]));
+                    }
                 }
-            }
-            let (u_re, u_im) = (&self.lu_re[at(i, i)..][..n], &self.lu_im[at(i, i)..][..n]);
-            for k in 0..n {
-                let (r, m) = (y_re[k], y_im[k]);
-                y_re[k] = r.mul_add(u_re[k], -(m * u_im[k]));
-                y_im[k] = r.mul_add(u_im[k], m * u_re[k]);
+                let u_re = &self.lu_re[at(i, i) + b0..][..BLOCK];
+                let u_im = &self.lu_im[at(i, i) + b0..][..BLOCK];
+                for k in 0..BLOCK {
+                    let (r, m) = (y_re[k], y_im[k]);
+                    upper_re[i * n + b0 + k] = r.mul_add(u_re[k], -(m * u_im[k]));
+                    upper_im[i * n + b0 + k] = r.mul_add(u_im[k], m * u_re[k]);
+                }
             }
         }
         // Z_v = iσ·Z_q − R_q, Z_η = (R_η − Z_v1)/(iσ) = (b − ia)/σ for R_η − Z_v1 = a + ib
@@ -308,24 +319,6 @@ impl Harmonics {
             zv.1[k] = b * self.inv_sigma[k];
             ze.1[k] = -a * self.inv_sigma[k];
         }
-    }
-}
-
-/// Swaps `a[k]` and `b[k]` where `pivot[k] == row`, by their bits.
-///
-/// The plain form, `(*a, *b) = if swap { (y, x) } else { (x, y) }` on the loaded `x`, `y`,
-/// is miscompiled by rustc 1.95 (LLVM) inside an AVX2 function: the vectorised loop
-/// stores y into `a` under the mask and then loads `a` again for `b`'s blend, so where the
-/// rows swap both hold y. The bitwise exchange has no conditional store to reorder;
-/// `tests::avx2_factors_equal_the_baseline_build` guards it.
-#[inline(always)]
-fn swap_where(a: &mut [f64], b: &mut [f64], pivot: &[f64], row: f64) {
-    for ((a, b), &p) in a.iter_mut().zip(b.iter_mut()).zip(pivot) {
-        let mask = u64::from(p == row).wrapping_neg();
-        let (x, y) = (a.to_bits(), b.to_bits());
-        let t = (x ^ y) & mask;
-        *a = f64::from_bits(x ^ t);
-        *b = f64::from_bits(y ^ t);
     }
 }
 
@@ -387,7 +380,21 @@ impl<const L: usize> Signals<L> {
             }
         }
         let sign = if inverse { 1.0 } else { -1.0 };
-        let mut half = 1;
+        // the first two stages at once: 4-point transforms, whose twiddles are 1 and ∓i
+        for (re, im) in self.re.chunks_exact_mut(4).zip(self.im.chunks_exact_mut(4)) {
+            for i in 0..L {
+                let (a0r, a0i) = (re[0][i] + re[1][i], im[0][i] + im[1][i]);
+                let (a1r, a1i) = (re[0][i] - re[1][i], im[0][i] - im[1][i]);
+                let (a2r, a2i) = (re[2][i] + re[3][i], im[2][i] + im[3][i]);
+                // (x2 − x3)·(±i)
+                let (a3r, a3i) = (-sign * (im[2][i] - im[3][i]), sign * (re[2][i] - re[3][i]));
+                (re[0][i], im[0][i]) = (a0r + a2r, a0i + a2i);
+                (re[2][i], im[2][i]) = (a0r - a2r, a0i - a2i);
+                (re[1][i], im[1][i]) = (a1r + a3r, a1i + a3i);
+                (re[3][i], im[3][i]) = (a1r - a3r, a1i - a3i);
+            }
+        }
+        let mut half = 4;
         while half < len {
             let stride = len / (2 * half);
             for (block_re, block_im) in self
@@ -434,6 +441,7 @@ impl Spectrum {
     }
 
     /// `self ← self + other`.
+    #[inline(always)]
     fn add(&mut self, other: &Spectrum) {
         for (x, y) in self.mean.iter_mut().zip(&other.mean) {
             *x += y;
@@ -630,10 +638,10 @@ impl<V: Lanes> Balance<V> {
     #[inline(always)]
     fn synthesize(&self, z: &Spectrum, motion: &mut Signals<LANES>) {
         let (s, nh, stride) = (self.s, self.harmonics, self.stride);
-        for (r, i) in motion.re.iter_mut().zip(motion.im.iter_mut()) {
-            *r = [0.0; LANES];
-            *i = [0.0; LANES];
-        }
+        // every bin is written below but the Nyquist one and the mean's imaginary part, which
+        // are zero (the lanes past N_STATE stay zero through every transform)
+        (motion.re[s / 2], motion.im[s / 2], motion.im[0]) =
+            ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
         motion.re[0][..N_STATE].copy_from_slice(&z.mean);
         for i in 0..N_STATE {
             let (z_re, z_im) = (&z.re[i * stride..][..nh], &z.im[i * stride..][..nh]);
@@ -692,22 +700,81 @@ fn start<V: Lanes>(
 ) -> Option<State<f64>> {
     use idx::*;
     let balance = Balance::<V>::new(d, period, y0, a);
-    let (s, stride) = (balance.s, balance.stride);
-    let mut motion = Signals::<LANES>::zeros(s);
-    let mut packed = Signals::<PAIRS>::zeros(s);
-    let [mut r, mut z, mut step] = std::array::from_fn(|_| Spectrum::zeros(stride));
+    let mut work = Workspace::take(balance.s, balance.stride);
+    let orbit = iterate(&balance, &mut work);
+    let start = orbit.map(|z0| {
+        let mut start: State<f64> = std::array::from_fn(|i| y0[i] + z0[i]);
+        // η + θ1 exactly as at the initial condition
+        start[ETA] = y0[ETA] + y0[THETA1] - start[THETA1];
+        start
+    });
+    WORKSPACE.with(|w| *w.borrow_mut() = Some(work));
+    start.filter(|start| start.iter().all(|v| v.is_finite()))
+}
+
+/// The buffers of one point's iteration, kept between the points a thread solves (fresh ones
+/// cost about 0.03 ms a point in allocation and page faults).
+struct Workspace {
+    motion: Signals<LANES>,
+    packed: Signals<PAIRS>,
+    r: Spectrum,
+    z: Spectrum,
+    step: Spectrum,
+}
+
+thread_local! {
+    static WORKSPACE: std::cell::RefCell<Option<Workspace>> = const { std::cell::RefCell::new(None) };
+}
+
+impl Workspace {
+    /// The thread's kept buffers for `s` samples and harmonics in rows of `stride` (new ones
+    /// if it has none of that size), with the trial motion and its harmonics zero.
+    fn take(s: usize, stride: usize) -> Self {
+        let kept = WORKSPACE.with(|w| w.borrow_mut().take());
+        match kept.filter(|w| w.motion.re.len() == s && w.z.re.len() == N_STATE * stride) {
+            Some(mut w) => {
+                for (r, i) in w.motion.re.iter_mut().zip(w.motion.im.iter_mut()) {
+                    (*r, *i) = ([0.0; LANES], [0.0; LANES]);
+                }
+                w.z.mean = [0.0; N_STATE];
+                w.z.re.fill(0.0);
+                w.z.im.fill(0.0);
+                w
+            }
+            None => Self {
+                motion: Signals::zeros(s),
+                packed: Signals::zeros(s),
+                r: Spectrum::zeros(stride),
+                z: Spectrum::zeros(stride),
+                step: Spectrum::zeros(stride),
+            },
+        }
+    }
+}
+
+/// The iterations of [`harmonic_start`] in the buffers `work`: the deviation z(0) of the start
+/// from the initial condition, or `None` (no start).
+#[inline(always)]
+fn iterate<V: Lanes>(balance: &Balance<V>, work: &mut Workspace) -> Option<State<f64>> {
+    let Workspace {
+        motion,
+        packed,
+        r,
+        z,
+        step,
+    } = work;
     let mut last = f64::INFINITY;
     let mut closest = f64::INFINITY;
     for _ in 0..MAX_ITERATIONS {
-        closest = balance.residual(&motion, &mut packed, &mut r)?;
-        let correction = balance.correct(&r, &mut step);
+        closest = balance.residual(motion, packed, r)?;
+        let correction = balance.correct(r, step);
         let size = weighted_norm(&correction);
         if !size.is_finite() || size > MAX_RATIO * last {
             return None;
         }
         last = size;
-        z.add(&step);
-        balance.synthesize(&z, &mut motion);
+        z.add(step);
+        balance.synthesize(z, motion);
         if size <= CONVERGED {
             break;
         }
@@ -717,10 +784,7 @@ fn start<V: Lanes>(
         // attractor other than this orbit, which the steps would converge to all the same
         return None;
     }
-    let mut start: State<f64> = std::array::from_fn(|i| y0[i] + motion.re[0][i]);
-    // η + θ1 exactly as at the initial condition
-    start[ETA] = y0[ETA] + y0[THETA1] - start[THETA1];
-    start.iter().all(|v| v.is_finite()).then_some(start)
+    Some(std::array::from_fn(|i| motion.re[0][i]))
 }
 
 #[cfg(test)]
@@ -799,7 +863,9 @@ mod tests {
     }
 
     /// The factors built inside an AVX2 function are those of the baseline build, bit for
-    /// bit: the row swaps once came out wrong there (`swap_where`).
+    /// bit. (Row swaps written as blends, `(*a, *b) = if swap { (y, x) } else { (x, y) }`
+    /// over whole rows, came out wrong there: rustc 1.95 vectorised them into a masked store
+    /// of y into a followed by a reload of a for b, so both rows held y.)
     #[test]
     fn avx2_factors_equal_the_baseline_build() {
         #[cfg(target_arch = "x86_64")]
