@@ -548,8 +548,8 @@ params! {
         window_periods: "-" = 1.0, Integer, ge(1.0), MAX_PERIODS, "docs/model.md §7b";
     /// Periodic mode: 1 = the Floquet multipliers of every period-1 orbit found (31 more periods per point; an orbit with a multiplier outside the unit circle is `unstable`); 0 = only where the search takes them anyway (default).
         floquet: "-" = 0.0, Flag, ANY_LO, ANY_HI, "docs/model.md §7d";
-    /// Periodic mode: 1 = start each search at the harmonic-balance orbit of the averaged model (about 2 periods a smooth point instead of 5, for about 1.3 ms of scalar work a point); 0 = at the initial condition (default).
-        harmonic_start: "-" = 0.0, Flag, ANY_LO, ANY_HI, "docs/model.md §7b";
+    /// Periodic mode: 1 = start each search at the harmonic-balance orbit of the averaged model where it holds (default: about 2 periods a smooth point instead of 5, for about 0.36 ms of work a point); 0 = at the initial condition, the search of earlier versions bit for bit.
+        harmonic_start: "-" = 1.0, Flag, ANY_LO, ANY_HI, "docs/model.md §7b";
     }
 }
 
