@@ -95,8 +95,10 @@ fn simulate_json_has_the_section_10_keys_and_how_they_were_reached() {
     assert_eq!(obj["dt_used_s"].as_f64().unwrap(), 1e-5);
     assert_eq!(obj["set_steps"].as_u64().unwrap(), 3000);
 
-    // a point that has no time to settle: its measures, an honest error, `not_settled`
-    let obj = simulate_json(&["--set", "max_settle_periods=2"]);
+    // a point that has no time to settle: its measures, an honest error, `not_settled` (the
+    // search from the initial condition: from the harmonic-balance start, the default, this
+    // point settles in one period)
+    let obj = simulate_json(&["--set", "max_settle_periods=2", "--set", "harmonic_start=0"]);
     assert_eq!(obj["status"], "not_settled");
     for name in MEASURE_NAMES {
         assert!(obj[name].is_f64(), "{name}");
@@ -106,7 +108,7 @@ fn simulate_json_has_the_section_10_keys_and_how_they_were_reached() {
     assert!(obj["period_multiple"].is_null());
     // after one period no estimate exists: infinite, written "infinite" (JSON has no
     // infinity, and null means "not applicable", as in the fixed mode)
-    let obj = simulate_json(&["--set", "max_settle_periods=1"]);
+    let obj = simulate_json(&["--set", "max_settle_periods=1", "--set", "harmonic_start=0"]);
     assert_eq!(obj["status"], "not_settled");
     assert_eq!(obj["steady_error"], "infinite");
 }
@@ -136,7 +138,13 @@ fn simulate_text_describes_the_mode_and_the_cost() {
         text.contains("set_steps") && !text.contains("steady_error"),
         "{text}"
     );
-    let text = ok(&sweep(&["simulate", "--set", "max_settle_periods=2"]));
+    let text = ok(&sweep(&[
+        "simulate",
+        "--set",
+        "max_settle_periods=2",
+        "--set",
+        "harmonic_start=0",
+    ]));
     assert!(
         text.contains("not_settled") && text.contains("warning"),
         "{text}"

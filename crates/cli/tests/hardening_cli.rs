@@ -273,7 +273,9 @@ fn a_full_stdout_is_still_an_error() {
 
 #[test]
 fn plan_counts_the_periodic_cost_on_the_designs_own_points_quickly() {
-    // the estimate assumed 8 periods (32000 steps) a point; these points take 5 (20000)
+    // the estimate once assumed 8 periods (32000 steps) a point; these points, started at
+    // their harmonic-balance orbit, take 2 (8000: a period, then the window that confirms
+    // it), the fewest a verified answer can take, 5 (20000) from the initial condition
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write(tmp.path(), "small.yaml", SMALL);
     let text = ok(&sweep(&["plan", s(&cfg)]));
@@ -283,7 +285,7 @@ fn plan_counts_the_periodic_cost_on_the_designs_own_points_quickly() {
         .and_then(|t| t.split_whitespace().next())
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("no cost line: {text}"));
-    assert!((16_000.0..=26_000.0).contains(&cost), "{cost}: {text}");
+    assert!((8_000.0..=12_000.0).contains(&cost), "{cost}: {text}");
     assert!(text.contains("counted on 6 points"), "{text}");
     // a big design is planned as quickly as a small one: the calibration samples it
     let big = SMALL.replace(

@@ -216,7 +216,8 @@ fn a_baseline_that_does_not_settle_is_a_clear_error() {
     let o = optimize(
         dir.path(),
         "ns.yaml",
-        "simulation: {max_settle_periods: 2}\n",
+        // from the initial condition (the default start settles the baseline in one period)
+        "simulation: {max_settle_periods: 2, harmonic_start: 0}\n",
         "ns",
         &[],
     );

@@ -565,8 +565,10 @@ fn points_without_time_to_settle_are_not_settled_rows_with_their_measures() {
     let cfg = write(
         tmp.path(),
         "ns.yaml",
+        // from the initial condition: started at their harmonic-balance orbits (the default)
+        // even these lightly damped points settle in one period
         "name: ns
-simulation: {max_settle_periods: 2}
+simulation: {max_settle_periods: 2, harmonic_start: 0}
 design:
   full_factorial:
     shaft_damping_ratio: {values: [0.001, 0.002]}
@@ -610,14 +612,15 @@ design:
 
 #[test]
 fn not_settled_rows_stay_out_of_figures_report_and_best_designs() {
-    // three settling periods and steady_tol 1e-4: a lightly damped shaft does not settle in
-    // that time, a well-damped one does
+    // three settling periods and steady_tol 1e-4, from the initial condition (the default
+    // start settles all six in one period): a lightly damped shaft does not settle in that
+    // time, a well-damped one does
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write(
         tmp.path(),
         "mix.yaml",
         "name: mix
-simulation: {max_settle_periods: 3, steady_tol: 1.0e-4}
+simulation: {max_settle_periods: 3, steady_tol: 1.0e-4, harmonic_start: 0}
 design:
   full_factorial:
     shaft_damping_ratio: {values: [0.001, 0.05, 0.1]}

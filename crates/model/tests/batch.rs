@@ -223,6 +223,17 @@ fn periodic(window_periods: f64) -> Simulation {
     }
 }
 
+/// [`periodic`] with the search starting at the initial condition (`harmonic_start` 0), or at
+/// the harmonic-balance orbit (1) with a search of at most 2 periods: either way some points
+/// settle and some do not, after different numbers of periods.
+fn periodic_started(window_periods: f64, harmonic_start: f64) -> Simulation {
+    Simulation {
+        harmonic_start,
+        max_settle_periods: if harmonic_start == 0.0 { 4.0 } else { 2.0 },
+        ..periodic(window_periods)
+    }
+}
+
 /// Sets for the periodic mode: random speeds (so different periods and steps in one group),
 /// damping across its range, and (with [`periodic`]) a short search so that points stop after
 /// different numbers of periods, some settled and some not, and lanes are refilled at
@@ -261,10 +272,10 @@ fn outcome_bits(o: &drivesweep_model::batch::SetOutcome) -> Vec<u64> {
 
 #[test]
 fn periodic_batch_is_bitwise_the_scalar_run_whatever_threads_chunks_width_and_order() {
-    for window_periods in [1.0, 2.0] {
+    for (window_periods, harmonic_start) in [(1.0, 0.0), (2.0, 0.0), (1.0, 1.0), (2.0, 1.0)] {
         // 29 sets: not a multiple of any lane width
         let sets = periodic_sets(29, 11 + window_periods as u64);
-        let sim = periodic(window_periods);
+        let sim = periodic_started(window_periods, harmonic_start);
         // The scalar reference computes sin/cos with the platform's libm, the lanes with the
         // engine's own kernels (equal to 1e-9; see `lanes`): the batch agrees with it to that,
         // and bitwise with itself at every width, thread count, chunk size and order.
@@ -315,7 +326,7 @@ fn periodic_batch_is_bitwise_the_scalar_run_whatever_threads_chunks_width_and_or
             .collect();
         assert!(
             statuses.contains(&Status::Ok) && statuses.contains(&Status::NotSettled),
-            "{statuses:?} {periods:?}"
+            "harmonic_start {harmonic_start}: {statuses:?} {periods:?}"
         );
         let widths = SimdWidth::all_here();
         announce(&format!(
@@ -343,7 +354,8 @@ fn periodic_batch_is_bitwise_the_scalar_run_whatever_threads_chunks_width_and_or
                 let bits: Vec<Vec<u64>> = out.iter().map(outcome_bits).collect();
                 assert_eq!(
                     bits, scalar,
-                    "{threads} threads, chunk {chunk}, {simd:?}, {window_periods} window periods"
+                    "{threads} threads, chunk {chunk}, {simd:?}, {window_periods} window periods, \
+                     harmonic_start {harmonic_start}"
                 );
             }
         }
