@@ -1,6 +1,6 @@
 //! The preconditioner of the steady-state search (docs/model.md §7b): the monodromy matrix
 //! M̃ = exp(Ā·T_p) of the driveline linearised about its rigid rotation (Ā the Jacobian of
-//! [`rhs`](crate::driveline::rhs) averaged over one period), and (I − M̃)⁻¹ with the conservation of η + θ1 in the
+//! [`rhs`] averaged over one period), and (I − M̃)⁻¹ with the conservation of η + θ1 in the
 //! row of η; and the search's start by harmonic balance ([`harmonic`]), from an Ā of fewer
 //! phases.
 
@@ -26,7 +26,7 @@ const JACOBIAN_SAMPLES: usize = 32;
 /// true monodromy M; `examples/periods_study.rs`, `MONO=1`), at a quarter of the cost.
 const START_JACOBIAN_SAMPLES_PER_REVOLUTION: usize = 8;
 
-/// Ā: the Jacobian ∂f/∂y of [`rhs`](crate::driveline::rhs), averaged over one period along the rigid rotation from `y0`
+/// Ā: the Jacobian ∂f/∂y of [`rhs`], averaged over one period along the rigid rotation from `y0`
 /// (the initial condition), by forward differences.
 pub fn averaged_jacobian(d: &Derived<f64>, period: &Period, y0: &State<f64>) -> Mat<f64> {
     averaged_jacobian_of(d, period, y0, JACOBIAN_SAMPLES)
@@ -158,7 +158,7 @@ const BALANCED_TERMS: usize = 10;
 /// 1969, "Balancing a matrix for calculation of eigenvalues and eigenvectors", Numer. Math.
 /// 13), whose rows and columns then have like 1-norms, so fewer squarings reach
 /// ‖·/2^s‖₁ ≤ 1/8 (15 instead of 30 for the driveline's Ā·T_p at the defaults, whose rate
-/// rows are 1e8 times its angle rows), and [`BALANCED_TERMS`] Taylor terms;
+/// rows are 1e8 times its angle rows), and `BALANCED_TERMS` (10) Taylor terms;
 /// exp(A) = D·exp(D⁻¹·A·D)·D⁻¹, the scalings exact.
 pub fn expm_balanced(a: &Mat<f64>) -> Mat<f64> {
     let n = a.nrows();

@@ -18,10 +18,10 @@
 //! whatever the damping: a few periods instead of a thousand. M̃ is only a preconditioner;
 //! every answer is the fixed point of the true map P, checked on the true map.
 //!
-//! With the `harmonic_start` setting the search starts at the periodic orbit of harmonic
-//! balance with the same Ā as its operator ([`crate::precondition::harmonic`]), whose first
-//! window is usually within steady_tol already, and at the initial condition of §7 where the
-//! averaged model does not hold there; by default at the initial condition.
+//! By default (the `harmonic_start` setting) the search starts at the periodic orbit of
+//! harmonic balance with the same Ā as its operator ([`crate::precondition::harmonic`]), whose
+//! first window is usually within steady_tol already, and at the initial condition of §7 where
+//! the averaged model does not hold there; with the setting 0, at the initial condition.
 //!
 //! η + θ1 is conserved (η' = Ω − θ1'), so P − I is singular along the family of orbits that
 //! differ by the phase between the motor and the shafts; the steps keep η + θ1 at its initial

@@ -177,8 +177,9 @@ def test_the_batch_releases_the_gil():
     # A Python thread counts while the batch runs on one worker thread. With the GIL held
     # the counter would stand still but for a switch interval or two (5 ms each) of a call
     # of several tenths of a second; released, it counts at about its own rate throughout.
-    # 256 points: about 0.3 s on one worker with the fused kernel (64 took 0.08 s, too short)
-    designs = {"speed_rpm": np.linspace(1000.0, 3000.0, 256)}
+    # 512 points: about 0.4 s on one worker with the fused kernel and the harmonic-balance
+    # start (64 took 0.08 s, too short)
+    designs = {"speed_rpm": np.linspace(1000.0, 3000.0, 512)}
     ticks = 0
     stop = threading.Event()
 

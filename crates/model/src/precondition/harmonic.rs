@@ -19,7 +19,7 @@
 //!
 //! The mean (k = 0) is solved with the η row of −Ā replaced by the conservation of η + θ1
 //! (as in the preconditioner), so the start keeps η + θ1 of the initial condition. The other
-//! harmonics are reduced to the 15 positions ([`Harmonics`]: q' = v and η' = Ω − v₁ are
+//! harmonics are reduced to the 15 positions (`Harmonics`: q' = v and η' = Ω − v₁ are
 //! solved by hand), one 15 × 15 complex system per harmonic, factored once and solved for all
 //! harmonics side by side. The right-hand side is sampled four times at once, in the lanes of
 //! the batch kernels, and the whole iteration runs compiled for AVX2 and FMA where the CPU has
