@@ -3,7 +3,7 @@
 //! exponential) against the preconditioner alone (32-phase Ā), over 162 points of the main
 //! job's ranges at 50 N·m, 1500 rpm, on one thread.
 //!
-//! `cargo run --release -p drivesweep-model --example start_cost`
+//! `cargo run --release --example start_cost`
 use drivesweep_model::precondition::Preconditioner;
 use drivesweep_model::steady::Period;
 use drivesweep_model::{initial_state, Case, Derived};
