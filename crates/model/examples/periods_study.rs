@@ -86,14 +86,7 @@ fn hb_start(
     use faer::linalg::solvers::Solve;
     use faer::Mat;
     let a = drivesweep_model::steady::averaged_jacobian(d, per, y0);
-    let gear_speed = d.omega * d.lambda_p / d.lambda_g;
-    let mut rate = [0.0; N_STATE];
-    for i in [THETA1, THETA3, THETA5, THETA_P] {
-        rate[i] = d.omega;
-    }
-    for i in [THETA_G, THETA_L, THETA_R] {
-        rate[i] = gear_speed;
-    }
+    let rate = drivesweep_model::driveline::rigid_rotation_rates(d);
     let n = N_STATE;
     let w = std::f64::consts::TAU / per.period_s;
     // the operators, factored once

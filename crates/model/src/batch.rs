@@ -16,7 +16,7 @@
 
 use rayon::prelude::*;
 
-use crate::driveline::{initial_state, Derived, State, N_STATE};
+use crate::driveline::{initial_state, pack_sets, Derived, State, N_STATE};
 use crate::error::ModelError;
 use crate::lanes::{F64x, Lanes, Pair, SimdWidth};
 use crate::measures::{classify, MeasureAccumulator, Measures, Status};
@@ -312,15 +312,10 @@ unsafe fn group_scalar_fma(
 /// states, lane `l` holding set `l`. A short group is padded with copies of its last set.
 #[inline(always)]
 pub(crate) fn pack_group<V: Lanes>(sets: &[Derived<f64>]) -> (Derived<V>, State<V>) {
-    let padded: Vec<Derived<f64>> = (0..V::LANES).map(|i| sets[i.min(sets.len() - 1)]).collect();
-    let d: Derived<V> = Derived::pack(&padded, |values| {
-        let mut v = V::splat(0.0);
-        for (l, x) in values.enumerate() {
-            v.set_lane(l, x);
-        }
-        v
-    });
-    let y0: Vec<State<f64>> = padded.iter().map(initial_state).collect();
+    let d = pack_sets::<V>(sets);
+    let y0: Vec<State<f64>> = (0..V::LANES)
+        .map(|i| initial_state(&sets[i.min(sets.len() - 1)]))
+        .collect();
     let y: State<V> = std::array::from_fn(|i| V::from_fn(|l| y0[l][i]));
     (d, y)
 }

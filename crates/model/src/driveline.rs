@@ -5,6 +5,7 @@
 //! right-hand side, written once over [`Real`] so that the scalar reference and the SIMD batch
 //! evaluate the same expressions. Nothing here knows how the equations are stepped.
 
+use crate::lanes::Lanes;
 use crate::params::{Params, HARMONICS};
 use crate::real::{atan_small_kernel, Real};
 
@@ -881,6 +882,35 @@ pub fn mesh_at(d: &Derived<f64>, psi: f64) -> (f64, f64) {
     (d.km * k, e)
 }
 
+/// The derived constants of up to `V::LANES` sets in lanes, lane `l` holding set `l`, a short
+/// list padded with copies of its last set (one set: every lane that set's).
+#[inline(always)]
+pub(crate) fn pack_sets<V: Lanes>(sets: &[Derived<f64>]) -> Derived<V> {
+    let padded: Vec<Derived<f64>> = (0..V::LANES).map(|i| sets[i.min(sets.len() - 1)]).collect();
+    Derived::pack(&padded, |values| {
+        let mut v = V::splat(0.0);
+        for (l, x) in values.enumerate() {
+            v.set_lane(l, x);
+        }
+        v
+    })
+}
+
+/// The rates of the rigid rotation at Ω \[rad/s\], by state value: Ω for the angles θ1, θ3,
+/// θ5, θP, Ω·λP/λG for θG, θL, θR, zero elsewhere (indexed like the angles, not their rates).
+pub fn rigid_rotation_rates(d: &Derived<f64>) -> State<f64> {
+    use idx::*;
+    let mut rate = [0.0; N_STATE];
+    let gear_speed = d.omega * d.lambda_p / d.lambda_g;
+    for i in [THETA1, THETA3, THETA5, THETA_P] {
+        rate[i] = d.omega;
+    }
+    for i in [THETA_G, THETA_L, THETA_R] {
+        rate[i] = gear_speed;
+    }
+    rate
+}
+
 /// The initial condition of docs/model.md §7: rigid rotation at Ω, shafts, bearings and mesh
 /// preloaded for the mean torque, teeth on the driving flank.
 pub fn initial_state(d: &Derived<f64>) -> State<f64> {
@@ -904,13 +934,8 @@ pub fn initial_state(d: &Derived<f64>) -> State<f64> {
     y[THETA_G] = (translation + d.lambda_p * y[THETA_P] - e - target) / d.lambda_g;
     y[THETA_L] = y[THETA_G] - d.brake_torque / d.k4;
     y[THETA_R] = y[THETA_G] - d.brake_torque / d.k5;
-    let gear_speed = d.omega * d.lambda_p / d.lambda_g;
-    for i in [THETA1, THETA3, THETA5, THETA_P] {
-        y[i + N_DOF] = d.omega;
-    }
-    for i in [THETA_G, THETA_L, THETA_R] {
-        y[i + N_DOF] = gear_speed;
-    }
+    let rate = rigid_rotation_rates(d);
+    y[N_DOF..2 * N_DOF].copy_from_slice(&rate[..N_DOF]);
     y
 }
 

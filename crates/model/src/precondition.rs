@@ -10,8 +10,9 @@ use faer::linalg::solvers::DenseSolveCore;
 use faer::Mat;
 
 use crate::driveline::{idx, rhs, Derived, State, N_STATE};
+use crate::driveline::{pack_sets, rigid_rotation_rates};
 use crate::floquet::perturbation;
-use crate::lanes::{F64x, Lanes};
+use crate::lanes::{F64x, Lanes, SimdWidth};
 use crate::period::Period;
 
 /// Phase samples per period for the averaged Jacobian of a search that starts at the initial
@@ -42,9 +43,9 @@ fn averaged_jacobian_of(
     samples: usize,
 ) -> Mat<f64> {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the CPU has avx2 and fma, the features `jacobian_avx2` enables and
-        // `F64x<4>` needs.
+    if SimdWidth::detect_hardware() != SimdWidth::Scalar {
+        // SAFETY: the CPU has avx2 and fma (what `detect_hardware` requires of any lanes), the
+        // features `jacobian_avx2` enables and `F64x<4>` needs.
         return unsafe { jacobian_avx2(d, period, y0, samples) };
     }
     jacobian::<F64x<1>>(d, period, y0, samples)
@@ -72,25 +73,16 @@ fn jacobian<V: Lanes>(
     samples: usize,
 ) -> Mat<f64> {
     use idx::*;
-    let lanes: Derived<V> = Derived::pack(&vec![*d; V::LANES], |values| {
-        let mut v = V::splat(0.0);
-        for (l, x) in values.enumerate() {
-            v.set_lane(l, x);
-        }
-        v
-    });
+    let lanes: Derived<V> = pack_sets(&[*d]);
+    let rate = rigid_rotation_rates(d);
     let mut a = Mat::<f64>::zeros(N_STATE, N_STATE);
     let (mut f0, mut f1) = ([V::splat(0.0); N_STATE], [V::splat(0.0); N_STATE]);
-    let gear_speed = d.omega * d.lambda_p / d.lambda_g;
     let weight = 1.0 / samples as f64;
     for j in 0..samples {
         let t = period.period_s * j as f64 * weight;
         let mut y = *y0;
-        for i in [THETA1, THETA3, THETA5, THETA_P] {
-            y[i] += d.omega * t;
-        }
-        for i in [THETA_G, THETA_L, THETA_R] {
-            y[i] += gear_speed * t;
+        for i in [THETA1, THETA3, THETA5, THETA_P, THETA_G, THETA_L, THETA_R] {
+            y[i] += rate[i] * t;
         }
         let base: State<V> = std::array::from_fn(|i| V::splat(y[i]));
         rhs(&lanes, V::splat(t), &base, &mut f0);

@@ -34,8 +34,8 @@
 use faer::linalg::solvers::{PartialPivLu, Solve};
 use faer::Mat;
 
-use crate::driveline::{idx, rhs, Derived, State, N_DOF, N_STATE};
-use crate::lanes::{F64x, Lanes};
+use crate::driveline::{idx, pack_sets, rhs, rigid_rotation_rates, Derived, State, N_DOF, N_STATE};
+use crate::lanes::{F64x, Lanes, SimdWidth};
 use crate::motion::weighted_norm;
 use crate::period::Period;
 
@@ -489,14 +489,6 @@ impl<V: Lanes> Balance<V> {
         use idx::*;
         let s = (SAMPLES_PER_REVOLUTION * period.revolutions as usize).next_power_of_two();
         let omega = std::f64::consts::TAU / period.period_s;
-        let gear_speed = d.omega * d.lambda_p / d.lambda_g;
-        let mut rate = [0.0; N_STATE];
-        for i in [THETA1, THETA3, THETA5, THETA_P] {
-            rate[i] = d.omega;
-        }
-        for i in [THETA_G, THETA_L, THETA_R] {
-            rate[i] = gear_speed;
-        }
         let (sin, cos): (Vec<f64>, Vec<f64>) = (0..s / 2)
             .map(|m| (std::f64::consts::TAU * m as f64 / s as f64).sin_cos())
             .unzip();
@@ -510,20 +502,14 @@ impl<V: Lanes> Balance<V> {
         let mut dy = [0.0; N_STATE];
         let side = rhs(d, 0.0, y0, &mut dy).mesh_disp;
         let mut balance = Self {
-            d: Derived::pack(&vec![*d; V::LANES], |values| {
-                let mut v = V::splat(0.0);
-                for (l, x) in values.enumerate() {
-                    v.set_lane(l, x);
-                }
-                v
-            }),
+            d: pack_sets(&[*d]),
             y0: *y0,
             s,
             harmonics: s / 2 - 1,
             stride: operators.stride,
             omega,
             dt: period.period_s / s as f64,
-            rate,
+            rate: rigid_rotation_rates(d),
             cos,
             sin,
             mean: mean.partial_piv_lu(),
@@ -668,9 +654,9 @@ pub fn harmonic_start(
     a: &Mat<f64>,
 ) -> Option<State<f64>> {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the CPU has avx2 and fma, the features `start_avx2` enables and `F64x<4>`
-        // needs.
+    if SimdWidth::detect_hardware() != SimdWidth::Scalar {
+        // SAFETY: the CPU has avx2 and fma (what `detect_hardware` requires of any lanes), the
+        // features `start_avx2` enables and `F64x<4>` needs.
         return unsafe { start_avx2(d, period, y0, a) };
     }
     start::<F64x<1>>(d, period, y0, a)
@@ -869,8 +855,7 @@ mod tests {
     #[test]
     fn avx2_factors_equal_the_baseline_build() {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
+        if SimdWidth::detect_hardware() != SimdWidth::Scalar {
             for seed in 1..4 {
                 let a = structured_jacobian(seed);
                 let plain = Harmonics::new(&a, 157.0, 63);
