@@ -195,10 +195,25 @@ fn bad_speeds_and_orders_are_clear_errors() {
         ("0", "`0` is not an order"),
         ("2,2.0", "listed twice"),
         ("101mesh", "is not an order"),
+        ("-1", "`-1` is not an order"),
+        ("1mesh", "write `mesh`"),
+        ("5e-324", "from 0.001 to 5000"),
+        ("1.2345", "at most three"),
     ] {
         let o = sweep(&["campbell", "--orders", bad, "--out", s(&out)]);
         assert_clear_error(&o, &["--orders", needle]);
     }
+    // `fluct` without a ripple would be order 0; the default orders then leave it out
+    let o = sweep(&[
+        "campbell",
+        "--orders",
+        "2,fluct",
+        "--set",
+        "fluct_order=0",
+        "--out",
+        s(&out),
+    ]);
+    assert_clear_error(&o, &["--orders", "fluct_order", "0 here"]);
     let o = sweep(&["campbell", "--set", "speed_rpm=-3", "--out", s(&out)]);
     assert_clear_error(&o, &["speed_rpm"]);
     assert!(!out.exists(), "nothing written on an error");

@@ -29,7 +29,7 @@ pub enum ModelError {
         simulation: bool,
     },
     /// A parameter value outside what the model allows.
-    #[error("parameter `{name}` = {value} is not allowed: {allowed}")]
+    #[error("parameter `{name}` = {} is not allowed: {allowed}", shown(*.value))]
     InvalidParameter {
         /// Canonical parameter name.
         name: String,
@@ -72,5 +72,51 @@ fn suggest(s: &[String]) -> String {
                 .collect::<Vec<_>>()
                 .join(", ")
         )
+    }
+}
+
+/// A number as a message shows it: the shortest text that reads back as the same `f64`, in
+/// exponent form (`1e300`, `5e-324`) when plain decimals would take more than 16 digits, so
+/// that no message spells out the 301 digits of 1e300.
+pub fn shown(v: f64) -> String {
+    let a = v.abs();
+    if v.is_finite() && a != 0.0 && !(1e-5..1e16).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_shown_short_and_read_back_exactly() {
+        for (v, text) in [
+            (1e300, "1e300"),
+            (5e-324, "5e-324"),
+            (-2.5e20, "-2.5e20"),
+            (1500.0, "1500"),
+            (0.0125, "0.0125"),
+            (0.0, "0"),
+            (123456789012345.0, "123456789012345"),
+            (f64::NAN, "NaN"),
+        ] {
+            let t = shown(v);
+            assert_eq!(t, text);
+            if v.is_finite() {
+                assert_eq!(t.parse::<f64>().unwrap(), v);
+            }
+        }
+        let e = ModelError::InvalidParameter {
+            name: "torque_nm".into(),
+            value: 1e300,
+            allowed: "a number in [0, 1e4]".into(),
+        };
+        assert_eq!(
+            e.to_string(),
+            "parameter `torque_nm` = 1e300 is not allowed: a number in [0, 1e4]"
+        );
     }
 }

@@ -17,8 +17,22 @@ use crate::real::Real;
 /// Most orders one run measures.
 pub const MAX_ORDERS: usize = 12;
 
-/// Highest shaft order accepted (the mesh order N1 is at most 1000; `2mesh` doubles it).
+/// Highest shaft order accepted as a number (the mesh order N1 is at most 1000; `2mesh`
+/// doubles it).
 pub const MAX_ORDER: f64 = 5000.0;
+
+/// Lowest shaft order accepted as a number: a thousandth of the shaft speed, the finest step
+/// an order may be written in (three decimals), so that every column name stays short.
+pub const MIN_ORDER: f64 = 0.001;
+
+/// Largest m of `<m>mesh`.
+pub const MAX_MESH_MULTIPLE: u32 = 100;
+
+/// What an order may be written as, for messages.
+pub const ORDER_GRAMMAR: &str = "an order is a number from 0.001 to 5000 with at most three \
+     decimals (a multiple of the shaft speed, e.g. 2 or 1.5), `fluct` (the motor ripple's order \
+     fluct_order), `mesh` (the mesh order pinion_teeth) or `<m>mesh` with m a whole number from \
+     2 to 100 (e.g. `2mesh`)";
 
 /// A signal whose orders are measured: its column prefix, its unit and the unit's column
 /// suffix.
@@ -100,12 +114,14 @@ pub enum Order {
 }
 
 impl Order {
-    /// Parses `2`, `1.5`, `fluct`, `mesh`, `2mesh`; an error says what is allowed.
+    /// Parses `2`, `1.5`, `fluct`, `mesh`, `2mesh`; an error says what is allowed
+    /// ([`ORDER_GRAMMAR`]): a number in [[`MIN_ORDER`], [`MAX_ORDER`]] with at most three
+    /// decimals, `fluct`, `mesh`, or `<m>mesh` with m a whole number 2…100 written without
+    /// sign or leading zero (`mesh` itself is `1mesh`'s only spelling, so each order has one
+    /// name and one column).
     pub fn parse(text: &str) -> Result<Order, String> {
         let t = text.trim();
-        let allowed = "an order is a number in (0, 5000] (a multiple of the shaft speed), \
-                       `fluct` (the motor ripple's order fluct_order), `mesh` (the mesh order \
-                       pinion_teeth) or `<m>mesh` (m = 2…100, e.g. `2mesh`)";
+        let refuse = |why: &str| Err(format!("`{t}` is not an order{why}: {ORDER_GRAMMAR}"));
         if t == "fluct" {
             return Ok(Order::Fluct);
         }
@@ -113,14 +129,20 @@ impl Order {
             if m.is_empty() {
                 return Ok(Order::Mesh(1));
             }
+            if m == "1" {
+                return refuse(" (write `mesh`)");
+            }
+            let plain = m.bytes().all(|b| b.is_ascii_digit()) && !m.starts_with('0');
             return match m.parse::<u32>() {
-                Ok(m) if (1..=100).contains(&m) => Ok(Order::Mesh(m)),
-                _ => Err(format!("`{t}` is not an order: {allowed}")),
+                Ok(m) if plain && (2..=MAX_MESH_MULTIPLE).contains(&m) => Ok(Order::Mesh(m)),
+                _ => refuse(""),
             };
         }
         match t.parse::<f64>() {
-            Ok(k) if k.is_finite() && k > 0.0 && k <= MAX_ORDER => Ok(Order::Shaft(k)),
-            _ => Err(format!("`{t}` is not an order: {allowed}")),
+            Ok(k) if !(MIN_ORDER..=MAX_ORDER).contains(&k) => refuse(" (outside its range)"),
+            Ok(k) if (k * 1000.0).round() / 1000.0 != k => refuse(" (more than three decimals)"),
+            Ok(k) => Ok(Order::Shaft(k)),
+            Err(_) => refuse(""),
         }
     }
 
@@ -212,6 +234,37 @@ impl OrderList {
             .map(|t| Order::parse(t.as_ref()))
             .collect::<Result<Vec<_>, _>>()?;
         Self::new(&orders)
+    }
+
+    /// The default orders for a case whose ripple order is `fluct_order`: [`OrderList::default`],
+    /// without `fluct` when `fluct_order` is 0 (no ripple, so no ripple order to measure).
+    pub fn default_for(fluct_order: f64) -> Self {
+        let mut list = Self::default();
+        if fluct_order == 0.0 {
+            let kept: Vec<Order> = list
+                .orders()
+                .iter()
+                .copied()
+                .filter(|o| *o != Order::Fluct)
+                .collect();
+            list = Self::new(&kept).expect("a part of the default orders");
+        }
+        list
+    }
+
+    /// The orders of a case whose ripple order is `fluct_order`: `given` (the orders a user
+    /// listed), checked, or [`OrderList::default_for`] when none were listed. An error when
+    /// `given` lists `fluct` and `fluct_order` is 0: that names order 0, which no order may be.
+    pub fn for_case(given: Option<Self>, fluct_order: f64) -> Result<Self, String> {
+        match given {
+            None => Ok(Self::default_for(fluct_order)),
+            Some(list) if fluct_order == 0.0 && list.orders().contains(&Order::Fluct) => Err(
+                "order `fluct` is the motor ripple's order fluct_order, which is 0 here (no \
+                 ripple); leave `fluct` out of the orders, or give fluct_order above 0"
+                    .to_string(),
+            ),
+            Some(list) => Ok(list),
+        }
     }
 
     /// No orders at all (nothing measured, no columns).
@@ -454,6 +507,52 @@ mod tests {
         assert!(OrderList::parse(&many).is_err());
         assert_eq!(Order::Mesh(2).value_of(2.0, 10.0), 20.0);
         assert_eq!(Order::Fluct.value_of(1.5, 10.0), 1.5);
+    }
+
+    /// One grammar, whose message states its limits: a column name stays short, and every
+    /// order has one spelling.
+    #[test]
+    fn the_order_grammar_holds_its_stated_limits() {
+        for bad in [
+            "5e-324", "0.0001", "0.0005", "5000.5", "1.2345", "1mesh", "01mesh", "+2mesh",
+            "2 mesh", "-2mesh", "1e300",
+        ] {
+            let e = Order::parse(bad).unwrap_err();
+            assert!(e.ends_with(ORDER_GRAMMAR), "{bad}: {e}");
+            assert!(e.len() < ORDER_GRAMMAR.len() + 60, "{bad}: {e}");
+        }
+        assert!(Order::parse("1mesh").unwrap_err().contains("write `mesh`"));
+        for (good, token) in [
+            ("0.001", "0p001"),
+            ("5000", "5000"),
+            ("1.234", "1p234"),
+            ("2e0", "2"),
+            ("100mesh", "100mesh"),
+            ("2mesh", "2mesh"),
+        ] {
+            assert_eq!(Order::parse(good).unwrap().token(), token, "{good}");
+        }
+        // the longest column name any order can make
+        let longest = OrderList::parse(&["4999.999"]).unwrap().columns();
+        assert!(longest.iter().all(|c| c.0.len() <= 32), "{longest:?}");
+    }
+
+    /// `fluct` is the ripple order: with no ripple (fluct_order 0) it would be order 0, which
+    /// no order may be; the default orders then leave it out.
+    #[test]
+    fn fluct_needs_a_ripple() {
+        let given = OrderList::parse(&["2", "fluct"]).unwrap();
+        assert!(OrderList::for_case(Some(given), 0.0)
+            .unwrap_err()
+            .contains("fluct_order"));
+        assert_eq!(OrderList::for_case(Some(given), 2.0).unwrap(), given);
+        let none = OrderList::for_case(None, 0.0).unwrap();
+        assert!(!none.orders().contains(&Order::Fluct));
+        assert_eq!(none.len(), OrderList::default().len() - 1);
+        assert_eq!(
+            OrderList::for_case(None, 2.0).unwrap(),
+            OrderList::default()
+        );
     }
 
     /// A signal built from known tones: every order's amplitude and phase come out exact, and

@@ -27,15 +27,11 @@ pub struct CampbellArgs {
     /// at most 100000 speeds); STEP is the grid the lines are sampled on.
     #[arg(long, value_name = "LO:HI:STEP", default_value = DEFAULT_SPEEDS, allow_hyphen_values = true)]
     pub speeds: String,
-    /// Orders, comma-separated: numbers (multiples of the shaft speed), `fluct` (fluct_order),
-    /// `mesh` (pinion_teeth), `<m>mesh`.
-    #[arg(
-        long,
-        value_name = "LIST",
-        default_value = "1,2,4,fluct,mesh,2mesh",
-        allow_hyphen_values = true
-    )]
-    pub orders: String,
+    /// Orders, comma-separated: numbers from 0.001 to 5000 (multiples of the shaft speed, at
+    /// most three decimals), `fluct` (fluct_order), `mesh` (pinion_teeth), `<m>mesh` (m = 2 to
+    /// 100); default 1,2,4,fluct,mesh,2mesh, without `fluct` when fluct_order is 0.
+    #[arg(long, value_name = "LIST", allow_hyphen_values = true)]
+    pub orders: Option<String>,
     /// Output folder (critical_speeds.parquet, campbell.png, campbell.svg).
     #[arg(long, value_name = "DIR", default_value = "results/campbell")]
     pub out: PathBuf,
@@ -52,13 +48,19 @@ pub struct CampbellArgs {
 /// `sweep campbell`: modes once, crossings, files, then the printout.
 pub fn run(args: &CampbellArgs) -> anyhow::Result<()> {
     let range = SpeedRange::parse(&args.speeds).map_err(|e| anyhow!("--speeds {e}"))?;
-    let texts: Vec<&str> = args.orders.split(',').collect();
-    let orders = OrderList::parse(&texts).map_err(|e| anyhow!("--orders: {e}"))?;
+    let given = match &args.orders {
+        Some(list) => {
+            let texts: Vec<&str> = list.split(',').collect();
+            Some(OrderList::parse(&texts).map_err(|e| anyhow!("--orders: {e}"))?)
+        }
+        None => None,
+    };
+    let case = case::resolve(args.case.as_deref(), &args.sets)?;
+    let p = case.params;
+    let orders = OrderList::for_case(given, p.fluct_order).map_err(|e| anyhow!("--orders: {e}"))?;
     if orders.is_empty() {
         return Err(anyhow!("--orders: no order given"));
     }
-    let case = case::resolve(args.case.as_deref(), &args.sets)?;
-    let p = case.params;
     p.validate_without_stability(&case.simulation)?;
     let m = modes::modes(&p)?;
     let mut d = campbell(&p, &m, &orders, range);

@@ -10,6 +10,7 @@
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
 
@@ -48,7 +49,7 @@ fn open(path: &Path) -> anyhow::Result<File> {
 }
 
 /// The holder written into a lock file (empty when none is written).
-fn written_holder(file: &mut File) -> String {
+fn written_holder(mut file: &File) -> String {
     let mut s = String::new();
     let _ = file.rewind();
     let _ = file.read_to_string(&mut s);
@@ -78,18 +79,40 @@ fn shard_holders(state: &Path) -> Vec<String> {
         if !is_shard {
             continue;
         }
-        if let Ok(mut f) = File::open(&p) {
+        if let Ok(f) = File::open(&p) {
             if matches!(f.try_lock_shared(), Err(TryLockError::WouldBlock)) {
-                out.push(written_holder(&mut f));
+                out.push(written_holder(&f));
             }
         }
     }
     out
 }
 
+/// How long a run that finds the folder held waits for the holder to write who it is: a holder
+/// writes it just after taking its lock, so a run arriving in that moment reads an empty file.
+const HOLDER_WAIT: Duration = Duration::from_millis(500);
+
+/// The holders `gather` reads, read again every 5 ms until one has written who it is or
+/// [`HOLDER_WAIT`] has passed.
+fn holders_named(gather: impl Fn() -> Vec<String>) -> Vec<String> {
+    let start = Instant::now();
+    loop {
+        let holders = gather();
+        if holders.iter().any(|h| !h.is_empty()) || start.elapsed() >= HOLDER_WAIT {
+            return holders;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 fn busy(dir: &Path, holders: &[String]) -> anyhow::Error {
     let who = if holders.iter().all(|h| h.is_empty()) {
-        "another run".to_string()
+        format!(
+            "another run, which holds the lock in {} but had not written who it is {} ms \
+             later (a process other than a drivesweep run, or one stopped as it took the lock)",
+            dir.join(STATE_DIR).display(),
+            HOLDER_WAIT.as_millis()
+        )
     } else {
         holders
             .iter()
@@ -121,10 +144,13 @@ impl FolderLock {
                     Ok(Self { _held: vec![main] })
                 }
                 Err(TryLockError::WouldBlock) => {
-                    let mut holders = shard_holders(&state);
-                    if holders.is_empty() {
-                        holders.push(written_holder(&mut main));
-                    }
+                    let holders = holders_named(|| {
+                        let mut holders = shard_holders(&state);
+                        if holders.is_empty() {
+                            holders.push(written_holder(&main));
+                        }
+                        holders
+                    });
                     Err(busy(dir, &holders))
                 }
                 Err(TryLockError::Error(e)) => Err(fail(e, &state.join("lock"))),
@@ -133,7 +159,8 @@ impl FolderLock {
                 match main.try_lock_shared() {
                     Ok(()) => {}
                     Err(TryLockError::WouldBlock) => {
-                        return Err(busy(dir, &[written_holder(&mut main)]))
+                        let holders = holders_named(|| vec![written_holder(&main)]);
+                        return Err(busy(dir, &holders));
                     }
                     Err(TryLockError::Error(e)) => return Err(fail(e, &state.join("lock"))),
                 }
@@ -147,7 +174,8 @@ impl FolderLock {
                         })
                     }
                     Err(TryLockError::WouldBlock) => {
-                        bail!(busy(dir, &[written_holder(&mut own)]))
+                        let holders = holders_named(|| vec![written_holder(&own)]);
+                        bail!(busy(dir, &holders))
                     }
                     Err(TryLockError::Error(e)) => Err(fail(e, &path)),
                 }
@@ -181,5 +209,37 @@ mod tests {
         assert!(whole.contains("in use by `"), "{whole}");
         drop((s0, s1));
         FolderLock::acquire(d, None).unwrap();
+    }
+
+    /// A holder writes who it is just after taking the lock; a run that finds the lock held
+    /// in that moment still names it, and says why when it never does.
+    #[test]
+    fn the_holder_is_named_when_it_writes_itself_just_after_locking() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        std::fs::create_dir_all(d.join(STATE_DIR)).unwrap();
+        let path = d.join(STATE_DIR).join("lock");
+        let held = open(&path).unwrap();
+        held.try_lock().unwrap();
+        held.set_len(0).unwrap();
+        let writer = {
+            let mut f = held.try_clone().unwrap();
+            std::thread::spawn(move || {
+                std::thread::sleep(Duration::from_millis(60));
+                f.write_all(b"`sweep run late.yaml` (process 1 on elsewhere)")
+                    .unwrap();
+            })
+        };
+        let e = FolderLock::acquire(d, None).unwrap_err().to_string();
+        writer.join().unwrap();
+        assert!(e.contains("in use by `sweep run late.yaml`"), "{e}");
+        let e = FolderLock::acquire(d, Some((0, 2)))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("in use by `sweep run late.yaml`"), "{e}");
+
+        held.set_len(0).unwrap();
+        let e = FolderLock::acquire(d, None).unwrap_err().to_string();
+        assert!(e.contains("had not written who it is 500 ms later"), "{e}");
     }
 }

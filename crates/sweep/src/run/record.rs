@@ -105,10 +105,16 @@ pub fn damage(
                 .to_string(),
         );
     };
-    if record.points != points || record.rows != rows {
+    if record.points != points {
         return Some(format!(
             "its record is for points {}..{}, not {}..{}",
             record.points[0], record.points[1], points[0], points[1]
+        ));
+    }
+    if record.rows != rows {
+        return Some(format!(
+            "it holds {rows} rows where its record says {} were written",
+            record.rows
         ));
     }
     match hash_file(path) {

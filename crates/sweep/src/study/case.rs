@@ -86,7 +86,7 @@ impl<'de> Deserialize<'de> for OrdersValue {
         let texts: Vec<String> = items
             .into_iter()
             .map(|i| match i {
-                Item::Number(v) => format!("{v}"),
+                Item::Number(v) => drivesweep_model::error::shown(v),
                 Item::Text(t) => t,
             })
             .collect();
@@ -107,6 +107,7 @@ impl serde::Serialize for OrdersValue {
 /// NaN). A written `.nan` is kept apart from null, so it is refused rather than read as absent.
 enum Value {
     Number(f64),
+    Bool(bool),
     Null,
 }
 
@@ -128,7 +129,7 @@ impl<'de> Deserialize<'de> for Value {
                 Ok(Value::Number(v as f64))
             }
             fn visit_bool<E: de::Error>(self, v: bool) -> Result<Value, E> {
-                Ok(Value::Number(f64::from(u8::from(v))))
+                Ok(Value::Bool(v))
             }
             fn visit_unit<E: de::Error>(self) -> Result<Value, E> {
                 Ok(Value::Null)
@@ -194,6 +195,7 @@ impl<'de> Deserialize<'de> for CaseFile {
                             )));
                         }
                         Value::Number(v) => v,
+                        Value::Bool(b) => flag_value(&name, b).map_err(de::Error::custom)?,
                     };
                     let v = check_named(&name, v)?;
                     values.push((name, v));
@@ -226,7 +228,22 @@ impl CaseFile {
     }
 }
 
-/// Parses `NAME=VALUE` (VALUE a number, `true`/`false`, or `none`) into a checked pair.
+/// A boolean written for parameter `name`: 1 or 0 for a switch ([`Kind::Flag`]); for any
+/// other parameter an error saying what it allows, since a real quantity is never `true`.
+pub fn flag_value(name: &str, value: bool) -> Result<f64, String> {
+    let spec = params::lookup(name).map_err(|e| e.to_string())?;
+    if spec.kind == Kind::Flag {
+        return Ok(f64::from(u8::from(value)));
+    }
+    Err(format!(
+        "parameter `{name}` is a number, not `{value}` (true/false are for the switches \
+         such as `floquet`): allowed {}",
+        spec.allowed()
+    ))
+}
+
+/// Parses `NAME=VALUE` (VALUE a number, `true`/`false` for a switch, or `none` for the
+/// optional parameter) into a checked pair.
 pub fn parse_set(arg: &str) -> Result<(String, f64), CaseError> {
     let err = |message: String| CaseError::Set {
         arg: arg.to_string(),
@@ -239,8 +256,8 @@ pub fn parse_set(arg: &str) -> Result<(String, f64), CaseError> {
     let spec = params::lookup(name).map_err(|e| err(e.to_string()))?;
     let v = match value {
         // any case: `True` is how Python prints a YAML flag
-        _ if value.eq_ignore_ascii_case("true") => 1.0,
-        _ if value.eq_ignore_ascii_case("false") => 0.0,
+        _ if value.eq_ignore_ascii_case("true") => flag_value(name, true).map_err(err)?,
+        _ if value.eq_ignore_ascii_case("false") => flag_value(name, false).map_err(err)?,
         "none" | "null" if spec.kind == Kind::Optional => f64::NAN,
         _ => match value.parse::<f64>() {
             Ok(v) if v.is_finite() => v,
@@ -289,11 +306,13 @@ pub fn resolve_with_defaults(
             message: e.to_string(),
         })?;
     }
-    let mut orders = OrderList::default();
+    let mut orders = None;
+    let mut shown_file = String::new();
     if let Some(path) = file {
         let shown = path.display().to_string();
+        shown_file.clone_from(&shown);
         let case = CaseFile::read(path)?;
-        orders = case.orders.unwrap_or_default();
+        orders = case.orders;
         for (name, v) in case.values {
             p.set(&name, v).map_err(|e| CaseError::Parse {
                 path: shown.clone(),
@@ -308,6 +327,11 @@ pub fn resolve_with_defaults(
             message: e.to_string(),
         })?;
     }
+    let orders =
+        OrderList::for_case(orders, p.params.fluct_order).map_err(|message| CaseError::Parse {
+            path: shown_file,
+            message: format!("`orders`: {message}"),
+        })?;
     Ok((p, orders))
 }
 
@@ -414,6 +438,33 @@ mod tests {
         for bad in ["torque_nm=inf", "torque_nm=NaN", "shaft_damping_ratio=nan"] {
             assert!(parse_set(bad).is_err(), "{bad}");
         }
+    }
+
+    /// A boolean is a switch's value only: `torque_nm: true` is not 1 N·m.
+    #[test]
+    fn booleans_are_refused_for_real_and_whole_parameters() {
+        for bad in [
+            "torque_nm=true",
+            "governor_bandwidth_hz=false",
+            "pinion_teeth=True",
+            "shaft_damping_ratio=false",
+        ] {
+            let e = parse_set(bad).unwrap_err().to_string();
+            assert!(
+                e.contains("is a number, not") && e.contains("allowed"),
+                "{e}"
+            );
+        }
+        assert_eq!(parse_set("floquet=FALSE").unwrap().1, 0.0);
+        for text in ["torque_nm: true\n", "governor_bandwidth_hz: false\n"] {
+            let e = CaseFile::parse(text, "t.yaml").unwrap_err().to_string();
+            assert!(
+                e.contains("is a number, not") && e.contains("line 1"),
+                "{text}: {e}"
+            );
+        }
+        let c = CaseFile::parse("floquet: true\ntorque_nm: 1\n", "t.yaml").unwrap();
+        assert_eq!(c.values[0].1, 1.0);
     }
 
     #[test]
