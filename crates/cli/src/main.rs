@@ -122,7 +122,21 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
     })
 }
 
+/// Ignores SIGXFSZ, the signal of a write past the file-size limit (`ulimit -f`), whose
+/// default action ends the process at once, with no message and its partial file left: the
+/// write fails with EFBIG ("File too large") instead, and that error is reported, and its
+/// partial file removed, as a full disk's is.
+fn ignore_file_size_signal() {
+    #[cfg(unix)]
+    // SAFETY: sets the disposition of one signal to SIG_IGN (no handler runs), before any
+    // other thread of the process is started.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
+}
+
 fn main() -> ExitCode {
+    ignore_file_size_signal();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(args) => commands::simulate::simulate(&args),

@@ -11,7 +11,7 @@ use base64::Engine as _;
 use serde_json::Value;
 
 use drivesweep_sweep::write_atomically;
-use drivesweep_sweep::{check_measure, sweep_variables};
+use drivesweep_sweep::{check_measure, completeness, sweep_variables};
 use drivesweep_sweep::{detect, label, measure_unit, ResultKind};
 use drivesweep_sweep::{
     f64_col, for_each_dataset_batch, get, read_json, read_sweep_yaml, str_col, u64_col,
@@ -453,6 +453,14 @@ pub fn report(dir: &Path, measure: Option<&str>) -> anyhow::Result<PathBuf> {
         }
         ResultKind::Sweep => {
             html.push_str("<p>A parameter sweep (<code>sweep run</code>).</p>\n");
+            if let Some(c) = completeness(dir)?.filter(|c| !c.is_complete()) {
+                let _ = writeln!(
+                    html,
+                    "<p class=\"incomplete\"><strong>{}</strong>: the figures and tables below \
+                     describe only the points there are.</p>",
+                    escape(&c.describe())
+                );
+            }
             pre_file(
                 &mut html,
                 "What was run (sweep.yaml, the resolved configuration)",

@@ -62,6 +62,7 @@ pub use dataset::read::{
     objective_rows, order_columns, read_json, read_sweep_yaml, read_timeseries, str_col,
     timeseries_params, u64_col, unsettled_words, OrderColumn,
 };
+pub use dataset::read::{completeness, Completeness};
 pub use dataset::write::write_atomically;
 pub use progress::{Progress, Silent};
 pub use run::slurm;

@@ -126,17 +126,40 @@ pub fn timeseries_columns() -> Vec<(String, String)> {
 /// reference, measuring `orders`, and writes `DIR/timeseries.parquet` (every `every`-th step,
 /// [`timeseries_columns`]) and `DIR/measures.json` ([`measures_json`], pretty-printed, written
 /// atomically), creating `DIR` if needed. Returns the outcome and its measures JSON.
+///
+/// A failed write (a full disk, a file-size limit) leaves no partial file, names the file,
+/// and leaves no half of a result folder: `timeseries.parquet` is removed when
+/// `measures.json` cannot be written (and an earlier run's `measures.json`, which would
+/// describe another run), and `DIR` when this call created it and it is left empty.
 pub fn simulate_to_dir(
     case: &Case,
     orders: &OrderList,
     dir: &Path,
     every: u64,
 ) -> anyhow::Result<(Outcome, Value)> {
+    let existed = dir.exists();
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let outcome = simulate_with_timeseries(case, orders, dir, every)?;
-    let j = measures_json(&case.params, &outcome, orders);
-    write_atomically(&dir.join("measures.json"), &serde_json::to_vec_pretty(&j)?)?;
-    Ok((outcome, j))
+    let written = (|| {
+        let outcome = simulate_with_timeseries(case, orders, dir, every)?;
+        let j = measures_json(&case.params, &outcome, orders);
+        let bytes = serde_json::to_vec_pretty(&j)?;
+        if let Err(e) = write_atomically(&dir.join("measures.json"), &bytes) {
+            let series = dir.join("timeseries.parquet");
+            let _ = std::fs::remove_file(&series);
+            let _ = std::fs::remove_file(dir.join("measures.json"));
+            return Err(anyhow::anyhow!(
+                "{e:#}; {} removed with it, so that {} holds no half of a result",
+                series.display(),
+                dir.display()
+            ));
+        }
+        Ok((outcome, j))
+    })();
+    if written.is_err() && !existed {
+        // (only when empty)
+        let _ = std::fs::remove_dir(dir);
+    }
+    written
 }
 
 /// Simulates `case` with the scalar reference, measuring `orders`, writing every `every`-th

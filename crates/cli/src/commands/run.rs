@@ -125,10 +125,35 @@ pub fn run(sweep: &std::path::Path, args: &RunArgs) -> anyhow::Result<()> {
         let steps = s.mean_set_steps_per_point.map_or(String::new(), |m| {
             format!(", {m:.0} RK4 steps per {what} on average")
         });
-        eprintln!(
-            "{size} ({counts}) in {:.1} s, {:.0} points/s{steps}; {} parts written, {} kept",
-            s.wall_time_s, s.points_per_s, s.parts_written, s.parts_kept
-        );
+        eprintln!("{}", summary_line(&s, &size, &counts, &steps));
     }
     Ok(())
+}
+
+/// The closing line of a run: `size` points (`counts`) in T s, the rate, `steps`, the parts.
+/// A run that kept parts of an earlier one (`--resume`) says how many points it kept and how
+/// many it simulated, and its rate is of the simulated ones (`points/s simulated`).
+fn summary_line(s: &Summary, size: &str, counts: &str, steps: &str) -> String {
+    let parts = format!(
+        "{} part{} written, {} kept",
+        s.parts_written,
+        if s.parts_written == 1 { "" } else { "s" },
+        s.parts_kept
+    );
+    if s.points_kept == 0 {
+        return format!(
+            "{size} ({counts}) in {:.1} s, {:.0} points/s{steps}; {parts}",
+            s.wall_time_s, s.points_per_s
+        );
+    }
+    let rate = if s.points_simulated == 0 {
+        "nothing simulated".to_string()
+    } else {
+        format!("{:.0} points/s simulated", s.points_per_s)
+    };
+    format!(
+        "{size} ({} kept from an earlier run, {} simulated; {counts}) in {:.1} s, {rate}{steps}; \
+         {parts}",
+        s.points_kept, s.points_simulated, s.wall_time_s
+    )
 }

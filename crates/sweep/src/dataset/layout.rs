@@ -12,10 +12,18 @@
 //! `pyarrow.dataset.dataset("DIR/points")`, DuckDB's `read_parquet('DIR/points/*.parquet')`.
 //! A file is written in `DIR` under a temporary name and renamed into `DIR/points` when
 //! complete ([`staging_path`]), so the points folder only ever holds whole files.
+//!
+//! Those readers take every file of `DIR/points` as rows of the dataset, so the folder holds
+//! nothing but the parts of the sweep its `sweep.yaml` describes
+//! ([`PartLayout::part_name`] for k in 0..parts, and `_SUCCESS`). A run moves anything else it
+//! finds there aside into `DIR/.drivesweep/stray/`, naming each file in a warning
+//! ([`stray_dir`]); the engine's own readers ([`part_files`]) refuse such a folder, naming
+//! the files.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Context};
+use serde_json::Value;
 
 /// The folder of a result folder that holds its rows, and nothing else.
 pub(crate) const POINTS_DIR: &str = "points";
@@ -37,9 +45,154 @@ pub(crate) fn staging_path(dir: &Path, name: &str) -> PathBuf {
     dir.join(format!("{name}.partial"))
 }
 
-/// The complete part files of the sweep dataset in `dir` (`dir/points/part-*.parquet`), sorted
-/// by name; none when `dir/points` does not exist. An error for a folder of the flat layout,
-/// saying how to convert it.
+/// The folder, inside a dataset folder, of the engine's own bookkeeping (completion records,
+/// locks, files moved aside). Readers of the dataset skip it: its name begins with a dot.
+pub const STATE_DIR: &str = ".drivesweep";
+
+/// `DIR/.drivesweep/stray`: where a run moves the files it finds in `DIR/points` that are not
+/// parts of its sweep (so that no reader takes them for rows of the dataset).
+pub(crate) fn stray_dir(dir: &Path) -> PathBuf {
+    dir.join(STATE_DIR).join("stray")
+}
+
+/// How a sweep's points are cut into part files, as its resolved configuration records it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct PartLayout {
+    /// Points of the whole design.
+    pub points: u64,
+    /// Points per part (the last part may hold fewer).
+    pub part_points: u64,
+    /// Part files of the whole design.
+    pub parts: u64,
+}
+
+impl PartLayout {
+    /// The layout of the resolved configuration `resolved` (a `sweep.yaml`): `points`,
+    /// `output.part_points` and `output.parts` (the part count from the other two when a
+    /// configuration does not record it); `None` when it records no layout.
+    pub(crate) fn of(resolved: &Value) -> Option<Self> {
+        let points = resolved.get("points")?.as_u64()?;
+        let output = resolved.get("output")?;
+        let part_points = output.get("part_points")?.as_u64().filter(|&n| n > 0)?;
+        let parts = output
+            .get("parts")
+            .and_then(Value::as_u64)
+            .unwrap_or_else(|| points.div_ceil(part_points));
+        Some(Self {
+            points,
+            part_points,
+            parts,
+        })
+    }
+
+    /// File name of part `k`: `part-00000-of-00012.parquet`, the numbers of at least five
+    /// digits (the name `Plan::part_name` gives).
+    pub(crate) fn part_name(&self, k: u64) -> String {
+        part_file_name(k, self.parts)
+    }
+
+    /// Points `[start, end)` of part `k`.
+    pub(crate) fn part_range(&self, k: u64) -> [u64; 2] {
+        let start = k.saturating_mul(self.part_points).min(self.points);
+        [
+            start,
+            start.saturating_add(self.part_points).min(self.points),
+        ]
+    }
+
+    /// The part `k` whose file is named `name`, if `name` is one of this layout's parts.
+    pub(crate) fn part_of(&self, name: &str) -> Option<u64> {
+        let rest = name.strip_prefix("part-")?.strip_suffix(".parquet")?;
+        let (k, _) = rest.split_once("-of-")?;
+        let k: u64 = k.parse().ok()?;
+        (k < self.parts && part_file_name(k, self.parts) == name).then_some(k)
+    }
+}
+
+/// File name of part `k` of a sweep of `parts` parts: `part-00000-of-00012.parquet`, both
+/// numbers of at least five digits, of as many as `parts` has.
+pub(crate) fn part_file_name(k: u64, parts: u64) -> String {
+    let width = 5.max(parts.to_string().len());
+    format!("part-{k:0width$}-of-{parts:0width$}.parquet")
+}
+
+/// Whether `name`, in `DIR/points`, is the `_SUCCESS` file a run writes there (or the
+/// temporary name it is written under).
+fn is_success_file(name: &str) -> bool {
+    name == SUCCESS_FILE
+        || name
+            .strip_prefix(SUCCESS_FILE)
+            .and_then(|r| r.strip_prefix(".tmp"))
+            .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+}
+
+/// The entries of `points` (a dataset's `points/` folder) that no run of a sweep of part
+/// layout `layout` writes there: anything but its parts and `_SUCCESS` (files of other names,
+/// parts of another part count, copies, folders), sorted; none when `points` does not exist.
+pub(crate) fn foreign_entries(points: &Path, layout: &PartLayout) -> anyhow::Result<Vec<PathBuf>> {
+    let listing = match std::fs::read_dir(points) {
+        Ok(l) => l,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(e).with_context(|| format!("cannot list {}", points.display())),
+    };
+    let mut out = Vec::new();
+    for e in listing {
+        let e = e.with_context(|| format!("cannot list {}", points.display()))?;
+        let name = e.file_name();
+        let file = e.file_type().is_ok_and(|t| !t.is_dir());
+        let own = file
+            && name
+                .to_str()
+                .is_some_and(|n| is_success_file(n) || layout.part_of(n).is_some());
+        if !own {
+            out.push(e.path());
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// The names of `paths` for a message: the first `max` of them, then how many more.
+pub(crate) fn some_names(paths: &[PathBuf], max: usize) -> String {
+    let mut names: Vec<String> = paths
+        .iter()
+        .take(max)
+        .map(|p| {
+            let n = p.file_name().map_or_else(
+                || p.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            );
+            format!("`{n}`")
+        })
+        .collect();
+    if paths.len() > max {
+        names.push(format!("and {} more", paths.len() - max));
+    }
+    names.join(", ")
+}
+
+/// Reads the resolved configuration `DIR/sweep.yaml` of a dataset (as JSON values).
+pub(crate) fn sweep_yaml(dir: &Path) -> anyhow::Result<Value> {
+    let path = dir.join("sweep.yaml");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    serde_norway::from_str(&text).with_context(|| format!("{} is not YAML", path.display()))
+}
+
+/// The part layout of the dataset in `dir`, from its `sweep.yaml`; `None` when it has none,
+/// or one that records no layout.
+pub(crate) fn dataset_layout(dir: &Path) -> anyhow::Result<Option<PartLayout>> {
+    if !dir.join("sweep.yaml").is_file() {
+        return Ok(None);
+    }
+    Ok(PartLayout::of(&sweep_yaml(dir)?))
+}
+
+/// The complete part files of the sweep dataset in `dir` (`dir/points/part-*.parquet`), in
+/// part order; none when `dir/points` does not exist. An error for a folder of the flat
+/// layout, saying how to convert it, and for a `points/` folder that holds anything but the
+/// parts of the sweep its `sweep.yaml` describes (every reader would take those files for rows
+/// of the dataset), naming them.
 pub(crate) fn part_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     refuse_flat_layout(dir)?;
     let points = points_dir(dir);
@@ -49,13 +202,38 @@ pub(crate) fn part_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
         }
         return Ok(Vec::new());
     }
+    let layout = dataset_layout(dir)?;
+    if let Some(layout) = &layout {
+        let foreign = foreign_entries(&points, layout)?;
+        if !foreign.is_empty() {
+            bail!(
+                "{} holds {} not of this dataset, whose sweep.yaml has {} part{} ({}, …): {}; \
+                 pandas, polars, pyarrow and DuckDB read every file there as rows of the \
+                 dataset. Move {} out of {} (`sweep run --resume` moves {} into {})",
+                points.display(),
+                if foreign.len() == 1 {
+                    "a file"
+                } else {
+                    "files"
+                },
+                layout.parts,
+                if layout.parts == 1 { "" } else { "s" },
+                layout.part_name(0),
+                some_names(&foreign, 10),
+                if foreign.len() == 1 { "it" } else { "them" },
+                points.display(),
+                if foreign.len() == 1 { "it" } else { "them" },
+                stray_dir(dir).display(),
+            );
+        }
+    }
     let mut parts: Vec<PathBuf> = std::fs::read_dir(&points)
         .with_context(|| format!("cannot read {}", points.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             p.file_name()
                 .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet") && !p.is_dir())
         })
         .collect();
     parts.sort();

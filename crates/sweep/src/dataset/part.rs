@@ -9,7 +9,7 @@ use arrow::record_batch::RecordBatch;
 
 use super::layout::{points_dir, staging_path};
 use super::sink::{FolderNotFlushed, Table, TableSink, Written};
-use super::write::{human_bytes, is_out_of_space};
+use super::write::{chain_words, human_bytes, no_room, NoRoom};
 
 /// A part file being written (under `DIR/<name>.partial` until [`PartWriter::finish`] renames
 /// it to `DIR/points/<name>`).
@@ -20,7 +20,15 @@ pub(crate) struct PartWriter {
     /// The size of a part of this sweep already written \[bytes\], if any (for the space a
     /// part needs when the disk is full).
     known_bytes: Option<u64>,
+    /// Bytes of the file's key–value metadata (held twice: in the file and in its schema).
+    metadata_bytes: u64,
 }
+
+/// Bytes a part file spends on each column besides its values (the column chunk's metadata,
+/// statistics and page headers). Measured: a part of 10 rows and about 70 columns (a
+/// two-variable Monte Carlo sweep) is 40,817 bytes, of which about 5.6 kB are values and
+/// 1.9 kB metadata.
+const COLUMN_OVERHEAD_BYTES: u64 = 470;
 
 impl PartWriter {
     /// Begins the part `name` of the dataset in `dir`: columns `fields`, `metadata` as the
@@ -42,10 +50,15 @@ impl PartWriter {
             &staging_path(dir, name),
             &table,
         )?;
+        let metadata_bytes = metadata
+            .iter()
+            .map(|(k, v)| (k.len() + v.len()) as u64)
+            .sum();
         Ok(Self {
             sink,
             rows,
             known_bytes,
+            metadata_bytes,
         })
     }
 
@@ -66,13 +79,9 @@ impl PartWriter {
         self,
         record: impl FnOnce(u64, &str) -> anyhow::Result<()>,
     ) -> anyhow::Result<u64> {
-        let Self {
-            sink,
-            rows,
-            known_bytes,
-        } = self;
+        let need = self.need();
+        let Self { sink, .. } = self;
         let partial = sink.partial().to_path_buf();
-        let cols = sink.schema().fields().len() as u64;
         let written: Written = sink
             .finish_with(|w| record(w.bytes, &w.xxh64))
             .map_err(|e| {
@@ -80,7 +89,7 @@ impl PartWriter {
                     // the part is whole under its final name
                     e
                 } else {
-                    part_failed(&partial, e, known_bytes.unwrap_or(rows * cols * 8))
+                    part_failed(&partial, e, need)
                 }
             })?;
         Ok(written.bytes)
@@ -88,43 +97,39 @@ impl PartWriter {
 
     /// The error of a failed write (the sink has removed the partial file).
     fn failed(&self, e: anyhow::Error) -> anyhow::Error {
+        part_failed(self.sink.partial(), e, self.need())
+    }
+
+    /// The bytes a part of this sweep needs: the size of one already written, else an
+    /// estimate (8 bytes a value, [`COLUMN_OVERHEAD_BYTES`] a column, the metadata twice).
+    fn need(&self) -> u64 {
         let cols = self.sink.schema().fields().len() as u64;
-        part_failed(
-            self.sink.partial(),
-            e,
-            self.known_bytes.unwrap_or(self.rows * cols * 8),
+        self.known_bytes.unwrap_or(
+            self.rows * cols * 8 + cols * COLUMN_OVERHEAD_BYTES + 2 * self.metadata_bytes,
         )
     }
 }
 
 /// The error of a failed write of the part at `partial` (removed): names it, with the space
-/// a part needs (`need` \[bytes\]) when the filesystem is full.
+/// a part needs (`need` \[bytes\]) when the filesystem is full or the file-size limit
+/// (`ulimit -f`) is reached.
 fn part_failed(partial: &Path, e: anyhow::Error, need: u64) -> anyhow::Error {
-    let full = e.chain().any(|c| {
-        c.downcast_ref::<std::io::Error>()
-            .is_some_and(is_out_of_space)
-            || c.to_string().contains("No space left on device")
-            || c.to_string().contains("File too large")
-    });
-    let space = if full {
-        format!(
+    let space = match no_room(&e) {
+        Some(NoRoom::Full) => format!(
             "; the filesystem is full: a part of this sweep needs about {} free, then \
              `--resume` continues",
             human_bytes(need)
-        )
-    } else {
-        String::new()
+        ),
+        Some(NoRoom::SizeLimit) => format!(
+            "; the file-size limit (`ulimit -f`) is reached: a part of this sweep needs about \
+             {}; raise the limit (or lower output.part_points), then `--resume` continues",
+            human_bytes(need)
+        ),
+        None => String::new(),
     };
-    // the chain without a cause that repeats the message above it
-    let mut why: Vec<String> = Vec::new();
-    for c in e.chain().map(|c| c.to_string()) {
-        if !why.last().is_some_and(|w| w.contains(&c)) {
-            why.push(c);
-        }
-    }
     anyhow::anyhow!(
         "cannot write the part {} (removed): {}{space}",
         partial.display(),
-        why.join(": ")
+        chain_words(&e)
     )
 }

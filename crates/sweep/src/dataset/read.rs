@@ -142,10 +142,134 @@ pub fn unsettled_words(counts: &[(&str, u64)]) -> String {
 
 /// Reads the resolved configuration `DIR/sweep.yaml` of a dataset (as JSON values).
 pub fn read_sweep_yaml(dir: &Path) -> anyhow::Result<Value> {
-    let path = dir.join("sweep.yaml");
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    serde_norway::from_str(&text).with_context(|| format!("{} is not YAML", path.display()))
+    super::layout::sweep_yaml(dir)
+}
+
+/// How much of its design a sweep dataset holds: the parts its `sweep.yaml` plans and those
+/// in its `points/` folder. A dataset is incomplete while a run or a shard has still to write
+/// some parts (a sharded run before its last shard), or when a part was removed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Completeness {
+    /// Parts of the whole design.
+    pub parts: u64,
+    /// Points of the whole design.
+    pub points: u64,
+    /// Parts missing from `points/`.
+    pub missing_parts: u64,
+    /// Points of the parts in `points/`.
+    pub present_points: u64,
+    /// The points of the missing parts, as ranges `[start, end)` (neighbouring parts merged),
+    /// in order.
+    pub missing: Vec<[u64; 2]>,
+    /// Whether the folder holds the summary of a shard (`summary-shard-*.json`): a sharded
+    /// run, whose other shards may not have run yet.
+    pub sharded: bool,
+}
+
+/// Missing point ranges named in [`Completeness::describe`] (the rest counted).
+const RANGES_NAMED: usize = 5;
+
+impl Completeness {
+    /// Whether every part of the design is there.
+    pub fn is_complete(&self) -> bool {
+        self.missing_parts == 0
+    }
+
+    /// What is missing, in words: `incomplete: 1 of 2 parts missing (points 64..100), 64 of
+    /// 100 points` (the point ranges half-open, start..end); `complete: 2 parts, 100 points`.
+    pub fn describe(&self) -> String {
+        if self.is_complete() {
+            return format!(
+                "complete: {} part{}, {} points",
+                self.parts,
+                if self.parts == 1 { "" } else { "s" },
+                self.points
+            );
+        }
+        let mut ranges: Vec<String> = self
+            .missing
+            .iter()
+            .take(RANGES_NAMED)
+            .map(|[a, b]| format!("{a}..{b}"))
+            .collect();
+        if self.missing.len() > RANGES_NAMED {
+            ranges.push(format!(
+                "and {} more ranges",
+                self.missing.len() - RANGES_NAMED
+            ));
+        }
+        format!(
+            "incomplete: {} of {} part{} missing (points {}), {} of {} points{}",
+            self.missing_parts,
+            self.parts,
+            if self.parts == 1 { "" } else { "s" },
+            ranges.join(", "),
+            self.present_points,
+            self.points,
+            if self.sharded {
+                " (a sharded run: its other shards may not have run yet)"
+            } else {
+                ""
+            }
+        )
+    }
+}
+
+/// The completeness of the sweep dataset in `dir` ([`Completeness`]); `None` when its
+/// `sweep.yaml` records no part layout (a dataset of an engine that recorded none). An error
+/// where its parts cannot be listed (see the engine's part listing: a flat layout, files in
+/// `points/` that are not parts of this dataset).
+pub fn completeness(dir: &Path) -> anyhow::Result<Option<Completeness>> {
+    let Some(layout) = super::layout::dataset_layout(dir)? else {
+        return Ok(None);
+    };
+    let mut present_parts = std::collections::BTreeSet::new();
+    for p in part_files(dir)? {
+        if let Some(k) = p
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| layout.part_of(n))
+        {
+            present_parts.insert(k);
+        }
+    }
+    let mut missing: Vec<[u64; 2]> = Vec::new();
+    let mut missing_parts = 0u64;
+    let mut present_points = 0u64;
+    // walk the gaps between present parts, never every part (a design may have millions)
+    let mut next = 0u64;
+    let mut gap = |from: u64, to: u64, missing: &mut Vec<[u64; 2]>| {
+        if from < to {
+            missing_parts += to - from;
+            let [a, _] = layout.part_range(from);
+            let [_, b] = layout.part_range(to - 1);
+            missing.push([a, b]);
+        }
+    };
+    for &k in &present_parts {
+        gap(next, k, &mut missing);
+        let [a, b] = layout.part_range(k);
+        present_points += b - a;
+        next = k + 1;
+    }
+    gap(next, layout.parts, &mut missing);
+    let sharded = std::fs::read_dir(dir)
+        .map(|entries| {
+            entries.flatten().any(|e| {
+                e.file_name()
+                    .to_str()
+                    .is_some_and(|n| n.starts_with("summary-shard-") && n.ends_with(".json"))
+            })
+        })
+        .unwrap_or(false);
+    Ok(Some(Completeness {
+        parts: layout.parts,
+        points: layout.points,
+        missing_parts,
+        present_points,
+        missing,
+        sharded,
+    }))
 }
 
 /// Time \[s\], the wanted columns, their units, and the run's parameters (file metadata).
@@ -309,4 +433,68 @@ pub fn base_params(resolved: &Value) -> anyhow::Result<drivesweep_model::Params>
         }
     }
     Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A dataset folder of `points` points in parts of `part_points` whose `sweep.yaml` is
+    /// written and whose `points/` holds (empty) files for the parts `present`.
+    fn dataset(points: u64, part_points: u64, present: &[u64]) -> tempfile::TempDir {
+        let tmp = tempfile::tempdir().unwrap();
+        let parts = points.div_ceil(part_points);
+        std::fs::write(
+            tmp.path().join("sweep.yaml"),
+            format!("points: {points}\noutput: {{part_points: {part_points}, parts: {parts}}}\n"),
+        )
+        .unwrap();
+        std::fs::create_dir_all(tmp.path().join("points")).unwrap();
+        for &k in present {
+            let name = super::super::layout::part_file_name(k, parts);
+            std::fs::write(tmp.path().join("points").join(name), b"").unwrap();
+        }
+        tmp
+    }
+
+    #[test]
+    fn completeness_names_the_missing_points_in_merged_ranges() {
+        let d = dataset(100, 30, &[0, 2]);
+        let c = completeness(d.path()).unwrap().unwrap();
+        assert_eq!(c.missing, vec![[30, 60], [90, 100]]);
+        assert_eq!((c.parts, c.missing_parts, c.present_points), (4, 2, 60));
+        assert_eq!(
+            c.describe(),
+            "incomplete: 2 of 4 parts missing (points 30..60, 90..100), 60 of 100 points"
+        );
+        let d = dataset(100, 10, &[0, 1, 9]);
+        let c = completeness(d.path()).unwrap().unwrap();
+        assert_eq!(c.missing, vec![[20, 90]]);
+        assert_eq!(c.missing_parts, 7);
+        let d = dataset(100, 10, &(0..10).collect::<Vec<_>>());
+        let c = completeness(d.path()).unwrap().unwrap();
+        assert!(c.is_complete());
+        assert_eq!(c.describe(), "complete: 10 parts, 100 points");
+        // nothing there at all, and many gaps (the ranges named, the rest counted)
+        let d = dataset(100, 1, &(0..100).step_by(2).collect::<Vec<_>>());
+        let c = completeness(d.path()).unwrap().unwrap();
+        assert_eq!(c.missing.len(), 50);
+        assert!(c
+            .describe()
+            .contains("(points 1..2, 3..4, 5..6, 7..8, 9..10, and 45 more ranges), 50 of 100"));
+        std::fs::remove_dir_all(d.path().join("points")).unwrap();
+        let c = completeness(d.path()).unwrap().unwrap();
+        assert_eq!(c.missing, vec![[0, 100]]);
+    }
+
+    #[test]
+    fn a_reader_refuses_a_points_folder_holding_other_files_naming_them() {
+        let d = dataset(100, 10, &[0, 1]);
+        assert_eq!(part_files(d.path()).unwrap().len(), 2);
+        std::fs::write(d.path().join("points/part-00011-of-00012.parquet"), b"").unwrap();
+        let e = format!("{:#}", part_files(d.path()).unwrap_err());
+        assert!(e.contains("`part-00011-of-00012.parquet`"), "{e}");
+        assert!(e.contains("10 parts"), "{e}");
+        assert!(completeness(d.path()).is_err());
+    }
 }

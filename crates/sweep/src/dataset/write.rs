@@ -10,7 +10,7 @@ use arrow::array::{ArrayRef, Float64Array};
 use arrow::datatypes::{DataType, Field};
 use arrow::record_batch::RecordBatch;
 
-use super::sink::{partial_path, sync_parent, unit_field, Table, TableSink};
+use super::sink::{partial_path, sync_parent, unit_field, FolderNotFlushed, Table, TableSink};
 
 /// Writes `bytes` to `path` through a temporary name in the same folder, flushed to disk
 /// before it is renamed (and the folder after), so `path` holds either its old content or
@@ -26,17 +26,16 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     })();
     if let Err(e) = written {
         let _ = std::fs::remove_file(&tmp);
+        let need = human_bytes(bytes.len() as u64);
         return Err(anyhow::anyhow!(
-            "cannot write {} ({} bytes): {e}{}",
+            "cannot write {} ({} bytes, removed): {e}{}",
             tmp.display(),
             bytes.len(),
-            if is_out_of_space(&e) {
-                format!(
-                    "; free at least {} on that filesystem",
-                    human_bytes(bytes.len() as u64)
-                )
-            } else {
-                String::new()
+            match no_room_io(&e) {
+                Some(NoRoom::Full) => format!("; free at least {need} on that filesystem"),
+                Some(NoRoom::SizeLimit) =>
+                    format!("; the file-size limit (`ulimit -f`) is below {need}: raise it"),
+                None => String::new(),
             }
         ));
     }
@@ -51,13 +50,70 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     sync_parent(path)
 }
 
-/// Whether an I/O error says the filesystem is full (or a file-size limit is reached).
-pub(crate) fn is_out_of_space(e: &std::io::Error) -> bool {
-    matches!(
-        e.kind(),
-        std::io::ErrorKind::StorageFull
-            | std::io::ErrorKind::QuotaExceeded
-            | std::io::ErrorKind::FileTooLarge
+/// Why a write found no room for its bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum NoRoom {
+    /// The filesystem is full, or the user's disk quota used up (ENOSPC, EDQUOT).
+    Full,
+    /// The file-size limit of the process (`ulimit -f`, RLIMIT_FSIZE) is reached (EFBIG).
+    SizeLimit,
+}
+
+/// Why the I/O error `e` found no room, if that is what it says.
+pub(crate) fn no_room_io(e: &std::io::Error) -> Option<NoRoom> {
+    match e.kind() {
+        std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded => Some(NoRoom::Full),
+        std::io::ErrorKind::FileTooLarge => Some(NoRoom::SizeLimit),
+        _ => None,
+    }
+}
+
+/// Why the error `e` found no room, if anything in its chain says so (an I/O error, or a
+/// Parquet error that holds one as text).
+pub(crate) fn no_room(e: &anyhow::Error) -> Option<NoRoom> {
+    e.chain().find_map(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .and_then(no_room_io)
+            .or_else(|| {
+                let text = c.to_string();
+                if text.contains("No space left on device") || text.contains("Disk quota exceeded")
+                {
+                    Some(NoRoom::Full)
+                } else if text.contains("File too large") {
+                    Some(NoRoom::SizeLimit)
+                } else {
+                    None
+                }
+            })
+    })
+}
+
+/// The messages of `e`'s chain joined by `: `, without a cause that repeats the message
+/// above it (a Parquet error quoting the I/O error it wraps).
+pub(crate) fn chain_words(e: &anyhow::Error) -> String {
+    let mut why: Vec<String> = Vec::new();
+    for c in e.chain().map(|c| c.to_string()) {
+        if !why.last().is_some_and(|w| w.contains(&c)) {
+            why.push(c);
+        }
+    }
+    why.join(": ")
+}
+
+/// The error of a failed write of the table whose partial file `partial` was removed: names
+/// it, and says when the filesystem was full or the file-size limit reached.
+pub(crate) fn table_failed(partial: &Path, e: anyhow::Error) -> anyhow::Error {
+    let room = match no_room(&e) {
+        Some(NoRoom::Full) => "; the filesystem is full: free some space on it and run again",
+        Some(NoRoom::SizeLimit) => {
+            "; the file-size limit (`ulimit -f`) is reached: raise it and run again"
+        }
+        None => "",
+    };
+    anyhow::anyhow!(
+        "cannot write {} (removed): {}{room}",
+        partial.display(),
+        chain_words(&e)
     )
 }
 
@@ -124,7 +180,8 @@ impl F64TableWriter {
         );
         self.rows += 1;
         if self.columns[0].len() >= ROWS_PER_BATCH {
-            self.flush()?;
+            self.flush()
+                .map_err(|e| table_failed(self.sink.partial(), e))?;
         }
         Ok(())
     }
@@ -145,7 +202,13 @@ impl F64TableWriter {
     /// Writes the last row group, closes the file, flushes it to disk and renames it to its
     /// final name.
     pub(crate) fn finish(mut self) -> anyhow::Result<PathBuf> {
-        self.flush()?;
-        Ok(self.sink.finish()?.path)
+        let partial = self.sink.partial().to_path_buf();
+        self.flush().map_err(|e| table_failed(&partial, e))?;
+        match self.sink.finish() {
+            Ok(w) => Ok(w.path),
+            // the file is whole under its final name
+            Err(e) if e.downcast_ref::<FolderNotFlushed>().is_some() => Err(e),
+            Err(e) => Err(table_failed(&partial, e)),
+        }
     }
 }

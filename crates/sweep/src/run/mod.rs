@@ -34,7 +34,9 @@ use drivesweep_model::{Params, MEASURE_NAMES, MEASURE_UNITS};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::dataset::layout::{points_dir, SUCCESS_FILE};
+use crate::dataset::layout::{
+    dataset_layout, foreign_entries, points_dir, some_names, PartLayout, SUCCESS_FILE,
+};
 use crate::dataset::part::PartWriter;
 use crate::dataset::sink::unit_field;
 use crate::dataset::write::write_atomically;
@@ -47,6 +49,7 @@ pub mod lock;
 pub mod paths;
 pub mod record;
 pub mod slurm;
+mod stray;
 pub mod table;
 
 pub use estimate::{estimate_seconds, Estimate};
@@ -135,9 +138,14 @@ pub struct Summary {
     pub parts_written: u64,
     /// Parts found complete and kept (`--resume`).
     pub parts_kept: u64,
+    /// Points of the parts kept from an earlier run (`--resume`), not simulated again.
+    pub points_kept: u64,
+    /// Points simulated by this run (`points` less `points_kept`).
+    pub points_simulated: u64,
     /// Wall time \[s\].
     pub wall_time_s: f64,
-    /// Points simulated per second of wall time (kept parts excluded) \[1/s\].
+    /// Points simulated by this run per second of its wall time: `points_simulated /
+    /// wall_time_s`, the points of kept parts excluded (0 when every part was kept) \[1/s\].
     pub points_per_s: f64,
     /// RK4 steps of the points simulated by this run (kept parts excluded), summed over the
     /// points \[set-steps\].
@@ -227,8 +235,8 @@ pub fn run(path: &Path, opts: &RunOptions, progress: &mut dyn Progress) -> anyho
     pool.install(|| run_plan(&plan, opts, progress))
 }
 
-/// Output files of an earlier run in `dir`: partial files, sweep.yaml, summaries, and in
-/// `dir/points` the part files and `_SUCCESS`.
+/// Output files of an earlier run beside `dir/points`: partial files, sweep.yaml and
+/// summaries (and the part files of the flat layout of drivesweep 0.1).
 fn dataset_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for e in std::fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))? {
@@ -243,20 +251,97 @@ fn dataset_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
             out.push(p);
         }
     }
+    out.sort();
+    Ok(out)
+}
+
+/// Whether `dir/points` holds a file named like a part (`part-*.parquet`).
+fn has_part_files(dir: &Path) -> bool {
+    std::fs::read_dir(points_dir(dir)).is_ok_and(|entries| {
+        entries.flatten().any(|e| {
+            e.file_name()
+                .to_str()
+                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+        })
+    })
+}
+
+/// The part layout of `plan`: its points, points per part and parts.
+fn layout_of(plan: &Plan) -> PartLayout {
+    PartLayout {
+        points: plan.points,
+        part_points: plan.part_points,
+        parts: plan.parts(),
+    }
+}
+
+/// Words for what the entries of `points/` that a run of `layout` finds there are not.
+fn not_a_part(layout: &PartLayout) -> String {
+    format!(
+        "not a part of this sweep ({} part{}, {} …)",
+        layout.parts,
+        if layout.parts == 1 { "" } else { "s" },
+        layout.part_name(0)
+    )
+}
+
+/// `--overwrite`: removes the earlier run's dataset from `dir` (its files beside `points/`,
+/// the parts and `_SUCCESS` its `sweep.yaml` accounts for, its completion records), and moves
+/// anything else in `dir/points` aside ([`stray::move_aside`]). In a folder without a
+/// `sweep.yaml` (no dataset), files of a sweep's names beside `points/` are removed and named.
+fn clear_for_overwrite(dir: &Path, progress: &mut dyn Progress) -> anyhow::Result<()> {
+    let earlier = dataset_layout(dir).ok().flatten();
+    let had_sweep_yaml = dir.join("sweep.yaml").is_file();
     let points = points_dir(dir);
+    let mut removed = Vec::new();
+    for f in dataset_files(dir)? {
+        std::fs::remove_file(&f).with_context(|| format!("cannot remove {}", f.display()))?;
+        removed.push(f);
+    }
+    // with no layout to account for them, every file of points/ but _SUCCESS is moved aside
+    let layout = earlier.unwrap_or(PartLayout {
+        points: 0,
+        part_points: 1,
+        parts: 0,
+    });
+    let foreign = foreign_entries(&points, &layout)?;
     if points.is_dir() {
-        let listing = std::fs::read_dir(&points)
-            .with_context(|| format!("cannot list {}", points.display()))?;
-        for e in listing {
+        for e in std::fs::read_dir(&points)
+            .with_context(|| format!("cannot list {}", points.display()))?
+        {
             let p = e?.path();
-            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-            if (name.starts_with("part-") && name.ends_with(".parquet")) || name == SUCCESS_FILE {
-                out.push(p);
+            if !foreign.contains(&p) {
+                std::fs::remove_file(&p)
+                    .with_context(|| format!("cannot remove {}", p.display()))?;
             }
         }
     }
-    out.sort();
-    Ok(out)
+    let why = match earlier {
+        Some(l) => format!(
+            "not a part of the dataset being replaced ({} part{}, {} …)",
+            l.parts,
+            if l.parts == 1 { "" } else { "s" },
+            l.part_name(0)
+        ),
+        None => format!(
+            "not a part of a dataset ({} holds no sweep.yaml)",
+            dir.display()
+        ),
+    };
+    stray::move_aside(dir, &foreign, &why, progress)?;
+    if !had_sweep_yaml && !removed.is_empty() {
+        progress.warning(&format!(
+            "--overwrite: {} held no sweep.yaml; removed {} (the names of a sweep's files)",
+            dir.display(),
+            some_names(&removed, 10)
+        ));
+    }
+    let records = record::records_dir(dir);
+    if records.exists() {
+        std::fs::remove_dir_all(&records)
+            .with_context(|| format!("cannot remove {}", records.display()))?;
+    }
+    Ok(())
 }
 
 /// What identifies a sweep: its resolved configuration without the output folder, so a
@@ -277,26 +362,24 @@ fn identity_of_yaml(text: &str) -> Option<Value> {
 }
 
 /// Prepares the output folder (which exists and is locked by this run): checks it may be
-/// used, then writes `sweep.yaml`.
-fn prepare_dir(plan: &Plan, opts: &RunOptions, yaml: &str) -> anyhow::Result<()> {
+/// used, clears it for `--overwrite`, moves aside what in `points/` is not a part of this
+/// sweep ([`stray`]), then writes `sweep.yaml`.
+fn prepare_dir(
+    plan: &Plan,
+    opts: &RunOptions,
+    yaml: &str,
+    progress: &mut dyn Progress,
+) -> anyhow::Result<()> {
     let dir = &plan.output_dir;
     if !opts.overwrite {
         crate::dataset::layout::refuse_flat_layout(dir)?;
     }
-    let existing = dataset_files(dir)?;
     // the engine's own bookkeeping does not make a folder hold something
     let nonempty = std::fs::read_dir(dir)?
         .flatten()
         .any(|e| e.file_name() != record::STATE_DIR);
     if opts.overwrite {
-        for f in existing {
-            std::fs::remove_file(&f).with_context(|| format!("cannot remove {}", f.display()))?;
-        }
-        let records = record::records_dir(dir);
-        if records.exists() {
-            std::fs::remove_dir_all(&records)
-                .with_context(|| format!("cannot remove {}", records.display()))?;
-        }
+        clear_for_overwrite(dir, progress)?;
     } else if nonempty {
         let sweep_yaml = dir.join("sweep.yaml");
         if !(opts.resume || opts.shard.is_some()) {
@@ -315,12 +398,15 @@ fn prepare_dir(plan: &Plan, opts: &RunOptions, yaml: &str) -> anyhow::Result<()>
                     dir.display()
                 );
             }
-        } else if !existing.is_empty() {
+        } else if !dataset_files(dir)?.is_empty() || has_part_files(dir) {
             bail!(
                 "output folder {} holds dataset files without a sweep.yaml; pass --overwrite to replace them",
                 dir.display()
             );
         }
+        let layout = layout_of(plan);
+        let foreign = foreign_entries(&points_dir(dir), &layout)?;
+        stray::move_aside(dir, &foreign, &not_a_part(&layout), progress)?;
     }
     // figures, Sobol indices and a report of the dataset this run replaces or extends
     crate::dataset::layout::remove_derived_outputs(dir)?;
@@ -366,8 +452,87 @@ fn run_parts(plan: &Plan, shard: Option<(u64, u64)>) -> anyhow::Result<(u64, u64
     })
 }
 
-/// Runs a plan on the current rayon pool.
+/// Runs a plan on the current rayon pool. A run that fails before it has written anything
+/// into its folder (a full disk, say) leaves no trace there: not the engine's state folder
+/// `DIR/.drivesweep/`, nor `DIR` itself when the run created it.
 pub fn run_plan(
+    plan: &Plan,
+    opts: &RunOptions,
+    progress: &mut dyn Progress,
+) -> anyhow::Result<Summary> {
+    let dir = &plan.output_dir;
+    let existed = dir.exists();
+    let result = run_in_folder(plan, opts, progress);
+    if result.is_err() {
+        forget_failed_run(dir, !existed);
+    }
+    result
+}
+
+/// Whether `name`, in a dataset's state folder, is one of the folder's lock files.
+fn is_lock_file(name: &str) -> bool {
+    name == "lock" || name.starts_with("lock-shard-")
+}
+
+/// After a failed run: removes the state folder `dir/.drivesweep/` when `dir` holds nothing
+/// else and the state folder nothing but lock files (and an empty `parts/`), unless another
+/// run holds the folder; then `dir` itself when the run `created` it and it is empty. Best
+/// effort: what cannot be removed stays.
+fn forget_failed_run(dir: &Path, created: bool) {
+    let only_state = std::fs::read_dir(dir).is_ok_and(|mut entries| {
+        entries.all(|e| e.is_ok_and(|e| e.file_name() == record::STATE_DIR))
+    });
+    if !only_state {
+        return;
+    }
+    let state = dir.join(record::STATE_DIR);
+    if state.exists() {
+        let only_locks = std::fs::read_dir(&state).is_ok_and(|mut entries| {
+            entries.all(|e| {
+                e.is_ok_and(|e| {
+                    let name = e.file_name();
+                    let name = name.to_str().unwrap_or("");
+                    is_lock_file(name)
+                        || (name == "parts"
+                            && std::fs::read_dir(e.path()).is_ok_and(|mut p| p.next().is_none()))
+                })
+            })
+        });
+        if !only_locks {
+            return;
+        }
+        // (held while the folder goes: no other run takes it meanwhile)
+        let lock = File::open(state.join("lock")).ok();
+        if lock.as_ref().is_some_and(|f| f.try_lock().is_err()) {
+            return;
+        }
+        if std::fs::remove_dir_all(&state).is_err() {
+            return;
+        }
+        drop(lock);
+    }
+    if created {
+        let _ = std::fs::remove_dir(dir);
+    }
+}
+
+/// The error of a lock that could not be taken for a reason of its own (an I/O error, a full
+/// disk), naming the folder of the lock files; a folder in use, or any error that says where
+/// it arose, is returned as it is.
+fn lock_error(dir: &Path, e: anyhow::Error) -> anyhow::Error {
+    if e.downcast_ref::<std::io::Error>().is_some() {
+        let state = dir.join(record::STATE_DIR);
+        e.context(format!(
+            "cannot write the lock files in {}",
+            state.display()
+        ))
+    } else {
+        e
+    }
+}
+
+/// [`run_plan`] in its folder, created if needed and locked while the run writes it.
+fn run_in_folder(
     plan: &Plan,
     opts: &RunOptions,
     progress: &mut dyn Progress,
@@ -384,8 +549,8 @@ pub fn run_plan(
         );
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let _lock = FolderLock::acquire(dir, opts.shard)?;
-    prepare_dir(plan, opts, &yaml)?;
+    let _lock = FolderLock::acquire(dir, opts.shard).map_err(|e| lock_error(dir, e))?;
+    prepare_dir(plan, opts, &yaml, progress)?;
     let points_folder = points_dir(dir);
     std::fs::create_dir_all(&points_folder)
         .with_context(|| format!("cannot create {}", points_folder.display()))?;
@@ -417,6 +582,8 @@ pub fn run_plan(
         jumps: 0,
         parts_written: 0,
         parts_kept: 0,
+        points_kept: 0,
+        points_simulated: 0,
         wall_time_s: 0.0,
         points_per_s: 0.0,
         set_steps: 0,
@@ -447,6 +614,7 @@ pub fn run_plan(
                 Ok(counts) => {
                     all.merge(&counts);
                     summary.parts_kept += 1;
+                    summary.points_kept += b - a;
                     progress.advance(b - a);
                     continue;
                 }
@@ -500,6 +668,7 @@ pub fn run_plan(
         ));
     }
     summary.wall_time_s = start.elapsed().as_secs_f64();
+    summary.points_simulated = simulated;
     summary.points_per_s = simulated as f64 / summary.wall_time_s.max(1e-9);
     summary.set_steps_per_s = summary.set_steps as f64 / summary.wall_time_s.max(1e-9);
     if all.stepped > 0 {
@@ -580,7 +749,10 @@ fn warn_of_statuses(plan: &Plan, summary: &Summary, progress: &mut dyn Progress)
     }
 }
 
-/// The `summary.json` (or shard summary) of a run of parts `[first, end)`.
+/// The `summary.json` (or shard summary) of a run of parts `[first, end)`: the [`Summary`]'s
+/// counts; `points` are this run's (its shard's), of which `points_kept` were kept from an
+/// earlier run and `points_simulated` simulated, and `points_per_s` counts the simulated ones
+/// only (`points_simulated / wall_time_s` \[1/s\]).
 fn summary_json(plan: &Plan, s: &Summary, opts: &RunOptions, (first, end): (u64, u64)) -> Value {
     // fixed mode: every point costs the plan's steps; periodic mode: the measured mean
     let steps_per_point = if plan.periodic() {
@@ -617,6 +789,8 @@ fn summary_json(plan: &Plan, s: &Summary, opts: &RunOptions, (first, end): (u64,
         },
         "parts_written": s.parts_written,
         "parts_kept": s.parts_kept,
+        "points_kept": s.points_kept,
+        "points_simulated": s.points_simulated,
         "parts": [first, end],
         "shard": opts.shard.map(|(i, n)| json!({"index": i, "count": n})),
         "wall_time_s": s.wall_time_s,

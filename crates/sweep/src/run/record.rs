@@ -19,9 +19,7 @@ use twox_hash::XxHash64;
 
 use crate::dataset::write::write_atomically;
 
-/// The folder, inside a dataset folder, of the engine's own bookkeeping (completion records,
-/// locks). Readers of the dataset skip it: its name begins with a dot.
-pub const STATE_DIR: &str = ".drivesweep";
+pub use crate::dataset::layout::STATE_DIR;
 
 /// What a complete part holds, as recorded when it was written.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
