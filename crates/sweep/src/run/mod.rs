@@ -10,8 +10,11 @@
 //! and renamed into `points/` when complete, so a file there is always whole; every part
 //! carries the resolved configuration and the engine version in its key-value metadata, so a
 //! part copied alone still says what it is. `--resume` keeps the parts
-//! that still match their records and redoes the rest. The folder is locked while a run
-//! writes it ([`lock`]). A run asked to stop (`RunOptions::stop`, set on SIGINT or SIGTERM by
+//! that still match their records and redoes the rest. Whatever else a run finds in
+//! `points/` (another plan's parts, copies, other files), which every reader would take for
+//! rows, it moves aside into `.drivesweep/stray/` and names in a warning ([`stray`]); a run
+//! that fails before it has written anything leaves no trace ([`folder`]). The folder is
+//! locked while a run writes it ([`lock`]). A run asked to stop (`RunOptions::stop`, set on SIGINT or SIGTERM by
 //! the CLI) stops at the next chunk, removes the part it was writing and returns
 //! [`Interrupted`]. `--shard I/N` runs the I-th of N
 //! contiguous slices of the parts: the parts are the same files whoever writes them, so the
@@ -34,9 +37,7 @@ use drivesweep_model::{Params, MEASURE_NAMES, MEASURE_UNITS};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::dataset::layout::{
-    dataset_layout, foreign_entries, points_dir, some_names, PartLayout, SUCCESS_FILE,
-};
+use crate::dataset::layout::{foreign_entries, points_dir, SUCCESS_FILE};
 use crate::dataset::part::PartWriter;
 use crate::dataset::sink::unit_field;
 use crate::dataset::write::write_atomically;
@@ -45,6 +46,7 @@ use crate::progress::Progress;
 use crate::study::sweep_file::SweepFile;
 
 mod estimate;
+mod folder;
 pub mod lock;
 pub mod paths;
 pub mod record;
@@ -159,6 +161,32 @@ pub struct Summary {
     pub max_set_steps_per_point: Option<u64>,
 }
 
+impl Summary {
+    /// Takes the counts per status, the jumps and the rows of `all` (every row of the run's
+    /// parts).
+    fn count(&mut self, all: &Counts) {
+        self.ok = all.ok;
+        self.unstable = all.unstable;
+        self.not_settled = all.not_settled;
+        self.quasi_periodic = all.quasi_periodic;
+        self.chaotic = all.chaotic;
+        self.transient = all.transient;
+        self.implausible = all.implausible;
+        self.diverged = all.diverged;
+        self.invalid = all.invalid;
+        self.jumps = all.jumps;
+        self.rows = all.ok
+            + all.unstable
+            + all.not_settled
+            + all.quasi_periodic
+            + all.chaotic
+            + all.transient
+            + all.implausible
+            + all.diverged
+            + all.invalid;
+    }
+}
+
 /// Counts of a set of rows: per status, and the `set_steps` of the simulated ones.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct Counts {
@@ -235,115 +263,6 @@ pub fn run(path: &Path, opts: &RunOptions, progress: &mut dyn Progress) -> anyho
     pool.install(|| run_plan(&plan, opts, progress))
 }
 
-/// Output files of an earlier run beside `dir/points`: partial files, sweep.yaml and
-/// summaries (and the part files of the flat layout of drivesweep 0.1).
-fn dataset_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))? {
-        let p = e?.path();
-        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        // (a part beside sweep.yaml is one of the flat layout of drivesweep 0.1)
-        if (name.starts_with("part-")
-            && (name.ends_with(".parquet.partial") || name.ends_with(".parquet")))
-            || name == "sweep.yaml"
-            || (name.starts_with("summary") && name.ends_with(".json"))
-        {
-            out.push(p);
-        }
-    }
-    out.sort();
-    Ok(out)
-}
-
-/// Whether `dir/points` holds a file named like a part (`part-*.parquet`).
-fn has_part_files(dir: &Path) -> bool {
-    std::fs::read_dir(points_dir(dir)).is_ok_and(|entries| {
-        entries.flatten().any(|e| {
-            e.file_name()
-                .to_str()
-                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
-        })
-    })
-}
-
-/// The part layout of `plan`: its points, points per part and parts.
-fn layout_of(plan: &Plan) -> PartLayout {
-    PartLayout {
-        points: plan.points,
-        part_points: plan.part_points,
-        parts: plan.parts(),
-    }
-}
-
-/// Words for what the entries of `points/` that a run of `layout` finds there are not.
-fn not_a_part(layout: &PartLayout) -> String {
-    format!(
-        "not a part of this sweep ({} part{}, {} …)",
-        layout.parts,
-        if layout.parts == 1 { "" } else { "s" },
-        layout.part_name(0)
-    )
-}
-
-/// `--overwrite`: removes the earlier run's dataset from `dir` (its files beside `points/`,
-/// the parts and `_SUCCESS` its `sweep.yaml` accounts for, its completion records), and moves
-/// anything else in `dir/points` aside ([`stray::move_aside`]). In a folder without a
-/// `sweep.yaml` (no dataset), files of a sweep's names beside `points/` are removed and named.
-fn clear_for_overwrite(dir: &Path, progress: &mut dyn Progress) -> anyhow::Result<()> {
-    let earlier = dataset_layout(dir).ok().flatten();
-    let had_sweep_yaml = dir.join("sweep.yaml").is_file();
-    let points = points_dir(dir);
-    let mut removed = Vec::new();
-    for f in dataset_files(dir)? {
-        std::fs::remove_file(&f).with_context(|| format!("cannot remove {}", f.display()))?;
-        removed.push(f);
-    }
-    // with no layout to account for them, every file of points/ but _SUCCESS is moved aside
-    let layout = earlier.unwrap_or(PartLayout {
-        points: 0,
-        part_points: 1,
-        parts: 0,
-    });
-    let foreign = foreign_entries(&points, &layout)?;
-    if points.is_dir() {
-        for e in std::fs::read_dir(&points)
-            .with_context(|| format!("cannot list {}", points.display()))?
-        {
-            let p = e?.path();
-            if !foreign.contains(&p) {
-                std::fs::remove_file(&p)
-                    .with_context(|| format!("cannot remove {}", p.display()))?;
-            }
-        }
-    }
-    let why = match earlier {
-        Some(l) => format!(
-            "not a part of the dataset being replaced ({} part{}, {} …)",
-            l.parts,
-            if l.parts == 1 { "" } else { "s" },
-            l.part_name(0)
-        ),
-        None => format!(
-            "not a part of a dataset ({} holds no sweep.yaml)",
-            dir.display()
-        ),
-    };
-    stray::move_aside(dir, &foreign, &why, progress)?;
-    if !had_sweep_yaml && !removed.is_empty() {
-        progress.warning(&format!(
-            "--overwrite: {} held no sweep.yaml; removed {} (the names of a sweep's files)",
-            dir.display(),
-            some_names(&removed, 10)
-        ));
-    }
-    let records = record::records_dir(dir);
-    if records.exists() {
-        std::fs::remove_dir_all(&records)
-            .with_context(|| format!("cannot remove {}", records.display()))?;
-    }
-    Ok(())
-}
-
 /// What identifies a sweep: its resolved configuration without the output folder, so a
 /// folder typed another way (`./x`, an absolute path) or moved elsewhere is the same sweep.
 fn identity(resolved: &Value) -> Value {
@@ -379,7 +298,7 @@ fn prepare_dir(
         .flatten()
         .any(|e| e.file_name() != record::STATE_DIR);
     if opts.overwrite {
-        clear_for_overwrite(dir, progress)?;
+        folder::clear_for_overwrite(dir, progress)?;
     } else if nonempty {
         let sweep_yaml = dir.join("sweep.yaml");
         if !(opts.resume || opts.shard.is_some()) {
@@ -398,15 +317,15 @@ fn prepare_dir(
                     dir.display()
                 );
             }
-        } else if !dataset_files(dir)?.is_empty() || has_part_files(dir) {
+        } else if !folder::dataset_files(dir)?.is_empty() || folder::has_part_files(dir) {
             bail!(
                 "output folder {} holds dataset files without a sweep.yaml; pass --overwrite to replace them",
                 dir.display()
             );
         }
-        let layout = layout_of(plan);
+        let layout = folder::layout_of(plan);
         let foreign = foreign_entries(&points_dir(dir), &layout)?;
-        stray::move_aside(dir, &foreign, &not_a_part(&layout), progress)?;
+        stray::move_aside(dir, &foreign, &folder::not_a_part(&layout), progress)?;
     }
     // figures, Sobol indices and a report of the dataset this run replaces or extends
     crate::dataset::layout::remove_derived_outputs(dir)?;
@@ -464,71 +383,9 @@ pub fn run_plan(
     let existed = dir.exists();
     let result = run_in_folder(plan, opts, progress);
     if result.is_err() {
-        forget_failed_run(dir, !existed);
+        folder::forget_failed_run(dir, !existed);
     }
     result
-}
-
-/// Whether `name`, in a dataset's state folder, is one of the folder's lock files.
-fn is_lock_file(name: &str) -> bool {
-    name == "lock" || name.starts_with("lock-shard-")
-}
-
-/// After a failed run: removes the state folder `dir/.drivesweep/` when `dir` holds nothing
-/// else and the state folder nothing but lock files (and an empty `parts/`), unless another
-/// run holds the folder; then `dir` itself when the run `created` it and it is empty. Best
-/// effort: what cannot be removed stays.
-fn forget_failed_run(dir: &Path, created: bool) {
-    let only_state = std::fs::read_dir(dir).is_ok_and(|mut entries| {
-        entries.all(|e| e.is_ok_and(|e| e.file_name() == record::STATE_DIR))
-    });
-    if !only_state {
-        return;
-    }
-    let state = dir.join(record::STATE_DIR);
-    if state.exists() {
-        let only_locks = std::fs::read_dir(&state).is_ok_and(|mut entries| {
-            entries.all(|e| {
-                e.is_ok_and(|e| {
-                    let name = e.file_name();
-                    let name = name.to_str().unwrap_or("");
-                    is_lock_file(name)
-                        || (name == "parts"
-                            && std::fs::read_dir(e.path()).is_ok_and(|mut p| p.next().is_none()))
-                })
-            })
-        });
-        if !only_locks {
-            return;
-        }
-        // (held while the folder goes: no other run takes it meanwhile)
-        let lock = File::open(state.join("lock")).ok();
-        if lock.as_ref().is_some_and(|f| f.try_lock().is_err()) {
-            return;
-        }
-        if std::fs::remove_dir_all(&state).is_err() {
-            return;
-        }
-        drop(lock);
-    }
-    if created {
-        let _ = std::fs::remove_dir(dir);
-    }
-}
-
-/// The error of a lock that could not be taken for a reason of its own (an I/O error, a full
-/// disk), naming the folder of the lock files; a folder in use, or any error that says where
-/// it arose, is returned as it is.
-fn lock_error(dir: &Path, e: anyhow::Error) -> anyhow::Error {
-    if e.downcast_ref::<std::io::Error>().is_some() {
-        let state = dir.join(record::STATE_DIR);
-        e.context(format!(
-            "cannot write the lock files in {}",
-            state.display()
-        ))
-    } else {
-        e
-    }
 }
 
 /// [`run_plan`] in its folder, created if needed and locked while the run writes it.
@@ -549,7 +406,7 @@ fn run_in_folder(
         );
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let _lock = FolderLock::acquire(dir, opts.shard).map_err(|e| lock_error(dir, e))?;
+    let _lock = FolderLock::acquire(dir, opts.shard).map_err(|e| folder::lock_error(dir, e))?;
     prepare_dir(plan, opts, &yaml, progress)?;
     let points_folder = points_dir(dir);
     std::fs::create_dir_all(&points_folder)
@@ -642,25 +499,7 @@ fn run_in_folder(
     }
     mark_complete(plan, dir)?;
     progress.finish();
-    summary.ok = all.ok;
-    summary.unstable = all.unstable;
-    summary.not_settled = all.not_settled;
-    summary.quasi_periodic = all.quasi_periodic;
-    summary.chaotic = all.chaotic;
-    summary.transient = all.transient;
-    summary.implausible = all.implausible;
-    summary.diverged = all.diverged;
-    summary.invalid = all.invalid;
-    summary.jumps = all.jumps;
-    summary.rows = all.ok
-        + all.unstable
-        + all.not_settled
-        + all.quasi_periodic
-        + all.chaotic
-        + all.transient
-        + all.implausible
-        + all.diverged
-        + all.invalid;
+    summary.count(&all);
     if all.jumps > MAX_JUMPS_PRINTED {
         progress.note(&format!(
             "{} more jumps (rows with jump = true in the dataset)",

@@ -188,7 +188,7 @@ mod tests {
             )
             .unwrap();
             let plan = super::super::load_plan(&path, Some(tmp.path())).unwrap();
-            let layout = super::super::layout_of(&plan);
+            let layout = super::super::folder::layout_of(&plan);
             assert_eq!(PartLayout::of(&plan.resolved), Some(layout));
             for k in [0, plan.parts() / 2, plan.parts() - 1] {
                 assert_eq!(layout.part_name(k), plan.part_name(k));
