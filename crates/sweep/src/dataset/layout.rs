@@ -15,7 +15,8 @@
 //!
 //! Those readers take every file of `DIR/points` as rows of the dataset, so the folder holds
 //! nothing but the parts of the sweep its `sweep.yaml` describes
-//! ([`PartLayout::part_name`] for k in 0..parts, and `_SUCCESS`). A run moves anything else it
+//! ([`PartLayout::part_name`] for k in 0..parts, and `_SUCCESS`; a hidden file that is no
+//! Parquet file, such as a file browser's `.DS_Store`, is let be). A run moves anything else it
 //! finds there aside into `DIR/.drivesweep/stray/`, naming each file in a warning
 //! ([`stray_dir`]); the engine's own readers ([`part_files`]) refuse such a folder, naming
 //! the files.
@@ -126,9 +127,16 @@ fn is_success_file(name: &str) -> bool {
             .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
 }
 
+/// Whether `name` is a hidden file that no reader takes for rows and a file browser may put
+/// in any folder (`.DS_Store`): its name begins with a dot and does not end in `.parquet`.
+fn is_hidden_non_parquet(name: &str) -> bool {
+    name.starts_with('.') && !name.ends_with(".parquet")
+}
+
 /// The entries of `points` (a dataset's `points/` folder) that no run of a sweep of part
 /// layout `layout` writes there: anything but its parts and `_SUCCESS` (files of other names,
-/// parts of another part count, copies, folders), sorted; none when `points` does not exist.
+/// parts of another part count, copies, folders; not a hidden file that is no Parquet file,
+/// such as `.DS_Store`, which every reader skips), sorted; none when `points` does not exist.
 pub(crate) fn foreign_entries(points: &Path, layout: &PartLayout) -> anyhow::Result<Vec<PathBuf>> {
     let listing = match std::fs::read_dir(points) {
         Ok(l) => l,
@@ -141,9 +149,9 @@ pub(crate) fn foreign_entries(points: &Path, layout: &PartLayout) -> anyhow::Res
         let name = e.file_name();
         let file = e.file_type().is_ok_and(|t| !t.is_dir());
         let own = file
-            && name
-                .to_str()
-                .is_some_and(|n| is_success_file(n) || layout.part_of(n).is_some());
+            && name.to_str().is_some_and(|n| {
+                is_success_file(n) || layout.part_of(n).is_some() || is_hidden_non_parquet(n)
+            });
         if !own {
             out.push(e.path());
         }

@@ -185,12 +185,14 @@ impl TableSink {
             path: path.to_path_buf(),
             rows: 0,
         };
-        // (a failure here drops `sink`, which removes the partial file)
-        sink.writer = Some(ArrowWriter::try_new(
-            HashingFile::new(file),
-            schema,
-            Some(props),
-        )?);
+        match ArrowWriter::try_new(HashingFile::new(file), schema, Some(props)) {
+            Ok(w) => sink.writer = Some(w),
+            Err(e) => {
+                // (`sink` holds no writer yet, so its drop would leave the file)
+                sink.abort();
+                return Err(e.into());
+            }
+        }
         Ok(sink)
     }
 

@@ -118,6 +118,7 @@ mod tests {
             "part-00009-of-00010.parquet",
             "_SUCCESS",
             "_SUCCESS.tmp4242",
+            ".DS_Store",
         ];
         let foreign = [
             "part-00011-of-00012.parquet",
