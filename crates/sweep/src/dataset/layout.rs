@@ -119,7 +119,7 @@ pub(crate) fn part_file_name(k: u64, parts: u64) -> String {
 
 /// Whether `name`, in `DIR/points`, is the `_SUCCESS` file a run writes there (or the
 /// temporary name it is written under).
-fn is_success_file(name: &str) -> bool {
+pub(crate) fn is_success_file(name: &str) -> bool {
     name == SUCCESS_FILE
         || name
             .strip_prefix(SUCCESS_FILE)

@@ -12,7 +12,9 @@ use anyhow::Context;
 
 use super::record;
 use super::stray;
-use crate::dataset::layout::{dataset_layout, foreign_entries, points_dir, some_names, PartLayout};
+use crate::dataset::layout::{
+    dataset_layout, foreign_entries, is_success_file, points_dir, some_names, PartLayout,
+};
 use crate::plan::Plan;
 use crate::progress::Progress;
 
@@ -90,8 +92,13 @@ pub(super) fn clear_for_overwrite(dir: &Path, progress: &mut dyn Progress) -> an
         for e in std::fs::read_dir(&points)
             .with_context(|| format!("cannot list {}", points.display()))?
         {
-            let p = e?.path();
-            if !foreign.contains(&p) {
+            let e = e?;
+            let is_file = e.file_type().is_ok_and(|t| !t.is_dir());
+            let name = e.file_name();
+            let name = name.to_str().unwrap_or("");
+            // the earlier run's own files (a hidden file of no reader's is let be)
+            if is_file && (is_success_file(name) || layout.part_of(name).is_some()) {
+                let p = e.path();
                 std::fs::remove_file(&p)
                     .with_context(|| format!("cannot remove {}", p.display()))?;
             }
@@ -176,7 +183,11 @@ pub(super) fn forget_failed_run(dir: &Path, created: bool) {
 /// disk), naming the folder of the lock files; a folder in use, or any error that says where
 /// it arose, is returned as it is.
 pub(super) fn lock_error(dir: &Path, e: anyhow::Error) -> anyhow::Error {
-    if e.downcast_ref::<std::io::Error>().is_some() {
+    // a bare I/O error, with no context saying which file
+    let bare = e
+        .downcast_ref::<std::io::Error>()
+        .is_some_and(|io| io.to_string() == e.to_string());
+    if bare {
         let state = dir.join(record::STATE_DIR);
         e.context(format!(
             "cannot write the lock files in {}",
