@@ -14,11 +14,11 @@
 //! `points/` (another plan's parts, copies, other files), which every reader would take for
 //! rows, it moves aside into `.drivesweep/stray/` and names in a warning ([`stray`]); a run
 //! that fails before it has written anything leaves no trace ([`folder`]). The folder is
-//! locked while a run writes it ([`lock`]). A run asked to stop (`RunOptions::stop`, set on SIGINT or SIGTERM by
-//! the CLI) stops at the next chunk, removes the part it was writing and returns
-//! [`Interrupted`]. `--shard I/N` runs the I-th of N
-//! contiguous slices of the parts: the parts are the same files whoever writes them, so the
-//! union of all shards is the unsharded run, row for row.
+//! locked while a run writes it ([`lock`]). A run asked to stop (`RunOptions::stop`, set on
+//! SIGINT or SIGTERM by the CLI) stops at the next chunk, removes the part it was writing and
+//! returns [`Interrupted`]. `--shard I/N` runs the I-th of N contiguous slices of the parts:
+//! the parts are the same files whoever writes them, so the union of all shards is the
+//! unsharded run, row for row.
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
