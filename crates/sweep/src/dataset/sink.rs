@@ -434,6 +434,19 @@ mod tests {
     }
 
     #[test]
+    fn a_table_the_parquet_writer_cannot_begin_leaves_no_partial_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.parquet");
+        // Parquet writes no empty struct: the writer refuses the schema once the file exists
+        let empty = Field::new("s", DataType::Struct(Default::default()), true);
+        let e = TableSink::begin(&path, &partial_path(&path), &Table::new(vec![empty], &[]))
+            .err()
+            .expect("an empty struct column is refused");
+        assert!(!partial_path(&path).exists(), "partial left: {e}");
+        assert!(!path.exists());
+    }
+
+    #[test]
     fn a_batch_of_another_schema_or_a_float_without_unit_is_refused() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("t.parquet");
