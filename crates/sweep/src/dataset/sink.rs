@@ -185,12 +185,14 @@ impl TableSink {
             path: path.to_path_buf(),
             rows: 0,
         };
-        // (a failure here drops `sink`, which removes the partial file)
-        sink.writer = Some(ArrowWriter::try_new(
-            HashingFile::new(file),
-            schema,
-            Some(props),
-        )?);
+        match ArrowWriter::try_new(HashingFile::new(file), schema, Some(props)) {
+            Ok(w) => sink.writer = Some(w),
+            Err(e) => {
+                // (`sink` holds no writer yet, so its drop would leave the file)
+                sink.abort();
+                return Err(e.into());
+            }
+        }
         Ok(sink)
     }
 
@@ -429,6 +431,19 @@ mod tests {
         assert_eq!(e.to_string(), "no record");
         assert!(!path.exists());
         assert!(!partial_path(&path).exists());
+    }
+
+    #[test]
+    fn a_table_the_parquet_writer_cannot_begin_leaves_no_partial_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.parquet");
+        // Parquet writes no empty struct: the writer refuses the schema once the file exists
+        let empty = Field::new("s", DataType::Struct(Default::default()), true);
+        let e = TableSink::begin(&path, &partial_path(&path), &Table::new(vec![empty], &[]))
+            .err()
+            .expect("an empty struct column is refused");
+        assert!(!partial_path(&path).exists(), "partial left: {e}");
+        assert!(!path.exists());
     }
 
     #[test]

@@ -10,12 +10,15 @@
 //! and renamed into `points/` when complete, so a file there is always whole; every part
 //! carries the resolved configuration and the engine version in its key-value metadata, so a
 //! part copied alone still says what it is. `--resume` keeps the parts
-//! that still match their records and redoes the rest. The folder is locked while a run
-//! writes it ([`lock`]). A run asked to stop (`RunOptions::stop`, set on SIGINT or SIGTERM by
-//! the CLI) stops at the next chunk, removes the part it was writing and returns
-//! [`Interrupted`]. `--shard I/N` runs the I-th of N
-//! contiguous slices of the parts: the parts are the same files whoever writes them, so the
-//! union of all shards is the unsharded run, row for row.
+//! that still match their records and redoes the rest. Whatever else a run finds in
+//! `points/` (another plan's parts, copies, other files), which every reader would take for
+//! rows, it moves aside into `.drivesweep/stray/` and names in a warning ([`stray`]); a run
+//! that fails before it has written anything leaves no trace ([`folder`]). The folder is
+//! locked while a run writes it ([`lock`]). A run asked to stop (`RunOptions::stop`, set on
+//! SIGINT or SIGTERM by the CLI) stops at the next chunk, removes the part it was writing and
+//! returns [`Interrupted`]. `--shard I/N` runs the I-th of N contiguous slices of the parts:
+//! the parts are the same files whoever writes them, so the union of all shards is the
+//! unsharded run, row for row.
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -34,7 +37,7 @@ use drivesweep_model::{Params, MEASURE_NAMES, MEASURE_UNITS};
 use rayon::prelude::*;
 use serde_json::{json, Value};
 
-use crate::dataset::layout::{points_dir, SUCCESS_FILE};
+use crate::dataset::layout::{foreign_entries, points_dir, SUCCESS_FILE};
 use crate::dataset::part::PartWriter;
 use crate::dataset::sink::unit_field;
 use crate::dataset::write::write_atomically;
@@ -43,10 +46,12 @@ use crate::progress::Progress;
 use crate::study::sweep_file::SweepFile;
 
 mod estimate;
+mod folder;
 pub mod lock;
 pub mod paths;
 pub mod record;
 pub mod slurm;
+mod stray;
 pub mod table;
 
 pub use estimate::{estimate_seconds, Estimate};
@@ -135,9 +140,14 @@ pub struct Summary {
     pub parts_written: u64,
     /// Parts found complete and kept (`--resume`).
     pub parts_kept: u64,
+    /// Points of the parts kept from an earlier run (`--resume`), not simulated again.
+    pub points_kept: u64,
+    /// Points simulated by this run (`points` less `points_kept`).
+    pub points_simulated: u64,
     /// Wall time \[s\].
     pub wall_time_s: f64,
-    /// Points simulated per second of wall time (kept parts excluded) \[1/s\].
+    /// Points simulated by this run per second of its wall time: `points_simulated /
+    /// wall_time_s`, the points of kept parts excluded (0 when every part was kept) \[1/s\].
     pub points_per_s: f64,
     /// RK4 steps of the points simulated by this run (kept parts excluded), summed over the
     /// points \[set-steps\].
@@ -149,6 +159,32 @@ pub struct Summary {
     pub mean_set_steps_per_point: Option<f64>,
     /// Largest RK4 steps of one point of this run's parts, `None` when there is none.
     pub max_set_steps_per_point: Option<u64>,
+}
+
+impl Summary {
+    /// Takes the counts per status, the jumps and the rows of `all` (every row of the run's
+    /// parts).
+    fn count(&mut self, all: &Counts) {
+        self.ok = all.ok;
+        self.unstable = all.unstable;
+        self.not_settled = all.not_settled;
+        self.quasi_periodic = all.quasi_periodic;
+        self.chaotic = all.chaotic;
+        self.transient = all.transient;
+        self.implausible = all.implausible;
+        self.diverged = all.diverged;
+        self.invalid = all.invalid;
+        self.jumps = all.jumps;
+        self.rows = all.ok
+            + all.unstable
+            + all.not_settled
+            + all.quasi_periodic
+            + all.chaotic
+            + all.transient
+            + all.implausible
+            + all.diverged
+            + all.invalid;
+    }
 }
 
 /// Counts of a set of rows: per status, and the `set_steps` of the simulated ones.
@@ -227,38 +263,6 @@ pub fn run(path: &Path, opts: &RunOptions, progress: &mut dyn Progress) -> anyho
     pool.install(|| run_plan(&plan, opts, progress))
 }
 
-/// Output files of an earlier run in `dir`: partial files, sweep.yaml, summaries, and in
-/// `dir/points` the part files and `_SUCCESS`.
-fn dataset_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir).with_context(|| format!("cannot list {}", dir.display()))? {
-        let p = e?.path();
-        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-        // (a part beside sweep.yaml is one of the flat layout of drivesweep 0.1)
-        if (name.starts_with("part-")
-            && (name.ends_with(".parquet.partial") || name.ends_with(".parquet")))
-            || name == "sweep.yaml"
-            || (name.starts_with("summary") && name.ends_with(".json"))
-        {
-            out.push(p);
-        }
-    }
-    let points = points_dir(dir);
-    if points.is_dir() {
-        let listing = std::fs::read_dir(&points)
-            .with_context(|| format!("cannot list {}", points.display()))?;
-        for e in listing {
-            let p = e?.path();
-            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-            if (name.starts_with("part-") && name.ends_with(".parquet")) || name == SUCCESS_FILE {
-                out.push(p);
-            }
-        }
-    }
-    out.sort();
-    Ok(out)
-}
-
 /// What identifies a sweep: its resolved configuration without the output folder, so a
 /// folder typed another way (`./x`, an absolute path) or moved elsewhere is the same sweep.
 fn identity(resolved: &Value) -> Value {
@@ -277,26 +281,24 @@ fn identity_of_yaml(text: &str) -> Option<Value> {
 }
 
 /// Prepares the output folder (which exists and is locked by this run): checks it may be
-/// used, then writes `sweep.yaml`.
-fn prepare_dir(plan: &Plan, opts: &RunOptions, yaml: &str) -> anyhow::Result<()> {
+/// used, clears it for `--overwrite`, moves aside what in `points/` is not a part of this
+/// sweep ([`stray`]), then writes `sweep.yaml`.
+fn prepare_dir(
+    plan: &Plan,
+    opts: &RunOptions,
+    yaml: &str,
+    progress: &mut dyn Progress,
+) -> anyhow::Result<()> {
     let dir = &plan.output_dir;
     if !opts.overwrite {
         crate::dataset::layout::refuse_flat_layout(dir)?;
     }
-    let existing = dataset_files(dir)?;
     // the engine's own bookkeeping does not make a folder hold something
     let nonempty = std::fs::read_dir(dir)?
         .flatten()
         .any(|e| e.file_name() != record::STATE_DIR);
     if opts.overwrite {
-        for f in existing {
-            std::fs::remove_file(&f).with_context(|| format!("cannot remove {}", f.display()))?;
-        }
-        let records = record::records_dir(dir);
-        if records.exists() {
-            std::fs::remove_dir_all(&records)
-                .with_context(|| format!("cannot remove {}", records.display()))?;
-        }
+        folder::clear_for_overwrite(dir, progress)?;
     } else if nonempty {
         let sweep_yaml = dir.join("sweep.yaml");
         if !(opts.resume || opts.shard.is_some()) {
@@ -315,12 +317,15 @@ fn prepare_dir(plan: &Plan, opts: &RunOptions, yaml: &str) -> anyhow::Result<()>
                     dir.display()
                 );
             }
-        } else if !existing.is_empty() {
+        } else if !folder::dataset_files(dir)?.is_empty() || folder::has_part_files(dir) {
             bail!(
                 "output folder {} holds dataset files without a sweep.yaml; pass --overwrite to replace them",
                 dir.display()
             );
         }
+        let layout = folder::layout_of(plan);
+        let foreign = foreign_entries(&points_dir(dir), &layout)?;
+        stray::move_aside(dir, &foreign, &folder::not_a_part(&layout), progress)?;
     }
     // figures, Sobol indices and a report of the dataset this run replaces or extends
     crate::dataset::layout::remove_derived_outputs(dir)?;
@@ -366,8 +371,25 @@ fn run_parts(plan: &Plan, shard: Option<(u64, u64)>) -> anyhow::Result<(u64, u64
     })
 }
 
-/// Runs a plan on the current rayon pool.
+/// Runs a plan on the current rayon pool. A run that fails before it has written anything
+/// into its folder (a full disk, say) leaves no trace there: not the engine's state folder
+/// `DIR/.drivesweep/`, nor `DIR` itself when the run created it.
 pub fn run_plan(
+    plan: &Plan,
+    opts: &RunOptions,
+    progress: &mut dyn Progress,
+) -> anyhow::Result<Summary> {
+    let dir = &plan.output_dir;
+    let existed = dir.exists();
+    let result = run_in_folder(plan, opts, progress);
+    if result.is_err() {
+        folder::forget_failed_run(dir, !existed);
+    }
+    result
+}
+
+/// [`run_plan`] in its folder, created if needed and locked while the run writes it.
+fn run_in_folder(
     plan: &Plan,
     opts: &RunOptions,
     progress: &mut dyn Progress,
@@ -384,8 +406,8 @@ pub fn run_plan(
         );
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let _lock = FolderLock::acquire(dir, opts.shard)?;
-    prepare_dir(plan, opts, &yaml)?;
+    let _lock = FolderLock::acquire(dir, opts.shard).map_err(|e| folder::lock_error(dir, e))?;
+    prepare_dir(plan, opts, &yaml, progress)?;
     let points_folder = points_dir(dir);
     std::fs::create_dir_all(&points_folder)
         .with_context(|| format!("cannot create {}", points_folder.display()))?;
@@ -417,6 +439,8 @@ pub fn run_plan(
         jumps: 0,
         parts_written: 0,
         parts_kept: 0,
+        points_kept: 0,
+        points_simulated: 0,
         wall_time_s: 0.0,
         points_per_s: 0.0,
         set_steps: 0,
@@ -447,6 +471,7 @@ pub fn run_plan(
                 Ok(counts) => {
                     all.merge(&counts);
                     summary.parts_kept += 1;
+                    summary.points_kept += b - a;
                     progress.advance(b - a);
                     continue;
                 }
@@ -474,25 +499,7 @@ pub fn run_plan(
     }
     mark_complete(plan, dir)?;
     progress.finish();
-    summary.ok = all.ok;
-    summary.unstable = all.unstable;
-    summary.not_settled = all.not_settled;
-    summary.quasi_periodic = all.quasi_periodic;
-    summary.chaotic = all.chaotic;
-    summary.transient = all.transient;
-    summary.implausible = all.implausible;
-    summary.diverged = all.diverged;
-    summary.invalid = all.invalid;
-    summary.jumps = all.jumps;
-    summary.rows = all.ok
-        + all.unstable
-        + all.not_settled
-        + all.quasi_periodic
-        + all.chaotic
-        + all.transient
-        + all.implausible
-        + all.diverged
-        + all.invalid;
+    summary.count(&all);
     if all.jumps > MAX_JUMPS_PRINTED {
         progress.note(&format!(
             "{} more jumps (rows with jump = true in the dataset)",
@@ -500,6 +507,7 @@ pub fn run_plan(
         ));
     }
     summary.wall_time_s = start.elapsed().as_secs_f64();
+    summary.points_simulated = simulated;
     summary.points_per_s = simulated as f64 / summary.wall_time_s.max(1e-9);
     summary.set_steps_per_s = summary.set_steps as f64 / summary.wall_time_s.max(1e-9);
     if all.stepped > 0 {
@@ -580,7 +588,10 @@ fn warn_of_statuses(plan: &Plan, summary: &Summary, progress: &mut dyn Progress)
     }
 }
 
-/// The `summary.json` (or shard summary) of a run of parts `[first, end)`.
+/// The `summary.json` (or shard summary) of a run of parts `[first, end)`: the [`Summary`]'s
+/// counts; `points` are this run's (its shard's), of which `points_kept` were kept from an
+/// earlier run and `points_simulated` simulated, and `points_per_s` counts the simulated ones
+/// only (`points_simulated / wall_time_s` \[1/s\]).
 fn summary_json(plan: &Plan, s: &Summary, opts: &RunOptions, (first, end): (u64, u64)) -> Value {
     // fixed mode: every point costs the plan's steps; periodic mode: the measured mean
     let steps_per_point = if plan.periodic() {
@@ -617,6 +628,8 @@ fn summary_json(plan: &Plan, s: &Summary, opts: &RunOptions, (first, end): (u64,
         },
         "parts_written": s.parts_written,
         "parts_kept": s.parts_kept,
+        "points_kept": s.points_kept,
+        "points_simulated": s.points_simulated,
         "parts": [first, end],
         "shard": opts.shard.map(|(i, n)| json!({"index": i, "count": n})),
         "wall_time_s": s.wall_time_s,
