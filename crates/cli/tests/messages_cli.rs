@@ -46,10 +46,16 @@ fn huge_numbers_are_shown_short() {
 /// `--orders -1` is an order refused by the grammar, not an unknown option.
 #[test]
 fn a_negative_order_is_refused_as_an_order() {
-    for cmd in [&["simulate"][..], &["campbell", "--out", "/nonexistent/never"][..]] {
+    for cmd in [
+        &["simulate"][..],
+        &["campbell", "--out", "/nonexistent/never"][..],
+    ] {
         let mut args = cmd.to_vec();
         args.extend(["--orders", "-1"]);
         let o = sweep(&args);
-        assert_clear_error(&o, &["--orders", "`-1` is not an order", "from 0.001 to 5000"]);
+        assert_clear_error(
+            &o,
+            &["--orders", "`-1` is not an order", "from 0.001 to 5000"],
+        );
     }
 }

@@ -31,10 +31,16 @@ pub struct SimulateArgs {
     /// Keep every N-th RK4 step in timeseries.parquet.
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub every: u64,
-    /// Shaft orders whose amplitudes are measured, comma-separated: numbers, `fluct` (the
-    /// ripple order), `mesh` (the mesh order), `2mesh`, … (default: the case file's `orders`,
-    /// else 1,2,4,fluct,mesh,2mesh).
-    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    /// Shaft orders whose amplitudes are measured, comma-separated: numbers from 0.001 to
+    /// 5000 with at most three decimals, `fluct` (the ripple order), `mesh` (the mesh order),
+    /// `2mesh` to `100mesh` (default: the case file's `orders`, else 1,2,4,fluct,mesh,2mesh,
+    /// without `fluct` when fluct_order is 0).
+    #[arg(
+        long,
+        value_name = "LIST",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
     pub orders: Option<Vec<String>>,
 }
 
@@ -45,7 +51,9 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
         case::resolve_with_defaults(args.case.as_deref(), &args.sets, case::SIMULATE_DEFAULTS)?;
     let (p, sim) = (&case.params, &case.simulation);
     if let Some(list) = &args.orders {
-        orders = OrderList::parse(list).map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
+        let given = OrderList::parse(list).map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
+        orders = OrderList::for_case(Some(given), p.fluct_order)
+            .map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
     }
     case.validate()?;
     anyhow::ensure!(args.every >= 1, "--every must be at least 1");
