@@ -105,8 +105,9 @@ enum Command {
     },
 }
 
-/// Most worker threads a `--threads` option accepts.
-pub(crate) const MAX_THREADS: u64 = 4096;
+/// Most worker threads a `--threads` option accepts: the engine's bound, as the Python
+/// package applies it.
+pub(crate) const MAX_THREADS: u64 = drivesweep_sweep::MAX_THREADS as u64;
 
 /// The value parser of every `--threads` option: 1 to [`MAX_THREADS`] (0 would leave a
 /// command with no worker, or rayon's "every core" in disguise).

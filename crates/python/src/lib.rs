@@ -25,10 +25,11 @@ use drivesweep_model::{modes, Case, OrderList, MEASURE_NAMES, MEASURE_UNITS, PAR
 use drivesweep_sweep::case;
 use drivesweep_sweep::run::{self, RunOptions};
 use drivesweep_sweep::simulate::{self as engine, measures_json, param_spec_json};
-use drivesweep_sweep::simulate_columns;
 use drivesweep_sweep::Progress;
+use drivesweep_sweep::{check_threads, simulate_columns, threads_refused};
 use numpy::PyReadonlyArray1;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyOverflowError, PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::types::PyBool;
 use pyo3::prelude::*;
 use pyo3_arrow::PyTable;
 use serde_json::{json, Value};
@@ -41,6 +42,51 @@ fn value_error(e: anyhow::Error) -> PyErr {
 /// JSON text, or the error as a `ValueError`.
 fn to_text(v: &Value) -> PyResult<String> {
     serde_json::to_string(v).map_err(|e| value_error(e.into()))
+}
+
+/// A `TypeError` when `v`, given for the whole-number argument `name`, is a bool (Python's
+/// or numpy's): `True` would otherwise count as 1.
+fn refuse_bool(name: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
+    let type_name = v.get_type().name()?.to_string();
+    if v.is_instance_of::<PyBool>() || type_name == "bool_" {
+        return Err(PyTypeError::new_err(format!(
+            "{name} must be a whole number (an int), not a bool ({})",
+            v.repr()?
+        )));
+    }
+    Ok(())
+}
+
+/// A whole-number argument `name` from 0 to `u64::MAX`: an int or a numpy integer, never a
+/// bool (`TypeError`) nor a float (`TypeError`); a negative or larger one is a `ValueError`
+/// with `out_of_range`'s message (given the value's text).
+fn whole(
+    name: &str,
+    v: &Bound<'_, PyAny>,
+    out_of_range: impl Fn(&str) -> String,
+) -> PyResult<u64> {
+    refuse_bool(name, v)?;
+    match v.extract::<u64>() {
+        Ok(n) => Ok(n),
+        Err(e) if e.is_instance_of::<PyOverflowError>(v.py()) => {
+            Err(PyValueError::new_err(out_of_range(&v.str()?.to_string())))
+        }
+        Err(_) => Err(PyTypeError::new_err(format!(
+            "{name} must be a whole number (an int), not {} ({})",
+            v.get_type().name()?,
+            v.repr()?
+        ))),
+    }
+}
+
+/// The `threads` argument: `None` (every core), else 1 to [`drivesweep_sweep::MAX_THREADS`]
+/// checked by the engine's [`check_threads`] (the bound of the CLI's `--threads`).
+fn threads_arg(v: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
+    let Some(v) = v.filter(|v| !v.is_none()) else {
+        return Ok(None);
+    };
+    let n = whole("threads", v, |text| threads_refused(text))?;
+    check_threads(n).map(Some).map_err(PyValueError::new_err)
 }
 
 /// The parameter set of an optional case file and `NAME=VALUE` overrides, with the orders of
@@ -124,7 +170,9 @@ fn modes_json(sets: Vec<String>, case_file: Option<PathBuf>) -> PyResult<String>
 }
 
 /// Simulates one parameter set per row on the batch integrator (the GIL released) and
-/// returns the Arrow table of [`simulate_columns`].
+/// returns the Arrow table of [`simulate_columns`] (its record batches of up to 16,384 rows).
+/// At most [`drivesweep_sweep::MAX_BATCH_ROWS`] rows a call (1,000,000); every row is
+/// checked before anything is allocated for the rows.
 #[pyfunction]
 #[pyo3(signature = (names, columns, orders=None, threads=None))]
 fn simulate_batch(
@@ -132,8 +180,9 @@ fn simulate_batch(
     names: Vec<String>,
     columns: Vec<PyReadonlyArray1<'_, f64>>,
     orders: Option<Vec<String>>,
-    threads: Option<usize>,
+    threads: Option<Bound<'_, PyAny>>,
 ) -> PyResult<PyTable> {
+    let threads = threads_arg(threads.as_ref())?;
     let views: Vec<_> = columns
         .iter()
         .map(|c| {
@@ -141,11 +190,11 @@ fn simulate_batch(
                 .map_err(|e| PyValueError::new_err(e.to_string()))
         })
         .collect::<PyResult<_>>()?;
-    let batch = py
+    let batches = py
         .detach(|| simulate_columns(&names, &views, orders.as_deref(), threads))
         .map_err(value_error)?;
-    let schema = batch.schema();
-    PyTable::try_new(vec![batch], schema)
+    let schema = batches[0].schema();
+    PyTable::try_new(batches, schema)
 }
 
 /// A sweep file's plan, as `sweep plan` reads it (without the timing estimate).
@@ -208,8 +257,9 @@ fn run_json(
     resume: bool,
     overwrite: bool,
     force: bool,
-    threads: Option<usize>,
+    threads: Option<Bound<'_, PyAny>>,
 ) -> PyResult<String> {
+    let threads = threads_arg(threads.as_ref())?;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     let work = move || -> anyhow::Result<Value> {
@@ -266,9 +316,20 @@ fn run_json(
 /// `sweep bench`'s figures (the GIL released), as `sweep bench --json` prints them.
 #[pyfunction]
 #[pyo3(signature = (sets=4096, steps=2000, threads=None))]
-fn bench_json(py: Python<'_>, sets: usize, steps: u64, threads: Option<usize>) -> PyResult<String> {
-    let threads =
-        threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+fn bench_json(
+    py: Python<'_>,
+    sets: Bound<'_, PyAny>,
+    steps: Bound<'_, PyAny>,
+    threads: Option<Bound<'_, PyAny>>,
+) -> PyResult<String> {
+    let big = |name: &'static str| {
+        move |text: &str| format!("{name}: {text} is not allowed (allowed: a whole number from 1)")
+    };
+    let sets = whole("sets", &sets, big("sets"))?;
+    let sets = usize::try_from(sets).map_err(|_| PyValueError::new_err(big("sets")(&sets.to_string())))?;
+    let steps = whole("steps", &steps, big("steps"))?;
+    let threads = threads_arg(threads.as_ref())?
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let f = py
         .detach(|| drivesweep_sweep::bench::measure(sets, steps, threads))
         .map_err(value_error)?;

@@ -21,6 +21,7 @@
 //! - [`analysis`]: numbers from results — main effects, Sobol indices, spectra.
 //! - [`bench`](mod@bench): the batch integrator's throughput against the scalar reference.
 //! - [`progress`]: what long work tells its front end ([`progress::Progress`]).
+//! - [`threads`]: the bound on worker threads ([`MAX_THREADS`]) every front end checks.
 //!
 //! study file → `study` → `plan` → `run` / `optimize` → `dataset` → `analysis` → (figures).
 //!
@@ -42,6 +43,7 @@ mod progress;
 pub mod run;
 pub mod simulate;
 mod study;
+mod threads;
 
 pub use analysis::campbell::{
     attach_response, campbell, write_critical_speeds, Campbell, CriticalSpeed, ModeLine, OrderLine,
@@ -53,7 +55,7 @@ pub use analysis::main_effects::{
 pub use analysis::order_tracking::track;
 pub use analysis::sobol::{sensitivity, MeasureSensitivity, SensitivityOptions, DEFAULT_RESAMPLES};
 pub use analysis::spectrum::amplitude_spectrum;
-pub use batch::simulate_columns;
+pub use batch::{simulate_columns, MAX_BATCH_ROWS};
 pub use dataset::layout::{
     detect, label, measure_unit, points_dir, refuse_flat_layout, ResultKind, GENERATIONS_FILE,
 };
@@ -67,3 +69,4 @@ pub use progress::{Progress, Silent};
 pub use run::slurm;
 pub use study::case;
 pub use study::sweep_file::SweepFile;
+pub use threads::{check_threads, threads_refused, MAX_THREADS};
