@@ -6,15 +6,17 @@ use std::path::Path;
 use drivesweep_model::lanes::SimdWidth;
 use drivesweep_sweep::run::{self, estimate_seconds, load_plan};
 
-/// `sweep plan`: validates, prints the size, the variables, an estimated run time from a
-/// short calibration run on this machine, and the expected output size. Writes nothing.
+/// `sweep plan`: validates, prints the size, the variables, the slowest point's cost, an
+/// estimated run time from a short calibration run on this machine, and the expected output
+/// size. Writes nothing, and looks at no more than a fixed number of points whatever the
+/// design's size (`drivesweep_sweep::plan::CHECKED_POINTS` and the calibration's sample).
 pub fn plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::Result<()> {
     let plan = load_plan(path, out)?;
     let threads = threads.unwrap_or_else(run::default_threads);
     let mut stdout = std::io::stdout().lock();
     writeln!(stdout, "sweep `{}`: {} design", plan.name, plan.design_kind)?;
     writeln!(stdout, "points: {}", plan.points)?;
-    if let Err(e) = plan.check_size(false) {
+    if let Err(e) = plan.check_count(false) {
         writeln!(stdout, "size: {e}")?;
     }
     writeln!(stdout, "variables:")?;
@@ -49,15 +51,44 @@ pub fn plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::
                 plan.simulation.max_settle_periods,
                 plan.simulation.window_periods
             )?;
-            writeln!(
-                stdout,
-                "  cost: {:.0} RK4 steps per point on average (about {:.1} periods at the base \
-                 speed), counted on {} points spread over the design (an estimate: the real \
-                 number depends on each point's damping and speed)",
-                estimate.steps_per_point,
-                estimate.steps_per_point / period.steps as f64,
-                estimate.sampled_points
-            )?;
+            if estimate.sampled_points > 0 {
+                writeln!(
+                    stdout,
+                    "  cost: {:.0} RK4 steps per point on average (about {:.1} periods at the \
+                     base speed), counted on {} points spread over the design (an estimate: \
+                     the real number depends on each point's damping and speed)",
+                    estimate.steps_per_point,
+                    estimate.steps_per_point / period.steps as f64,
+                    estimate.sampled_points
+                )?;
+            } else {
+                writeln!(
+                    stdout,
+                    "  cost: {:.0} RK4 steps per point on average, expected ({} settling \
+                     periods and the window at each point's own period; the points are too \
+                     slow to count on a sample within a quick calibration)",
+                    estimate.steps_per_point,
+                    drivesweep_sweep::plan::EXPECTED_SETTLE_PERIODS
+                )?;
+            }
+            if let Some(c) = plan.slowest {
+                writeln!(
+                    stdout,
+                    "  slowest point: speed_rpm = {} rpm, T_p = {} s ({} shaft revolution(s), \
+                     {} steps): about {:.2e} RK4 steps expected ({} periods), limit {:.0e} a \
+                     point",
+                    c.speed_rpm,
+                    c.period.period_s,
+                    c.period.revolutions,
+                    c.period.steps,
+                    c.steps as f64,
+                    c.periods,
+                    drivesweep_sweep::plan::MAX_POINT_STEPS as f64
+                )?;
+                if let Err(e) = c.check(false) {
+                    writeln!(stdout, "  refused unless forced: {e}")?;
+                }
+            }
             if !plan.unused_keys.is_empty() {
                 writeln!(
                     stdout,

@@ -39,15 +39,42 @@ __all__ = [
 ]
 
 
+_KINDS: dict[str, str] = {}
+
+
+def _kind(name: str) -> str | None:
+    """The kind of the parameter ``name`` (``real``, ``integer``, ``flag``, ``optional``), None
+    for a name the engine does not know (it says so, with the closest names)."""
+    if not _KINDS:
+        _KINDS.update((p["name"], p["kind"]) for p in params())
+    return _KINDS.get(name)
+
+
+def _is_bool(v: Any) -> bool:
+    return isinstance(v, (bool, np.bool_))
+
+
+def _refuse_bool(name: str, v: Any, what: str = "parameter") -> None:
+    """TypeError when the bool ``v`` is given for ``name``, a parameter that takes a number
+    (any kind but ``flag``): ``True`` would otherwise be read as 1."""
+    kind = _kind(name)
+    if kind is not None and kind != "flag":
+        raise TypeError(
+            f"{what} `{name}` takes a number ({kind}; see drivesweep.params()), not a bool ({v!r})"
+        )
+
+
 def _set_args(values: Mapping[str, Any]) -> list[str]:
     """Keyword arguments as the ``--set NAME=VALUE`` arguments of ``sweep``: flags as
     true/false, ``None`` as ``none`` (an optional parameter left absent), numbers in the
-    shortest text that reads back as the same float."""
+    shortest text that reads back as the same float. A bool for a parameter that is not a
+    flag is a TypeError naming it."""
     out = []
     for name, v in values.items():
         if v is None:
             text = "none"
-        elif isinstance(v, (bool, np.bool_)):
+        elif _is_bool(v):
+            _refuse_bool(name, v)
             text = "true" if v else "false"
         elif isinstance(v, (int, np.integer)):
             text = str(int(v))
@@ -57,6 +84,18 @@ def _set_args(values: Mapping[str, Any]) -> list[str]:
             text = str(v)
         out.append(f"{name}={text}")
     return out
+
+
+def _orders(orders: list[str | float] | None) -> list[str] | None:
+    """The ``orders`` argument as the texts of ``--orders``; a bool is a TypeError."""
+    if orders is None:
+        return None
+    for x in orders:
+        if _is_bool(x):
+            raise TypeError(
+                f"orders: {x!r} is a bool, not an order (a number of shaft orders, `fluct` or `mesh`)"
+            )
+    return [str(x) for x in orders]
 
 
 def _path(p: str | os.PathLike[str] | None) -> str | None:
@@ -92,9 +131,9 @@ def simulate(
     joint-angle rule's excitations [rad/s²] and ``joint_rule_ok``; and ``units``
     (measure → unit). ``orders`` overrides the shaft orders measured (``["2", "mesh"]``).
     Raises ValueError for an unknown name (with the closest names), a value out of range,
-    or a step above the RK4 stability bound."""
-    o = None if orders is None else [str(x) for x in orders]
-    return json.loads(_drivesweep.simulate_json(_set_args(params), _path(case), o))
+    or a step above the RK4 stability bound; TypeError for a bool given to a parameter that is
+    not a flag (``speed_rpm=True``)."""
+    return json.loads(_drivesweep.simulate_json(_set_args(params), _path(case), _orders(orders)))
 
 
 def modes(case: str | os.PathLike[str] | None = None, **params: Any) -> dict[str, Any]:
@@ -105,25 +144,45 @@ def modes(case: str | os.PathLike[str] | None = None, **params: Any) -> dict[str
     return json.loads(_drivesweep.modes_json(_set_args(params), _path(case)))
 
 
+def _bool_column(v: Any) -> bool:
+    """Whether a column's values are booleans (a bool dtype, or Python/numpy bools)."""
+    dtype = getattr(v, "dtype", None)
+    if dtype is not None and str(dtype).lower() in ("bool", "boolean"):
+        return True
+    if isinstance(v, np.ndarray) and v.dtype != object:
+        return False
+    try:
+        return any(_is_bool(x) for x in v)
+    except TypeError:
+        return False
+
+
 def _columns(designs: Any) -> tuple[list[str], list[np.ndarray]]:
     """The named float64 columns of a polars or pandas DataFrame, a mapping of name to
-    array, or any Arrow table (``__arrow_c_stream__``); booleans become 1.0/0.0, nulls NaN."""
+    array, or any Arrow table (``__arrow_c_stream__``); booleans become 1.0/0.0 for a flag
+    (a TypeError naming the column for any other parameter), nulls NaN."""
     module = type(designs).__module__.split(".")[0]
     if module == "pandas":
         names = [str(c) for c in designs.columns]
+        bools = [_bool_column(designs[c]) for c in designs.columns]
         cols = [designs[c].to_numpy(dtype=np.float64, na_value=np.nan) for c in designs.columns]
     elif isinstance(designs, Mapping):
         names = [str(k) for k in designs]
+        bools = [_bool_column(v) for v in designs.values()]
         cols = [np.array(v, dtype=np.float64) for v in designs.values()]
     else:
         import polars as pl
 
         df = designs if isinstance(designs, pl.DataFrame) else pl.DataFrame(designs)
         names = list(df.columns)
+        bools = [df.schema[c] == pl.Boolean for c in df.columns]
         cols = [
             df.get_column(c).cast(pl.Float64).to_numpy().astype(np.float64, copy=False)
             for c in df.columns
         ]
+    for n, b in zip(names, bools):
+        if b:
+            _refuse_bool(n, True, "column")
     for n, c in zip(names, cols):
         if c.ndim != 1:
             raise ValueError(f"column `{n}`: expected one value per row, got shape {c.shape}")
@@ -153,11 +212,19 @@ def simulate_batch(
     (the orbit's Floquet verdict with the ``floquet`` setting, else null),
     ``poincare_dtheta_p_rad_s`` (a list: θP' − Ω at each period's start of the final motion
     [rad/s]) and ``status``: the columns of a ``sweep run`` dataset (without
-    ``point_id`` and a continuation sweep's ``branch``, ``path``, ``jump``), each float column's unit in its field metadata (``unit``). Raises
-    ValueError naming the column or the row of a bad value."""
+    ``point_id`` and a continuation sweep's ``branch``, ``path``, ``jump``), each float
+    column's unit in its field metadata (``unit``), in record batches of up to 16,384 rows.
+
+    At most 1,000,000 rows a call (the table is held in memory, about 0.6 kB a row); every row
+    is checked before any is simulated. Run a larger design in slices, or as a sweep file with
+    ``run`` (``sweep run``), which streams its rows to Parquet. ``threads``: 1 to 4096 (the
+    bound of ``sweep --threads``).
+
+    Raises ValueError naming the column or the row of a bad value, more rows than the bound,
+    or ``threads`` out of range; TypeError for a boolean column of a parameter that is not a
+    flag, or a bool ``threads``."""
     names, cols = _columns(designs)
-    o = None if orders is None else [str(x) for x in orders]
-    return _drivesweep.simulate_batch(names, cols, o, threads)
+    return _drivesweep.simulate_batch(names, cols, _orders(orders), threads)
 
 
 def plan(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> dict[str, Any]:
@@ -183,7 +250,8 @@ def run(
     ``summary.json``); the run's warnings (points not settled, implausible) are issued as
     Python warnings. Ctrl-C stops the run at its next chunk, as SIGINT stops ``sweep run``
     (the complete parts are kept; ``resume=True`` continues), and raises KeyboardInterrupt.
-    Load the dataset with ``load(result["dir"])``."""
+    Load the dataset with ``load(result["dir"])``. ``threads``: 1 to 4096, as ``sweep run
+    --threads`` (ValueError outside, TypeError for a bool)."""
     r = json.loads(
         _drivesweep.run_json(os.fspath(path), _path(out), resume, overwrite, force, threads)
     )
@@ -217,6 +285,7 @@ def bench(sets: int = 4096, steps: int = 2000, threads: int | None = None) -> di
     mode, ``steps`` RK4 steps per set; the machine's FMA peak on the same threads
     (``peak_gflop_s`` [GFLOP/s], an FMA two flops), the flops of one set-step counted from the
     code (``flops_per_set_step``), the batch path's ``batch_gflop_s`` [GFLOP/s] and its
-    ``fraction_of_peak``."""
+    ``fraction_of_peak``. ``threads``: 1 to 4096 (ValueError outside); ``sets``, ``steps`` and
+    ``threads`` are ints (TypeError for a bool)."""
     return json.loads(_drivesweep.bench_json(sets, steps, threads))
 

@@ -41,6 +41,18 @@ impl LevelList {
         }
     }
 
+    /// Whether every level is above the one before (true for a single level): for evenly
+    /// spaced levels from their ends and count alone (each step `(hi − lo)/(n − 1)` well above
+    /// the rounding of the levels), for explicit ones pair by pair.
+    pub(super) fn rising(&self) -> bool {
+        match self {
+            LevelList::Spaced { lo, hi, n } => {
+                *n < 2 || (hi - lo) / (n - 1) as f64 > 8.0 * f64::EPSILON * lo.abs().max(hi.abs())
+            }
+            LevelList::Values(v) => v.windows(2).all(|w| w[1] > w[0]),
+        }
+    }
+
     /// Smallest and largest level.
     fn extremes(&self) -> (f64, f64) {
         match self {

@@ -10,8 +10,14 @@
 //!
 //! - `factorial.rs`: full factorial, mixed radix over the level lists;
 //! - `monte_carlo.rs`: Monte Carlo, one random stream per point;
-//! - `latin_hypercube.rs`: Latin hypercube, shuffled strata jittered per point;
-//! - `sobol.rs`: the Sobol sequence (and Saltelli's arrangement), direct from the index.
+//! - `latin_hypercube.rs`: Latin hypercube, strata keyed-shuffled and jittered per point;
+//! - `sobol.rs`: the Sobol sequence (and Saltelli's arrangement), direct from the index;
+//! - `cost.rs`: the RK4 steps of the design's slowest point against [`MAX_POINT_STEPS`].
+//!
+//! Nothing a plan does before it runs grows with the number of points: the checks that
+//! would scan the points look at [`CHECKED_POINTS`] of them in [`Plan::resolve`], and the
+//! scan of all of them is left to [`Plan::check_size`], which `sweep run` calls before it
+//! simulates.
 
 use std::path::{Path, PathBuf};
 
@@ -28,9 +34,12 @@ use crate::study::simulation::simulation_json;
 pub use crate::study::simulation::Continuation;
 use crate::study::sweep_file::{Design, Distribution, SweepFile};
 
+mod cost;
 mod factorial;
 mod latin_hypercube;
 mod monte_carlo;
+#[cfg(test)]
+mod quick;
 mod sobol;
 
 /// Points per part file unless the file says otherwise.
@@ -40,9 +49,11 @@ pub const DEFAULT_PART_POINTS: u64 = 100_000;
 /// dataset (at least 100 bytes, so 100 TB), and point counts this large are typing mistakes.
 pub const ABSOLUTE_MAX_POINTS: u64 = 1_000_000_000_000;
 
-/// The most memory a design may hold \[bytes\] (4 GiB, refused above even with `--force`):
-/// the Latin hypercube's strata permutations, 4 bytes × samples × variables.
-pub const MAX_DESIGN_BYTES: u64 = 4 << 30;
+/// The points of a Monte Carlo design (and the levels of a full factorial's `fluct_order`)
+/// that [`Plan::resolve`] checks against the model: all of them up to this many, else this
+/// many spread evenly over the design (its first and last included); the rest are checked
+/// by [`Plan::check_size`] before a run. Plans stay quick whatever their size.
+pub const CHECKED_POINTS: u64 = 100_000;
 
 /// The most RK4 steps one point may take (2⁵³, so step counts stay exact in `u64` sums and in
 /// `f64`).
@@ -65,6 +76,7 @@ pub struct PlanError {
 }
 
 pub use crate::study::variable::Variable;
+pub use cost::{PointCost, MAX_POINT_STEPS};
 
 /// How points are generated from their index.
 #[derive(Debug, Clone)]
@@ -73,12 +85,9 @@ enum Generator {
     Factorial(Vec<factorial::LevelList>),
     /// Per-point ChaCha8 stream seeded from (seed, point index).
     MonteCarlo(Vec<Distribution>),
-    /// Per-variable permutations of the strata (drawn on first use), and per-point jitter
-    /// from (seed, index).
-    Lhs {
-        perms: latin_hypercube::Strata,
-        n: u64,
-    },
+    /// Per-variable keyed permutations of the `n` strata and per-point jitter, each from
+    /// (seed, index).
+    Lhs { n: u64 },
     /// Sobol points (index + 1, skipping the origin), optionally in Saltelli's arrangement.
     Sobol {
         directions: Vec<[u32; 32]>,
@@ -121,9 +130,13 @@ pub struct Plan {
     /// Ranges (lo, hi) of the Sobol / Latin-hypercube variables.
     ranges: Vec<(f64, f64)>,
     /// The checks whose cost grows with the number of points (the scan of a Monte Carlo
-    /// design's draws, a factorial's `fluct_order` levels) are left to [`Plan::check_size`]:
-    /// the design has more than `max_points` points.
+    /// design's draws, a factorial's `fluct_order` levels) are left, in full, to
+    /// [`Plan::check_size`]: the design has more than `max_points` points, or more than
+    /// [`CHECKED_POINTS`] to scan ([`Plan::resolve`] checked a spread of them).
     deferred: bool,
+    /// The expected cost of the slowest point (periodic mode), checked against
+    /// [`MAX_POINT_STEPS`] unless forced; from the ranges [`Plan::resolve`] checked.
+    pub slowest: Option<PointCost>,
     /// A continuation sweep's speed paths (`simulation.continuation`), `None` otherwise.
     pub continuation: Option<Paths>,
 }
@@ -178,7 +191,7 @@ fn check_continuation(
     }
     let speeds = &levels[levels.len() - 1];
     let len = speeds.len();
-    let rising = (1..len).all(|k| speeds.get(k) > speeds.get(k - 1));
+    let rising = speeds.rising();
     if len < 2 || !rising {
         return Err(at_key(format!(
             "simulation.continuation: {}: speed_rpm needs at least 2 levels in rising order \
@@ -188,6 +201,19 @@ fn check_continuation(
         )));
     }
     Ok((mode, len))
+}
+
+/// The indices `0..n` when `n ≤ k`, else `k` of them spread evenly over `0..n`, the first and
+/// the last included (`k ≥ 2`).
+fn spread(n: u64, k: u64) -> impl Iterator<Item = u64> {
+    let (count, last) = if n <= k { (n, 0) } else { (k, n - 1) };
+    (0..count).map(move |j| {
+        if n <= k {
+            j
+        } else {
+            (u128::from(j) * u128::from(last) / u128::from(count - 1)) as u64
+        }
+    })
 }
 
 /// splitmix64: the per-point seeds of the random designs.
@@ -329,19 +355,26 @@ impl Plan {
             generator,
             ranges,
             deferred: points > max_points,
+            slowest: None,
             continuation: paths.map(|(c, len)| Paths { mode: c, len }),
         };
-        if plan.deferred {
+        let ranges = if plan.deferred {
             // Only what does not grow with the points: the corners at the finite ends.
-            plan.check_extremes(&plan.finite_ranges()).map_err(err)?;
+            let ranges = plan.finite_ranges();
+            plan.check_extremes(&ranges).map_err(err)?;
+            ranges
         } else {
-            let ranges = plan.check_proportional().map_err(err)?;
+            // the draws or levels checked here, a spread of them when there are too many
+            let ranges = plan.check_proportional(false).map_err(err)?;
             for (v, (lo, hi)) in plan.variables.iter_mut().zip(ranges.iter().copied()) {
                 v.min = lo;
                 v.max = hi;
             }
             plan.check_extremes(&ranges).map_err(err)?;
-        }
+            plan.deferred = plan.to_scan() > CHECKED_POINTS;
+            ranges
+        };
+        plan.slowest = cost::slowest(&plan, &ranges);
         plan.resolved = plan.resolved_json(file, max_points);
         Ok(plan)
     }
@@ -356,12 +389,18 @@ impl Plan {
         }
     }
 
-    /// The refusal limit: `Err` with the size when the design has more than
-    /// [`Plan::max_points`] points and `force` is not set. A forced design over the limit is
-    /// then given the checks whose cost grows with its size (scanning a Monte Carlo design's
-    /// draws, a factorial's `fluct_order` levels), which [`Plan::resolve`] left for here so
-    /// that refusing a design never costs more than its sizes.
-    pub fn check_size(&self, force: bool) -> Result<(), String> {
+    /// The refusal limits, from the plan's sizes alone (no point is looked at, so `sweep
+    /// plan` is quick whatever the design): `Err` when `force` is not set and the design has
+    /// more than [`Plan::max_points`] points, or its slowest point is expected to take more
+    /// than [`MAX_POINT_STEPS`] RK4 steps ([`PointCost::check`]).
+    pub fn check_limits(&self, force: bool) -> Result<(), String> {
+        self.check_count(force)?;
+        self.slowest.map_or(Ok(()), |c| c.check(force))
+    }
+
+    /// The point-count limit alone: `Err` with the size when the design has more than
+    /// [`Plan::max_points`] points and `force` is not set.
+    pub fn check_count(&self, force: bool) -> Result<(), String> {
         let max_points = self.max_points;
         if self.points > max_points && !force {
             return Err(format!(
@@ -370,23 +409,50 @@ impl Plan {
                 self.points, max_points
             ));
         }
+        Ok(())
+    }
+
+    /// What a run checks before its first point: [`Plan::check_limits`], then the checks
+    /// whose cost grows with the design's size (scanning all of a Monte Carlo design's draws,
+    /// a factorial's `fluct_order` levels), which [`Plan::resolve`] left for here (it checked
+    /// [`CHECKED_POINTS`] of them) so that resolving or refusing a design never costs more
+    /// than its sizes; the slowest point's cost is checked again on the ranges scanned. Costs
+    /// about 0.4 µs a point when it scans (40 s for 10⁸ Monte Carlo points).
+    pub fn check_size(&self, force: bool) -> Result<(), String> {
+        self.check_limits(force)?;
         if self.deferred {
-            let ranges = self.check_proportional()?;
+            let ranges = self.check_proportional(true)?;
             self.check_extremes(&ranges)?;
+            if let Some(c) = cost::slowest(self, &ranges) {
+                c.check(force)?;
+            }
         }
         Ok(())
+    }
+
+    /// The points or levels [`Plan::check_proportional`] looks at in full: a Monte Carlo
+    /// design's points, a periodic factorial's `fluct_order` levels, else none.
+    fn to_scan(&self) -> u64 {
+        match &self.generator {
+            Generator::MonteCarlo(_) => self.points,
+            Generator::Factorial(levels) if self.periodic() => self
+                .variables
+                .iter()
+                .position(|v| v.name() == "fluct_order")
+                .map_or(0, |k| levels[k].len()),
+            _ => 0,
+        }
     }
 
     /// The values of the varied parameters at point `i` (in [`Plan::variables`] order).
     pub fn point(&self, i: u64) -> Vec<f64> {
         debug_assert!(i < self.points);
+        #[cfg(test)]
+        quick::POINTS_MADE.with(|n| n.set(n.get() + 1));
         match &self.generator {
             Generator::Factorial(levels) => factorial::point(levels, i),
             Generator::MonteCarlo(laws) => monte_carlo::point(laws, self.seed, i),
-            Generator::Lhs { perms, n } => {
-                let perms = latin_hypercube::strata(perms, *n, self.variables.len(), self.seed);
-                latin_hypercube::point(perms, *n, &self.ranges, self.seed, i)
-            }
+            Generator::Lhs { n } => latin_hypercube::point(*n, &self.ranges, self.seed, i),
             Generator::Sobol {
                 directions,
                 saltelli,
@@ -494,15 +560,18 @@ impl Plan {
 
     /// The checks whose cost grows with the size of the design: every `fluct_order` level of a
     /// factorial in the periodic mode, and the scan of a Monte Carlo design's draws (each
-    /// variable's drawn extremes checked against the parameter). Returns the variables' ranges,
-    /// the drawn extremes standing for the infinite ends of unbounded laws.
-    fn check_proportional(&self) -> Result<Vec<(f64, f64)>, String> {
+    /// variable's drawn extremes checked against the parameter); all of them when `all`, else
+    /// at most [`CHECKED_POINTS`] spread over the design. Returns the variables' ranges, the
+    /// drawn extremes standing for the infinite ends of unbounded laws.
+    fn check_proportional(&self, all: bool) -> Result<Vec<(f64, f64)>, String> {
+        let most = if all { u64::MAX } else { CHECKED_POINTS };
         if self.periodic() {
             check_periods(
                 &self.base,
                 self.simulation.dt_s,
                 &self.variables,
                 &self.generator,
+                most,
             )?;
         }
         let mut ranges: Vec<(f64, f64)> = self.variables.iter().map(|v| (v.min, v.max)).collect();
@@ -512,7 +581,7 @@ impl Plan {
             let d = self.variables.len();
             let mut lo = vec![f64::INFINITY; d];
             let mut hi = vec![f64::NEG_INFINITY; d];
-            for i in 0..self.points {
+            for i in spread(self.points, most) {
                 for (k, x) in self.point(i).into_iter().enumerate() {
                     lo[k] = lo[k].min(x);
                     hi[k] = hi[k].max(x);
@@ -717,13 +786,14 @@ fn output_dir(file: &SweepFile, out: Option<&Path>) -> Result<PathBuf, String> {
 }
 
 /// In the periodic mode every point needs a common period: a design varying `fluct_order`
-/// must list orders that have one (a full factorial's levels, each checked); a random design
-/// over a range of orders would almost never draw one.
+/// must list orders that have one (a full factorial's levels, each checked, or `most` of them
+/// spread over the list); a random design over a range of orders would almost never draw one.
 fn check_periods(
     base: &Params,
     dt_s: f64,
     variables: &[Variable],
     generator: &Generator,
+    most: u64,
 ) -> Result<(), String> {
     let Some(k) = variables.iter().position(|v| v.name() == "fluct_order") else {
         return Ok(());
@@ -737,7 +807,7 @@ fn check_periods(
                 .to_string(),
         );
     };
-    for x in (0..levels[k].len()).map(|j| levels[k].get(j)) {
+    for x in spread(levels[k].len(), most).map(|j| levels[k].get(j)) {
         let mut p = *base;
         p.fluct_order = x;
         Period::of(&p, dt_s)

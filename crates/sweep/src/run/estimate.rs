@@ -13,7 +13,12 @@
 //! - the rate: raw RK4 set-steps per second on the batch path in the fixed mode, timed after
 //!   the sample run above has warmed the threads, on enough sets to fill every thread.
 //!
-//! The calibration costs about 0.1 s on two cores for a typical plan, at most about 1 s.
+//! The calibration costs about 0.1 s on two cores for a typical plan, at most about 1 s: the
+//! periodic sample is cut to [`CALIBRATION_STEPS`] expected set-steps at the design's slowest
+//! point ([`Plan::slowest`]), and a design whose slowest point is expected to take more than
+//! a sixteenth of them (below about 190 rpm at dt_s = 10⁻⁵ s) is estimated at
+//! [`EXPECTED_SETTLE_PERIODS`] settling periods a point instead, at each sampled point's own
+//! period (`sampled_points` 0).
 
 use std::time::Instant;
 
@@ -21,13 +26,17 @@ use drivesweep_model::batch::{simulate_validated, BatchOptions, Setting};
 use drivesweep_model::{Params, Period, Simulation, Status};
 use rayon::prelude::*;
 
-use crate::plan::Plan;
+use crate::plan::{Plan, EXPECTED_SETTLE_PERIODS};
 
 /// Settling periods the periodic calibration allows a point (a point settles in 4–7).
 pub(super) const CALIBRATION_SETTLE_PERIODS: u32 = 24;
 
 /// Points of the periodic calibration per thread.
 const PERIODIC_POINTS_PER_THREAD: u64 = 16;
+
+/// The most set-steps the periodic calibration is expected to take (4·10⁶, about 0.5 s on two
+/// cores), counted at the slowest point's expected cost: 41 points at 500 rpm, 125 at 1500.
+pub const CALIBRATION_STEPS: u64 = 4_000_000;
 
 /// Sets of the rate calibration per thread (a whole number of rayon chunks of 64).
 const RATE_SETS_PER_THREAD: u64 = 64;
@@ -44,7 +53,10 @@ pub struct Estimate {
     pub set_steps_per_s: f64,
     /// Expected RK4 steps per point (fixed mode: exact).
     pub steps_per_point: f64,
-    /// Points of the design the steps were counted on (0 in the fixed mode).
+    /// Points of the design the steps were counted on (0 in the fixed mode, and in the
+    /// periodic mode when its points are too slow to count within [`CALIBRATION_STEPS`]:
+    /// then [`EXPECTED_SETTLE_PERIODS`] settling periods and the window at each point's own
+    /// period).
     pub sampled_points: u64,
 }
 
@@ -80,11 +92,18 @@ pub fn estimate_seconds(plan: &Plan, threads: usize) -> anyhow::Result<Estimate>
             ids.len()
         );
         let (steps_per_point, sampled_points) = if plan.periodic() {
-            let sample: Vec<Params> = spread(sets.len() as u64, PERIODIC_POINTS_PER_THREAD * t)
-                .into_iter()
-                .map(|k| sets[k as usize])
-                .collect();
-            (periodic_steps(plan, &sample, threads), sample.len() as u64)
+            // the sample's expected set-steps within the budget, charged at the slowest point
+            let slowest = plan.slowest.map_or(1, |c| c.steps.max(1));
+            let count = (PERIODIC_POINTS_PER_THREAD * t).min(CALIBRATION_STEPS / slowest);
+            if slowest > CALIBRATION_STEPS / PERIODIC_POINTS_PER_THREAD {
+                (expected_steps(plan, &sets), 0)
+            } else {
+                let sample: Vec<Params> = spread(sets.len() as u64, count)
+                    .into_iter()
+                    .map(|k| sets[k as usize])
+                    .collect();
+                (periodic_steps(plan, &sample, threads), sample.len() as u64)
+            }
         } else {
             (plan.steps_per_point() as f64, 0)
         };
@@ -128,6 +147,19 @@ fn periodic_steps(plan: &Plan, sample: &[Params], threads: usize) -> f64 {
         })
         .sum();
     total / sample.len() as f64
+}
+
+/// Mean expected RK4 steps per point of `sets` in the periodic mode, uncounted:
+/// [`EXPECTED_SETTLE_PERIODS`] (at most `max_settle_periods`) settling periods and the window,
+/// at each set's own period.
+fn expected_steps(plan: &Plan, sets: &[Params]) -> f64 {
+    let sim = &plan.simulation;
+    let periods = (EXPECTED_SETTLE_PERIODS as f64).min(sim.max_settle_periods) + sim.window_periods;
+    let total: f64 = sets
+        .iter()
+        .map(|p| periods * Period::of(p, sim.dt_s).map_or(0, |x| x.steps) as f64)
+        .sum();
+    total / sets.len() as f64
 }
 
 /// Raw RK4 set-steps per second of the batch path on `sets` at the step of `sim` (fixed mode,
