@@ -130,8 +130,10 @@ pub fn plan(path: &Path, out: Option<&Path>, threads: Option<usize>) -> anyhow::
         "estimated run time: {}{} on {threads} threads ({:.3e} set-steps/s measured on this \
          plan's points, {})",
         human_duration(estimate.seconds),
-        if plan.periodic() {
+        if plan.periodic() && estimate.sampled_points > 0 {
             " (from the steps per point counted above)"
+        } else if plan.periodic() {
+            " (from the steps per point expected above)"
         } else {
             ""
         },

@@ -10,11 +10,12 @@ use drivesweep_model::Period;
 use super::{spread, Generator, Plan, CHECKED_POINTS, EXPECTED_SETTLE_PERIODS};
 
 /// The most RK4 steps the slowest point of a periodic design may be expected to take
-/// (10⁷), unless forced: about 10 s of one core on the scalar path and 3 s of one core on the
-/// batch path at the set-step rates `sweep bench` measures (1.0·10⁶ and 2.7·10⁶ set-steps/s
-/// on the reference machine), so a design of 1000 such points is an hour. At dt_s = 10⁻⁵ s
-/// with a one-period window and q = 1 it is reached at 4.8 rpm (the lowest speed of the
-/// paper's designs, 500 rpm, takes 1% of it).
+/// (10⁷), unless forced: at the set-step rates `sweep bench --threads 1` measures on the
+/// development machine (AVX-512: 2.0·10⁶ set-steps/s on the scalar path, 1.1·10⁷ on the batch
+/// path), 5 s of one core for such a point alone and 0.9 core-seconds in a full batch, so
+/// 1000 of them are a quarter of an hour of one core. At dt_s = 10⁻⁵ s with a one-period
+/// window and q = 1 it is reached at 4.8 rpm (the lowest speed of the paper's designs,
+/// 500 rpm, takes 1 % of it; 1 rpm took 59 s a point before it was refused).
 pub const MAX_POINT_STEPS: u64 = 10_000_000;
 
 /// The expected cost of a design's slowest point (periodic mode).
