@@ -63,7 +63,10 @@ fn a_design_reaching_a_speed_too_slow_to_settle_is_refused_before_it_runs() {
     let cfg = write(tmp.path(), "slow.yaml", &text);
     let start = Instant::now();
     let plan = ok(&sweep(&["plan", s(&cfg)]));
-    eprintln!("sweep plan of a 0.5 rpm design: {:.2} s", start.elapsed().as_secs_f64());
+    eprintln!(
+        "sweep plan of a 0.5 rpm design: {:.2} s",
+        start.elapsed().as_secs_f64()
+    );
     assert!(
         plan.contains("slowest point: speed_rpm = 0.5 rpm, T_p = 120 s")
             && plan.contains("about 9.60e7 RK4 steps expected (8 periods), limit 1e7 a point")
@@ -74,12 +77,21 @@ fn a_design_reaching_a_speed_too_slow_to_settle_is_refused_before_it_runs() {
     let o = sweep_out("run", &cfg, &out, &["--quiet"]);
     assert_clear_error(
         &o,
-        &["speed_rpm", "0.5 rpm", "10000000 a point", "speed_rpm ≥ 4.800 rpm", "--force"],
+        &[
+            "speed_rpm",
+            "0.5 rpm",
+            "10000000 a point",
+            "speed_rpm ≥ 4.800 rpm",
+            "--force",
+        ],
     );
     assert!(!out.exists(), "a refused run wrote {}", out.display());
     // the paper's speeds are far from the limit
     let text = text.replace("{min: 0.5, max: 2.5, levels: 5}", "{values: [500, 4000]}");
     let cfg = write(tmp.path(), "paper.yaml", &text);
     let plan = ok(&sweep(&["plan", s(&cfg)]));
-    assert!(plan.contains("speed_rpm = 500 rpm") && !plan.contains("refused"), "{plan}");
+    assert!(
+        plan.contains("speed_rpm = 500 rpm") && !plan.contains("refused"),
+        "{plan}"
+    );
 }

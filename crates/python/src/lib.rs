@@ -29,8 +29,8 @@ use drivesweep_sweep::Progress;
 use drivesweep_sweep::{check_threads, simulate_columns, threads_refused};
 use numpy::PyReadonlyArray1;
 use pyo3::exceptions::{PyOverflowError, PyRuntimeError, PyTypeError, PyValueError};
-use pyo3::types::PyBool;
 use pyo3::prelude::*;
+use pyo3::types::PyBool;
 use pyo3_arrow::PyTable;
 use serde_json::{json, Value};
 
@@ -60,11 +60,7 @@ fn refuse_bool(name: &str, v: &Bound<'_, PyAny>) -> PyResult<()> {
 /// A whole-number argument `name` from 0 to `u64::MAX`: an int or a numpy integer, never a
 /// bool (`TypeError`) nor a float (`TypeError`); a negative or larger one is a `ValueError`
 /// with `out_of_range`'s message (given the value's text).
-fn whole(
-    name: &str,
-    v: &Bound<'_, PyAny>,
-    out_of_range: impl Fn(&str) -> String,
-) -> PyResult<u64> {
+fn whole(name: &str, v: &Bound<'_, PyAny>, out_of_range: impl Fn(&str) -> String) -> PyResult<u64> {
     refuse_bool(name, v)?;
     match v.extract::<u64>() {
         Ok(n) => Ok(n),
@@ -322,21 +318,29 @@ fn run_json(
     to_text(&j)
 }
 
-/// `sweep bench`'s figures (the GIL released), as `sweep bench --json` prints them.
+/// `sweep bench`'s figures (the GIL released), as `sweep bench --json` prints them (`sets`
+/// 4096 and `steps` 2000 when `None`).
 #[pyfunction]
-#[pyo3(signature = (sets=4096, steps=2000, threads=None))]
+#[pyo3(signature = (sets=None, steps=None, threads=None))]
 fn bench_json(
     py: Python<'_>,
-    sets: Bound<'_, PyAny>,
-    steps: Bound<'_, PyAny>,
+    sets: Option<Bound<'_, PyAny>>,
+    steps: Option<Bound<'_, PyAny>>,
     threads: Option<Bound<'_, PyAny>>,
 ) -> PyResult<String> {
     let big = |name: &'static str| {
         move |text: &str| format!("{name}: {text} is not allowed (allowed: a whole number from 1)")
     };
-    let sets = whole("sets", &sets, big("sets"))?;
-    let sets = usize::try_from(sets).map_err(|_| PyValueError::new_err(big("sets")(&sets.to_string())))?;
-    let steps = whole("steps", &steps, big("steps"))?;
+    let sets = match &sets {
+        Some(v) => whole("sets", v, big("sets"))?,
+        None => 4096,
+    };
+    let sets =
+        usize::try_from(sets).map_err(|_| PyValueError::new_err(big("sets")(&sets.to_string())))?;
+    let steps = match &steps {
+        Some(v) => whole("steps", v, big("steps"))?,
+        None => 2000,
+    };
     let threads = threads_arg(threads.as_ref())?
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let f = py

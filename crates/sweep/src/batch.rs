@@ -168,7 +168,9 @@ impl Table<'_> {
             .names
             .iter()
             .zip(self.specs)
-            .map(|(n, s)| Field::new(n, DataType::Float64, false).with_metadata(unit_metadata(s.unit)))
+            .map(|(n, s)| {
+                Field::new(n, DataType::Float64, false).with_metadata(unit_metadata(s.unit))
+            })
             .collect();
         fields.extend(outcome_fields(self.orders, order_values));
         Schema::new(fields).with_metadata(
@@ -222,7 +224,13 @@ impl Table<'_> {
             }
         }
         let setting = first.unwrap_or_else(|| Setting::of(&Simulation::default()));
-        Ok((setting, values.into_iter().map(|(v, same)| same.then_some(v)).collect()))
+        Ok((
+            setting,
+            values
+                .into_iter()
+                .map(|(v, same)| same.then_some(v))
+                .collect(),
+        ))
     }
 }
 
@@ -423,7 +431,12 @@ mod tests {
     #[test]
     fn rows_beyond_a_chunk_come_in_several_record_batches_in_order() {
         // the fixed mode with one RK4 step a row keeps this cheap
-        let n = names(&["periodic_steady_state", "settle_s", "window_s", "backlash_mm"]);
+        let n = names(&[
+            "periodic_steady_state",
+            "settle_s",
+            "window_s",
+            "backlash_mm",
+        ]);
         let rows = CHUNK_ROWS + 3;
         let backlash: Vec<f64> = (0..rows).map(|i| 0.1 + 1e-6 * i as f64).collect();
         let cols: [&[f64]; 4] = [

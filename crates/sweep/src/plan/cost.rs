@@ -118,7 +118,10 @@ mod tests {
         .unwrap();
         let c = p.slowest.unwrap();
         // T_p = 60/0.5 = 120 s, 1.2e7 steps of 1e-5 s, 7 settling periods and 1 window
-        assert_eq!((c.speed_rpm, c.period.steps, c.periods), (0.5, 12_000_000, 8));
+        assert_eq!(
+            (c.speed_rpm, c.period.steps, c.periods),
+            (0.5, 12_000_000, 8)
+        );
         assert_eq!(c.steps, 96_000_000);
         for e in [p.check_limits(false), p.check_size(false)] {
             let e = e.unwrap_err();
@@ -146,8 +149,14 @@ mod tests {
         ))
         .unwrap();
         let c = p.slowest.unwrap();
-        assert_eq!((c.speed_rpm, c.fluct_order, c.period.revolutions), (3.0, 1.25, 4));
-        assert!(p.check_limits(false).unwrap_err().contains("speed_rpm = 3 rpm"));
+        assert_eq!(
+            (c.speed_rpm, c.fluct_order, c.period.revolutions),
+            (3.0, 1.25, 4)
+        );
+        assert!(p
+            .check_limits(false)
+            .unwrap_err()
+            .contains("speed_rpm = 3 rpm"));
         // the base speed when speed_rpm is not varied; a random design's lowest end
         let text = "name: t\nbase: {speed_rpm: 2}\nsimulation: {dt_s: 1.0e-5}\ndesign:\n  latin_hypercube:\n    \
                     samples: 10\n    variables:\n      backlash_mm: {min: 0.1, max: 0.2}\n";
@@ -158,7 +167,8 @@ mod tests {
         assert_eq!(p.slowest.unwrap().speed_rpm, 4.0);
         assert!(p.check_limits(false).is_err());
         // the fixed mode costs (settle_s + window_s)/dt_s at every speed: no slowest point
-        let text = "name: t\nsimulation: {dt_s: 1.0e-5, periodic_steady_state: false, settle_s: 0.01, \
+        let text =
+            "name: t\nsimulation: {dt_s: 1.0e-5, periodic_steady_state: false, settle_s: 0.01, \
                     window_s: 0.01}\ndesign:\n  full_factorial:\n    speed_rpm: {values: [1, 2]}\n";
         let p = plan(text).unwrap();
         assert!(p.slowest.is_none() && p.check_limits(false).is_ok());

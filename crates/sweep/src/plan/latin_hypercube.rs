@@ -140,7 +140,11 @@ mod tests {
     /// Spearman's rank correlation of two permutations of 0..n.
     fn rank_correlation(a: &[u64], b: &[u64]) -> f64 {
         let n = a.len() as f64;
-        let d2: f64 = a.iter().zip(b).map(|(&x, &y)| (x as f64 - y as f64).powi(2)).sum();
+        let d2: f64 = a
+            .iter()
+            .zip(b)
+            .map(|(&x, &y)| (x as f64 - y as f64).powi(2))
+            .sum();
         1.0 - 6.0 * d2 / (n * (n * n - 1.0))
     }
 
@@ -163,13 +167,23 @@ mod tests {
             for (i, &s) in a.iter().enumerate() {
                 cells[i * 10 / n as usize][(s * 10 / n) as usize] += 1.0;
             }
-            let chi2: f64 = cells.iter().flatten().map(|c| (c - 100.0).powi(2) / 100.0).sum();
+            let chi2: f64 = cells
+                .iter()
+                .flatten()
+                .map(|c| (c - 100.0).powi(2) / 100.0)
+                .sum();
             assert!(chi2 < 150.0, "seed {seed}: chi2 {chi2}");
             // neighbours are not kept together: the mean gap between consecutive points'
             // strata is n/3 for a uniform permutation
-            let gap: f64 = a.windows(2).map(|w| w[0].abs_diff(w[1]) as f64).sum::<f64>()
+            let gap: f64 = a
+                .windows(2)
+                .map(|w| w[0].abs_diff(w[1]) as f64)
+                .sum::<f64>()
                 / (n - 1) as f64;
-            assert!((gap / (n as f64 / 3.0) - 1.0).abs() < 0.05, "seed {seed}: gap {gap}");
+            assert!(
+                (gap / (n as f64 / 3.0) - 1.0).abs() < 0.05,
+                "seed {seed}: gap {gap}"
+            );
         }
     }
 
@@ -224,15 +238,24 @@ mod tests {
         };
         let n = super::super::ABSOLUTE_MAX_POINTS;
         let p = plan(&text(n)).unwrap();
-        assert!(p.check_size(false).unwrap_err().contains("1000000000000 points"));
+        assert!(p
+            .check_size(false)
+            .unwrap_err()
+            .contains("1000000000000 points"));
         for i in [0, 1, n / 2, n - 1] {
             let x = p.point(i);
-            assert!((0.1..=0.2).contains(&x[0]) && (10.0..=200.0).contains(&x[1]), "{x:?}");
+            assert!(
+                (0.1..=0.2).contains(&x[0]) && (10.0..=200.0).contains(&x[1]),
+                "{x:?}"
+            );
         }
         let e = plan(&text(n + 1)).unwrap_err().to_string();
         assert!(e.contains("1 to 1000000000000 points"), "{e}");
         let e = plan(&text(0)).unwrap_err().to_string();
-        assert!(e.contains("design.latin_hypercube.samples: 0 not allowed"), "{e}");
+        assert!(
+            e.contains("design.latin_hypercube.samples: 0 not allowed"),
+            "{e}"
+        );
     }
 
     #[test]
