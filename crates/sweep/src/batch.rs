@@ -97,6 +97,10 @@ pub fn simulate_columns(
     }
 }
 
+/// What validating every row finds: the one simulation setting, and each order's value when
+/// every row has the same one.
+type Validated = (Setting, Vec<Option<f64>>);
+
 /// A checked batch of columns on its way to a table.
 struct Table<'a> {
     names: &'a [String],
@@ -187,7 +191,7 @@ impl Table<'_> {
     /// the first row's (a batch runs one setting): the error names the first bad row by index.
     /// Returns the setting and each order's value when every row has the same one (as in a
     /// dataset's metadata).
-    fn validate(&self) -> Result<(Setting, Vec<Option<f64>>), (usize, ModelError)> {
+    fn validate(&self) -> Result<Validated, (usize, ModelError)> {
         let rows = self.rows();
         let first = (rows > 0).then(|| Setting::of(&self.case(0).simulation));
         let orders = self.orders.orders();
@@ -339,10 +343,10 @@ mod tests {
             .map(|f| f.name().clone())
             .collect();
         assert_eq!(got, expected);
-        assert_eq!(unit_of(&batch, "flywheel_inertia_kgm2").unwrap(), "kg·m²");
-        assert_eq!(unit_of(&batch, "backlash_mm").unwrap(), "mm");
+        assert_eq!(unit_of(batch, "flywheel_inertia_kgm2").unwrap(), "kg·m²");
+        assert_eq!(unit_of(batch, "backlash_mm").unwrap(), "mm");
         for (m, u) in MEASURE_NAMES.iter().zip(MEASURE_UNITS) {
-            assert_eq!(unit_of(&batch, m).as_deref(), Some(u), "{m}");
+            assert_eq!(unit_of(batch, m).as_deref(), Some(u), "{m}");
         }
         assert_eq!(
             batch.schema().metadata()["drivesweep.engine_version"],
