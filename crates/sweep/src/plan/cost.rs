@@ -5,7 +5,7 @@
 //! period multiple q of its `fluct_order` levels; its expected steps are checked against
 //! [`MAX_POINT_STEPS`], as the number of points is against `limits.max_points`.
 
-use drivesweep_model::Period;
+use drivesweep_model::{Params, Period, Simulation};
 
 use super::{spread, Generator, Plan, CHECKED_POINTS, EXPECTED_SETTLE_PERIODS};
 
@@ -35,6 +35,25 @@ pub struct PointCost {
 }
 
 impl PointCost {
+    /// The expected cost of one parameter set `p` under `sim` (periodic mode; `None` in the
+    /// fixed mode or when `p` has no period): what a front end simulating one case (`sweep
+    /// simulate`) can check or warn of before it runs.
+    pub fn of(p: &Params, sim: &Simulation) -> Option<PointCost> {
+        if !sim.periodic() {
+            return None;
+        }
+        let period = Period::of(p, sim.dt_s).ok()?;
+        let settle = EXPECTED_SETTLE_PERIODS.min(sim.max_settle_periods as u64);
+        let periods = settle.saturating_add(sim.window_periods as u64);
+        Some(PointCost {
+            speed_rpm: p.speed_rpm,
+            fluct_order: p.fluct_order,
+            period,
+            periods,
+            steps: periods.saturating_mul(period.steps),
+        })
+    }
+
     /// `Err` naming `speed_rpm`, the cost and [`MAX_POINT_STEPS`] when the slowest point is
     /// expected to take more steps than that and `force` is not set.
     pub fn check(&self, force: bool) -> Result<(), String> {
@@ -81,20 +100,11 @@ pub(super) fn slowest(plan: &Plan, ranges: &[(f64, f64)]) -> Option<PointCost> {
             .collect(),
         _ => vec![p.fluct_order],
     };
-    let settle = EXPECTED_SETTLE_PERIODS.min(plan.simulation.max_settle_periods as u64);
-    let periods = settle.saturating_add(plan.simulation.window_periods as u64);
     orders
         .into_iter()
         .filter_map(|x| {
             p.fluct_order = x;
-            let period = Period::of(&p, plan.simulation.dt_s).ok()?;
-            Some(PointCost {
-                speed_rpm: p.speed_rpm,
-                fluct_order: x,
-                period,
-                periods,
-                steps: periods.saturating_mul(period.steps),
-            })
+            PointCost::of(&p, &plan.simulation)
         })
         .max_by_key(|c| c.steps)
 }
@@ -157,6 +167,12 @@ mod tests {
             .check_limits(false)
             .unwrap_err()
             .contains("speed_rpm = 3 rpm"));
+        // one case, as `sweep simulate` would run it: 1 rpm is 4.8e7 steps
+        let mut one = drivesweep_model::Case::default();
+        one.params.speed_rpm = 1.0;
+        let c = super::PointCost::of(&one.params, &one.simulation).unwrap();
+        assert_eq!(c.steps, 8 * 6_000_000);
+        assert!(c.check(false).unwrap_err().contains("speed_rpm = 1 rpm"));
         // the base speed when speed_rpm is not varied; a random design's lowest end
         let text = "name: t\nbase: {speed_rpm: 2}\nsimulation: {dt_s: 1.0e-5}\ndesign:\n  latin_hypercube:\n    \
                     samples: 10\n    variables:\n      backlash_mm: {min: 0.1, max: 0.2}\n";
