@@ -95,3 +95,38 @@ fn a_design_reaching_a_speed_too_slow_to_settle_is_refused_before_it_runs() {
         "{plan}"
     );
 }
+
+#[test]
+fn simulate_warns_of_a_slow_case_before_it_runs() {
+    // One case runs as asked (no --force for one case), but at 1 rpm (59 s) the wait is said
+    // first: the warning is on stderr while the run is still going; the test stops it there.
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    let mut child = common::sweep_command(&["simulate", "--set", "speed_rpm=1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stderr.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let running = child.try_wait().unwrap().is_none();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        line.starts_with(
+            "warning: speed_rpm = 1 rpm: this case is expected to take 4.80e7 RK4 steps"
+        ) && line.contains("more than the 10000000 a sweep point may take"),
+        "{line}"
+    );
+    assert!(running, "the warning came after the run");
+    // a usual speed: no warning
+    let o = sweep(&["simulate", "--set", "speed_rpm=1500", "--json"]);
+    ok(&o);
+    assert!(
+        !common::stderr(&o).contains("warning"),
+        "{}",
+        common::stderr(&o)
+    );
+}

@@ -152,6 +152,17 @@ fn simulate_json(
     to_text(&j)
 }
 
+/// The warning `sweep simulate` gives before a case expected to take more RK4 steps than a
+/// sweep point may ([`drivesweep_sweep::plan::PointCost::warning`]), or `None`; a case that
+/// does not resolve is `None` too (`simulate_json` then gives its error).
+#[pyfunction]
+#[pyo3(signature = (sets, case_file=None))]
+fn simulate_cost_warning(sets: Vec<String>, case_file: Option<PathBuf>) -> Option<String> {
+    let (case, _) =
+        case::resolve_with_defaults(case_file.as_deref(), &sets, case::SIMULATE_DEFAULTS).ok()?;
+    drivesweep_sweep::plan::PointCost::of(&case.params, &case.simulation)?.warning()
+}
+
 /// The linearised modes of a case, as `sweep modes [CASE] --set … --json` prints them.
 #[pyfunction]
 #[pyo3(signature = (sets, case_file=None))]
@@ -364,6 +375,7 @@ fn _drivesweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(params_json, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_json, m)?)?;
     m.add_function(wrap_pyfunction!(modes_json, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_cost_warning, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(plan_json, m)?)?;
     m.add_function(wrap_pyfunction!(run_json, m)?)?;

@@ -169,3 +169,23 @@ def test_a_pandas_boolean_column_is_refused_for_a_number():
 
     with pytest.raises(TypeError, match="column `speed_rpm` takes a number"):
         drivesweep.simulate_batch(pd.DataFrame({"speed_rpm": [True, False]}))
+
+
+def test_simulate_warns_of_a_case_slower_than_a_sweep_point_may_be():
+    # the warning simulate() issues before the run (checked here without the 1 rpm run)
+    w = drivesweep._drivesweep.simulate_cost_warning(["speed_rpm=1"])
+    assert w.startswith("speed_rpm = 1 rpm: this case is expected to take 4.80e7 RK4 steps"), w
+    assert drivesweep._drivesweep.simulate_cost_warning(["speed_rpm=1500"]) is None
+
+
+def test_simulate_warns_before_it_runs(monkeypatch):
+    class Ran(Exception):
+        pass
+
+    def run(*args):
+        raise Ran
+
+    # the run replaced by a stub: the warning must come before it is called
+    monkeypatch.setattr(drivesweep._drivesweep, "simulate_json", run)
+    with pytest.warns(UserWarning, match="speed_rpm = 1 rpm"), pytest.raises(Ran):
+        drivesweep.simulate(speed_rpm=1)

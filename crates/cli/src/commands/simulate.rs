@@ -49,6 +49,10 @@ pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
     }
     case.validate()?;
     anyhow::ensure!(args.every >= 1, "--every must be at least 1");
+    // a case far slower than a sweep point may be runs as asked; the wait is said before it
+    if let Some(w) = drivesweep_sweep::plan::PointCost::of(p, sim).and_then(|c| c.warning()) {
+        eprintln!("warning: {w}");
+    }
     let start = Instant::now();
     let (outcome, j) = match &args.out {
         None => {

@@ -132,8 +132,14 @@ def simulate(
     (measure → unit). ``orders`` overrides the shaft orders measured (``["2", "mesh"]``).
     Raises ValueError for an unknown name (with the closest names), a value out of range,
     or a step above the RK4 stability bound; TypeError for a bool given to a parameter that is
-    not a flag (``speed_rpm=True``)."""
-    return json.loads(_drivesweep.simulate_json(_set_args(params), _path(case), _orders(orders)))
+    not a flag (``speed_rpm=True``). A case expected to take more RK4 steps than a sweep point
+    may (10⁷: below about 4.8 rpm at dt_s = 1e-5 s) runs, after a warning saying so, as
+    ``sweep simulate`` warns."""
+    sets = _set_args(params)
+    slow = _drivesweep.simulate_cost_warning(sets, _path(case))
+    if slow is not None:
+        warnings.warn(slow, stacklevel=2)
+    return json.loads(_drivesweep.simulate_json(sets, _path(case), _orders(orders)))
 
 
 def modes(case: str | os.PathLike[str] | None = None, **params: Any) -> dict[str, Any]:

@@ -54,6 +54,25 @@ impl PointCost {
         })
     }
 
+    /// The warning for one case (`sweep simulate`, Python's `simulate`) expected to take more
+    /// than [`MAX_POINT_STEPS`] RK4 steps: it runs as asked (nothing to force), but the user
+    /// hears of the wait before it; `None` within the limit.
+    pub fn warning(&self) -> Option<String> {
+        (self.steps > MAX_POINT_STEPS).then(|| {
+            format!(
+                "speed_rpm = {} rpm: this case is expected to take {:.2e} RK4 steps ({} periods \
+                 of T_p = {} s, {} steps of dt_s = {:e} s each), more than the {MAX_POINT_STEPS} \
+                 a sweep point may take without --force; it may take minutes",
+                self.speed_rpm,
+                self.steps as f64,
+                self.periods,
+                self.period.period_s,
+                self.period.steps,
+                self.period.dt_s
+            )
+        })
+    }
+
     /// `Err` naming `speed_rpm`, the cost and [`MAX_POINT_STEPS`] when the slowest point is
     /// expected to take more steps than that and `force` is not set.
     pub fn check(&self, force: bool) -> Result<(), String> {
@@ -173,6 +192,14 @@ mod tests {
         let c = super::PointCost::of(&one.params, &one.simulation).unwrap();
         assert_eq!(c.steps, 8 * 6_000_000);
         assert!(c.check(false).unwrap_err().contains("speed_rpm = 1 rpm"));
+        let w = c.warning().unwrap();
+        assert!(
+            w.starts_with("speed_rpm = 1 rpm: this case is expected to take 4.80e7"),
+            "{w}"
+        );
+        one.params.speed_rpm = 1500.0;
+        let c = super::PointCost::of(&one.params, &one.simulation).unwrap();
+        assert_eq!(c.warning(), None);
         // the base speed when speed_rpm is not varied; a random design's lowest end
         let text = "name: t\nbase: {speed_rpm: 2}\nsimulation: {dt_s: 1.0e-5}\ndesign:\n  latin_hypercube:\n    \
                     samples: 10\n    variables:\n      backlash_mm: {min: 0.1, max: 0.2}\n";
