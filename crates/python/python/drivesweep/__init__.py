@@ -235,8 +235,11 @@ def simulate_batch(
 
 def plan(path: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """A sweep file read, resolved and validated as ``sweep plan`` does (nothing is run):
-    ``name``, ``design``, ``points``, ``size_error`` (why the size is refused without
-    ``force``, or None), ``variables`` (name, unit, min, max, law), ``mode``, ``period``,
+    ``name``, ``design``, ``points``, ``size_error`` (why the size, or the cost of the slowest
+    point, is refused without ``force``, or None), ``slowest_point`` (periodic mode: its
+    ``speed_rpm`` [rpm], ``fluct_order``, ``period_s`` [s], ``steps_per_period``, ``periods``,
+    expected ``steps`` and the limit ``max_steps``; None in the fixed mode), ``variables``
+    (name, unit, min, max, law), ``mode``, ``period``,
     ``steps_per_point`` (fixed mode), ``output_dir``, ``parts``, ``part_points`` and
     ``resolved`` (the configuration ``sweep.yaml`` holds)."""
     return json.loads(_drivesweep.plan_json(os.fspath(path), _path(out)))

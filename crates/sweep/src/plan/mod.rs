@@ -417,7 +417,8 @@ impl Plan {
     /// a factorial's `fluct_order` levels), which [`Plan::resolve`] left for here (it checked
     /// [`CHECKED_POINTS`] of them) so that resolving or refusing a design never costs more
     /// than its sizes; the slowest point's cost is checked again on the ranges scanned. Costs
-    /// about 0.4 µs a point when it scans (40 s for 10⁸ Monte Carlo points).
+    /// 0.1–0.4 µs a point when it scans (10 s for 10⁸ Monte Carlo points on the development
+    /// machine, 43 s on the one of the issue).
     pub fn check_size(&self, force: bool) -> Result<(), String> {
         self.check_limits(force)?;
         if self.deferred {
