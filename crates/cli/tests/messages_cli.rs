@@ -59,3 +59,52 @@ fn a_negative_order_is_refused_as_an_order() {
         );
     }
 }
+
+/// No order is 0: a sweep reaching `fluct_order: 0` leaves `fluct` out of its default orders,
+/// and refuses a listed one; `sweep simulate` the same for one case.
+#[test]
+fn fluct_is_no_order_without_a_ripple() {
+    let dir = tempfile::tempdir().unwrap();
+    let body = "simulation: {periodic_steady_state: false, settle_s: 0.002, window_s: 0.002}\n\
+                design:\n  full_factorial:\n    fluct_order: {values: [0, 2]}\n";
+    let f = dir.path().join("ripple.yaml");
+    std::fs::write(&f, format!("name: ripple\norders: [2, fluct]\n{body}")).unwrap();
+    let o = sweep(&["plan", f.to_str().unwrap()]);
+    assert_clear_error(&o, &["orders", "`fluct`", "fluct_order", "reaches 0"]);
+
+    std::fs::write(&f, format!("name: ripple\n{body}")).unwrap();
+    let out = dir.path().join("out");
+    let o = sweep(&[
+        "run",
+        f.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let part = std::fs::read_dir(out.join("points"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|x| x == "parquet"))
+        .unwrap();
+    let t = common::read_table(&part);
+    let names: Vec<String> = t
+        .schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().clone())
+        .collect();
+    assert!(
+        names.iter().any(|n| n == "support_accel_y_o2_ms2"),
+        "{names:?}"
+    );
+    assert!(
+        names.iter().any(|n| n == "support_accel_y_omesh_ms2"),
+        "{names:?}"
+    );
+    assert!(!names.iter().any(|n| n.contains("_ofluct_")), "{names:?}");
+
+    let o = sweep(&["simulate", "--set", "fluct_order=0", "--orders", "fluct"]);
+    assert_clear_error(&o, &["--orders", "fluct_order", "0 here"]);
+}

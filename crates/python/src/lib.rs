@@ -95,7 +95,9 @@ fn resolve(
 ) -> anyhow::Result<(Case, OrderList)> {
     let (p, mut list) = case::resolve_with_defaults(case_file, sets, defaults)?;
     if let Some(texts) = orders {
-        list = OrderList::parse(&texts).map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
+        let given = OrderList::parse(&texts).map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
+        list = OrderList::for_case(Some(given), p.params.fluct_order)
+            .map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
     }
     Ok((p, list))
 }

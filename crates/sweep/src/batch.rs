@@ -74,10 +74,18 @@ pub fn simulate_columns(
 ) -> anyhow::Result<Vec<RecordBatch>> {
     let specs = column_specs(names, columns)?;
     check_values(&specs, columns)?;
-    let orders = match orders {
-        Some(texts) => OrderList::parse(texts).map_err(|e| anyhow::anyhow!("orders: {e}"))?,
-        None => OrderList::default(),
-    };
+    let given = orders
+        .map(|texts| OrderList::parse(texts).map_err(|e| anyhow::anyhow!("orders: {e}")))
+        .transpose()?;
+    // the lowest ripple order of the rows: `fluct` is no order where it is 0
+    let lowest_ripple = names
+        .iter()
+        .position(|n| n == "fluct_order")
+        .map_or(Params::default().fluct_order, |k| {
+            columns[k].iter().copied().fold(f64::INFINITY, f64::min)
+        });
+    let orders =
+        OrderList::for_case(given, lowest_ripple).map_err(|e| anyhow::anyhow!("orders: {e}"))?;
     let threads = threads
         .map(|n| check_threads(n as u64))
         .transpose()

@@ -21,6 +21,7 @@
 
 use std::path::{Path, PathBuf};
 
+use drivesweep_model::error::shown;
 use drivesweep_model::params::{self, Kind, ParamSpec, SIMULATION_NAMES};
 use drivesweep_model::{Case, Order, OrderList, Params, Period, Simulation};
 use rand::SeedableRng;
@@ -338,13 +339,14 @@ impl Plan {
                 locate_in(&file.text, "base", "orders"),
             )));
         }
+        let orders = sweep_orders(file.orders.map(|o| o.0), &base, &variables).map_err(err)?;
         let mut plan = Plan {
             name: file.name.clone(),
             seed: file.seed,
             base,
             simulation,
             variables,
-            orders: file.orders.map(|o| o.0).unwrap_or_default(),
+            orders,
             design_kind,
             points,
             part_points,
@@ -595,7 +597,9 @@ impl Plan {
                 for x in [lo[k], hi[k]] {
                     params::lookup(v.name())
                         .and_then(|spec| spec.check(x))
-                        .map_err(|e| format!("design variable `{}` draws {x}: {e}", v.name()))?;
+                        .map_err(|e| {
+                            format!("design variable `{}` draws {}: {e}", v.name(), shown(x))
+                        })?;
                 }
             }
         }
@@ -742,9 +746,10 @@ fn check_variables(
             for x in [v.min, v.max] {
                 if x.fract() != 0.0 {
                     return Err(format!(
-                        "design variable `{}` takes whole values ({}), but its design reaches {x}",
+                        "design variable `{}` takes whole values ({}), but its design reaches {}",
                         v.name(),
-                        spec.allowed()
+                        spec.allowed(),
+                        shown(x)
                     ));
                 }
             }
@@ -754,8 +759,9 @@ fn check_variables(
         for x in [v.min, v.max].into_iter().filter(|x| x.is_finite()) {
             spec.check(x).map_err(|e| {
                 format!(
-                    "design variable `{}` reaches {x}, outside what the model allows: {e}",
-                    v.name()
+                    "design variable `{}` reaches {}, outside what the model allows: {e}",
+                    v.name(),
+                    shown(x)
                 )
             })?;
         }
@@ -786,6 +792,29 @@ fn output_dir(file: &SweepFile, out: Option<&Path>) -> Result<PathBuf, String> {
     Ok(dir)
 }
 
+/// The orders every point of a sweep measures: those the file lists, or the default list
+/// without `fluct` when some point has no ripple (`fluct_order` 0 in `base`, or the lower end
+/// of a `fluct_order` design variable), since order 0 is no order; an error when the file lists
+/// `fluct` and some point has no ripple ([`OrderList::for_case`]).
+fn sweep_orders(
+    given: Option<OrderList>,
+    base: &Params,
+    variables: &[Variable],
+) -> Result<OrderList, String> {
+    let varied = variables.iter().find(|v| v.name() == "fluct_order");
+    let lowest = varied.map_or(base.fluct_order, |v| v.min);
+    OrderList::for_case(given, if lowest <= 0.0 { 0.0 } else { lowest }).map_err(|e| {
+        if varied.is_some() {
+            format!(
+                "orders: {e} (the design variable `fluct_order` reaches {})",
+                shown(lowest)
+            )
+        } else {
+            format!("orders: {e}")
+        }
+    })
+}
+
 /// In the periodic mode every point needs a common period: a design varying `fluct_order`
 /// must list orders that have one (a full factorial's levels, each checked, or `most` of them
 /// spread over the list); a random design over a range of orders would almost never draw one.
@@ -812,7 +841,7 @@ fn check_periods(
         let mut p = *base;
         p.fluct_order = x;
         Period::of(&p, dt_s)
-            .map_err(|e| format!("design variable `fluct_order` reaches {x}: {e}"))?;
+            .map_err(|e| format!("design variable `fluct_order` reaches {}: {e}", shown(x)))?;
     }
     Ok(())
 }

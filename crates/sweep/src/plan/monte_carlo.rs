@@ -2,6 +2,7 @@
 //! from its own ChaCha8 stream seeded from (seed, i), so a point depends on its index and
 //! the seed alone, never on which chunk or shard computes it.
 
+use drivesweep_model::error::shown;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution as _, LogNormal, Normal, Triangular};
@@ -56,16 +57,22 @@ fn support(name: &str, d: &Distribution) -> Result<(f64, f64, String), String> {
             if !(r.min.is_finite() && r.max.is_finite() && r.min < r.max) {
                 return bad(format!(
                     "uniform min ({}) must be finite and below max ({})",
-                    r.min, r.max
+                    shown(r.min),
+                    shown(r.max)
                 ));
             }
-            Ok((r.min, r.max, format!("uniform [{}, {}]", r.min, r.max)))
+            Ok((
+                r.min,
+                r.max,
+                format!("uniform [{}, {}]", shown(r.min), shown(r.max)),
+            ))
         }
         Distribution::Normal(n) | Distribution::TruncatedNormal(n) => {
             if !(n.mean.is_finite() && n.sd.is_finite() && n.sd > 0.0) {
                 return bad(format!(
                     "normal needs a finite mean and sd > 0 (got mean {}, sd {})",
-                    n.mean, n.sd
+                    shown(n.mean),
+                    shown(n.sd)
                 ));
             }
             if matches!(d, Distribution::TruncatedNormal(_)) && (n.min.is_none() || n.max.is_none())
@@ -80,14 +87,21 @@ fn support(name: &str, d: &Distribution) -> Result<(f64, f64, String), String> {
             Ok((
                 lo,
                 hi,
-                format!("normal(mean {}, sd {}) on [{lo}, {hi}]", n.mean, n.sd),
+                format!(
+                    "normal(mean {}, sd {}) on [{}, {}]",
+                    shown(n.mean),
+                    shown(n.sd),
+                    shown(lo),
+                    shown(hi)
+                ),
             ))
         }
         Distribution::Lognormal(l) => {
             if !(l.mu.is_finite() && l.sigma.is_finite() && l.sigma > 0.0) {
                 return bad(format!(
                     "lognormal needs a finite mu and sigma > 0 (got mu {}, sigma {})",
-                    l.mu, l.sigma
+                    shown(l.mu),
+                    shown(l.sigma)
                 ));
             }
             // an untruncated lower end is unbounded, like a normal's: every draw is above 0,
@@ -107,10 +121,11 @@ fn support(name: &str, d: &Distribution) -> Result<(f64, f64, String), String> {
                 lo,
                 hi,
                 format!(
-                    "lognormal(mu {}, sigma {}) on [{}, {hi}]",
-                    l.mu,
-                    l.sigma,
-                    l.min.unwrap_or(0.0)
+                    "lognormal(mu {}, sigma {}) on [{}, {}]",
+                    shown(l.mu),
+                    shown(l.sigma),
+                    shown(l.min.unwrap_or(0.0)),
+                    shown(hi)
                 ),
             ))
         }
@@ -119,13 +134,20 @@ fn support(name: &str, d: &Distribution) -> Result<(f64, f64, String), String> {
             if !(ordered && (t.min..=t.max).contains(&t.mode)) {
                 return bad(format!(
                     "triangular needs min < max and min ≤ mode ≤ max (got {}, {}, {})",
-                    t.min, t.mode, t.max
+                    shown(t.min),
+                    shown(t.mode),
+                    shown(t.max)
                 ));
             }
             Ok((
                 t.min,
                 t.max,
-                format!("triangular [{}, {}] mode {}", t.min, t.max, t.mode),
+                format!(
+                    "triangular [{}, {}] mode {}",
+                    shown(t.min),
+                    shown(t.max),
+                    shown(t.mode)
+                ),
             ))
         }
     }
