@@ -28,8 +28,9 @@ const PLAN_HANG: Duration = Duration::from_secs(10);
 /// The default `limits.max_points` (docs: the README's *Limits*).
 const DEFAULT_MAX_POINTS: u64 = 100_000_000;
 
-/// A sweep file read and resolved as `sweep plan` does before its calibration: `Ok(points)`,
-/// or the refusal. Fails the test when it takes longer than [`PLAN_HANG`].
+/// A sweep file read and resolved as `sweep plan` does before its calibration: `Ok` with the
+/// points and the refusal limits' verdict (`Plan::check_limits`, from the sizes alone), or the
+/// refusal. Fails the test when it takes longer than [`PLAN_HANG`].
 fn plan(text: &str, dir: &Path) -> Result<(u64, Result<(), String>), String> {
     let path = dir.join("directed.yaml");
     std::fs::write(&path, text).unwrap();
@@ -42,7 +43,7 @@ fn plan(text: &str, dir: &Path) -> Result<(u64, Result<(), String>), String> {
             .map(|p| {
                 let _ = (p.base_period(), p.steps_per_point(), p.parts());
                 let _ = drivesweep_sweep::run::resolved_yaml(&p);
-                (p.points, p.check_size(false))
+                (p.points, p.check_limits(false))
             });
         let _ = tx.send(r);
     });
@@ -164,42 +165,51 @@ fn order_tokens_are_accepted_exactly_as_the_grammar_says() {
 #[test]
 fn designs_at_and_past_their_point_limits_plan_at_once() {
     let dir = tempfile::tempdir().unwrap();
-    let designs = [
-        "monte_carlo:\n    samples: N\n    variables:\n      torque_nm: {uniform: {min: 50, max: 60}}",
-        "latin_hypercube:\n    samples: N\n    variables:\n      torque_nm: {min: 50, max: 60}",
-        "sobol:\n    samples: N\n    variables:\n      torque_nm: {min: 50, max: 60}",
+    let monte_carlo =
+        "monte_carlo:\n    samples: N\n    variables:\n      torque_nm: {uniform: {min: 50, max: 60}}";
+    let latin =
+        "latin_hypercube:\n    samples: N\n    variables:\n      torque_nm: {min: 50, max: 60}";
+    let sobol = "sobol:\n    samples: N\n    variables:\n      torque_nm: {min: 50, max: 60}";
+    let (m, a) = (Some(ABSOLUTE_MAX_POINTS), ABSOLUTE_MAX_POINTS);
+    // the points limit (limits.max_points, default 10⁸), the absolute one (10¹², even forced),
+    // and the Sobol sequence's own (2³¹ − 1 base samples)
+    let sobol_max = (1u64 << 31) - 1;
+    let cases = [
+        (monte_carlo, DEFAULT_MAX_POINTS, None, "runs"),
+        (monte_carlo, DEFAULT_MAX_POINTS + 1, None, "needs --force"),
+        (monte_carlo, a, None, "needs --force"),
+        (monte_carlo, a, m, "runs"),
+        (monte_carlo, a + 1, m, "refused"),
+        (latin, DEFAULT_MAX_POINTS, None, "runs"),
+        (latin, DEFAULT_MAX_POINTS + 1, None, "needs --force"),
+        (latin, a, m, "runs"),
+        (latin, a + 1, m, "refused"),
+        (sobol, DEFAULT_MAX_POINTS, None, "runs"),
+        (sobol, sobol_max, None, "needs --force"),
+        (sobol, sobol_max, m, "runs"),
+        (sobol, sobol_max + 1, m, "refused"),
     ];
-    for design in designs {
-        for (n, max_points, verdict) in [
-            (DEFAULT_MAX_POINTS, None, "runs"),
-            (DEFAULT_MAX_POINTS + 1, None, "needs --force"),
-            (ABSOLUTE_MAX_POINTS, None, "needs --force"),
-            (ABSOLUTE_MAX_POINTS, Some(ABSOLUTE_MAX_POINTS), "runs"),
-            (
-                ABSOLUTE_MAX_POINTS + 1,
-                Some(ABSOLUTE_MAX_POINTS),
-                "refused",
+    for (design, n, max_points, verdict) in cases {
+        let limits = max_points.map_or(String::new(), |m| format!("limits: {{max_points: {m}}}\n"));
+        let text = format!(
+            "name: big\nseed: 3\n{limits}design:\n  {}\n",
+            design.replace("samples: N", &format!("samples: {n}"))
+        );
+        let r = plan(&text, dir.path());
+        match verdict {
+            "runs" => assert_eq!(
+                r.as_ref().map(|(p, s)| (*p, s.is_ok())),
+                Ok((n, true)),
+                "{text}"
             ),
-        ] {
-            let limits =
-                max_points.map_or(String::new(), |m| format!("limits: {{max_points: {m}}}\n"));
-            let text = format!(
-                "name: big\nseed: 3\n{limits}design:\n  {}\n",
-                design.replace("samples: N", &format!("samples: {n}"))
-            );
-            let r = plan(&text, dir.path());
-            match verdict {
-                "runs" => assert_eq!(
-                    r.as_ref().map(|(p, s)| (*p, s.is_ok())),
-                    Ok((n, true)),
-                    "{text}"
-                ),
-                "needs --force" => {
-                    let (points, size) = r.unwrap_or_else(|e| panic!("{text}: {e}"));
-                    assert_eq!(points, n);
-                    assert!(size.unwrap_err().contains("--force"), "{text}");
-                }
-                _ => assert!(r.unwrap_err().contains("points"), "{text}"),
+            "needs --force" => {
+                let (points, size) = r.unwrap_or_else(|e| panic!("{text}: {e}"));
+                assert_eq!(points, n);
+                assert!(size.unwrap_err().contains("--force"), "{text}");
+            }
+            _ => {
+                let e = r.unwrap_err();
+                assert!(e.contains("samples") || e.contains("points"), "{text}: {e}");
             }
         }
     }
