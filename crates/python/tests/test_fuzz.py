@@ -25,7 +25,7 @@ import pytest
 import drivesweep
 
 #: Calls generated per API function.
-CALLS = 60
+CALLS = 300
 #: Longest one call may take before the process is ended with its traceback [s].
 HANG = 60.0
 SEED = 0x27F022
@@ -193,14 +193,15 @@ def test_simulate_batch_takes_any_design_without_a_bug(kinds):
 
 
 def test_rows_at_and_past_the_batch_limit_are_answered_at_once():
-    limit = drivesweep.MAX_BATCH_ROWS
+    limit = 1_000_000  # the bound simulate_batch's docstring states
+    assert "At most 1,000,000 rows a call" in drivesweep.simulate_batch.__doc__
     for rows in (limit, limit + 1, 10 * limit):
         start = time.perf_counter()
         outcome, r = classify(drivesweep.simulate_batch, {"torque_nm": np.full(rows, np.nan)})
         took = time.perf_counter() - start
         assert outcome == "refused", (rows, outcome, r)
         expected = "torque_nm" if rows <= limit else str(limit)
-        assert expected in str(r).replace(",", "").replace("_", ""), (rows, r)
+        assert expected in str(r).replace(",", ""), (rows, r)
         assert took < HANG, (rows, took)
 
 
@@ -244,8 +245,8 @@ def test_plans_at_and_past_the_point_limit_answer_at_once(tmp_path, design):
         assert took < 10.0, f"plan of {size} points took {took:.1f} s"
 
 
-def test_math_is_untouched_by_refusals():
-    """The refusals above leave the package able to answer: one case as before."""
+def test_the_package_answers_after_the_refusals():
+    """The refusals above leave the package able to answer: one case, its measures finite."""
     r = drivesweep.simulate(**FAST)
     assert r["status"] == "transient"
-    assert all(math.isfinite(v) for v in r["measures"].values())
+    assert all(math.isfinite(r[m]) for m in r["units"])

@@ -44,17 +44,24 @@ pub struct SimulateArgs {
     pub orders: Option<Vec<String>>,
 }
 
-/// `sweep simulate`: one simulation of a case with the scalar reference integrator.
-pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
+/// The case `sweep simulate` runs and the orders it measures (`--orders`, else the case
+/// file's, else the default list for the case's ripple).
+fn case_and_orders(args: &SimulateArgs) -> anyhow::Result<(drivesweep_model::Case, OrderList)> {
     // the multipliers of the orbit (docs/model.md §7d) unless the case says `floquet: false`
     let (case, mut orders) =
         case::resolve_with_defaults(args.case.as_deref(), &args.sets, case::SIMULATE_DEFAULTS)?;
-    let (p, sim) = (&case.params, &case.simulation);
     if let Some(list) = &args.orders {
         let given = OrderList::parse(list).map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
-        orders = OrderList::for_case(Some(given), p.fluct_order)
+        orders = OrderList::for_case(Some(given), case.params.fluct_order)
             .map_err(|e| anyhow::anyhow!("--orders: {e}"))?;
     }
+    Ok((case, orders))
+}
+
+/// `sweep simulate`: one simulation of a case with the scalar reference integrator.
+pub fn simulate(args: &SimulateArgs) -> anyhow::Result<()> {
+    let (case, orders) = case_and_orders(args)?;
+    let (p, sim) = (&case.params, &case.simulation);
     case.validate()?;
     anyhow::ensure!(args.every >= 1, "--every must be at least 1");
     // a case far slower than a sweep point may be runs as asked; the wait is said before it
