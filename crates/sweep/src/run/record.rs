@@ -170,7 +170,12 @@ mod tests {
             .contains("no completion record"));
         assert!(damage(&path, Some(&record), [5, 10], 5)
             .unwrap()
-            .contains("record is for"));
+            .contains("record is for points 0..5, not 5..10"));
+        // the right points, a row short: said as rows, not "points 0..5, not 0..5"
+        assert_eq!(
+            damage(&path, Some(&record), [0, 5], 4).unwrap(),
+            "it holds 4 rows where its record says 5 were written"
+        );
         // one byte changed, same length
         std::fs::write(&path, b"0123456780").unwrap();
         assert!(damage(&path, Some(&record), [0, 5], 5)
