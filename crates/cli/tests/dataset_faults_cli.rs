@@ -6,26 +6,14 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 use common::*;
 
 /// A Monte Carlo sweep of `samples` quick points in parts of `part_points`.
 fn mc(samples: u64, part_points: u64) -> String {
-    format!(
-        "name: data
-seed: 3
-simulation: {{dt_s: 1.0e-5}}
-output: {{part_points: {part_points}}}
-design:
-  monte_carlo:
-    samples: {samples}
-    variables:
-      flywheel_inertia_kgm2: {{uniform: {{min: 0.1, max: 0.3}}}}
-      speed_rpm: {{uniform: {{min: 1500, max: 3000}}}}
-"
-    )
+    quick_monte_carlo("data", 3, samples, part_points)
 }
 
 /// The names in `dir`, sorted (none when it does not exist).
@@ -58,29 +46,6 @@ fn whole(n: u64) -> Vec<String> {
     v.push("_SUCCESS".to_string());
     v.sort();
     v
-}
-
-/// Files left under a temporary name anywhere below `dir`.
-fn leftovers(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in entries {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let n = p.file_name().unwrap().to_string_lossy().into_owned();
-                if n.ends_with(".partial") || n.contains(".tmp") {
-                    out.push(p);
-                }
-            }
-        }
-    }
-    out
 }
 
 #[test]
@@ -318,36 +283,6 @@ fn no_room_for_a_single_byte_names_the_file_and_leaves_no_folder_behind() {
     let o = sweep_limited(0, &["simulate", "--out", s(&sim)]);
     assert_clear_error(&o, &["timeseries.parquet.partial (removed)"]);
     assert!(!sim.exists(), "{:?}", names(&sim));
-
-    // a full filesystem, when this machine lets the test mount one
-    let mount = tmp.path().join("full");
-    std::fs::create_dir_all(&mount).unwrap();
-    let mounted = Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs", s(&mount)])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !mounted {
-        return;
-    }
-    let filled = std::fs::write(mount.join("fill"), vec![0u8; 128 * 1024]);
-    assert!(filled.is_err(), "a 64k filesystem took 128 KiB");
-    let out = mount.join("out");
-    let run = sweep_out("run", &cfg, &out, &["--quiet"]);
-    let sim = mount.join("sim");
-    let simulated = sweep(&["simulate", "--out", s(&sim)]);
-    let left = (names(&mount), leftovers(&mount));
-    let _ = Command::new("umount").arg(&mount).status();
-    assert_clear_error(&run, &[".drivesweep", "No space left on device"]);
-    assert_clear_error(
-        &simulated,
-        &[
-            "timeseries.parquet.partial (removed)",
-            "No space left on device",
-            "the filesystem is full",
-        ],
-    );
-    assert_eq!(left.0, ["fill"]);
-    assert!(left.1.is_empty(), "{:?}", left.1);
 }
 
 #[test]

@@ -14,19 +14,7 @@ use common::*;
 /// A Monte Carlo sweep of `samples` points in parts of `part_points`, on the periodic steady
 /// state (quick points).
 fn mc(samples: u64, part_points: u64) -> String {
-    format!(
-        "name: faults
-seed: 5
-simulation: {{dt_s: 1.0e-5}}
-output: {{part_points: {part_points}}}
-design:
-  monte_carlo:
-    samples: {samples}
-    variables:
-      flywheel_inertia_kgm2: {{uniform: {{min: 0.1, max: 0.3}}}}
-      speed_rpm: {{uniform: {{min: 1500, max: 3000}}}}
-"
-    )
+    quick_monte_carlo("faults", 5, samples, part_points)
 }
 
 /// A sweep whose points take long enough (fixed mode, 20,000 steps each, parts of 7) for a
@@ -68,26 +56,6 @@ fn columns(dir: &Path) -> Vec<(String, ArrayRef)> {
         let t = read_table(&p);
         for (f, c) in t.schema().fields().iter().zip(t.columns()) {
             out.push((f.name().clone(), c.clone()));
-        }
-    }
-    out
-}
-
-/// Files left under a temporary name anywhere below `dir`.
-fn leftovers(dir: &Path) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let n = p.file_name().unwrap().to_string_lossy().into_owned();
-                if n.ends_with(".partial") || n.contains(".tmp") {
-                    out.push(n);
-                }
-            }
         }
     }
     out

@@ -82,15 +82,14 @@ fn booleans_are_refused_for_every_parameter_but_a_switch() {
             }
             let e = case.unwrap_err().to_string();
             assert!(e.contains(name) && e.contains("line 1"), "{e}");
-            if simulation {
-                continue; // a setting belongs in `simulation:`, not `base:`
-            }
+            // a setting is written in `simulation:`, a parameter in `base:`
+            let section = if simulation { "simulation" } else { "base" };
             let text = format!(
-                "name: b\nbase: {{{name}: {word}}}\ndesign:\n  full_factorial:\n    \
+                "name: b\n{section}: {{{name}: {word}}}\ndesign:\n  full_factorial:\n    \
                  torque_nm: {{values: [50]}}\n"
             );
             let e = plan(&text, dir.path()).unwrap_err();
-            assert!(e.contains(name), "base {name}: {word}: {e}");
+            assert!(e.contains(name), "{section} {name}: {word}: {e}");
         }
         checked += 1;
     }

@@ -146,3 +146,45 @@ pub fn unit_of<'a>(t: &'a RecordBatch, name: &str) -> Option<&'a str> {
             .unwrap_or_else(|e| panic!("column {name}: {e}")),
     )
 }
+
+/// A Monte Carlo sweep `name` (seed `seed`) of `samples` quick points, on the periodic steady
+/// state, in parts of `part_points`.
+pub fn quick_monte_carlo(name: &str, seed: u64, samples: u64, part_points: u64) -> String {
+    format!(
+        "name: {name}
+seed: {seed}
+simulation: {{dt_s: 1.0e-5}}
+output: {{part_points: {part_points}}}
+design:
+  monte_carlo:
+    samples: {samples}
+    variables:
+      flywheel_inertia_kgm2: {{uniform: {{min: 0.1, max: 0.3}}}}
+      speed_rpm: {{uniform: {{min: 1500, max: 3000}}}}
+"
+    )
+}
+
+/// The names of the files left under a temporary name (`*.partial`, `*.tmp*`) anywhere below
+/// `dir` (none when it does not exist).
+pub fn leftovers(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let n = p.file_name().unwrap().to_string_lossy().into_owned();
+                if n.ends_with(".partial") || n.contains(".tmp") {
+                    out.push(n);
+                }
+            }
+        }
+    }
+    out
+}

@@ -248,21 +248,24 @@ pub(crate) fn part_files(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     Ok(parts)
 }
 
+/// Whether `dir` holds an entry whose name `named` accepts (false when it cannot be read).
+pub(crate) fn holds_file_named(dir: &Path, named: impl Fn(&str) -> bool) -> bool {
+    std::fs::read_dir(dir)
+        .map(|entries| {
+            entries
+                .flatten()
+                .any(|e| e.file_name().to_str().is_some_and(&named))
+        })
+        .unwrap_or(false)
+}
+
 /// An error when `dir` was written by the flat layout of drivesweep 0.1 (part files or
 /// `generations.parquet` beside `sweep.yaml`, no `points/` folder), saying how to convert it.
 pub fn refuse_flat_layout(dir: &Path) -> anyhow::Result<()> {
     if points_dir(dir).is_dir() {
         return Ok(());
     }
-    let flat_parts = std::fs::read_dir(dir)
-        .map(|entries| {
-            entries.flatten().any(|e| {
-                e.file_name()
-                    .to_str()
-                    .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
-            })
-        })
-        .unwrap_or(false);
+    let flat_parts = holds_file_named(dir, |n| n.starts_with("part-") && n.ends_with(".parquet"));
     let d = dir.display();
     if flat_parts {
         bail!(

@@ -253,15 +253,9 @@ pub fn completeness(dir: &Path) -> anyhow::Result<Option<Completeness>> {
         next = k + 1;
     }
     gap(next, layout.parts, &mut missing);
-    let sharded = std::fs::read_dir(dir)
-        .map(|entries| {
-            entries.flatten().any(|e| {
-                e.file_name()
-                    .to_str()
-                    .is_some_and(|n| n.starts_with("summary-shard-") && n.ends_with(".json"))
-            })
-        })
-        .unwrap_or(false);
+    let sharded = super::layout::holds_file_named(dir, |n| {
+        n.starts_with("summary-shard-") && n.ends_with(".json")
+    });
     Ok(Some(Completeness {
         parts: layout.parts,
         points: layout.points,

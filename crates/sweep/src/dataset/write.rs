@@ -212,3 +212,43 @@ impl F64TableWriter {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A full filesystem and a file-size limit are told apart, whether the I/O error comes
+    /// as it is or as the text of a Parquet error that wraps it; on any machine (a full disk
+    /// needs a mount the test may not be allowed, a file-size limit none).
+    #[test]
+    fn a_full_filesystem_and_a_file_size_limit_are_named_for_what_they_are() {
+        let partial = Path::new("/data/out/timeseries.parquet.partial");
+        let enospc = std::io::Error::from_raw_os_error(28);
+        let efbig = std::io::Error::from_raw_os_error(27);
+        let full = table_failed(partial, anyhow::Error::new(enospc)).to_string();
+        assert!(
+            full.starts_with("cannot write /data/out/timeseries.parquet.partial (removed): ")
+                && full.contains("No space left on device")
+                && full.ends_with("; the filesystem is full: free some space on it and run again"),
+            "{full}"
+        );
+        let limit = table_failed(partial, anyhow::Error::new(efbig)).to_string();
+        assert!(
+            limit.contains("File too large") && limit.contains("ulimit -f"),
+            "{limit}"
+        );
+        let wrapped = anyhow::anyhow!("External: No space left on device (os error 28)")
+            .context("parquet writer");
+        assert_eq!(no_room(&wrapped), Some(NoRoom::Full));
+        assert_eq!(
+            no_room(&anyhow::anyhow!("External: File too large (os error 27)")),
+            Some(NoRoom::SizeLimit)
+        );
+        assert_eq!(no_room(&anyhow::anyhow!("permission denied")), None);
+        // a cause quoted by the error above it is said once
+        assert_eq!(
+            chain_words(&wrapped),
+            "parquet writer: External: No space left on device (os error 28)"
+        );
+    }
+}
