@@ -14,6 +14,8 @@ pub struct Terminal {
     plain: bool,
     total: u64,
     done: u64,
+    /// Of `done`, the points kept from an earlier run (not simulated, so not in the rate).
+    kept: u64,
     start: Instant,
     last: Instant,
 }
@@ -27,9 +29,38 @@ impl Terminal {
             plain: false,
             total: 0,
             done: 0,
+            kept: 0,
             start: Instant::now(),
             last: Instant::now(),
         }
+    }
+}
+
+impl Terminal {
+    /// The plain progress line: points done (kept ones included), the rate and the time left
+    /// from the points simulated.
+    fn print_line(&self) {
+        let t = self.start.elapsed().as_secs_f64();
+        let simulated = self.done - self.kept;
+        let rate = simulated as f64 / t.max(1e-9);
+        let eta = (self.total - self.done) as f64 / rate.max(1e-9);
+        let (kept, simulated_rate) = if self.kept > 0 {
+            (
+                format!(", {} kept from an earlier run", self.kept),
+                " simulated",
+            )
+        } else {
+            (String::new(), "")
+        };
+        eprintln!(
+            "{}/{} points ({:.1} %{kept}), {:.0} points/s{simulated_rate}, elapsed {:.0} s, ETA {:.0} s",
+            self.done,
+            self.total,
+            100.0 * self.done as f64 / self.total.max(1) as f64,
+            rate,
+            t,
+            eta
+        );
     }
 }
 
@@ -41,7 +72,7 @@ impl Progress for Terminal {
             let b = indicatif::ProgressBar::new(total);
             b.set_style(
                 indicatif::ProgressStyle::with_template(
-                    "{bar:40} {pos}/{len} points  {per_sec}  ETA {eta}",
+                    "{bar:40} {pos}/{len} points  {per_sec}  ETA {eta}  {msg}",
                 )
                 .expect("static template"),
             );
@@ -50,6 +81,7 @@ impl Progress for Terminal {
         self.plain = !quiet && !terminal;
         self.total = total;
         self.done = 0;
+        self.kept = 0;
         self.start = Instant::now();
         self.last = Instant::now();
     }
@@ -62,18 +94,19 @@ impl Progress for Terminal {
             && (self.last.elapsed() >= Duration::from_secs(10) || self.done == self.total)
         {
             self.last = Instant::now();
-            let t = self.start.elapsed().as_secs_f64();
-            let rate = self.done as f64 / t.max(1e-9);
-            let eta = (self.total - self.done) as f64 / rate.max(1e-9);
-            eprintln!(
-                "{}/{} points ({:.1} %), {:.0} points/s, elapsed {:.0} s, ETA {:.0} s",
-                self.done,
-                self.total,
-                100.0 * self.done as f64 / self.total.max(1) as f64,
-                rate,
-                t,
-                eta
-            );
+            self.print_line();
+        }
+    }
+
+    fn kept(&mut self, n: u64) {
+        self.done += n;
+        self.kept += n;
+        // the bar and its rate count the points this run simulates
+        if let Some(b) = &self.bar {
+            b.set_length(self.total - self.kept);
+            b.set_message(format!("({} kept from an earlier run)", self.kept));
+        } else if self.plain && self.done == self.total {
+            self.print_line();
         }
     }
 

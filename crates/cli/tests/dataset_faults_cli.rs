@@ -303,6 +303,12 @@ fn a_resumed_run_says_how_many_points_it_kept_and_rates_the_simulated_ones() {
     );
     assert!(err.contains(" points/s simulated"), "{err}");
     assert!(err.contains("2 parts written, 8 kept"), "{err}");
+    // the progress line too: the kept points are done, but not in the rate
+    assert!(
+        err.contains("100/100 points (100.0 %, 80 kept from an earlier run), ")
+            && err.contains(" points/s simulated, elapsed "),
+        "{err}"
+    );
     let s = read_json(&out.join("summary.json"));
     assert_eq!(s["points"], 100);
     assert_eq!(s["points_kept"], 80);

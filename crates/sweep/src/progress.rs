@@ -8,8 +8,14 @@
 pub trait Progress: Send {
     /// Work of `total` units begins (the points of a sweep).
     fn start(&mut self, _total: u64) {}
-    /// `n` more units are done (points simulated, or kept from an earlier run).
+    /// `n` more units are done (points simulated).
     fn advance(&mut self, _n: u64) {}
+    /// `n` units were found done by an earlier run (the points of a part `--resume` keeps):
+    /// done, but no measure of this run's speed. Counted as [`Progress::advance`] unless a
+    /// front end tells them apart.
+    fn kept(&mut self, n: u64) {
+        self.advance(n);
+    }
     /// The work is over.
     fn finish(&mut self) {}
     /// One line of progress, such as a generation of an optimisation.

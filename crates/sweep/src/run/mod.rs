@@ -472,7 +472,7 @@ fn run_in_folder(
                     all.merge(&counts);
                     summary.parts_kept += 1;
                     summary.points_kept += b - a;
-                    progress.advance(b - a);
+                    progress.kept(b - a);
                     continue;
                 }
                 Err(why) => progress.warning(&format!(
