@@ -15,7 +15,7 @@ use std::cell::Cell;
 use std::hint::black_box;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
-use crate::driveline::{initial_state, rhs, Derived, State, N_STATE};
+use crate::driveline::{initial_state, rhs, rhs_from, Derived, Phases, State, N_STATE};
 use crate::lanes::{atan_kernel, sin_cos_kernel, sin_kernel, F64x, Lanes, Pair, SimdWidth};
 use crate::measures::MeasureAccumulator;
 use crate::orders::{OrderAccumulator, OrderList, Rotation};
@@ -491,8 +491,14 @@ impl Real for Counted {
 /// over [`Counted`] in the code the batch kernels run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SetStepFlops {
-    /// One right-hand side [`rhs`] (for reference: the step holds four).
+    /// One right-hand side [`rhs`] on its own, its sines and cosines by the kernel (for
+    /// reference: a step holds one base and four stages instead).
     pub rhs: FlopCount,
+    /// The step's [`Phases`]: the sines and cosines at its start, by the kernel.
+    pub base: FlopCount,
+    /// One later stage's right-hand side ([`rhs_from`]), its sines and cosines turned from
+    /// the base.
+    pub stage: FlopCount,
     /// One RK4 step ([`rk4_step`]): four right-hand sides and their combination.
     pub rk4_step: FlopCount,
     /// The measure accumulation of one sample ([`MeasureAccumulator::add`], docs/model.md §10).
@@ -532,6 +538,14 @@ pub fn set_step_flops() -> SetStepFlops {
     };
     let sys = Driveline(&d);
     let (_, rhs_count) = count(|| rhs(&d, t, &y, &mut [Counted(0.0); N_STATE]));
+    let (mut phases, base) = count(|| Phases::of(&d, t, &y));
+    phases.at_base = false;
+    // a stage's state: the step's start moved by (h/2)·f, as RK4's second stage
+    let mut dy = [Counted(0.0); N_STATE];
+    rhs(&d, t, &y, &mut dy);
+    let y_half: State<Counted> = std::array::from_fn(|i| Counted(y[i].0 + 0.5 * dt * dy[i].0));
+    let t_half = Counted(0.5 * dt);
+    let (_, stage) = count(|| rhs_from(&d, &phases, t_half, &y_half, &mut [Counted(0.0); N_STATE]));
     let (aux, rk4_step_count) = count(|| rk4_step(&sys, t, Counted(dt), &mut y, &mut k1));
     let mut acc = MeasureAccumulator::<Counted>::new();
     let (_, measures) = count(|| acc.add(t, &y_n, &k1, &aux, d.omega, d.half_backlash));
@@ -540,6 +554,8 @@ pub fn set_step_flops() -> SetStepFlops {
     let (_, divergence_test) = count(|| state_is_sound(&d, &y, &k1));
     SetStepFlops {
         rhs: rhs_count,
+        base,
+        stage,
         rk4_step: rk4_step_count,
         measures,
         orders,
@@ -721,7 +737,8 @@ mod tests {
     /// The parts of a set-step cost what their formulas do: the measures' running sums, one
     /// DFT bin per order and signal by a rotating phasor, the step's stage states, the
     /// divergence test's value-by-value checks; the right-hand side holds its transcendental
-    /// functions (4 sin_cos, 1 sin, 3 atan); the whole is the sum of its parts.
+    /// functions (5 sin_cos, 3 atan), a later stage turns the five angles instead; the whole
+    /// is the sum of its parts.
     #[test]
     fn set_step_parts_are_their_formulas_work() {
         let f = set_step_flops();
@@ -743,8 +760,9 @@ mod tests {
         assert_eq!(f.divergence_test.other, 8 + 2 * N_STATE as u64);
         // the combination of the four stages: y + (h/2)·k twice and y + h·k once (2 flops a
         // value each), the two doubled stages added (2 each), y + (h/6)·(Σ) (3): 13 a value,
-        // and a few operations on the time and the step
-        let combination = f.rk4_step.flops() - 4 * f.rhs.flops();
+        // and a few operations on the time and the step; the first stage is the plain
+        // right-hand side (its base's values as they are), the other three turn theirs
+        let combination = f.rk4_step.flops() - f.rhs.flops() - 3 * f.stage.flops();
         let per_value = 13 * N_STATE as u64;
         assert!(
             (per_value..=per_value + 8).contains(&combination),
@@ -757,6 +775,27 @@ mod tests {
             f.rhs.flops() > 5 * sin_cos.flops() + 3 * atan.flops(),
             "{}",
             f.rhs
+        );
+        // the base is the five angles (θ + φ thrice, N1·θP, n_e·Ω·t + φ_f: 6 flops) and their
+        // kernels; a stage turns the five angles instead of reading the base's values (the
+        // series of sin δ and cos δ − 1, and the turn itself)
+        assert_eq!(f.base.flops(), 6 + 5 * sin_cos.flops(), "{}", f.base);
+        let d = Derived::pack(&[Derived::new(&Params::default())], |v| {
+            Counted(v.next().unwrap_or(0.0))
+        });
+        let y = initial_state(&Derived::new(&Params::default())).map(Counted);
+        let mut phases = Phases::of(&d, Counted(0.0), &y);
+        phases.at_base = false;
+        let (_, turn) = count(|| phases.at(0, Counted(phases.angle[0].0 + 1e-3)));
+        // δ (−), δ² (×), sin δ (4 fma, ×), cos δ − 1 (3 fma, ×), the turn (2 fma, 2 ×, 2 +)
+        assert_eq!(turn.flops(), 26, "{turn}");
+        assert_eq!(
+            f.stage.flops(),
+            f.rhs.flops() - f.base.flops() + 5 * turn.flops(),
+            "{} {} {}",
+            f.stage,
+            f.rhs,
+            f.base
         );
         let total = f.total();
         assert_eq!(

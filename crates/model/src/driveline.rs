@@ -173,6 +173,12 @@ derived! {
         cos_a1,
         /// Joint 1: sin α1.
         sin_a1,
+        /// Joint 1: cos² α1 (of [`JointShape`]).
+        cos_a1_sq,
+        /// Joint 1: 1 − cos α1.
+        one_minus_cos_a1,
+        /// Joint 1: −2·cos α1·(1 − cos² α1), g'' = this·s·k/Q².
+        curvature_a1,
         /// Joint 1: phase φ1 \[rad\].
         phi1,
         /// Joint 1: cos φ1.
@@ -185,6 +191,12 @@ derived! {
         sin_a2,
         /// Joint 2: tan α2.
         tan_a2,
+        /// Joint 2: cos² α2 (of [`JointShape`]).
+        cos_a2_sq,
+        /// Joint 2: 1 − cos α2.
+        one_minus_cos_a2,
+        /// Joint 2: −2·cos α2·(1 − cos² α2), g'' = this·s·k/Q².
+        curvature_a2,
         /// Joint 2: phase φ2 \[rad\].
         phi2,
         /// Joint 2: cos φ2.
@@ -195,6 +207,12 @@ derived! {
         cos_a3,
         /// Joint 3: tan α3.
         tan_a3,
+        /// Joint 3: cos² α3 (of [`JointShape`]).
+        cos_a3_sq,
+        /// Joint 3: 1 − cos α3.
+        one_minus_cos_a3,
+        /// Joint 3: −2·cos α3·(1 − cos² α3), g'' = this·s·k/Q².
+        curvature_a3,
         /// Joint 3: phase φ3 \[rad\].
         phi3,
         /// Joint 3: cos φ3.
@@ -537,6 +555,7 @@ impl Derived<f64> {
             p.joint3_phase_deg.to_radians(),
         );
         let h = MeshHarmonics::new(p);
+        let [s1, s2, s3] = [a1, a2, a3].map(|a| JointShape::of(a.cos()));
         Derived {
             j_fw: p.flywheel_inertia_kgm2,
             j1: p.j1_kgm2,
@@ -559,17 +578,26 @@ impl Derived<f64> {
             c4,
             c5,
             cos_a1: a1.cos(),
+            cos_a1_sq: s1.cos_sq,
+            one_minus_cos_a1: s1.one_minus_cos,
+            curvature_a1: s1.curvature,
             sin_a1: a1.sin(),
             phi1,
             cos_phi1: phi1.cos(),
             sin_phi1: phi1.sin(),
             cos_a2: a2.cos(),
+            cos_a2_sq: s2.cos_sq,
+            one_minus_cos_a2: s2.one_minus_cos,
+            curvature_a2: s2.curvature,
             sin_a2: a2.sin(),
             tan_a2: a2.tan(),
             phi2,
             cos_phi2: phi2.cos(),
             sin_phi2: phi2.sin(),
             cos_a3: a3.cos(),
+            cos_a3_sq: s3.cos_sq,
+            one_minus_cos_a3: s3.one_minus_cos,
+            curvature_a3: s3.curvature,
             tan_a3: a3.tan(),
             phi3,
             cos_phi3: phi3.cos(),
@@ -650,26 +678,68 @@ pub struct CardanJoint<T> {
     pub sin_out: T,
 }
 
+/// The constants of a joint's bend that its evaluation uses, of c = cos α: computed once per
+/// set rather than in every right-hand side (the same values, bit for bit).
+#[derive(Debug, Clone, Copy)]
+pub struct JointShape<T> {
+    /// c = cos α.
+    pub cos: T,
+    /// c².
+    pub cos_sq: T,
+    /// 1 − c.
+    pub one_minus_cos: T,
+    /// −2c·(1 − c²), rounded as (−2·c)·(1 − c·c).
+    pub curvature: T,
+}
+
+impl<T: Real> JointShape<T> {
+    /// The shape of a joint of bend cosine `c` = cos α.
+    #[inline(always)]
+    pub fn of(c: T) -> Self {
+        let one = T::splat(1.0);
+        Self {
+            cos: c,
+            cos_sq: c * c,
+            one_minus_cos: one - c,
+            curvature: T::splat(-2.0) * c * (one - c * c),
+        }
+    }
+}
+
 impl<T: Real> CardanJoint<T> {
-    /// Evaluates a joint of bend cosine `c = cos α` and phase `phi` at input angle `theta`.
-    ///
-    /// g = θ + atan((1 − c)·s·k / (c·k² + s²)), s = sin(θ+φ), k = cos(θ+φ): continuous over any
-    /// number of turns. With Q = c²k² + s² = c·(A − B·cos 2(θ+φ)), g' = c/Q and
-    /// g'' = −2c(1 − c²)·s·k/Q², the forms of docs/model.md §2 rearranged exactly.
+    /// Evaluates a joint of bend cosine `c = cos α` and phase `phi` at input angle `theta`
+    /// ([`CardanJoint::eval_shaped`] of [`JointShape::of`] `c`).
     #[inline(always)]
     pub fn eval(theta: T, c: T, phi: T, want_output_angle: bool) -> Self {
-        let (s, k) = (theta + phi).sin_cos();
+        let yoke = (theta + phi).sin_cos();
+        Self::eval_shaped(theta, &JointShape::of(c), yoke, want_output_angle)
+    }
+
+    /// Evaluates a joint of bend `shape` at input angle `theta`, its input yoke at
+    /// `(s, k)` = (sin(θ+φ), cos(θ+φ)), φ the joint's phase.
+    ///
+    /// g = θ + atan((1 − c)·s·k / (c·k² + s²)): continuous over any number of turns. With
+    /// Q = c²k² + s² = c·(A − B·cos 2(θ+φ)), g' = c/Q and g'' = −2c(1 − c²)·s·k/Q², the forms
+    /// of docs/model.md §2 rearranged exactly.
+    #[inline(always)]
+    pub fn eval_shaped(
+        theta: T,
+        shape: &JointShape<T>,
+        (s, k): (T, T),
+        want_output_angle: bool,
+    ) -> Self {
+        let c = shape.cos;
         let one = T::splat(1.0);
         let sk = s * k;
         let ss = s * s;
         let kk = k * k;
         // |(1 − c)·s·k / (c·k² + s²)| ≤ (1 − c)/(2√c), at most 0.0721 for α < 30°: the
         // short series of `atan_small_kernel` is exact to rounding there
-        let g = theta + atan_small_kernel((one - c) * sk / c.mul_add(kk, ss));
-        let q = (c * c).mul_add(kk, ss);
+        let g = theta + atan_small_kernel(shape.one_minus_cos * sk / c.mul_add(kk, ss));
+        let q = shape.cos_sq.mul_add(kk, ss);
         let inv_q = one / q;
         let g1 = c * inv_q;
-        let g2 = T::splat(-2.0) * c * (one - c * c) * sk * inv_q * inv_q;
+        let g2 = shape.curvature * sk * inv_q * inv_q;
         let (cos_out, sin_out) = if want_output_angle {
             let r = inv_q.sqrt();
             (c * k * r, s * r)
@@ -685,6 +755,33 @@ impl<T: Real> CardanJoint<T> {
             cos_out,
             sin_out,
         }
+    }
+}
+
+impl<T: Real> Derived<T> {
+    /// The bends of joints 1, 2 and 3 as the right-hand side uses them.
+    #[inline(always)]
+    pub fn joint_shapes(&self) -> [JointShape<T>; 3] {
+        [
+            JointShape {
+                cos: self.cos_a1,
+                cos_sq: self.cos_a1_sq,
+                one_minus_cos: self.one_minus_cos_a1,
+                curvature: self.curvature_a1,
+            },
+            JointShape {
+                cos: self.cos_a2,
+                cos_sq: self.cos_a2_sq,
+                one_minus_cos: self.one_minus_cos_a2,
+                curvature: self.curvature_a2,
+            },
+            JointShape {
+                cos: self.cos_a3,
+                cos_sq: self.cos_a3_sq,
+                one_minus_cos: self.one_minus_cos_a3,
+                curvature: self.curvature_a3,
+            },
+        ]
     }
 }
 
@@ -728,17 +825,133 @@ fn spring_damper<T: Real>(force: T, c: T, k: T, x: T, v: T) -> T {
     (-k).mul_add(x, (-c).mul_add(v, force))
 }
 
+/// The angles whose sines and cosines the right-hand side takes (docs/model.md §7f): the
+/// three joints' input yokes θ1 + φ1, θ3 + φ2, θ5 + φ3, the mesh phase ψ = N1·θP, and the
+/// motor ripple's phase n_e·Ω·t + φ_f \[rad\], at time `t` \[s\] and state `y`.
+#[inline(always)]
+fn phase_angles<T: Real>(d: &Derived<T>, t: T, y: &State<T>) -> [T; N_PHASES] {
+    use idx::*;
+    [
+        y[THETA1] + d.phi1,
+        y[THETA3] + d.phi2,
+        y[THETA5] + d.phi3,
+        d.n1 * y[THETA_P],
+        d.fluct_omega.mul_add(t, d.fluct_phase),
+    ]
+}
+
+/// Angles in [`Phases`].
+pub const N_PHASES: usize = 5;
+
+/// Largest turn |δ| \[rad\] by which [`Phases::at`] rotates a base angle's sine and cosine:
+/// the omitted terms of its series are below 3e-19 there. A larger turn takes the sine and
+/// cosine kernel itself.
+pub const MAX_TURN_RAD: f64 = 0.0625;
+
+/// The sines and cosines of [`phase_angles`] at the start of an RK4 step, from which each
+/// stage's are turned (docs/model.md §7f): the stages' angles lie within a few 1e-2 rad of the
+/// step's, and a turn by δ costs a short series where the kernel costs a reduction and two
+/// polynomials.
+#[derive(Debug, Clone, Copy)]
+pub struct Phases<T> {
+    /// The base angles \[rad\].
+    pub angle: [T; N_PHASES],
+    /// Their sines.
+    pub sin: [T; N_PHASES],
+    /// Their cosines.
+    pub cos: [T; N_PHASES],
+    /// Whether evaluations are at the base's own (t, y): [`Phases::at`] then gives the base's
+    /// values as they are ([`Phases::of`] sets it; [`OdeSystem::past_start`] clears it).
+    ///
+    /// [`OdeSystem::past_start`]: crate::rk4::OdeSystem::past_start
+    pub at_base: bool,
+}
+
+impl<T: Real> Phases<T> {
+    /// The phases at time `t` \[s\] and state `y`, by the sine and cosine kernel.
+    #[inline(always)]
+    pub fn of(d: &Derived<T>, t: T, y: &State<T>) -> Self {
+        let angle = phase_angles(d, t, y);
+        let mut sin = angle;
+        let mut cos = angle;
+        for i in 0..N_PHASES {
+            (sin[i], cos[i]) = angle[i].sin_cos();
+        }
+        Self {
+            angle,
+            sin,
+            cos,
+            at_base: true,
+        }
+    }
+
+    /// (sin x, cos x) of the angle `x` of slot `i`, turned from the base by δ = x − base:
+    /// sin x = s + (c·sin δ + s·(cos δ − 1)), cos x = c + (c·(cos δ − 1) − s·sin δ), the
+    /// series of sin δ to δ⁹ and of cos δ − 1 to δ⁸. δ is exact (Sterbenz: x and the base are
+    /// within a factor 2 of each other), and δ = 0 gives the base's values bit for bit. A lane
+    /// whose |δ| exceeds [`MAX_TURN_RAD`] (or is not finite) takes the kernel instead.
+    #[inline(always)]
+    pub fn at(&self, i: usize, x: T) -> (T, T) {
+        let (s, c) = (self.sin[i], self.cos[i]);
+        if self.at_base {
+            // the evaluation at the base's own point (an RK4 step's first stage)
+            return (s, c);
+        }
+        let delta = x - self.angle[i];
+        let z = delta * delta;
+        let sin_d = delta
+            * z.mul_add(
+                z.mul_add(
+                    z.mul_add(T::splat(1.0 / 362_880.0), T::splat(-1.0 / 5_040.0)),
+                    T::splat(1.0 / 120.0),
+                ),
+                T::splat(-1.0 / 6.0),
+            )
+            .mul_add(z, T::splat(1.0));
+        let cos_d_m1 = z * z
+            .mul_add(
+                z.mul_add(T::splat(1.0 / 40_320.0), T::splat(-1.0 / 720.0)),
+                T::splat(1.0 / 24.0),
+            )
+            .mul_add(z, T::splat(-0.5));
+        let sin_x = s + c.mul_add(sin_d, s * cos_d_m1);
+        let cos_x = c + c.mul_add(cos_d_m1, -(s * sin_d));
+        let near = delta.abs().le(T::splat(MAX_TURN_RAD));
+        if T::mask_all(near) {
+            (sin_x, cos_x)
+        } else {
+            let (sin_k, cos_k) = x.sin_cos();
+            (T::select(near, sin_x, sin_k), T::select(near, cos_x, cos_k))
+        }
+    }
+}
+
 /// The right-hand side dy/dt = f(t, y) of docs/model.md §4–6 at time `t` \[s\].
 #[inline(always)]
 pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Aux<T> {
+    rhs_from(d, &Phases::of(d, t, y), t, y, dy)
+}
+
+/// [`rhs`] with the sines and cosines turned from `base` ([`Phases::at`]): an RK4 stage from
+/// its step's [`Phases`]. With `base` of (t, y) itself, this is [`rhs`] bit for bit.
+#[inline(always)]
+pub fn rhs_from<T: Real>(
+    d: &Derived<T>,
+    base: &Phases<T>,
+    t: T,
+    y: &State<T>,
+    dy: &mut State<T>,
+) -> Aux<T> {
     use idx::*;
     let zero = T::splat(0.0);
     let one = T::splat(1.0);
+    let angle = phase_angles(d, t, y);
 
     // Cardan joints.
-    let j1 = CardanJoint::eval(y[THETA1], d.cos_a1, d.phi1, true);
-    let j2 = CardanJoint::eval(y[THETA3], d.cos_a2, d.phi2, true);
-    let j3 = CardanJoint::eval(y[THETA5], d.cos_a3, d.phi3, false);
+    let [s1, s2, s3] = d.joint_shapes();
+    let j1 = CardanJoint::eval_shaped(y[THETA1], &s1, base.at(0, angle[0]), true);
+    let j2 = CardanJoint::eval_shaped(y[THETA3], &s2, base.at(1, angle[1]), true);
+    let j3 = CardanJoint::eval_shaped(y[THETA5], &s3, base.at(2, angle[2]), false);
     let (w1, w3, w5, wp) = (
         y[THETA1 + N_DOF],
         y[THETA3 + N_DOF],
@@ -759,17 +972,15 @@ pub fn rhs<T: Real>(d: &Derived<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Au
 
     // Motor (§4): T0 + Ki·η + Kp·(Ω − θ1') + Ta·sin(n_e·Ω·t + φ_f).
     let governor = d.kp.mul_add(d.omega - w1, d.ki.mul_add(y[ETA], d.t0));
-    let ripple = d.fluct_omega.mul_add(t, d.fluct_phase).sin();
-    let torque_m = d.ta.mul_add(ripple, governor);
+    let torque_m = d.ta.mul_add(base.at(4, angle[4]).0, governor);
 
     // Hypoid mesh (§5).
-    let psi = d.n1 * y[THETA_P];
     let mut km = one;
     let mut te = zero;
     let mut dte = zero;
     let n_harm = d.n_ripple.max(d.n_te);
     if n_harm > 0 {
-        let (s1, c1) = psi.sin_cos();
+        let (s1, c1) = base.at(3, angle[3]);
         let (mut sn, mut cn) = (s1, c1);
         for i in 0..n_harm {
             if i > 0 {
@@ -1000,6 +1211,90 @@ pub fn mechanical_energy(p: &Params, y: &State<f64>) -> f64 {
 mod tests {
     use super::*;
     use std::f64::consts::PI;
+
+    /// Phases whose five slots all have the base angle `x0`, by the kernel.
+    fn phases_at(x0: f64) -> Phases<f64> {
+        let (s, c) = Real::sin_cos(x0);
+        Phases {
+            angle: [x0; N_PHASES],
+            sin: [s; N_PHASES],
+            cos: [c; N_PHASES],
+            at_base: false,
+        }
+    }
+
+    /// A stage's sine and cosine turned from its step's base (docs/model.md §7f) agree with
+    /// libm's of the same angle over base angles to 1e6 rad and every turn up to
+    /// `MAX_TURN_RAD`, as closely as the kernel itself does: within 2⁻⁵²·max(|v|, 1/2) of
+    /// libm's value v (measured: 1.0 of that unit for both).
+    #[test]
+    fn turned_phases_agree_with_libm() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut worst_turned, mut worst_kernel) = (0.0f64, 0.0f64);
+        for n in 0..300_000 {
+            let x0 = (2.0 * uniform() - 1.0) * [10.0, 1e3, 1e6][n % 3];
+            let x = x0 + (2.0 * uniform() - 1.0) * MAX_TURN_RAD;
+            let base = phases_at(x0);
+            let (s, c) = base.at(n % N_PHASES, x);
+            let (ks, kc) = Real::sin_cos(x);
+            let err = |a: f64, b: f64| (a - b).abs() / (f64::EPSILON * b.abs().max(0.5));
+            worst_turned = worst_turned.max(err(s, x.sin())).max(err(c, x.cos()));
+            worst_kernel = worst_kernel.max(err(ks, x.sin())).max(err(kc, x.cos()));
+        }
+        assert!(
+            worst_turned <= 1.0,
+            "{worst_turned} (kernel {worst_kernel})"
+        );
+        assert!(worst_kernel <= 1.0, "{worst_kernel}");
+    }
+
+    /// A turn of zero gives the base's values bit for bit; a turn past `MAX_TURN_RAD` (or an
+    /// angle that is not finite) is the kernel's own answer, lane by lane.
+    #[test]
+    fn turns_of_zero_and_past_the_limit_are_exact() {
+        for x0 in [-1234.5678, -1.0, 0.3, 2.0, 987_654.321] {
+            let base = phases_at(x0);
+            let (s, c) = Real::sin_cos(x0);
+            let turned = base.at(0, x0);
+            assert_eq!(turned.0.to_bits(), s.to_bits(), "{x0}");
+            assert_eq!(turned.1.to_bits(), c.to_bits(), "{x0}");
+            for x in [x0 + 1.01 * MAX_TURN_RAD, x0 - 0.5, x0 + 3.0] {
+                let (ts, tc) = base.at(2, x);
+                let (ks, kc) = Real::sin_cos(x);
+                assert_eq!(
+                    (ts.to_bits(), tc.to_bits()),
+                    (ks.to_bits(), kc.to_bits()),
+                    "{x}"
+                );
+            }
+            let (ns, nc) = base.at(1, f64::NAN);
+            assert!(ns.is_nan() && nc.is_nan());
+        }
+        // lanes: one lane past the limit takes the kernel, its neighbours stay turned
+        let x0 = [0.1, 10.0, 100.0, 1000.0];
+        let base = Phases::<crate::lanes::F64x<4>> {
+            angle: [crate::lanes::F64x::from_fn(|l| x0[l]); N_PHASES],
+            sin: [crate::lanes::F64x::from_fn(|l| Real::sin_cos(x0[l]).0); N_PHASES],
+            cos: [crate::lanes::F64x::from_fn(|l| Real::sin_cos(x0[l]).1); N_PHASES],
+            at_base: false,
+        };
+        let x = [0.1 + 0.01, 10.0 + 0.5, 100.0 - 0.02, 1000.0];
+        let (s, c) = base.at(3, crate::lanes::F64x::from_fn(|l| x[l]));
+        for l in 0..4 {
+            let alone = phases_at(x0[l]).at(3, x[l]);
+            assert_eq!(
+                (s.lane(l).to_bits(), c.lane(l).to_bits()),
+                (alone.0.to_bits(), alone.1.to_bits()),
+                "lane {l}"
+            );
+        }
+    }
 
     fn joint(theta: f64, alpha_deg: f64, phi: f64) -> CardanJoint<f64> {
         CardanJoint::eval(theta, alpha_deg.to_radians().cos(), phi, true)

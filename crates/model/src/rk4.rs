@@ -6,19 +6,38 @@
 //! [`rhs`] as such a system; the scalar run ([`crate::integrate`]) and the batch
 //! ([`crate::batch`]) both step them with [`rk4_step`].
 
-use crate::driveline::{rhs, Aux, Derived, State, N_STATE};
+use crate::driveline::{rhs, rhs_from, Aux, Derived, Phases, State, N_STATE};
 use crate::params::MAX_ANGLE_RAD;
 use crate::real::Real;
 
 /// A first-order system dy/dt = f(t, y) of `N` values, evaluated over the number type `T`.
 ///
-/// Implementations mark [`OdeSystem::eval`] `#[inline(always)]`, so that a SIMD kernel compiled
+/// What a step's stages can share is computed once per step from the step's start
+/// ([`OdeSystem::Base`]: the driveline's [`Phases`], whose sines and cosines each stage turns
+/// by its small increment instead of computing them afresh).
+///
+/// Implementations mark their methods `#[inline(always)]`, so that a SIMD kernel compiled
 /// with wider target features inlines the whole step (a closure would not inherit them).
 pub trait OdeSystem<T: Real, const N: usize> {
     /// What an evaluation returns besides the derivative.
     type Aux;
-    /// Writes f(t, y) into `dy`.
-    fn eval(&self, t: T, y: &[T; N], dy: &mut [T; N]) -> Self::Aux;
+    /// What the evaluations of one step share, of its start.
+    type Base: Copy;
+    /// The [`OdeSystem::Base`] of a step starting at time `t` \[s\] in state `y`.
+    fn base(&self, t: T, y: &[T; N]) -> Self::Base;
+    /// Writes f(t, y) into `dy`, from the `base` of the step (t, y) lies in.
+    fn eval_from(&self, base: &Self::Base, t: T, y: &[T; N], dy: &mut [T; N]) -> Self::Aux;
+    /// Called after a step's first stage, which is evaluated at the base's own point: the later
+    /// stages are not (the driveline's [`Phases`] then turn their angles from it).
+    #[inline(always)]
+    fn past_start(&self, _base: &mut Self::Base) {}
+    /// Writes f(t, y) into `dy`: [`OdeSystem::eval_from`] of its own base, which is the first
+    /// stage of a step from (t, y) bit for bit.
+    #[inline(always)]
+    fn eval(&self, t: T, y: &[T; N], dy: &mut [T; N]) -> Self::Aux {
+        let base = self.base(t, y);
+        self.eval_from(&base, t, y, dy)
+    }
 }
 
 /// The driveline of [`rhs`] as an [`OdeSystem`].
@@ -27,9 +46,18 @@ pub struct Driveline<'a, T>(pub &'a Derived<T>);
 
 impl<T: Real> OdeSystem<T, N_STATE> for Driveline<'_, T> {
     type Aux = Aux<T>;
+    type Base = Phases<T>;
     #[inline(always)]
-    fn eval(&self, t: T, y: &State<T>, dy: &mut State<T>) -> Aux<T> {
-        rhs(self.0, t, y, dy)
+    fn base(&self, t: T, y: &State<T>) -> Phases<T> {
+        Phases::of(self.0, t, y)
+    }
+    #[inline(always)]
+    fn eval_from(&self, base: &Phases<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Aux<T> {
+        rhs_from(self.0, base, t, y, dy)
+    }
+    #[inline(always)]
+    fn past_start(&self, base: &mut Phases<T>) {
+        base.at_base = false;
     }
 }
 
@@ -166,8 +194,13 @@ impl GovernorLag {
 
 impl OdeSystem<f64, N_STATE> for Ramped<'_> {
     type Aux = Aux<f64>;
+    /// Nothing shared: the ramp moves Ω and the ripple's phase within the step, so every
+    /// evaluation is the plain [`rhs`] at its own time.
+    type Base = ();
     #[inline(always)]
-    fn eval(&self, t: f64, y: &State<f64>, dy: &mut State<f64>) -> Aux<f64> {
+    fn base(&self, _: f64, _: &State<f64>) {}
+    #[inline(always)]
+    fn eval_from(&self, _: &(), t: f64, y: &State<f64>, dy: &mut State<f64>) -> Aux<f64> {
         let mut d = *self.d;
         d.omega = self.omega(t);
         // fluct_omega·t + fluct_phase = n_e·θ_ref(t) + φ_f
@@ -199,6 +232,7 @@ pub fn rk4_step<T: Real, const N: usize, S: OdeSystem<T, N>>(
     let mut acc = [T::splat(0.0); N];
     let mut k = [T::splat(0.0); N];
     let mut first = None;
+    let mut base = sys.base(t, y);
     for stage in 0..4 {
         let (at, from) = match stage {
             0 => (t, &*y),
@@ -207,7 +241,10 @@ pub fn rk4_step<T: Real, const N: usize, S: OdeSystem<T, N>>(
         };
         // the first stage writes into `k1` itself (no copy of it afterwards)
         let out = if stage == 0 { &mut *k1 } else { &mut k };
-        let aux = sys.eval(at, from, out);
+        let aux = sys.eval_from(&base, at, from, out);
+        if stage == 0 {
+            sys.past_start(&mut base);
+        }
         match stage {
             0 => {
                 for i in 0..N {

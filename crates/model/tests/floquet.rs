@@ -1192,8 +1192,12 @@ fn unstable_orbits_have_a_multiplier_outside_the_unit_circle() {
             lead.0, lead.1
         );
         assert!(e <= 1e-6, "{name}: {:?}", match_sets(&central, &tangent)[0]);
+        // The central differences' own error is rounding noise over h here: with the stages'
+        // turned sines and cosines (docs/model.md §7f) their leading multiplier moved by
+        // 2.6e-9–1.8e-8 from the tangent's as the differences' step went from 2 to 0.5 times
+        // `typical` (6e-8 at 0.25), and by 3e-9 with every sine from the kernel.
         assert!(
-            e_lead <= 1e-8,
+            e_lead <= 3e-8,
             "{name}: {:?} vs {lead:?}",
             leading(&central)
         );
