@@ -8,22 +8,22 @@
 //! scalar reference runs ([`rhs`](crate::rhs), [`rk4_step`], [`MeasureAccumulator`]), instantiated for
 //! the crate-private lane type `F64x`, and so are the divergence test
 //! ([`state_is_sound`]) and the status rule
-//! ([`classify`]). A lane whose state stops being sound is frozen
-//! and reported [`Status::Diverged`]; its neighbours are untouched.
+//! ([`classify`]). A lane whose state stops being sound is reported [`Status::Diverged`]
+//! (its state is cleared and never read again); its neighbours are untouched.
 //!
 //! Every lane computes exactly what it would compute alone, so results are bitwise the same
 //! whatever the thread count, the chunk size or a set's position in its group.
 
 use rayon::prelude::*;
 
-use crate::driveline::{initial_state, pack_sets, Derived, State, N_STATE};
+use crate::driveline::{initial_state, pack_sets, Derived, Phases, State, N_STATE};
 use crate::error::ModelError;
 use crate::lanes::{F64x, Lanes, Pair, SimdWidth};
 use crate::measures::{classify, MeasureAccumulator, Measures, Status};
 use crate::orders::{OrderAccumulator, OrderAmplitudes, OrderList, Rotation, MAX_ORDERS};
 use crate::params::{Params, Simulation};
 use crate::real::Real;
-use crate::rk4::{rk4_step, state_is_sound, Driveline, OdeSystem};
+use crate::rk4::{rk4_first_stage, rk4_later_stages, state_is_sound, Driveline, OdeSystem};
 use crate::steady::{Next, Period, RunInfo, SteadyOptions, SteadySolver};
 
 /// The outcome of one parameter set in a batch.
@@ -394,28 +394,37 @@ fn integrate<T: Real>(
     let mut oacc = OrderAccumulator::<T>::new();
     let mut alive = T::splat(0.0).is_finite();
     let sys = Driveline(d);
+    let mut base = sys.base(T::splat(0.0), y);
     for n in 0..total {
         let t = T::splat(n as f64 * setting.dt_s);
-        let y_n = *y;
-        let aux = if n + 1 < total {
-            rk4_step(&sys, t, dt, y, &mut k1)
-        } else {
-            sys.eval(t, y, &mut k1)
-        };
+        // the first stage samples the step's start, y(t) and f(t, y), before the later ones
+        // move y on; the last sample needs f(t, y) only
+        let aux = rk4_first_stage(&sys, t, y, &mut k1, &mut base);
         if n >= setting.settle_steps {
-            acc.add(t, &y_n, &k1, &aux, d.omega, d.half_backlash);
-            oacc.add(rot, t, &y_n, &k1, &aux, d.omega);
+            acc.add(t, y, &k1, &aux, d.omega, d.half_backlash);
+            oacc.add(rot, t, y, &k1, &aux, d.omega);
+        }
+        if n + 1 < total {
+            rk4_later_stages(&sys, &base, t, dt, y, &k1);
         }
         // The divergence test of the scalar path, value by value.
         let finite = state_is_sound(d, y, &k1);
         if !T::mask_all(T::mask_and(alive, finite)) {
             alive = T::mask_and(alive, finite);
-            for i in 0..N_STATE {
-                y[i] = T::select(alive, y[i], y_n[i]);
-            }
+            clear_dead_lanes(alive, y);
         }
     }
     (acc, oacc, alive)
+}
+
+/// Sets the state of every lane outside `alive` to zero: a diverged lane's values are never
+/// read again, and a finite state keeps its later steps on the fast path (a lane of
+/// non-finite angles would send its group's sines and cosines to the kernel at every stage).
+#[inline(always)]
+fn clear_dead_lanes<T: Real>(alive: T::Mask, y: &mut State<T>) {
+    for v in y.iter_mut() {
+        *v = T::select(alive, *v, T::splat(0.0));
+    }
 }
 
 /// One chunk of already-derived sets of the periodic mode: their periods and, where given,
@@ -595,6 +604,8 @@ struct Group<V: Lanes> {
     acc: MeasureAccumulator<V>,
     oacc: OrderAccumulator<V>,
     k1: State<V>,
+    /// The current step's sines and cosines ([`Phases`]), refilled in place every step.
+    base: Phases<V>,
 }
 
 impl<V: Lanes> Group<V> {
@@ -606,20 +617,25 @@ impl<V: Lanes> Group<V> {
         let sys = Driveline(&self.d);
         for _ in 0..run {
             let t = self.kf * self.dt;
-            let y_n = self.y;
-            let aux = rk4_step(&sys, t, self.dt, &mut self.y, &mut self.k1);
-            self.acc
-                .add(t, &y_n, &self.k1, &aux, self.d.omega, self.d.half_backlash);
+            // the step's start is sampled between its first stage and the later ones
+            let aux = rk4_first_stage(&sys, t, &self.y, &mut self.k1, &mut self.base);
+            self.acc.add(
+                t,
+                &self.y,
+                &self.k1,
+                &aux,
+                self.d.omega,
+                self.d.half_backlash,
+            );
             self.oacc
-                .add(&self.rot, t, &y_n, &self.k1, &aux, self.d.omega);
+                .add(&self.rot, t, &self.y, &self.k1, &aux, self.d.omega);
+            rk4_later_stages(&sys, &self.base, t, self.dt, &mut self.y, &self.k1);
             self.kf += V::splat(1.0);
             let finite = state_is_sound(&self.d, &self.y, &self.k1);
             if !V::mask_all(finite) {
+                // a diverged lane is reported below; its values are not read again
                 finite_all = V::mask_and(finite_all, finite);
-                // a diverged lane stops where it is; it is reported below
-                for i in 0..N_STATE {
-                    self.y[i] = V::select(finite, self.y[i], y_n[i]);
-                }
+                clear_dead_lanes(finite_all, &mut self.y);
             }
         }
         finite_all
@@ -751,6 +767,7 @@ fn periodic_queue<V: Lanes>(
 ) {
     let sets = chunk.sets;
     let (d, y) = pack_group::<V>(&sets[..sets.len().min(V::LANES)]);
+    let base = Phases::of(&d, V::splat(0.0), &y);
     let mut g = Group {
         d,
         y,
@@ -764,6 +781,7 @@ fn periodic_queue<V: Lanes>(
         acc: MeasureAccumulator::<V>::new(),
         oacc: OrderAccumulator::<V>::new(),
         k1: [V::splat(0.0); N_STATE],
+        base,
     };
     let mut queue = Queue {
         sets,

@@ -871,18 +871,25 @@ impl<T: Real> Phases<T> {
     /// The phases at time `t` \[s\] and state `y`, by the sine and cosine kernel.
     #[inline(always)]
     pub fn of(d: &Derived<T>, t: T, y: &State<T>) -> Self {
-        let angle = phase_angles(d, t, y);
-        let mut sin = angle;
-        let mut cos = angle;
-        for i in 0..N_PHASES {
-            (sin[i], cos[i]) = angle[i].sin_cos();
-        }
-        Self {
-            angle,
-            sin,
-            cos,
+        let zero = [T::splat(0.0); N_PHASES];
+        let mut phases = Self {
+            angle: zero,
+            sin: zero,
+            cos: zero,
             at_base: true,
+        };
+        phases.fill(d, t, y);
+        phases
+    }
+
+    /// Refills these phases in place as [`Phases::of`] `(d, t, y)`.
+    #[inline(always)]
+    pub fn fill(&mut self, d: &Derived<T>, t: T, y: &State<T>) {
+        self.angle = phase_angles(d, t, y);
+        for i in 0..N_PHASES {
+            (self.sin[i], self.cos[i]) = self.angle[i].sin_cos();
         }
+        self.at_base = true;
     }
 
     /// (sin x, cos x) of the angle `x` of slot `i`, turned from the base by δ = x − base:

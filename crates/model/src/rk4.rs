@@ -25,6 +25,12 @@ pub trait OdeSystem<T: Real, const N: usize> {
     type Base: Copy;
     /// The [`OdeSystem::Base`] of a step starting at time `t` \[s\] in state `y`.
     fn base(&self, t: T, y: &[T; N]) -> Self::Base;
+    /// [`OdeSystem::base`] written into `base` in place (a kernel keeps one base and refills
+    /// it every step, rather than moving a new one into place).
+    #[inline(always)]
+    fn rebase(&self, t: T, y: &[T; N], base: &mut Self::Base) {
+        *base = self.base(t, y);
+    }
     /// Writes f(t, y) into `dy`, from the `base` of the step (t, y) lies in.
     fn eval_from(&self, base: &Self::Base, t: T, y: &[T; N], dy: &mut [T; N]) -> Self::Aux;
     /// Called after a step's first stage, which is evaluated at the base's own point: the later
@@ -50,6 +56,10 @@ impl<T: Real> OdeSystem<T, N_STATE> for Driveline<'_, T> {
     #[inline(always)]
     fn base(&self, t: T, y: &State<T>) -> Phases<T> {
         Phases::of(self.0, t, y)
+    }
+    #[inline(always)]
+    fn rebase(&self, t: T, y: &State<T>, base: &mut Phases<T>) {
+        base.fill(self.0, t, y);
     }
     #[inline(always)]
     fn eval_from(&self, base: &Phases<T>, t: T, y: &State<T>, dy: &mut State<T>) -> Aux<T> {
@@ -213,10 +223,8 @@ impl OdeSystem<f64, N_STATE> for Ramped<'_> {
 /// One RK4 step of size `h` from `(t, y)`, writing y(t + h) into `y`. The first stage's
 /// derivative f(t, y) is left in `k1` (the window's accelerations are those).
 ///
-/// The four stages are one loop around one evaluation, so the right-hand side is inlined once
-/// per kernel rather than four times: the same arithmetic in the same order as the four
-/// stages written out (bitwise the same step), at a quarter of the code the compiler
-/// optimises for every lane width.
+/// [`rk4_first_stage`] then [`rk4_later_stages`]; a caller that samples each step's start
+/// (y(t), f(t, y)) calls the two itself, sampling between them, and so needs no copy of y(t).
 #[inline(always)]
 pub fn rk4_step<T: Real, const N: usize, S: OdeSystem<T, N>>(
     sys: &S,
@@ -225,33 +233,58 @@ pub fn rk4_step<T: Real, const N: usize, S: OdeSystem<T, N>>(
     y: &mut [T; N],
     k1: &mut [T; N],
 ) -> S::Aux {
+    let mut base = sys.base(t, y);
+    let aux = sys.eval_from(&base, t, y, k1);
+    sys.past_start(&mut base);
+    rk4_later_stages(sys, &base, t, h, y, k1);
+    aux
+}
+
+/// The first stage of an RK4 step from `(t, y)`: the step's base into `base` (in place), and
+/// f(t, y) into `k1`; `y` is left as it is. [`rk4_later_stages`] completes the step.
+#[inline(always)]
+pub fn rk4_first_stage<T: Real, const N: usize, S: OdeSystem<T, N>>(
+    sys: &S,
+    t: T,
+    y: &[T; N],
+    k1: &mut [T; N],
+    base: &mut S::Base,
+) -> S::Aux {
+    sys.rebase(t, y, base);
+    let aux = sys.eval_from(base, t, y, k1);
+    sys.past_start(base);
+    aux
+}
+
+/// The later three stages of the RK4 step of size `h` from `(t, y)`, whose first stage left
+/// f(t, y) in `k1` and the step's `base`: writes y(t + h) into `y`.
+///
+/// The three stages are one loop around one evaluation, so the right-hand side is inlined
+/// once here rather than three times: the same arithmetic in the same order as the stages
+/// written out (bitwise the same step), at a third of the code the compiler optimises for
+/// every lane width.
+#[inline(always)]
+pub fn rk4_later_stages<T: Real, const N: usize, S: OdeSystem<T, N>>(
+    sys: &S,
+    base: &S::Base,
+    t: T,
+    h: T,
+    y: &mut [T; N],
+    k1: &[T; N],
+) {
     let half = h * T::splat(0.5);
     let sixth = h * T::splat(1.0 / 6.0);
     let two = T::splat(2.0);
     let mut tmp = [T::splat(0.0); N];
     let mut acc = [T::splat(0.0); N];
     let mut k = [T::splat(0.0); N];
-    let mut first = None;
-    let mut base = sys.base(t, y);
-    for stage in 0..4 {
-        let (at, from) = match stage {
-            0 => (t, &*y),
-            1 | 2 => (t + half, &tmp),
-            _ => (t + h, &tmp),
-        };
-        // the first stage writes into `k1` itself (no copy of it afterwards)
-        let out = if stage == 0 { &mut *k1 } else { &mut k };
-        let aux = sys.eval_from(&base, at, from, out);
-        if stage == 0 {
-            sys.past_start(&mut base);
-        }
+    for i in 0..N {
+        tmp[i] = half.mul_add(k1[i], y[i]);
+    }
+    for stage in 1..4 {
+        let at = if stage == 3 { t + h } else { t + half };
+        sys.eval_from(base, at, &tmp, &mut k);
         match stage {
-            0 => {
-                for i in 0..N {
-                    tmp[i] = half.mul_add(k1[i], y[i]);
-                }
-                first = Some(aux);
-            }
             1 => {
                 for i in 0..N {
                     acc[i] = two.mul_add(k[i], k1[i]);
@@ -271,7 +304,6 @@ pub fn rk4_step<T: Real, const N: usize, S: OdeSystem<T, N>>(
             }
         }
     }
-    first.expect("stage 0 ran")
 }
 
 /// [`rk4_step`] on `f64`, compiled with the `fma` target feature where the CPU has it
