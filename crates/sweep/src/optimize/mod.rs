@@ -115,6 +115,9 @@
 //!   design itself first appeared; for the paper GA its last strict improvement), `stop_reason`
 //!   (`stall` or `generation_limit`), `evaluations`, `simulations`, `wall_time_s`,
 //!   `failed_candidates`, `config` (resolved), `engine_version`.
+//! - `optuna.journal`: every row of `generations.parquet` as a trial of an Optuna study, in
+//!   the format of Optuna's `JournalFileBackend`, for `optuna-dashboard optuna.journal`
+//!   (`journal.rs` says what each trial holds).
 //!
 //! Progress (generation, best and mean fitness, failed candidates, elapsed time) goes to stderr
 //! once per generation; `--quiet` silences it. A short summary goes to stdout.
@@ -122,7 +125,7 @@
 use std::collections::HashSet;
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Instant, SystemTime};
 
 use anyhow::Context;
 use drivesweep_ga::{Nsga2, Nsga2Generation, Origin, PaperGa, PaperGeneration, StopReason};
@@ -190,6 +193,7 @@ pub enum OptimizeError {
     },
 }
 
+mod journal;
 mod plan;
 mod problem;
 mod tables;
@@ -274,7 +278,7 @@ pub struct Optimization {
     /// Failed candidates by status.
     pub failures: FailureCounts,
     /// The files written (`points/generations.parquet`, `pareto.parquet` for NSGA-II,
-    /// `best.json`).
+    /// `best.json`, `optuna.journal`).
     pub files: Vec<PathBuf>,
 }
 
@@ -301,6 +305,8 @@ struct RunSummary {
     rows: Vec<Member>,
     /// NSGA-II's final front.
     pareto: Option<Vec<Vec<f64>>>,
+    /// When each generation had been evaluated (index = generation).
+    generation_ends: Vec<SystemTime>,
 }
 
 /// A float as JSON: a number, or null when not finite.
@@ -406,7 +412,9 @@ fn run_paper(
     progress: &mut dyn Progress,
     start: Instant,
 ) -> anyhow::Result<RunSummary> {
+    let mut generation_ends = Vec::new();
     let result = ga.run_with_observer(problem, |g: &PaperGeneration| {
+        generation_ends.push(SystemTime::now());
         progress.line(&progress_line(
             g.generation,
             g.candidates.iter().map(|c| c.fitness),
@@ -449,6 +457,7 @@ fn run_paper(
         evaluations: result.evaluations,
         rows,
         pareto: None,
+        generation_ends,
     })
 }
 
@@ -472,7 +481,9 @@ fn run_nsga2(
             f64::INFINITY
         }
     };
+    let mut generation_ends = Vec::new();
     let result = ga.run_with_observer(problem, |g: &Nsga2Generation| {
+        generation_ends.push(SystemTime::now());
         progress.line(&progress_line(
             g.generation,
             g.candidates.iter().map(|c| weighted(&c.objectives)),
@@ -533,10 +544,12 @@ fn run_nsga2(
                 .map(|p| p.variables.clone())
                 .collect(),
         ),
+        generation_ends,
     })
 }
 
-/// Writes `points/generations.parquet` (every candidate of every generation) and, for NSGA-II,
+/// Writes `points/generations.parquet` (every candidate of every generation), its rows as the
+/// Optuna journal `optuna.journal` (the optimiser started at `started`) and, for NSGA-II,
 /// `pareto.parquet` (its final front; a stale one removed otherwise), and removes what an
 /// earlier run derived from the files they replace. Returns each row's (generation, fitness).
 fn write_tables(
@@ -544,7 +557,7 @@ fn write_tables(
     summary: &RunSummary,
     problem: &DrivelineProblem,
     out: &Path,
-    config: &Value,
+    (config, started): (&Value, SystemTime),
 ) -> anyhow::Result<Vec<(u64, f64)>> {
     let metadata = vec![
         (
@@ -584,6 +597,8 @@ fn write_tables(
         candidate_columns(plan, &rows, &["generation", "candidate"]),
         &metadata,
     )?;
+    let ops = journal::journal_operations(plan, &rows, started, &summary.generation_ends);
+    journal::write_journal(&out.join(journal::JOURNAL_FILE), &ops)?;
     let pareto_path = out.join("pareto.parquet");
     match &summary.pareto {
         Some(front) => {
@@ -726,6 +741,7 @@ pub fn optimize(
             start.elapsed().as_secs_f64()
         ));
     }
+    let started = SystemTime::now();
     let summary = match &plan.optimiser {
         Optimiser::Paper(ga) => run_paper(ga, &mut problem, progress, start)?,
         Optimiser::Nsga2(ga) => run_nsga2(ga, &mut problem, progress, start)?,
@@ -734,7 +750,7 @@ pub fn optimize(
 
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let config = plan.config_json();
-    let fitness = write_tables(&plan, &summary, &problem, &out, &config)?;
+    let fitness = write_tables(&plan, &summary, &problem, &out, (&config, started))?;
     let converged_at = summary.best.as_ref().and_then(|(_, best)| {
         converged_generation(
             fitness.into_iter(),
@@ -762,6 +778,7 @@ pub fn optimize(
         Some("points/generations.parquet"),
         summary.pareto.as_ref().map(|_| "pareto.parquet"),
         Some("best.json"),
+        Some(journal::JOURNAL_FILE),
     ]
     .iter()
     .flatten()
