@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+use drivesweep_sweep::run::shard_env::shard_from_env;
 use drivesweep_sweep::run::{self, Interrupted, RunOptions, Summary};
 
 use crate::progress::Terminal;
@@ -17,6 +18,16 @@ pub struct RunArgs {
     /// Run only the I-th of N slices of the parts (0 ≤ I < N), e.g. `--shard 2/8`.
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
     pub shard: Option<(u64, u64)>,
+    /// Take the shard from a job array's environment: SLURM_ARRAY_TASK_ID (with
+    /// SLURM_ARRAY_TASK_COUNT, less SLURM_ARRAY_TASK_MIN), AWS_BATCH_JOB_ARRAY_INDEX,
+    /// JOB_COMPLETION_INDEX (Kubernetes), HQ_TASK_ID (HyperQueue) or DRIVESWEEP_SHARD_INDEX
+    /// with DRIVESWEEP_SHARD_COUNT (any other, e.g. HTCondor).
+    #[arg(long, conflicts_with = "shard")]
+    pub shard_from_env: bool,
+    /// Number of shards, for --shard-from-env where the scheduler sets only the index (AWS
+    /// Batch, Kubernetes, HyperQueue); must agree with a count variable that is set.
+    #[arg(long, value_name = "N", requires = "shard_from_env")]
+    pub shard_count: Option<u64>,
     /// Keep complete parts of an earlier run of the same sweep and redo the rest.
     #[arg(long, conflicts_with = "overwrite")]
     pub resume: bool,
@@ -69,9 +80,19 @@ fn stop_flag() -> Arc<AtomicBool> {
 /// `sweep run`: runs the sweep, then prints its counts on stderr (unless quiet). A run
 /// stopped by SIGINT or SIGTERM removes the part it was writing, says so and exits with 130.
 pub fn run(sweep: &std::path::Path, args: &RunArgs) -> anyhow::Result<()> {
+    let shard = if args.shard_from_env {
+        let lookup = |name: &str| std::env::var_os(name).map(|v| v.to_string_lossy().into_owned());
+        let s = shard_from_env(lookup, args.shard_count)?;
+        if !args.quiet {
+            eprintln!("shard {}/{} from {}", s.index, s.count, s.source);
+        }
+        Some((s.index, s.count))
+    } else {
+        args.shard
+    };
     let options = RunOptions {
         out: args.out.clone(),
-        shard: args.shard,
+        shard,
         resume: args.resume,
         overwrite: args.overwrite,
         force: args.force,

@@ -18,7 +18,8 @@
 //! SIGINT or SIGTERM by the CLI) stops at the next chunk, removes the part it was writing and
 //! returns [`Interrupted`]. `--shard I/N` runs the I-th of N contiguous slices of the parts:
 //! the parts are the same files whoever writes them, so the union of all shards is the
-//! unsharded run, row for row.
+//! unsharded run, row for row. `--shard-from-env` takes I/N from a job array's environment
+//! (Slurm, AWS Batch, Kubernetes, HyperQueue, HTCondor: [`shard_env`]).
 
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -50,6 +51,7 @@ mod folder;
 pub mod lock;
 pub mod paths;
 pub mod record;
+pub mod shard_env;
 pub mod slurm;
 mod stray;
 pub mod table;
