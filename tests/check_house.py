@@ -5,7 +5,8 @@
    test command compiles a second copy (arrow, parquet, faer, plotters: minutes on 2 cores).
 2. Dependencies point one way: the model never depends on the engine, the GA or the figures;
    the GA never on the model; the engine library never on clap, indicatif, plotters or pyo3
-   (those belong to the front ends and the figures); no library on a front end (the `sweep`
+   (those belong to the front ends and the figures); the explore page (drivesweep-explore) never
+   on plotters, clap or pyo3; no library on a front end (the `sweep`
    program, the Python package), and the Python package never on the CLI or the figures."""
 import subprocess
 import sys
@@ -45,6 +46,10 @@ FORBIDDEN = {
     "drivesweep-sweep": ["clap", "indicatif", "plotters", "drivesweep-figures", "pyo3",
                          *FRONT_ENDS],
     "drivesweep-figures": ["clap", "indicatif", "pyo3", *FRONT_ENDS],
+    # the explore page: HTML and its own script over the engine's reader, no drawing library,
+    # so that the Python package may write it too
+    "drivesweep-explore": ["clap", "indicatif", "plotters", "pyo3", "drivesweep-figures",
+                           *FRONT_ENDS],
     # the Python package is a front end on the engine: no CLI, no terminal, no drawing
     "drivesweep-python": ["clap", "indicatif", "plotters", "drivesweep-figures", "drivesweep"],
 }

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Checks DIR/report.html of `sweep report DIR`: well-formed (every non-void tag closed, in
 order), self-contained (every <img> src a data: URI; no external src/href, stylesheet or
-script), and every embedded image a PNG that decodes (signature, IHDR size). Each FIGURE
+script; the one link allowed is `<a href="explore.html">`, the page `sweep report` writes
+beside a sweep's report, which must then be there), and every embedded image a PNG that decodes (signature, IHDR size). Each FIGURE
 named after DIR must be among the embedded images (`<FIGURE>.png`, the alt text the report
 gives it). Exit status 0 when all holds, 1 with the problems listed otherwise.
 
@@ -24,6 +25,7 @@ VOID = {
 
 class Checker(HTMLParser):
     def __init__(self):
+        self.explore_links = 0
         super().__init__(convert_charrefs=True)
         self.stack = []
         self.problems = []
@@ -46,6 +48,9 @@ class Checker(HTMLParser):
             self.alts.add(a.get("alt") or "")
         for key in ("src", "href"):
             v = a.get(key)
+            if tag == "a" and key == "href" and v == "explore.html":
+                self.explore_links += 1
+                continue
             if v is not None and tag != "img" and not (v.startswith("data:") or v.startswith("#")):
                 self.problems.append(f"{self.where()}: <{tag}> {key} is an external reference: {v!r}")
         if tag in ("script", "link", "iframe", "object"):
@@ -104,6 +109,8 @@ def main():
         c.problems.append(f"<{tag}> opened at {at} never closed")
     if not text.lstrip().lower().startswith("<!doctype html>"):
         c.problems.append("no <!DOCTYPE html>")
+    if c.explore_links and not (path.parent / "explore.html").is_file():
+        c.problems.append("links explore.html, which is not beside it")
     if c.images == 0:
         c.problems.append("no figure embedded")
     for figure in sys.argv[2:]:

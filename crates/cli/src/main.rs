@@ -97,6 +97,20 @@ enum Command {
         #[arg(long, value_name = "NAME")]
         measure: Option<String>,
     },
+    /// One interactive, self-contained HTML page (DIR/explore.html) of a sweep dataset:
+    /// parallel coordinates with brushes, a linked scatter plot, the selected rows.
+    Explore {
+        /// Sweep dataset folder.
+        dir: PathBuf,
+        /// Measure that ranks the best designs the page highlights (as `sweep report`).
+        #[arg(long, value_name = "NAME")]
+        measure: Option<String>,
+        /// Most rows the page embeds; a larger dataset is subsampled evenly (the best designs
+        /// always kept), and the page says so.
+        #[arg(long, value_name = "N", default_value_t = drivesweep_explore::MAX_ROWS as u64,
+              value_parser = RangedU64ValueParser::<u64>::new().range(1..))]
+        max_rows: u64,
+    },
     /// List every parameter: name, unit, default, allowed range, source.
     Params {
         /// Print JSON.
@@ -146,6 +160,11 @@ fn main() -> ExitCode {
         Command::Sensitivity(args) => commands::sensitivity::run(&args),
         Command::Plot { dir, measure } => commands::plot::plot(&dir, measure.as_deref()),
         Command::Report { dir, measure } => commands::report::report(&dir, measure.as_deref()),
+        Command::Explore {
+            dir,
+            measure,
+            max_rows,
+        } => commands::explore::explore(&dir, measure.as_deref(), max_rows as usize),
         Command::Params { json } => commands::params::params(json),
         Command::Run { sweep, options } => commands::run::run(&sweep, &options),
         Command::Slurm { sweep, options } => commands::slurm::slurm(&sweep, &options),

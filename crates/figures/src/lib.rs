@@ -19,14 +19,18 @@
 //! - [`stability`]: the instability chart (`floquet_max_abs` over speed and one other variable,
 //!   the boundary |μ|max = 1).
 //! - [`sensitivity`]: the bar chart of Sobol indices, `DIR/sensitivity.png` and `.svg`.
-//! - [`report`]: one self-contained HTML page, `DIR/report.html`, with the figures embedded.
+//! - [`report`]: one self-contained HTML page, `DIR/report.html`, with the figures embedded;
+//!   for a sweep it writes the interactive `DIR/explore.html` beside it and links it (the page
+//!   and the best-design selection both use are `drivesweep-explore`'s, which the Python
+//!   package uses too).
 //! - `style` (private): what every figure shares: [`figure!`], which draws a figure once per
 //!   backend (PNG and SVG), the axis ranges and tick labels, the palette, the colour map.
 //!
 //! Imports point one way: report → plot → orders → campbell; plot → branches, bifurcation,
 //! stability → paths; and every drawing module → style, which imports none of them.
 //!
-//! result folder → `drivesweep_sweep` (its reader and analysis) → [`plot`] → [`report`].
+//! result folder → `drivesweep_sweep` (its reader and analysis) → [`plot`] → [`report`]
+//! (→ `drivesweep_explore`).
 
 pub mod bifurcation;
 pub mod branches;

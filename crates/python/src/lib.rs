@@ -370,6 +370,17 @@ fn check_layout(dir: PathBuf) -> PyResult<()> {
     drivesweep_sweep::refuse_flat_layout(&dir).map_err(value_error)
 }
 
+/// Writes `DIR/explore.html` of the sweep dataset in `dir` as `sweep explore DIR` does (the
+/// best designs by `measure`, default `reducer_torsion_deg`), the GIL released; returns the
+/// page's path. A `ValueError` with `sweep explore`'s message for a folder that is not one.
+#[pyfunction]
+#[pyo3(signature = (dir, measure=None))]
+fn explore_page(py: Python<'_>, dir: PathBuf, measure: Option<String>) -> PyResult<PathBuf> {
+    py.detach(|| drivesweep_explore::explore(&dir, measure.as_deref()))
+        .map(|e| e.path)
+        .map_err(value_error)
+}
+
 /// The extension module `drivesweep._drivesweep`.
 #[pymodule]
 fn _drivesweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -383,5 +394,6 @@ fn _drivesweep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_json, m)?)?;
     m.add_function(wrap_pyfunction!(bench_json, m)?)?;
     m.add_function(wrap_pyfunction!(check_layout, m)?)?;
+    m.add_function(wrap_pyfunction!(explore_page, m)?)?;
     Ok(())
 }

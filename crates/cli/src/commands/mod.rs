@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod campbell;
+pub mod explore;
 pub mod modes;
 pub mod optimize;
 pub mod params;

@@ -11,6 +11,10 @@ unit its suffix names (``_mm``, ``_deg``, ``_rpm``, ``_kgm2``, ...; SI otherwise
 (``simulate_batch``) leave Rust through the Arrow PyCapsule interface
 (``__arrow_c_stream__``): ``polars.DataFrame(t)``, ``pyarrow.table(t)``,
 ``pandas.DataFrame.from_arrow(t)`` (pandas 3) and DuckDB read them without a copy.
+
+``explore(DIR)`` writes ``DIR/explore.html``, the interactive page of ``sweep explore DIR``
+(parallel coordinates with brushes, a linked scatter plot, the selected rows; offline, one
+file), and returns an ``IPython.display.IFrame`` on it in a notebook (the path otherwise).
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ __all__ = [
     "plan",
     "run",
     "load",
+    "explore",
     "bench",
 ]
 
@@ -286,6 +291,30 @@ def load(dir: str | os.PathLike[str]) -> Any:
     if not any(n.endswith(".parquet") for n in os.listdir(points)):
         raise ValueError(f"{points} holds no Parquet file")
     return pl.scan_parquet(os.path.join(points, "*.parquet"))
+
+
+def explore(
+    dir: str | os.PathLike[str], measure: str | None = None, *, width: int = 1200, height: int = 900
+) -> Any:
+    """Writes ``DIR/explore.html``, the page of ``sweep explore DIR`` (the same Rust code):
+    parallel coordinates of the sweep's variables and measures with their units, brushes
+    (``drivesweepExplore.brush(column, lo, hi)`` in the page), a linked scatter plot, the
+    selected rows, status filters, the best designs by ``measure`` (default
+    ``reducer_torsion_deg``) of ``sweep report`` in red. Returns an
+    ``IPython.display.IFrame`` of ``width`` x ``height`` pixels on the written file when
+    IPython is importable, else the page's path (a ``str``). A folder that is not a sweep
+    dataset raises ValueError with ``sweep explore``'s message."""
+    path = os.fspath(_drivesweep.explore_page(os.fspath(dir), measure))
+    try:
+        from IPython.display import IFrame
+    except ImportError:
+        return path
+    # IFrame's src is the page relative to the notebook's folder, as Jupyter serves files
+    try:
+        src = os.path.relpath(path)
+    except ValueError:
+        src = path
+    return IFrame(src, width=width, height=height)
 
 
 def bench(sets: int = 4096, steps: int = 2000, threads: int | None = None) -> dict[str, Any]:

@@ -37,4 +37,14 @@ def run(
     threads: int | None = None,
 ) -> dict[str, Any]: ...
 def load(dir: str | os.PathLike[str]) -> pl.LazyFrame: ...
+def explore(
+    dir: str | os.PathLike[str],
+    measure: str | None = None,
+    *,
+    width: int = 1200,
+    height: int = 900,
+) -> Any:
+    """Writes DIR/explore.html; an IPython.display.IFrame on it when IPython is importable,
+    else its path (str)."""
+
 def bench(sets: int = 4096, steps: int = 2000, threads: int | None = None) -> dict[str, Any]: ...

@@ -339,8 +339,9 @@ pub fn measure_unit(name: &str) -> &'static str {
         .unwrap_or("-")
 }
 
-/// Removes what `sweep plot`, `sweep sensitivity` and `sweep report` derived from the results
-/// in `dir` (`figures/*.png|svg`, `sensitivity.{parquet,png,svg}`, `report.html`), so that a run
+/// Removes what `sweep plot`, `sweep sensitivity`, `sweep report` and `sweep explore` derived
+/// from the results in `dir` (`figures/*.png|svg`, `sensitivity.{parquet,png,svg}`,
+/// `report.html`, `explore.html`), so that a run
 /// that replaces or extends those results leaves nothing describing the old ones. A file that
 /// is already gone is fine; `figures/` goes too when that leaves it empty.
 pub(crate) fn remove_derived_outputs(dir: &Path) -> anyhow::Result<()> {
@@ -352,6 +353,7 @@ pub(crate) fn remove_derived_outputs(dir: &Path) -> anyhow::Result<()> {
     };
     for name in [
         "report.html",
+        "explore.html",
         "sensitivity.parquet",
         "sensitivity.png",
         "sensitivity.svg",
