@@ -83,6 +83,7 @@ PLACEHOLDERS = {
 RESULT_DIRS = {
     "plot": "results/paper-factorial",
     "report": "results/paper-factorial",
+    "explore": "results/paper-factorial",
     "sensitivity": "results/sobol-sensitivity",
 }
 
