@@ -81,6 +81,15 @@ def main():
         api = "window.drivesweepExplore"
         timings = page.evaluate(f"{api}.timings")
         n = page.evaluate(f"{api}.rows")
+        total = page.evaluate("JSON.parse(document.getElementById('data').textContent).total_rows")
+        if total != len(df):
+            fail(f"the page says the dataset has {total} rows, pandas reads {len(df)}")
+        if n < total:
+            # a subsample (above --max-rows): compare with pandas on the rows the page holds
+            page.evaluate(f"{api}.clear()")
+            held = set(int(i) for i in page.evaluate(f"{api}.selectedIds()"))
+            df = df[df["point_id"].isin(held)]
+            print(f"the page holds {n} of the dataset's {total} rows: compared on those")
         if n != len(df):
             fail(f"the page holds {n} rows, the dataset {len(df)}")
 

@@ -123,9 +123,10 @@ fn explore_embeds_every_row_and_column_and_the_reports_best_designs() {
     assert!(report.contains("<a href=\"explore.html\">explore.html</a>"));
     let table = &report[report.find("<h2>Best designs").unwrap()..];
     let table = &table[..table.find("</table>").unwrap()];
-    let best_in_report: Vec<u64> = table
-        .split("<tr>")
-        .skip(2)
+    // the rows after the header row (the text before the first <tr> and the header itself)
+    let rows: Vec<&str> = table.split("<tr>").collect();
+    let best_in_report: Vec<u64> = rows[2..]
+        .iter()
         .map(|row| {
             let cells: Vec<&str> = row.split("<td>").collect();
             cells[2].split("</td>").next().unwrap().parse().unwrap()

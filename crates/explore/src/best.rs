@@ -329,7 +329,7 @@ mod tests {
     }
 
     #[test]
-    fn tie_breakers_skip_the_ranking_measure() {
+    fn tie_breakers_leave_out_the_ranking_measure() {
         assert_eq!(
             tie_breakers("support_accel_rms_ms2"),
             ["reducer_torsion_deg", "reducer_planar_m"]
