@@ -5,8 +5,9 @@
 //! AVX2 halves, [`SimdWidth::Avx2x8`], when asked for) — with the state,
 //! the derived constants and the measure accumulators stored struct-of-arrays: one lane vector
 //! per quantity. The right-hand side, the RK4 step and the measures are the very functions the
-//! scalar reference runs ([`rhs`](crate::rhs), [`rk4_step`], [`MeasureAccumulator`]), instantiated for
-//! the crate-private lane type `F64x`, and so are the divergence test
+//! scalar reference runs ([`rhs`](crate::rhs), [`rk4_step`](crate::rk4::rk4_step) in its two
+//! parts, [`MeasureAccumulator`]), instantiated for the crate-private lane type `F64x`, and so
+//! are the divergence test
 //! ([`state_is_sound`]) and the status rule
 //! ([`classify`]). A lane whose state stops being sound is reported [`Status::Diverged`]
 //! (its state is cleared and never read again); its neighbours are untouched.

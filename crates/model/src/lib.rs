@@ -45,6 +45,7 @@ pub mod motion;
 pub mod orders;
 pub mod params;
 pub mod period;
+pub mod phases;
 pub mod precondition;
 pub mod real;
 pub mod rk4;
