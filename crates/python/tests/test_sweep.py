@@ -133,12 +133,23 @@ def test_ctrl_c_stops_a_run_that_resume_continues(tmp_path):
     mc.write_text(text.replace("samples: 10000", "samples: 3000").replace(
         "part_points: 625", "part_points: 188"))
     out = tmp_path / "mc"
-    timer = threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT))
+
+    def interrupt_after_the_first_part():
+        # Ctrl-C once the first of the 16 parts is on disk (not after a fixed time, which a
+        # faster kernel outran: all 16 parts were done within 1.5 s), or after 60 s at most
+        deadline = time.perf_counter() + 60.0
+        while time.perf_counter() < deadline:
+            if list((out / "points").glob("part-*.parquet")):
+                break
+            time.sleep(0.005)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    watcher = threading.Thread(target=interrupt_after_the_first_part)
     t0 = time.perf_counter()
-    timer.start()
+    watcher.start()
     with pytest.raises(KeyboardInterrupt):
         drivesweep.run(mc, out=out)
-    timer.join()
+    watcher.join()
     stopped = time.perf_counter() - t0
     parts = sorted((out / "points").glob("part-*.parquet"))
     assert not list((out / "points").glob("*.partial")), "the part being written is removed"
