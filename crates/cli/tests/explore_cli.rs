@@ -11,8 +11,8 @@ use std::path::Path;
 
 use base64::Engine as _;
 use common::{
-    assert_clear_error, f64_column, leftovers, ok, quick_monte_carlo, read_table, s, str_column,
-    sweep, sweep_out, u64_column, unit_of, write,
+    assert_clear_error, f64_column, leftovers, ok, parquet_parts, quick_monte_carlo, read_table, s,
+    str_column, sweep, sweep_out, u64_column, unit_of, write,
 };
 
 /// The JSON of the page's `<script id="data">`.
@@ -52,12 +52,7 @@ fn explore_embeds_every_row_and_column_and_the_reports_best_designs() {
     assert!(leftovers(&out).is_empty(), "{:?}", leftovers(&out));
 
     // the dataset's rows, every part, by point_id
-    let mut parts: Vec<_> = std::fs::read_dir(out.join("points"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
-        .collect();
-    parts.sort();
+    let parts = parquet_parts(&out);
     assert_eq!(parts.len(), 3);
     let tables: Vec<_> = parts.iter().map(|p| read_table(p)).collect();
     let data = page_data(&page);
@@ -158,12 +153,7 @@ fn above_max_rows_the_page_holds_an_evenly_spaced_subsample_and_the_best_designs
     assert_eq!(best.len(), 10);
     let printed = ok(&sweep(&["explore", s(&out), "--max-rows", "6"]));
     // the dataset's point_ids in dataset order (parts by name, rows in order)
-    let mut parts: Vec<_> = std::fs::read_dir(out.join("points"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
-        .collect();
-    parts.sort();
+    let parts = parquet_parts(&out);
     let order: Vec<u64> = parts
         .iter()
         .flat_map(|p| {

@@ -9,8 +9,8 @@ use std::time::{Duration, Instant};
 
 use arrow::array::{Array, Float64Array, StringArray, UInt32Array, UInt64Array};
 use common::{
-    assert_clear_error, ok, read_json, read_table, s, stderr, sweep, sweep_command, sweep_out,
-    u64_column, unit, write, SMALL,
+    assert_clear_error, ok, parquet_parts, read_json, read_table, s, stderr, sweep, sweep_command,
+    sweep_out, u64_column, unit, write, SMALL,
 };
 use drivesweep_model::MEASURE_NAMES;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
@@ -22,12 +22,7 @@ type Rows = BTreeMap<u64, Vec<(String, String)>>;
 fn read_dataset(dir: &Path) -> (Rows, Vec<arrow::datatypes::FieldRef>) {
     let mut rows = Rows::new();
     let mut fields = Vec::new();
-    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir.join("points"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
-        .collect();
-    parts.sort();
+    let parts = parquet_parts(dir);
     for p in parts {
         let batch = read_table(&p);
         fields = batch.schema().fields().iter().cloned().collect();

@@ -6,12 +6,14 @@
 mod common;
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Output;
 
 use arrow::array::{Array, Float64Array};
 use arrow::util::display::array_value_to_string;
-use common::{assert_clear_error, ok, quick_monte_carlo, read_table, s, stderr, sweep_command};
+use common::{
+    assert_clear_error, ok, parquet_parts, quick_monte_carlo, read_table, s, stderr, sweep_command,
+};
 
 /// Every variable `--shard-from-env` reads: removed from each task's environment before its
 /// own are set, whatever the test runner's environment holds.
@@ -46,12 +48,7 @@ fn run_with(sweep: &Path, out: &Path, vars: &[(&str, String)], extra: &[&str]) -
 /// Every row of the dataset in `dir`, by point_id: each column's value as text (a float as its
 /// bits, so equal means identical).
 fn rows(dir: &Path) -> BTreeMap<u64, Vec<String>> {
-    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir.join("points"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
-        .collect();
-    parts.sort();
+    let parts = parquet_parts(dir);
     let mut out = BTreeMap::new();
     for p in parts {
         let t = read_table(&p);

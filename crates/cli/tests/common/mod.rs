@@ -98,6 +98,17 @@ pub fn read_json(path: &Path) -> serde_json::Value {
         .unwrap()
 }
 
+/// The Parquet files in `dir/points`, sorted by name (a dataset's parts in dataset order).
+pub fn parquet_parts(dir: &Path) -> Vec<PathBuf> {
+    let mut parts: Vec<PathBuf> = std::fs::read_dir(dir.join("points"))
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
+        .collect();
+    parts.sort();
+    parts
+}
+
 /// Every row group of a Parquet file, concatenated into one batch.
 pub fn read_table(path: &Path) -> RecordBatch {
     let f = File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
