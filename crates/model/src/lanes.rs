@@ -343,6 +343,7 @@ macro_rules! lane_cmp {
 
 impl<const N: usize> Real for F64x<N> {
     type Mask = Mask<N>;
+    const STAGES_WRITTEN_OUT: bool = N >= 4;
 
     #[inline(always)]
     fn splat(v: f64) -> Self {

@@ -28,6 +28,15 @@ pub trait Real:
     /// Lane mask: `bool` for scalars.
     type Mask: Copy;
 
+    /// Whether RK4's later stages are written out, each with its own inlined right-hand side
+    /// ([`crate::rk4::rk4_later_stages`]), rather than one loop around one evaluation. Written
+    /// out, the compiler keeps no loop-invariant copies of the constants a stage reads (it
+    /// hoisted them out of the stage loop into stack slots, about a hundred copies a step):
+    /// the batch step measured 4–7 % faster on AVX2 and AVX-512, at a longer compile. True
+    /// for the lane vectors of 4 and 8 lanes (the AVX2 and AVX-512 kernels); the scalar path
+    /// and the other widths keep the loop. The arithmetic is the same either way, bitwise.
+    const STAGES_WRITTEN_OUT: bool = false;
+
     /// Every lane set to `v`.
     fn splat(v: f64) -> Self;
     /// Square root.

@@ -259,10 +259,10 @@ pub fn rk4_first_stage<T: Real, const N: usize, S: OdeSystem<T, N>>(
 /// The later three stages of the RK4 step of size `h` from `(t, y)`, whose first stage left
 /// f(t, y) in `k1` and the step's `base`: writes y(t + h) into `y`.
 ///
-/// The three stages are one loop around one evaluation, so the right-hand side is inlined
-/// once here rather than three times: the same arithmetic in the same order as the stages
-/// written out (bitwise the same step), at a third of the code the compiler optimises for
-/// every lane width.
+/// Where [`Real::STAGES_WRITTEN_OUT`], the three stages are written out, each inlining the
+/// right-hand side; elsewhere they are one loop around one evaluation, a third of the code
+/// to compile. Both are the same arithmetic in the same order (bitwise the same step, tested
+/// by the scalar/batch agreement at every width).
 #[inline(always)]
 pub fn rk4_later_stages<T: Real, const N: usize, S: OdeSystem<T, N>>(
     sys: &S,
@@ -273,33 +273,65 @@ pub fn rk4_later_stages<T: Real, const N: usize, S: OdeSystem<T, N>>(
     k1: &[T; N],
 ) {
     let half = h * T::splat(0.5);
-    let sixth = h * T::splat(1.0 / 6.0);
-    let two = T::splat(2.0);
-    let mut tmp = [T::splat(0.0); N];
-    let mut acc = [T::splat(0.0); N];
-    let mut k = [T::splat(0.0); N];
+    let mut stages = Stages {
+        h,
+        half,
+        tmp: [T::splat(0.0); N],
+        acc: [T::splat(0.0); N],
+        k: [T::splat(0.0); N],
+    };
     for i in 0..N {
-        tmp[i] = half.mul_add(k1[i], y[i]);
+        stages.tmp[i] = half.mul_add(k1[i], y[i]);
     }
-    for stage in 1..4 {
-        let at = if stage == 3 { t + h } else { t + half };
-        sys.eval_from(base, at, &tmp, &mut k);
+    if T::STAGES_WRITTEN_OUT {
+        sys.eval_from(base, t + half, &stages.tmp, &mut stages.k);
+        stages.combine(1, y, k1);
+        sys.eval_from(base, t + half, &stages.tmp, &mut stages.k);
+        stages.combine(2, y, k1);
+        sys.eval_from(base, t + h, &stages.tmp, &mut stages.k);
+        stages.combine(3, y, k1);
+    } else {
+        for stage in 1..4 {
+            let at = if stage == 3 { t + h } else { t + half };
+            sys.eval_from(base, at, &stages.tmp, &mut stages.k);
+            stages.combine(stage, y, k1);
+        }
+    }
+}
+
+/// The work arrays of RK4's later stages: the next stage's state `tmp`, the weighted sum of
+/// the slopes so far `acc`, the latest slope `k`.
+struct Stages<T, const N: usize> {
+    h: T,
+    half: T,
+    tmp: [T; N],
+    acc: [T; N],
+    k: [T; N],
+}
+
+impl<T: Real, const N: usize> Stages<T, N> {
+    /// Folds stage `stage`'s slope `k` (1 to 3) in: the next stage's state, or y(t + h)
+    /// into `y` after the third.
+    #[inline(always)]
+    fn combine(&mut self, stage: usize, y: &mut [T; N], k1: &[T; N]) {
+        let two = T::splat(2.0);
         match stage {
             1 => {
                 for i in 0..N {
-                    acc[i] = two.mul_add(k[i], k1[i]);
-                    tmp[i] = half.mul_add(k[i], y[i]);
+                    self.acc[i] = two.mul_add(self.k[i], k1[i]);
+                    self.tmp[i] = self.half.mul_add(self.k[i], y[i]);
                 }
             }
             2 => {
                 for i in 0..N {
-                    acc[i] = two.mul_add(k[i], acc[i]);
-                    tmp[i] = h.mul_add(k[i], y[i]);
+                    self.acc[i] = two.mul_add(self.k[i], self.acc[i]);
+                    self.tmp[i] = self.h.mul_add(self.k[i], y[i]);
                 }
             }
             _ => {
+                let sixth = self.h * T::splat(1.0 / 6.0);
                 for i in 0..N {
-                    y[i] = sixth.mul_add(acc[i] + k[i], y[i]);
+                    y[i] = sixth.mul_add(self.acc[i] + self.k[i], y[i]);
                 }
             }
         }
